@@ -1,0 +1,2 @@
+"""The method registry (all five methods behind one interface) and the four non-learned methods:
+ground truth, BLEU nearest neighbour, random and manual."""

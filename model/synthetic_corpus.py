@@ -1,0 +1,269 @@
+"""The synthetic corpus: the embedded default, written in the TED Gesture Dataset's pickle format.
+
+Virtual speakers give talks (videos); each talk is cut into shots (clips) of timed sentences with
+gestures from the lexicon. Poses are made in 3D, seen by a slightly varying camera, projected to
+720p pixels and given OpenPose-like jitter, low confidences and missing joints. Some shots are bad
+on purpose (back-facing, sideways, too short, still pictures, ...) so the loader's filters have
+something to reject. Beside the three pickles goes a side file per split with the 3D truth and
+per-frame gesture labels, and `synthetic.json` with the settings and counts.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import shutil
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from model.errors import UserError
+from model.synthetic_motion import GESTURE_KINDS, PHASES, Speaker, body_poses, rotate_yaw, schedule
+from model.synthetic_text import Lexicon, SentenceMaker, speak
+
+GENERATOR_VERSION = 1
+SPLITS = ("train", "val", "test")
+BAD_SHOT_KINDS = ("short", "back", "sideways", "still", "missing", "tiny", "static_arms", "jumpy", "empty")
+
+
+@dataclass(frozen=True)
+class SyntheticConfig:
+    hours: float = 2.0  # total length of all shots
+    seed: int = 0
+    fps: float = 25.0  # the source videos' frame rate
+    n_speakers: int = 12
+    clips_per_video: tuple[int, int] = (8, 16)
+    clip_seconds: tuple[float, float] = (8.0, 30.0)
+    bad_shot_share: float = 0.12
+    image_size: tuple[int, int] = (1280, 720)
+    jitter_px: float = 1.5
+    missing_joint_rate: float = 0.004  # per joint and frame, in short bursts
+    empty_frame_rate: float = 0.002
+
+
+def split_of(clip_no: int) -> str:
+    """The TED dataset's split rule on a video's clip counter."""
+    return "test" if clip_no % 10 == 9 else "val" if clip_no % 10 == 8 else "train"
+
+
+def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig(), progress: bool = True) -> Path:
+    """Write the synthetic corpus into `out_dir` (created; must not already hold a corpus)."""
+    from tqdm import tqdm
+
+    out_dir = Path(out_dir)
+    if config.hours <= 0:
+        raise UserError(f"--hours must be positive, got {config.hours}")
+    if (out_dir / "synthetic.json").exists():
+        raise UserError(f"{out_dir} already holds a corpus; choose another --out or delete it")
+    rng = np.random.default_rng(config.seed)
+    lexicon = Lexicon.load()
+    sentences = SentenceMaker(lexicon)
+    content = lexicon.content_words()
+    speakers = [Speaker.random(f"speaker{i:02d}", rng) for i in range(config.n_speakers)]
+
+    videos = {split: [] for split in SPLITS}
+    truth = {split: [] for split in SPLITS}
+    bad_counts = dict.fromkeys(BAD_SHOT_KINDS, 0)
+    n_clips, total_s, video_no = 0, 0.0, 0
+    budget = config.hours * 3600.0
+    with tqdm(total=round(budget), unit="s", desc="synthetic corpus", disable=not progress) as bar:
+        while total_s < budget:
+            speaker = speakers[video_no % len(speakers)]
+            vid = f"synth{video_no:04d}_{speaker.name}"
+            clips = {split: [] for split in SPLITS}
+            frame = int(rng.uniform(20, 120) * config.fps)  # the talk opens with other shots
+            for clip_no in range(rng.integers(*config.clips_per_video, endpoint=True)):
+                bad = BAD_SHOT_KINDS[rng.integers(len(BAD_SHOT_KINDS))] if rng.random() < config.bad_shot_share else ""
+                clip, poses3d, kinds, phases = _make_shot(config, speaker, bad, frame, vid, lexicon, sentences, content, rng)
+                split = split_of(clip_no)
+                clips[split].append(clip)
+                truth[split].append((vid, len(clips[split]) - 1, bad, poses3d, kinds, phases))
+                if bad:
+                    bad_counts[bad] += 1
+                seconds = len(clip["skeletons"]) / config.fps
+                total_s += seconds
+                n_clips += 1
+                bar.update(round(seconds))
+                frame = clip["end_frame_no"] + int(rng.uniform(3, 40) * config.fps)  # other shots between
+                if total_s >= budget:
+                    break
+            for split in SPLITS:
+                if clips[split]:
+                    videos[split].append({"vid": vid, "clips": clips[split]})
+            video_no += 1
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for split in SPLITS:
+        _atomic_pickle(videos[split], out_dir / f"ted_gesture_dataset_{split}.pickle")
+        _write_truth(truth[split], out_dir / f"ted_gesture_dataset_{split}_synthetic.npz")
+    meta = {
+        "generator": "gesture-study synthetic corpus",
+        "generator_version": GENERATOR_VERSION,
+        "config": asdict(config),
+        "word_times": "frames",
+        "gesture_kinds": list(GESTURE_KINDS),
+        "phases": list(PHASES),
+        "gesture_lexicon": lexicon.gestures,
+        "speakers": [asdict(s) for s in speakers],
+        "videos": video_no,
+        "clips": n_clips,
+        "bad_shots": bad_counts,
+        "seconds": round(total_s, 3),
+    }
+    (out_dir / "synthetic.json").write_text(json.dumps(meta, indent=1))
+    return out_dir
+
+
+def _make_shot(config, speaker, bad, start_frame, vid, lexicon, sentences, content, rng):
+    """One shot: TED-format clip dict plus its 3D truth and labels."""
+    fps = config.fps
+    target = rng.uniform(1.0, 2.8) if bad == "short" else rng.uniform(*config.clip_seconds)
+    spoken: list = []
+    words = []
+    while not words or words[-1].end < target - 0.5:
+        spoken.append(sentences.sentence(rng))
+        words = speak(spoken, rng, tempo=speaker.tempo, start=0.3)
+    duration = max(target, words[-1].end + 0.4)
+    if bad == "short":
+        words = [w for w in words if w.end < target]
+        duration = target
+    n_frames = int(round(duration * fps))
+
+    style = speaker
+    if bad == "static_arms":  # a speaker who does not move their arms at all in this shot
+        style = Speaker(**{**asdict(speaker), "lexical_rate": 0.0, "beat_rate": 0.0, "sway": 0.004})
+    events = schedule(words, style, lexicon.gestures, content, rng)
+    poses3d, kinds, phases = body_poses(events, style, n_frames, fps, rng)
+    if bad == "still":  # a still picture: one pose, held
+        poses3d[:] = poses3d[n_frames // 2]
+
+    yaw = {"back": np.pi, "sideways": rng.choice([-1, 1]) * rng.uniform(1.2, 1.45)}.get(bad, rng.uniform(-0.25, 0.25))
+    camera_view = rotate_yaw(poses3d, yaw + rng.uniform(-0.15, 0.15) * (bad == "back"))
+    pixels = _project(camera_view, speaker, config, bad, n_frames, rng)
+    skeletons = _openpose_noise(pixels, config, bad, rng)
+
+    clip = {
+        "vid": vid,
+        "start_frame_no": int(start_frame),
+        "end_frame_no": int(start_frame + n_frames),
+        "words": [[w.text, int(round(start_frame + w.start * fps)), int(round(start_frame + w.end * fps))] for w in words],
+        "skeletons": skeletons.reshape(n_frames, 24).round(2).tolist(),
+    }
+    return clip, camera_view.astype(np.float32), kinds, phases
+
+
+def _project(view: np.ndarray, speaker: Speaker, config: SyntheticConfig, bad: str, n_frames: int, rng) -> np.ndarray:
+    """Perspective projection of body-coordinate poses (shoulder widths) to pixels (T, 8, 2)."""
+    width, height = config.image_size
+    focal = rng.uniform(1500, 2000)
+    depth = rng.uniform(2.6, 3.4)
+    if bad == "tiny":  # a long shot: the speaker far away and small
+        focal, depth = rng.uniform(300, 400), rng.uniform(5.5, 7.0)
+    metres = view * speaker.shoulder_width_m
+    t = np.arange(n_frames) / config.fps
+    pan = rng.uniform(-0.02, 0.02) * t  # slow camera drift (m/s)
+    x0 = rng.uniform(-0.3, 0.3) + pan
+    y0 = rng.uniform(0.15, 0.25)  # neck above the optical axis
+    z = depth - metres[..., 2]
+    u = width / 2 + focal * (metres[..., 0] + x0[:, None]) / z
+    v = height / 2 - focal * (metres[..., 1] + y0) / z
+    return np.stack([u, v], axis=-1)
+
+
+def _openpose_noise(pixels: np.ndarray, config: SyntheticConfig, bad: str, rng) -> np.ndarray:
+    """Jitter, confidences and missing joints like OpenPose output: (T, 8, 3) x, y, confidence."""
+    n_frames = len(pixels)
+    jitter = 0.1 if bad == "still" else config.jitter_px
+    scale = np.array([1.0, 0.8, 1.0, 1.2, 1.6, 1.0, 1.2, 1.6])[None, :, None]  # wrists wobble most
+    xy = pixels + rng.normal(0.0, jitter, pixels.shape) * scale
+    conf = rng.uniform(0.55, 0.95, pixels.shape[:2]) - np.array([0, 0, 0, 0.05, 0.15, 0, 0.05, 0.15])
+    out = np.concatenate([xy, conf[..., None]], axis=-1)
+
+    missing = np.zeros((n_frames, 8), dtype=bool)
+    n_bursts = rng.binomial(n_frames * 8, config.missing_joint_rate / 3)
+    for _ in range(n_bursts):
+        start, joint = rng.integers(n_frames), rng.integers(8)
+        missing[start : start + rng.integers(1, 6), joint] = True
+    if bad == "missing":  # hands out of the picture for most of the shot
+        missing[: int(0.7 * n_frames), [4, 7]] = True
+    out[missing] = 0.0
+    empty = rng.random(n_frames) < (0.2 if bad == "empty" else config.empty_frame_rate)
+    out[empty] = 0.0
+    if bad == "jumpy":  # the tracker switches to someone else for a moment
+        at = rng.integers(n_frames // 4, 3 * n_frames // 4)
+        out[at : at + 3, :, 0] += 300.0
+    return out
+
+
+def _atomic_pickle(obj, path: Path) -> None:
+    tmp = path.with_suffix(path.suffix + ".part")
+    with open(tmp, "wb") as f:
+        pickle.dump(obj, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, path)
+
+
+def _write_truth(rows: list, path: Path) -> None:
+    lengths = np.array([len(r[3]) for r in rows], dtype=np.int64)
+    empty3 = np.zeros((0, 8, 3), np.float32)
+    np.savez_compressed(
+        path,
+        vid=np.array([r[0] for r in rows], dtype=str),
+        clip_index=np.array([r[1] for r in rows], dtype=np.int64),
+        bad=np.array([r[2] for r in rows], dtype=str),
+        offsets=np.concatenate([[0], np.cumsum(lengths)]),
+        poses3d=np.concatenate([r[3] for r in rows]) if rows else empty3,
+        kinds=np.concatenate([r[4] for r in rows]) if rows else np.zeros(0, np.int8),
+        phases=np.concatenate([r[5] for r in rows]) if rows else np.zeros(0, np.int8),
+    )
+
+
+@dataclass
+class ClipTruth:
+    """The generator's truth for one clip, at the source frame rate."""
+
+    vid: str
+    clip_index: int  # position among the video's clips in this split's pickle
+    bad: str  # '' for a good shot, else the kind of bad shot
+    poses3d: np.ndarray  # (T, 8, 3), camera-aligned body coordinates
+    kinds: np.ndarray  # (T,) index into GESTURE_KINDS
+    phases: np.ndarray  # (T,) index into PHASES
+
+
+def load_truth(corpus_dir: str | Path, split: str) -> dict[tuple[str, int], ClipTruth]:
+    """The side file of one split, keyed by (vid, clip index)."""
+    path = Path(corpus_dir) / f"ted_gesture_dataset_{split}_synthetic.npz"
+    if not path.exists():
+        raise UserError(f"{path}: no synthetic truth here; only corpora from `gesture-study corpus make` have it")
+    with np.load(path) as d:
+        out = {}
+        for i, (vid, idx, bad) in enumerate(zip(d["vid"], d["clip_index"], d["bad"])):
+            a, b = d["offsets"][i], d["offsets"][i + 1]
+            out[(str(vid), int(idx))] = ClipTruth(str(vid), int(idx), str(bad), d["poses3d"][a:b], d["kinds"][a:b], d["phases"][a:b])
+    return out
+
+
+def cache_dir() -> Path:
+    """Where generated defaults are kept: $GESTURE_STUDY_CACHE or ~/.cache/gesture-study."""
+    return Path(os.environ.get("GESTURE_STUDY_CACHE") or Path.home() / ".cache" / "gesture-study")
+
+
+def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool = True) -> Path:
+    """The default synthetic corpus, generated on first use and cached (never committed)."""
+    path = cache_dir() / f"corpus-v{GENERATOR_VERSION}-seed{config.seed}-{config.hours:g}h"
+    if (path / "synthetic.json").exists():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # Build beside the final place and rename when complete: an interrupted run leaves nothing.
+    tmp = Path(tempfile.mkdtemp(prefix=path.name + ".", dir=path.parent))
+    try:
+        make_corpus(tmp, config, progress=progress)
+        os.replace(tmp, path)
+    except OSError:
+        if not (path / "synthetic.json").exists():  # not a lost race with another process
+            raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return path

@@ -1,0 +1,1 @@
+"""Speech synthesis (TTS engines, word timings), stick-figure frames and video encoding."""
