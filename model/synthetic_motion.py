@@ -19,7 +19,7 @@ from model.types import Word
 GESTURE_KINDS = ("rest", "self", "other", "wide", "raise", "negate", "hold", "beat")
 PHASES = ("none", "preparation", "stroke", "hold", "retraction")
 
-REST = np.array([0.62, -1.25, 0.12])
+REST = np.array([0.6, -1.38, 0.2])  # arms hanging nearly straight
 NEUTRAL = np.array([0.45, -0.75, 0.3])  # amplitude scales targets about this point
 
 # kind: (hands, stroke start, stroke end); hands = "dominant" or "both".
@@ -27,7 +27,7 @@ STROKES = {
     "self": ("dominant", (0.25, -0.55, 0.45), (0.08, -0.35, 0.25)),  # hand toward the chest
     "other": ("dominant", (0.35, -0.45, 0.5), (0.3, -0.15, 1.15)),  # pointing forward
     "wide": ("both", (0.3, -0.5, 0.55), (1.25, -0.25, 0.45)),  # arms opening wide
-    "raise": ("both", (0.45, -0.6, 0.45), (0.55, 0.45, 0.35)),  # raising
+    "raise": ("both", (0.45, -0.6, 0.5), (0.55, 0.45, 0.55)),  # raising
     "negate": ("dominant", (-0.1, -0.45, 0.6), (1.05, -0.5, 0.55)),  # horizontal sweep
     "hold": ("both", (0.35, -0.75, 0.45), (0.22, -0.55, 0.7)),  # cupped hands forward
     "beat": ("dominant", (0.4, -0.45, 0.5), (0.4, -0.62, 0.5)),  # small downward flick
@@ -104,7 +104,7 @@ def schedule(
         beat = kind == "beat"
         stroke_start = word.start - rng.uniform(0.0, 0.15) * tempo
         stroke_end = stroke_start + (0.2 if beat else rng.uniform(0.28, 0.4)) * tempo
-        prep_start = stroke_start - (0.2 if beat else 0.35) * tempo
+        prep_start = stroke_start - (0.25 if beat else 0.45) * tempo
         if prep_start < free_at:
             continue
         hold_end = stroke_end + (0.05 if beat else rng.uniform(0.15, 0.45)) * tempo
@@ -117,7 +117,7 @@ def schedule(
             event.end_pos[hand] = NEUTRAL + speaker.amplitude * (np.array(end) - NEUTRAL) + jitter
         events.append(event)
         free_at = hold_end + 0.05
-    retract = 0.45 * tempo
+    retract = 0.5 * tempo
     for event, following in zip(events, events[1:] + [None]):
         if following is None or following.prep_start - event.hold_end > retract + 0.1:
             event.retract_end = event.hold_end + retract
@@ -132,7 +132,7 @@ def wrist_keyframes(events: list[GestureEvent], hand: str, speaker: Speaker) -> 
         times.append(max(t, times[-1] + 1e-3))  # keep times strictly increasing
         positions.append(pos)
 
-    retract = 0.45 * speaker.tempo
+    retract = 0.5 * speaker.tempo
     for event in events:
         if hand in event.hands:
             add(event.prep_start, positions[-1])
@@ -165,7 +165,8 @@ def elbow_by_ik(shoulder: np.ndarray, wrist: np.ndarray, upper: float, fore: flo
     """
     reach = wrist - shoulder
     dist = np.linalg.norm(reach, axis=1, keepdims=True)
-    dist_ok = np.clip(dist, abs(upper - fore) + 1e-3, upper + fore - 1e-3)
+    # A wrist closer than 0.4 shoulder widths to its shoulder needs a contorted arm: keep it out.
+    dist_ok = np.clip(dist, max(abs(upper - fore) + 1e-3, 0.4), upper + fore - 1e-3)
     axis = reach / np.maximum(dist, 1e-9)
     wrist = shoulder + axis * dist_ok
     along = (upper**2 - fore**2 + dist_ok**2) / (2 * dist_ok)
@@ -196,7 +197,9 @@ def body_poses(
         shoulder = np.array([0.5 * sign, 0.0, 0.0]) + sway(t, 0.01, rng)
         times, outward = wrist_keyframes(events, hand, speaker)
         wrist = minimum_jerk_path(times, outward, t) * flip + sway(t, speaker.sway, rng)
-        pole = np.array([0.4, -1.0, -0.2]) * flip
+        # Elbows point out (a little down and back); this pole is far from every arm direction the
+        # gestures use, so the elbow never flips between frames.
+        pole = np.array([1.0, -0.4, -0.3]) * flip
         elbow, wrist = elbow_by_ik(shoulder, wrist, speaker.upper_arm, speaker.forearm, pole)
         poses[:, i_sh], poses[:, i_el], poses[:, i_wr] = shoulder, elbow, wrist
     # Head: idle sway plus a small nod on each stroke.
