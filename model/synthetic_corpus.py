@@ -23,6 +23,7 @@ import numpy as np
 from model.errors import UserError
 from model.synthetic_motion import GESTURE_KINDS, PHASES, Speaker, body_poses, rotate_yaw, schedule
 from model.synthetic_text import Lexicon, SentenceMaker, speak
+from model.types import Word
 
 GENERATOR_VERSION = 1
 SPLITS = ("train", "val", "test")
@@ -135,8 +136,12 @@ def _make_shot(config, speaker, bad, start_frame, vid, lexicon, sentences, conte
     style = speaker
     if bad == "static_arms":  # a speaker who does not move their arms at all in this shot
         style = Speaker(**{**asdict(speaker), "lexical_rate": 0.0, "beat_rate": 0.0, "sway": 0.004})
-    events = schedule(words, style, lexicon.gestures, content, rng)
-    poses3d, kinds, phases = body_poses(events, style, n_frames, fps, rng)
+    # The talk goes on before the cut: make a second more and drop it, so a shot may open
+    # mid-gesture but never with a jump.
+    lead = int(fps)
+    early = [Word(w.text, w.start + lead / fps, w.end + lead / fps) for w in words]
+    events = schedule(early, style, lexicon.gestures, content, rng)
+    poses3d, kinds, phases = (a[lead:] for a in body_poses(events, style, n_frames + lead, fps, rng))
     if bad == "still":  # a still picture: one pose, held
         poses3d[:] = poses3d[n_frames // 2]
 
@@ -164,7 +169,7 @@ def _project(view: np.ndarray, speaker: Speaker, config: SyntheticConfig, bad: s
         focal, depth = rng.uniform(300, 400), rng.uniform(5.5, 7.0)
     metres = view * speaker.shoulder_width_m
     t = np.arange(n_frames) / config.fps
-    pan = rng.uniform(-0.02, 0.02) * t  # slow camera drift (m/s)
+    pan = rng.uniform(-0.005, 0.005) * t * (bad != "still")  # slow camera drift (m/s); none in a still
     x0 = rng.uniform(-0.3, 0.3) + pan
     y0 = rng.uniform(0.15, 0.25)  # neck above the optical axis
     z = depth - metres[..., 2]

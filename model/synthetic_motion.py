@@ -87,41 +87,63 @@ def schedule(
     content_words: frozenset[str],
     rng: np.random.Generator,
 ) -> list[GestureEvent]:
-    """Gesture events for timed words: lexical gestures on their words, beats on other content
-    words, never overlapping; a hand retracts to rest only when the next gesture is far off."""
+    """Gesture events for timed words, never overlapping.
+
+    Lexical gestures come first: each on its word, cutting the previous one's hold short when
+    they crowd each other. Beats then fill the gaps on other content words. A hand retracts to
+    rest only when the next gesture is far off; otherwise it goes straight into it.
+    """
     tempo = speaker.tempo
-    events: list[GestureEvent] = []
-    free_at = 0.0
+    lexical: list[GestureEvent] = []
+    for word in words:
+        kind = gestures.get(word.text.lower())
+        if kind is None or rng.random() >= speaker.lexical_rate:
+            continue
+        event = _timed_event(kind, word, speaker, rng)
+        if lexical and event.prep_start < lexical[-1].hold_end + 0.02:
+            # Crowded: shorten the previous hold and this preparation (co-articulation), but
+            # never below a preparation the arm can make at a human speed.
+            previous = lexical[-1]
+            event.prep_start = max(event.prep_start, previous.stroke_end + 0.07)
+            if event.stroke_start - event.prep_start < 0.3 * tempo:
+                continue
+            previous.hold_end = event.prep_start - 0.02
+        lexical.append(event)
+
+    events = list(lexical)
     for word in words:
         token = word.text.lower()
-        kind = gestures.get(token)
-        if kind is not None and rng.random() >= speaker.lexical_rate:
-            kind = None
-        if kind is None and token in content_words and rng.random() < speaker.beat_rate:
-            kind = "beat"
-        if kind is None:
+        if token in gestures or token not in content_words or rng.random() >= speaker.beat_rate:
             continue
-        beat = kind == "beat"
-        stroke_start = word.start - rng.uniform(0.0, 0.15) * tempo
-        stroke_end = stroke_start + (0.2 if beat else rng.uniform(0.28, 0.4)) * tempo
-        prep_start = stroke_start - (0.25 if beat else 0.45) * tempo
-        if prep_start < free_at:
-            continue
-        hold_end = stroke_end + (0.05 if beat else rng.uniform(0.15, 0.45)) * tempo
-        hands_rule, start, end = STROKES[kind]
-        hands = (speaker.handedness,) if hands_rule == "dominant" else ("right", "left")
-        event = GestureEvent(kind, hands, prep_start, stroke_start, stroke_end, hold_end)
-        jitter = rng.normal(0.0, 0.05, 3)  # no two instances identical
-        for hand in hands:
-            event.start_pos[hand] = NEUTRAL + speaker.amplitude * (np.array(start) - NEUTRAL) + jitter
-            event.end_pos[hand] = NEUTRAL + speaker.amplitude * (np.array(end) - NEUTRAL) + jitter
-        events.append(event)
-        free_at = hold_end + 0.05
+        beat = _timed_event("beat", word, speaker, rng)
+        if all(beat.hold_end + 0.05 < e.prep_start or beat.prep_start > e.hold_end + 0.05 for e in events):
+            events.append(beat)
+    events.sort(key=lambda e: e.prep_start)
+
     retract = 0.5 * tempo
     for event, following in zip(events, events[1:] + [None]):
         if following is None or following.prep_start - event.hold_end > retract + 0.1:
             event.retract_end = event.hold_end + retract
     return events
+
+
+def _timed_event(kind: str, word: Word, speaker: Speaker, rng: np.random.Generator) -> GestureEvent:
+    """One gesture timed to its word: the stroke starts up to 0.15 s before the word."""
+    tempo, beat = speaker.tempo, kind == "beat"
+    hands_rule, start, end = STROKES[kind]
+    # Longer strokes take longer, so that peak hand speed stays human (about 2 m/s).
+    distance = speaker.amplitude * np.linalg.norm(np.subtract(end, start))
+    stroke_start = word.start - rng.uniform(0.0, 0.15) * tempo
+    stroke_end = stroke_start + (0.2 if beat else (0.15 + 0.22 * distance) * rng.uniform(0.9, 1.15)) * tempo
+    prep_start = stroke_start - (0.25 if beat else 0.45) * tempo
+    hold_end = stroke_end + (0.05 if beat else rng.uniform(0.15, 0.45)) * tempo
+    hands = (speaker.handedness,) if hands_rule == "dominant" else ("right", "left")
+    event = GestureEvent(kind, hands, prep_start, stroke_start, stroke_end, hold_end)
+    jitter = rng.normal(0.0, 0.05, 3)  # no two instances identical
+    for hand in hands:
+        event.start_pos[hand] = NEUTRAL + speaker.amplitude * (np.array(start) - NEUTRAL) + jitter
+        event.end_pos[hand] = NEUTRAL + speaker.amplitude * (np.array(end) - NEUTRAL) + jitter
+    return event
 
 
 def wrist_keyframes(events: list[GestureEvent], hand: str, speaker: Speaker) -> tuple[np.ndarray, np.ndarray]:
@@ -161,7 +183,7 @@ def minimum_jerk_path(times: np.ndarray, positions: np.ndarray, frame_times: np.
 def elbow_by_ik(shoulder: np.ndarray, wrist: np.ndarray, upper: float, fore: float, pole: np.ndarray):
     """Two-link inverse kinematics: (elbow, reachable wrist) for wrist targets (T, 3).
 
-    The elbow lies on the circle of solutions, on the side of `pole` (down and out).
+    The elbow lies on the circle of solutions, on the side of `pole` ((3,) or (T, 3)).
     """
     reach = wrist - shoulder
     dist = np.linalg.norm(reach, axis=1, keepdims=True)
@@ -171,7 +193,8 @@ def elbow_by_ik(shoulder: np.ndarray, wrist: np.ndarray, upper: float, fore: flo
     wrist = shoulder + axis * dist_ok
     along = (upper**2 - fore**2 + dist_ok**2) / (2 * dist_ok)
     across = np.sqrt(np.maximum(upper**2 - along**2, 0.0))
-    normal = pole[None, :] - np.sum(pole[None, :] * axis, axis=1, keepdims=True) * axis
+    pole = np.broadcast_to(pole, axis.shape)
+    normal = pole - np.sum(pole * axis, axis=1, keepdims=True) * axis
     normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-9)
     return shoulder + along * axis + across * normal, wrist
 
@@ -194,12 +217,15 @@ def body_poses(
     sides = {"right": (-1.0, R_SHOULDER, R_ELBOW, R_WRIST), "left": (1.0, L_SHOULDER, L_ELBOW, L_WRIST)}
     for hand, (sign, i_sh, i_el, i_wr) in sides.items():
         flip = np.array([sign, 1.0, 1.0])
-        shoulder = np.array([0.5 * sign, 0.0, 0.0]) + sway(t, 0.01, rng)
         times, outward = wrist_keyframes(events, hand, speaker)
         wrist = minimum_jerk_path(times, outward, t) * flip + sway(t, speaker.sway, rng)
+        # Shoulders sway and follow the hand a little (they lift when it rises, come forward
+        # when it reaches).
+        base = np.array([0.5 * sign, 0.0, 0.0])
+        shoulder = base + sway(t, 0.015, rng) + 0.06 * (wrist - base - np.array([0.0, -1.0, 0.0]))
         # Elbows point out (a little down and back); this pole is far from every arm direction the
         # gestures use, so the elbow never flips between frames.
-        pole = np.array([1.0, -0.4, -0.3]) * flip
+        pole = (np.array([1.0, -0.4, -0.3]) + sway(t, 0.25, rng)) * flip
         elbow, wrist = elbow_by_ik(shoulder, wrist, speaker.upper_arm, speaker.forearm, pole)
         poses[:, i_sh], poses[:, i_el], poses[:, i_wr] = shoulder, elbow, wrist
     # Head: idle sway plus a small nod on each stroke.

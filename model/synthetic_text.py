@@ -60,7 +60,7 @@ class SentenceMaker:
     """Draws sentences from the lexicon's patterns; gesture words are drawn more often than
     their share of a word list, so the lexicon's gestures are common enough to learn."""
 
-    def __init__(self, lexicon: Lexicon, gesture_word_share: float = 0.3):
+    def __init__(self, lexicon: Lexicon, gesture_word_share: float = 0.1):
         self.lexicon = lexicon
         self.share = gesture_word_share
         self._gesture_subset = {

@@ -39,7 +39,7 @@ class FilterConfig:
     max_sideways: float = 0.5  # share of frames where the shoulders look narrow next to the head
     sideways_ratio: float = 1.0  # shoulder width / neck-nose distance below this: sideways
     min_shoulder_px: float = 30.0  # median shoulder width in pixels
-    still_px: float = 1.0  # median joint movement (std, px) below this: a still picture
+    still_px: float = 1.0  # no joint moves more than this (std, px, about the neck): a still picture
     max_empty: float = 0.1  # share of frames without a person
     min_arm_motion: float = 0.06  # largest wrist std (shoulder widths) below this: static arms
     max_jump: float = 0.5  # largest frame-to-frame joint jump (shoulder widths)
@@ -141,7 +141,7 @@ def reject_reason(skel: np.ndarray, cfg: FilterConfig) -> tuple[str | None, np.n
     if np.nanmedian(shoulder_px) < cfg.min_shoulder_px:
         return "shoulders_too_narrow", None
     centred = xy - xy[:, NECK : NECK + 1]
-    if np.nanmedian(np.nanstd(centred, axis=0)) < cfg.still_px:
+    if np.nanmax(np.nanstd(centred, axis=0)) < cfg.still_px:
         return "still_picture", None
 
     if np.mean(~valid.any(axis=1)) > cfg.max_empty:

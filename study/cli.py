@@ -1,0 +1,135 @@
+"""The `gesture-study` command line: one entry point, each step also a Python function.
+
+Mistakes a user can fix end with a one-line message naming the fix and exit code 2;
+`--debug` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from model.errors import UserError
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def _corpus_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--source-fps", type=_positive_float, default=25.0,
+                   help="frame rate of the corpus videos; the pickles do not store it (default 25)")
+    p.add_argument("--word-times", choices=("frames", "seconds"), default="frames",
+                   help="how the pickles store word start/end (default: video frame numbers)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the full traceback of an error")
+    parser = argparse.ArgumentParser(
+        prog="gesture-study",
+        description="Co-speech gesture user studies end to end (Yoon et al., ICRA 2019, re-implemented).",
+        parents=[common],
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    demo = commands.add_parser("demo", parents=[common], help="the main job on the embedded defaults, end to end")
+    demo.add_argument("--out", type=Path, default=Path("gesture-study-demo"), help="output folder (default ./gesture-study-demo)")
+    demo.add_argument("--hours", type=_positive_float, default=2.0, help="size of the synthetic corpus (default 2)")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.set_defaults(run=_run_demo)
+
+    corpus = commands.add_parser("corpus", parents=[common], help="make or inspect a TED-format corpus")
+    corpus_commands = corpus.add_subparsers(dest="corpus_command", metavar="ACTION", required=True)
+    make = corpus_commands.add_parser("make", parents=[common], help="write the synthetic TED-format corpus")
+    make.add_argument("--out", type=Path, required=True, help="folder to write (must not hold a corpus yet)")
+    make.add_argument("--hours", type=_positive_float, default=2.0, help="total length of its shots (default 2)")
+    make.add_argument("--seed", type=int, default=0)
+    make.set_defaults(run=_run_corpus_make)
+    stats = corpus_commands.add_parser("stats", parents=[common], help="the paper's Table I for a corpus")
+    stats.add_argument("path", type=Path, help="a corpus folder or one TED-format pickle")
+    stats.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    stats.add_argument("--vectors", type=Path, default=None,
+                       help="a GloVe text file for the coverage report (default: packaged GloVe 6B 50d)")
+    _corpus_options(stats)
+    stats.set_defaults(run=_run_corpus_stats)
+
+    figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
+    figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
+    pca = figure_commands.add_parser("pca", parents=[common], help="Fig. 3: poses along each principal component")
+    pca.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
+    pca.add_argument("--out", type=Path, default=Path("pca"), help="output prefix; writes PREFIX.png and PREFIX.pdf")
+    pca.add_argument("--components", type=int, default=10)
+    _corpus_options(pca)
+    pca.set_defaults(run=_run_figure_pca)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    debug = getattr(args, "debug", False)
+    try:
+        args.run(args)
+    except UserError as err:
+        if debug:
+            raise
+        print(f"gesture-study: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("gesture-study: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _run_demo(args) -> None:
+    from study.demo import run_demo
+
+    run_demo(args.out, hours=args.hours, seed=args.seed)
+
+
+def _run_corpus_make(args) -> None:
+    from model.synthetic_corpus import SyntheticConfig, make_corpus
+
+    out = make_corpus(args.out, SyntheticConfig(hours=args.hours, seed=args.seed))
+    print(f"wrote the synthetic corpus to {out}")
+
+
+def _run_corpus_stats(args) -> None:
+    from model.corpus_stats import corpus_stats
+    from model.ted import load_corpus
+    from model.wordvec import load_word_vectors
+
+    corpus = load_corpus(args.path, source_fps=args.source_fps, word_times=args.word_times, progress=not args.json)
+    stats = corpus_stats(corpus)
+    tokens = [t for clip in corpus.clips for t in clip.transcript.tokens()]
+    coverage = load_word_vectors(args.vectors, vocabulary=set(tokens)).coverage(tokens)
+    if args.json:
+        out = stats.to_dict()
+        out["word_vector_coverage"] = {"source": coverage.source, "share": coverage.share,
+                                       "tokens": coverage.tokens, "top_unknown": coverage.top_unknown}
+        print(json.dumps(out, indent=1))
+    else:
+        print(stats.table())
+        print(coverage.summary())
+
+
+def _run_figure_pca(args) -> None:
+    from study.demo import fit_pca, load_default_or
+
+    corpus = load_default_or(args.corpus, source_fps=args.source_fps, word_times=args.word_times)
+    pca = fit_pca(corpus, args.components)
+    from model.pca_figure import pca_figure
+
+    for path in pca_figure(pca, args.out):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""`gesture-study demo`: the main job on the embedded defaults, end to end.
+
+So far: the synthetic corpus (generated once and cached), its Table I, the word vectors'
+coverage and the PCA pose space with the paper's Fig. 3. Later stages join as they land.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from model.errors import UserError
+
+
+def load_default_or(path: Path | None, **load_options):
+    """The corpus at `path`, or the cached synthetic default corpus when `path` is None."""
+    from model.synthetic_corpus import default_corpus
+    from model.ted import load_corpus
+
+    return load_corpus(path if path is not None else default_corpus(), progress=True, **load_options)
+
+
+def fit_pca(corpus, n_components: int = 10):
+    """PosePCA fitted on the training split's poses."""
+    from model.pca import PosePCA
+
+    train = corpus.split("train")
+    if not train:
+        raise UserError("the corpus has no training clips; the PCA is fitted on the train split")
+    if not 1 <= n_components <= 16:
+        raise UserError(f"--components must be between 1 and 16 (8 joints x 2), got {n_components}")
+    return PosePCA(n_components=n_components).fit(np.concatenate([c.motion.poses for c in train]))
+
+
+def run_demo(out: Path, hours: float = 2.0, seed: int = 0) -> dict:
+    """Run every stage that exists on the embedded defaults; write results into `out`."""
+    from model.corpus_stats import corpus_stats
+    from model.pca_figure import pca_figure
+    from model.synthetic_corpus import SyntheticConfig, default_corpus
+    from model.ted import load_corpus
+    from model.wordvec import load_word_vectors
+
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserError(f"{out}: cannot create the output folder ({err.strerror}); choose another --out") from None
+
+    print("1. corpus: the synthetic TED-format corpus (cached after the first run)")
+    corpus_dir = default_corpus(SyntheticConfig(hours=hours, seed=seed))
+    corpus = load_corpus(corpus_dir, progress=True)
+    stats = corpus_stats(corpus)
+    print(f"   {corpus_dir}")
+    print("   " + stats.table().replace("\n", "\n   "))
+
+    print("2. word vectors")
+    tokens = [t for clip in corpus.clips for t in clip.transcript.tokens()]
+    coverage = load_word_vectors(vocabulary=set(tokens)).coverage(tokens)
+    print("   " + coverage.summary())
+
+    print("3. pose representation: PCA on the training poses (the paper's Fig. 3)")
+    pca = fit_pca(corpus)
+    paths = pca_figure(pca, out / "fig3_pca")
+    print(f"   10 components explain {100 * pca.explained_variance_ratio.sum():.1f}% of the variance")
+    print(f"   wrote {paths[0]} and {paths[1]}")
+
+    summary = {
+        "corpus": str(corpus_dir),
+        "table_1": stats.to_dict(),
+        "word_vector_coverage": {"source": coverage.source, "share": coverage.share},
+        "pca_explained_variance_ratio": pca.explained_variance_ratio.tolist(),
+        "figures": [str(p) for p in paths],
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(f"done: results in {out}/")
+    return summary

@@ -1,0 +1,67 @@
+"""Shared fixtures: hand-built TED-format clips and a small synthetic corpus."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+
+def pixels_from_body(poses: np.ndarray, neck_px=(640.0, 300.0), shoulder_px=200.0) -> np.ndarray:
+    """Body coordinates (T, 8, 2), y up, shoulder width 1 -> pixel skeleton rows (T, 24), conf 0.9.
+
+    The inverse of the loader's normalisation, written independently for the tests.
+    """
+    x = neck_px[0] + shoulder_px * poses[..., 0]
+    y = neck_px[1] - shoulder_px * poses[..., 1]
+    conf = np.full(x.shape, 0.9)
+    return np.stack([x, y, conf], axis=-1).reshape(len(poses), 24)
+
+
+def gesturing_poses(n_frames: int, fps: float = 25.0, phase: float = 0.0, times=None) -> np.ndarray:
+    """A plausible facing-front upper body whose wrists move smoothly, shoulder width exactly 1.
+
+    Frame i shows time i / fps, or `times[i]` when given.
+    """
+    t = np.arange(n_frames) / fps if times is None else np.asarray(times)
+    n_frames = len(t)
+    poses = np.zeros((n_frames, 8, 2))
+    poses[:, 0] = [0.0, 0.5]  # nose
+    poses[:, 2] = [-0.5, 0.0]  # right shoulder (image left)
+    poses[:, 5] = [0.5, 0.0]
+    poses[:, 3] = [-0.7, -0.6]
+    poses[:, 6] = [0.7, -0.6]
+    poses[:, 4, 0] = -0.5 + 0.3 * np.sin(2 * np.pi * 0.5 * t + phase)
+    poses[:, 4, 1] = -0.9 + 0.4 * np.sin(2 * np.pi * 0.7 * t + phase)
+    poses[:, 7, 0] = 0.5 - 0.3 * np.sin(2 * np.pi * 0.4 * t)
+    poses[:, 7, 1] = -0.9 + 0.3 * np.cos(2 * np.pi * 0.6 * t)
+    return poses
+
+
+def make_clip(vid="talk", start_frame=100, n_frames=150, words=None, poses=None, rows=None):
+    if rows is None:
+        rows = pixels_from_body(gesturing_poses(n_frames) if poses is None else poses)
+    if words is None:
+        words = [["hello", start_frame + 5, start_frame + 15], ["world", start_frame + 20, start_frame + 40]]
+    return {
+        "vid": vid,
+        "start_frame_no": start_frame,
+        "end_frame_no": start_frame + len(rows),
+        "words": words,
+        "skeletons": [list(map(float, r)) for r in rows],
+    }
+
+
+def write_pickle(path, videos):
+    with open(path, "wb") as f:
+        pickle.dump(videos, f)
+    return path
+
+
+@pytest.fixture(scope="session")
+def small_corpus(tmp_path_factory):
+    """A small synthetic corpus (0.25 h), made once per test session."""
+    from model.synthetic_corpus import SyntheticConfig, make_corpus
+
+    out = tmp_path_factory.mktemp("corpus") / "synthetic"
+    make_corpus(out, SyntheticConfig(hours=0.25, seed=7, bad_shot_share=0.3), progress=False)
+    return out

@@ -1,0 +1,157 @@
+import collections
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+from model.skeleton import L_WRIST, R_WRIST
+from model.synthetic_corpus import BAD_SHOT_KINDS, SyntheticConfig, default_corpus, load_truth, make_corpus, split_of
+from model.synthetic_motion import GESTURE_KINDS, elbow_by_ik, minimum_jerk_path
+from model.synthetic_text import Lexicon
+from model.ted import SPLITS, load_corpus, read_pickle, reject_reason, skeleton_array, FilterConfig
+from model.wordvec import load_glove_package
+
+EXPECTED_FILTER = {"short": "too_short", "back": "back_facing", "sideways": "sideways", "still": "still_picture",
+                   "missing": "missing_joints", "tiny": "shoulders_too_narrow", "static_arms": "static_arms",
+                   "jumpy": "jumps", "empty": "empty_frames"}
+
+
+def all_clips(corpus_dir):
+    for split in SPLITS:
+        truth = load_truth(corpus_dir, split)
+        for video in read_pickle(corpus_dir / f"ted_gesture_dataset_{split}.pickle"):
+            for i, clip in enumerate(video["clips"]):
+                yield split, video, i, clip, truth[(video["vid"], i)]
+
+
+def test_vocabulary_is_large_and_known_to_glove():
+    vocab = Lexicon.load().vocabulary()
+    assert len(vocab) >= 1000
+    known = load_glove_package(vocab)
+    assert len(known.words) / len(vocab) >= 0.98
+
+
+def test_files_follow_the_ted_format(small_corpus):
+    meta = json.loads((small_corpus / "synthetic.json").read_text())
+    assert meta["gesture_kinds"] == list(GESTURE_KINDS) and meta["config"]["seed"] == 7
+    n = 0
+    for split, video, i, clip, truth in all_clips(small_corpus):
+        n += 1
+        assert set(clip) == {"vid", "start_frame_no", "end_frame_no", "words", "skeletons"}
+        assert clip["vid"] == video["vid"]
+        assert all(len(row) == 24 for row in clip["skeletons"])
+        assert clip["end_frame_no"] - clip["start_frame_no"] == len(clip["skeletons"]) == len(truth.poses3d)
+        for word, start, end in clip["words"]:
+            assert isinstance(word, str) and clip["start_frame_no"] <= start <= end <= clip["end_frame_no"]
+    assert n == meta["clips"]
+
+
+def test_split_rule_on_each_videos_clip_counter(small_corpus):
+    per_video = collections.defaultdict(collections.Counter)
+    for split, video, *_ in all_clips(small_corpus):
+        per_video[video["vid"]][split] += 1
+    for vid, counts in per_video.items():
+        total = sum(counts.values())
+        expected = collections.Counter(split_of(k) for k in range(total))
+        assert counts == expected, vid
+    assert split_of(9) == "test" and split_of(18) == "val" and split_of(20) == "train"
+
+
+def test_speaking_rate_is_realistic(small_corpus):
+    words, seconds = 0, 0.0
+    for *_, clip, truth in all_clips(small_corpus):
+        if truth.bad == "" and clip["words"]:
+            words += len(clip["words"])
+            seconds += (clip["words"][-1][2] - clip["words"][0][1]) / 25
+    assert 2.0 <= words / seconds <= 3.0
+
+
+def test_the_filters_reject_every_bad_shot_and_keep_good_ones(small_corpus):
+    reasons = collections.defaultdict(collections.Counter)
+    for *_, clip, truth in all_clips(small_corpus):
+        reason, _ = reject_reason(skeleton_array(clip, ""), FilterConfig())
+        reasons[truth.bad][reason] += 1
+    good = reasons.pop("")
+    assert good[None] / sum(good.values()) >= 0.97
+    assert reasons, "the small corpus should contain bad shots"
+    for bad, counter in reasons.items():
+        assert counter[None] == 0, bad
+        assert counter.most_common(1)[0][0] == EXPECTED_FILTER[bad], (bad, counter)
+
+
+def test_gestures_look_like_their_kind(small_corpus):
+    """The 3D truth during each kind's hold phase against rest: the lexicon's meaning is visible."""
+    by_kind = collections.defaultdict(list)
+    for *_, clip, truth in all_clips(small_corpus):
+        if truth.bad:
+            continue
+        for k, name in enumerate(GESTURE_KINDS):
+            frames = (truth.kinds == k) & ((truth.phases == 3) | (k == 0))
+            by_kind[name].append(truth.poses3d[frames])
+    pose = {k: np.concatenate(v) for k, v in by_kind.items()}
+    spread = {k: np.abs(p[:, L_WRIST, 0] - p[:, R_WRIST, 0]).mean() for k, p in pose.items()}
+    height = {k: np.maximum(p[:, L_WRIST, 1], p[:, R_WRIST, 1]).mean() for k, p in pose.items()}
+    forward = {k: np.maximum(p[:, L_WRIST, 2], p[:, R_WRIST, 2]).mean() for k, p in pose.items()}
+    assert spread["wide"] > spread["rest"] + 0.8  # arms opening wide
+    assert height["raise"] > height["rest"] + 1.0  # hands up
+    assert forward["other"] > forward["rest"] + 0.6  # pointing toward the listener
+    assert forward["hold"] > forward["rest"] + 0.2 and spread["hold"] < spread["wide"]
+
+
+def test_strokes_fall_on_their_words(small_corpus):
+    lexicon = Lexicon.load()
+    hits = total = 0
+    for *_, clip, truth in all_clips(small_corpus):
+        if truth.bad:
+            continue
+        for word, start, _ in clip["words"]:
+            kind = lexicon.gestures.get(word)
+            if kind is None:
+                continue
+            frame = start - clip["start_frame_no"]
+            window = slice(max(frame - 4, 0), frame + 3)  # from 0.16 s before to 0.08 s after its start
+            total += 1
+            hits += bool(np.any((truth.kinds[window] == GESTURE_KINDS.index(kind)) & (truth.phases[window] == 2)))
+    assert total > 50 and hits / total > 0.6
+
+
+def test_deterministic_for_a_seed(tmp_path):
+    cfg = SyntheticConfig(hours=0.03, seed=3)
+    a, b = make_corpus(tmp_path / "a", cfg, progress=False), make_corpus(tmp_path / "b", cfg, progress=False)
+    c = make_corpus(tmp_path / "c", SyntheticConfig(hours=0.03, seed=4), progress=False)
+    name = "ted_gesture_dataset_train.pickle"
+    assert (a / name).read_bytes() == (b / name).read_bytes()
+    assert (a / name).read_bytes() != (c / name).read_bytes()
+
+
+def test_speakers_differ_in_body_and_style(small_corpus):
+    speakers = json.loads((small_corpus / "synthetic.json").read_text())["speakers"]
+    for key in ("shoulder_width_m", "upper_arm", "amplitude", "tempo", "beat_rate"):
+        assert np.std([s[key] for s in speakers]) > 0.01, key
+    assert {s["handedness"] for s in speakers} == {"left", "right"}
+
+
+def test_default_corpus_is_cached_and_leaves_no_temporary_folders(tmp_path, monkeypatch):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path))
+    cfg = SyntheticConfig(hours=0.02)
+    first = default_corpus(cfg, progress=False)
+    stamp = (first / "synthetic.json").stat().st_mtime_ns
+    assert default_corpus(cfg, progress=False) == first
+    assert (first / "synthetic.json").stat().st_mtime_ns == stamp  # not regenerated
+    assert [p.name for p in tmp_path.iterdir()] == [first.name]
+    assert len(load_corpus(first).clips) > 0
+
+
+def test_minimum_jerk_path_and_inverse_kinematics():
+    times = np.array([0.0, 1.0])
+    positions = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
+    path = minimum_jerk_path(times, positions, np.array([-1.0, 0.0, 0.5, 1.0, 2.0]))
+    np.testing.assert_allclose(path[:, 0], [0.0, 0.0, 0.5, 1.0, 1.0])  # symmetric profile, held at the ends
+    shoulder = np.zeros((3, 3))
+    wrist = np.array([[0.0, -1.2, 0.3], [0.9, 0.0, 0.4], [0.0, 3.0, 0.0]])
+    elbow, reached = elbow_by_ik(shoulder, wrist, 0.8, 0.7, np.array([1.0, -0.4, -0.3]))
+    np.testing.assert_allclose(np.linalg.norm(elbow - shoulder, axis=1), 0.8, atol=1e-9)  # bone lengths hold
+    np.testing.assert_allclose(np.linalg.norm(reached - elbow, axis=1), 0.7, atol=1e-9)
+    np.testing.assert_allclose(reached[:2], wrist[:2])  # reachable targets are met
+    assert np.linalg.norm(reached[2]) == pytest.approx(1.5 - 1e-3)  # out of reach: arm stretched toward it
