@@ -1,0 +1,96 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from study.cli import build_parser, main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("argv", [[], ["demo"], ["corpus"], ["corpus", "make"], ["corpus", "stats"], ["figure", "pca"]])
+def test_every_command_has_help(argv, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(argv + ["--help"])
+    assert stop.value.code == 0
+    assert "usage: gesture-study" in capsys.readouterr().out
+
+
+def test_help_lists_the_commands():
+    text = build_parser().format_help()
+    for command in ("demo", "corpus", "figure"):
+        assert command in text
+
+
+def test_corpus_make_then_stats(tmp_path, capsys):
+    out = tmp_path / "corpus"
+    code, text, _ = run(capsys, "corpus", "make", "--out", str(out), "--hours", "0.1", "--seed", "2")
+    assert code == 0 and "wrote the synthetic corpus" in text
+    code, text, _ = run(capsys, "corpus", "stats", str(out))
+    assert code == 0
+    assert "Number of videos" in text and "Ratio of shots of interest" in text and "word vectors" in text
+    code, text, _ = run(capsys, "corpus", "stats", str(out), "--json")
+    stats = json.loads(text)
+    meta = json.loads((out / "synthetic.json").read_text())
+    assert stats["shots_all"] == meta["clips"]
+    assert stats["shots_kept"] + sum(stats["rejected"].values()) == meta["clips"]
+    assert stats["videos"] == meta["videos"] and stats["word_vector_coverage"]["share"] > 0.98
+    # Writing over an existing corpus is refused, and nothing is changed.
+    before = (out / "ted_gesture_dataset_train.pickle").read_bytes()
+    code, _, err = run(capsys, "corpus", "make", "--out", str(out), "--hours", "0.1")
+    assert code == 2 and "already holds a corpus" in err
+    assert (out / "ted_gesture_dataset_train.pickle").read_bytes() == before
+
+
+def test_figure_pca_from_a_corpus(tmp_path, capsys, small_corpus):
+    code, text, _ = run(capsys, "figure", "pca", "--corpus", str(small_corpus), "--out", str(tmp_path / "fig3"))
+    assert code == 0
+    assert (tmp_path / "fig3.png").stat().st_size > 10_000 and (tmp_path / "fig3.pdf").exists()
+    code, _, err = run(capsys, "figure", "pca", "--corpus", str(small_corpus), "--out", str(tmp_path / "x"), "--components", "40")
+    assert code == 2 and "--components must be between 1 and 16" in err
+
+
+def test_user_errors_are_one_line_with_exit_2(tmp_path, capsys):
+    code, out, err = run(capsys, "corpus", "stats", str(tmp_path / "nothing"))
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("gesture-study: error:") and "Traceback" not in err
+    with pytest.raises(SystemExit) as stop:  # argparse's own errors also exit 2
+        main(["corpus", "stats"])
+    assert stop.value.code == 2
+
+
+def test_ragged_word_vectors_through_the_command_line(tmp_path, capsys, small_corpus):
+    ragged = tmp_path / "glove.txt"
+    ragged.write_text("the 1 2\nbig 1\n")
+    code, _, err = run(capsys, "corpus", "stats", str(small_corpus), "--vectors", str(ragged))
+    assert code == 2 and "glove.txt:2: row has 1 values, expected 2" in err
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    from model import UserError
+
+    with pytest.raises(UserError):
+        main(["--debug", "corpus", "stats", str(tmp_path / "nothing")])
+    with pytest.raises(UserError):
+        main(["corpus", "stats", str(tmp_path / "nothing"), "--debug"])
+
+
+def test_demo_end_to_end(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    code, text, _ = run(capsys, "demo", "--out", str(tmp_path / "demo"), "--hours", "0.1")
+    assert code == 0 and "TABLE I" in text
+    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    assert summary["table_1"]["shots_kept"] > 0 and len(summary["pca_explained_variance_ratio"]) == 10
+    assert all((tmp_path / "demo" / name).exists() for name in ("fig3_pca.png", "fig3_pca.pdf"))
+
+
+def test_console_script_is_installed():
+    script = Path(sys.executable).parent / "gesture-study"
+    result = subprocess.run([str(script), "--help"], capture_output=True, text=True)
+    assert result.returncode == 0 and "corpus" in result.stdout

@@ -1,0 +1,49 @@
+"""The design card's import rules, checked on the source."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+OURS = {"model", "baselines", "render", "robot_sim", "study", "analysis"}
+ALLOWED = {
+    "study": {"baselines", "render", "robot_sim", "analysis", "model"},
+    "baselines": {"model"},
+    "robot_sim": {"model", "render"},
+    "render": {"model"},
+    "analysis": set(),
+    "model": set(),
+}
+
+
+def imported_packages(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names & OURS
+
+
+@pytest.mark.parametrize("package", sorted(OURS))
+def test_package_imports_only_what_the_design_allows(package):
+    files = list((ROOT / package).rglob("*.py"))
+    assert files, f"{package} has no modules"
+    assert (ROOT / package / "__init__.py").read_text().startswith('"""'), "each package says its job"
+    for path in files:
+        wrong = imported_packages(path) - ALLOWED[package] - {package}
+        assert not wrong, f"{path.relative_to(ROOT)} imports {wrong}"
+
+
+def test_light_modules_do_not_import_torch():
+    code = (
+        "import sys, model, model.ted, model.synthetic_corpus, model.pca, model.wordvec, analysis, study.cli; "
+        "print('torch' in sys.modules, 'mujoco' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
