@@ -43,7 +43,7 @@ def pca_figure(pca: PosePCA, out_prefix: str | Path, sigmas=(-2, -1, 0, 1, 2)) -
     for r, s in enumerate(sigmas):
         ax.text(-0.65 * step_x, -r * step_y - 0.4, f"{s:+g}σ" if s else "0", ha="right", fontsize=8)
     total = 100 * pca.explained_variance_ratio.sum()
-    fig.suptitle(f"PCA subspace of upper-body poses: {k} components explain {total:.1f}% of the variance", fontsize=9)
+    fig.suptitle(f"PCA subspace of upper-body poses: {k} components explain {total:.2f}% of the variance", fontsize=9)
     ax.set_aspect("equal")
     ax.axis("off")
     fig.tight_layout(rect=(0, 0, 1, 0.96))

@@ -63,7 +63,7 @@ def run_demo(out: Path, hours: float = 2.0, seed: int = 0) -> dict:
     print("3. pose representation: PCA on the training poses (the paper's Fig. 3)")
     pca = fit_pca(corpus)
     paths = pca_figure(pca, out / "fig3_pca")
-    print(f"   10 components explain {100 * pca.explained_variance_ratio.sum():.1f}% of the variance")
+    print(f"   10 components explain {100 * pca.explained_variance_ratio.sum():.2f}% of the variance")
     print(f"   wrote {paths[0]} and {paths[1]}")
 
     summary = {
