@@ -151,13 +151,7 @@ class Motion:
         """This motion followed by `other`, the last `overlap` frames blended linearly into its first."""
         if other.fps != self.fps or other.poses.shape[1:] != self.poses.shape[1:]:
             raise ValueError("crossfade needs motions of the same fps and pose shape")
-        overlap = int(min(overlap, len(self), len(other)))
-        if overlap <= 0:
-            return Motion.concatenate([self, other])
-        w = (np.arange(1, overlap + 1) / (overlap + 1))[:, None, None]
-        blend = (1 - w) * self.poses[-overlap:] + w * other.poses[:overlap]
-        poses = np.concatenate([self.poses[:-overlap], blend, other.poses[overlap:]])
-        return self._like(poses)
+        return self._like(crossfade_arrays(self.poses, other.poses, overlap))
 
     @staticmethod
     def concatenate(motions: list["Motion"]) -> "Motion":
@@ -180,6 +174,16 @@ class Motion:
                 return cls(data["poses"], float(data["fps"]))
         except (OSError, KeyError, ValueError) as err:
             raise UserError(f"{path}: not a motion file ({err}); write one with Motion.save") from None
+
+
+def crossfade_arrays(a: np.ndarray, b: np.ndarray, overlap: int) -> np.ndarray:
+    """`a` then `b` along the first axis, a's last `overlap` rows blended linearly into b's first."""
+    overlap = int(min(overlap, len(a), len(b)))
+    if overlap <= 0:
+        return np.concatenate([a, b])
+    w = (np.arange(1, overlap + 1) / (overlap + 1)).reshape(-1, *([1] * (a.ndim - 1)))
+    blend = (1 - w) * a[-overlap:] + w * b[:overlap]
+    return np.concatenate([a[:-overlap], blend, b[overlap:]]).astype(a.dtype)
 
 
 def _interpolate(poses: np.ndarray, positions: np.ndarray) -> np.ndarray:

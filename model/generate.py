@@ -1,0 +1,134 @@
+"""Gestures for any text with a trained network: chunking, seeding, crossfading (Algorithm 1).
+
+The words are cut into chunks, one inference each. Chunk k covers output frames
+[k m, k m + n + m) at 12 fps and gets the words spoken in that time: by their timings when the
+transcript has them (gestures stay with their words: the paper's participants found gestures
+running ahead of speech), otherwise by spreading the words evenly over the duration, which gives
+the paper's s = S (m + n) frame_duration / speech_duration words per chunk. Each chunk is seeded
+with the previous chunk's last n poses (the mean pose for the first) and its first n outputs are
+crossfaded with them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from model.errors import UserError
+from model.types import Motion, Transcript, Word, crossfade_arrays
+
+FPS = 12.0
+WORDS_PER_SECOND = 2.5  # assumed speaking rate when neither timings nor a duration are known
+DEFAULT_CHECKPOINT = Path(__file__).parent / "data" / "default_checkpoint.pt"
+
+
+@dataclass
+class Chunk:
+    words: list[str]
+    start_frame: int  # first output frame the chunk covers
+    attention: np.ndarray  # (n + m - 1, len(words) + 2): decoder steps x [SOS] words [EOS]
+
+
+@dataclass
+class Generation:
+    motion: Motion
+    chunks: list[Chunk]
+
+
+class GestureGenerator:
+    """Load a checkpoint once, then `generate(transcript, duration) -> Motion` for any text.
+
+    >>> generator = GestureGenerator()  # the default checkpoint shipped with the toolkit
+    >>> motion = generator.generate(Transcript.from_text("we can hold the whole world"), duration=3.0)
+    >>> motion.poses.shape
+    (36, 8, 2)
+    """
+
+    def __init__(self, checkpoint: str | Path | None = None, engine: str = "numpy"):
+        import torch
+
+        from model.checkpoint import load_file, pca_from_tensors
+        from model.fast_decoder import NumpyDecoder
+        from model.network import NetworkConfig, Seq2SeqGesture
+        from model.vocabulary import Vocabulary
+
+        path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
+        data = load_file(path)
+        self.path = path
+        self.config = NetworkConfig(**data["network_config"])
+        self.model = Seq2SeqGesture(self.config)
+        try:
+            self.model.load_state_dict(data["state_dict"])
+        except RuntimeError as err:
+            raise UserError(f"{path}: weights do not fit the network config ({str(err).splitlines()[0]})") from None
+        self.model.eval()
+        self.pca = pca_from_tensors(data["pca"])
+        self.vocabulary = Vocabulary(data["vocabulary"])
+        self.info = {k: data.get(k) for k in ("word_vectors", "epoch", "best_val", "train_config")}
+        if engine not in ("numpy", "torch"):
+            raise ValueError("engine must be 'numpy' or 'torch'")
+        self.engine = engine
+        self.fast = NumpyDecoder(self.model)
+        self._torch = torch
+
+    def generate(self, transcript: Transcript | str, duration: float | None = None) -> Motion:
+        return self.generate_detailed(transcript, duration).motion
+
+    def generate_detailed(self, transcript: Transcript | str, duration: float | None = None) -> Generation:
+        """Poses (T, 8, 2) at 12 fps with T = round(duration * 12), plus each chunk's attention."""
+        if isinstance(transcript, str):
+            transcript = Transcript.from_text(transcript)
+        if len(transcript) == 0:
+            raise UserError("nothing to gesture to: the text has no words")
+        if duration is None:
+            duration = transcript.duration if transcript.timed else len(transcript) / WORDS_PER_SECOND
+        if not duration > 0:
+            raise UserError(f"the duration must be positive, got {duration}")
+        c = self.config
+        n, m = c.n_seed, c.n_target
+        n_frames = max(1, round(duration * FPS))
+        n_chunks = max(1, math.ceil((n_frames - n) / m))
+        timed = transcript if transcript.timed else _spread(transcript, duration)
+        chunk_words = [timed.between(k * m / FPS, (k * m + n + m) / FPS).tokens() for k in range(n_chunks)]
+
+        outputs, hidden, lengths = self._encode(chunk_words)
+        zs = np.zeros((n, c.pose_dim), np.float32)  # the mean pose in PCA space
+        running = None
+        chunks = []
+        for k in range(n_chunks):
+            seed = zs if running is None else running[-n:]
+            length = int(lengths[k])
+            poses, attention = self._decode(outputs[k, :length], hidden[:, k], seed, n + m)
+            running = poses if running is None else crossfade_arrays(running, poses, n)
+            chunks.append(Chunk(chunk_words[k], k * m, attention))
+        poses = self.pca.inverse_transform(running[:n_frames])
+        return Generation(Motion(poses, FPS, {"method": "proposed", "checkpoint": str(self.path)}), chunks)
+
+    def _encode(self, chunk_words):
+        torch = self._torch
+        ids, lengths = self.vocabulary.batch(chunk_words)
+        with torch.inference_mode():
+            out, hidden = self.model.encode(torch.from_numpy(ids), torch.from_numpy(lengths))
+        return out.numpy(), hidden.numpy(), lengths
+
+    def _decode(self, outputs, hidden, seed, steps):
+        if self.engine == "numpy":
+            return self.fast.decode(outputs, hidden, seed, steps)
+        torch = self._torch
+        with torch.inference_mode():
+            poses = torch.zeros(1, steps, seed.shape[1])
+            poses[0, : len(seed)] = torch.from_numpy(seed)
+            result, attention = self.model.decode(torch.from_numpy(outputs)[None], torch.from_numpy(hidden)[:, None],
+                                                  torch.tensor([len(outputs)]), poses)
+        return result[0].numpy(), attention[0].numpy()
+
+
+def _spread(transcript: Transcript, duration: float) -> Transcript:
+    """Untimed words spread evenly over the duration (Algorithm 1's words-per-chunk rule)."""
+    step = duration / len(transcript)
+    return Transcript(tuple(Word(w.text, i * step, (i + 1) * step) for i, w in enumerate(transcript.words)))
+
+

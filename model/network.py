@@ -1,0 +1,164 @@
+"""The proposed network: speech words -> upper-body poses (Yoon et al., ICRA 2019, Fig. 4).
+
+Encoder: word embedding (initialised from word vectors, fine-tuned) -> bidirectional 2-layer GRU;
+the two directions' outputs are summed. Decoder, one pose per step: attention over the encoder
+outputs with the top decoder layer as the query (additive, Bahdanau); cat(previous pose, context)
+-> linear -> batch norm -> ReLU -> 2-layer GRU -> linear to the pose (PCA) dimension. The first n
+poses fed to the decoder are given (seed); after that it feeds on its own outputs.
+
+The keys of the attention (`attn_key(encoder outputs)`) are computed once per sequence, not at
+every decoder step; that is the same function as concatenating the query with every encoder output
+and applying one linear layer, split in two.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
+
+PAD, SOS, EOS, UNK = 0, 1, 2, 3
+SPECIALS = ("<pad>", "<sos>", "<eos>", "<unk>")
+
+
+@dataclass
+class NetworkConfig:
+    vocab_size: int
+    embed_dim: int = 50  # GloVe 6B 50d by default (the paper: 300d Common Crawl)
+    hidden: int = 200
+    encoder_layers: int = 2
+    decoder_layers: int = 2
+    pose_dim: int = 10  # PCA components
+    n_seed: int = 10  # the paper's n
+    n_target: int = 20  # the paper's m
+    dropout: float = 0.1  # between the GRU layers, i.e. on the first layers' outputs
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class Seq2SeqGesture(nn.Module):
+    def __init__(self, config: NetworkConfig, embeddings: torch.Tensor | None = None):
+        super().__init__()
+        self.config = c = config
+        self.embedding = nn.Embedding(c.vocab_size, c.embed_dim, padding_idx=PAD)
+        if embeddings is not None:
+            with torch.no_grad():
+                self.embedding.weight.copy_(embeddings)
+        self.encoder = nn.GRU(c.embed_dim, c.hidden, c.encoder_layers, batch_first=True,
+                              bidirectional=True, dropout=c.dropout if c.encoder_layers > 1 else 0.0)
+        self.attn_query = nn.Linear(c.hidden, c.hidden, bias=False)
+        self.attn_key = nn.Linear(c.hidden, c.hidden)
+        self.attn_v = nn.Linear(c.hidden, 1, bias=False)
+        self.pre = nn.Linear(c.pose_dim + c.hidden, c.hidden)
+        self.pre_norm = nn.BatchNorm1d(c.hidden)
+        self.decoder = nn.GRU(c.hidden, c.hidden, c.decoder_layers, batch_first=True,
+                              dropout=c.dropout if c.decoder_layers > 1 else 0.0)
+        self.post = nn.Linear(c.hidden, c.pose_dim)
+
+    def encode(self, words: torch.Tensor, lengths: torch.Tensor):
+        """words (B, L) token ids, lengths (B,) -> outputs (B, L, H), decoder start state (layers, B, H)."""
+        embedded = self.embedding(words)
+        packed = pack_padded_sequence(embedded, lengths.cpu(), batch_first=True, enforce_sorted=False)
+        outputs, hidden = self.encoder(packed)
+        outputs, _ = pad_packed_sequence(outputs, batch_first=True, total_length=words.shape[1])
+        h = self.config.hidden
+        outputs = outputs[..., :h] + outputs[..., h:]  # sum the two directions
+        layers = self.config.encoder_layers
+        hidden = hidden.view(layers, 2, -1, h).sum(dim=1)[-self.config.decoder_layers :]
+        return outputs, hidden.contiguous()
+
+    def forward(self, words: torch.Tensor, lengths: torch.Tensor, poses: torch.Tensor):
+        """Decode a whole window.
+
+        poses (B, n + m, D): the first n are the seed (the rest only set the length). Returns
+        outputs (B, n + m, D), where outputs[:, 0] is the given first pose and outputs[:, t] the
+        prediction made at step t, and attention weights (B, n + m - 1, L).
+        """
+        outputs, hidden = self.encode(words, lengths)
+        return self.decode(outputs, hidden, lengths, poses)
+
+    def decode(self, outputs: torch.Tensor, hidden: torch.Tensor, lengths: torch.Tensor, poses: torch.Tensor):
+        """The decoder on a given encoding (`encode`'s outputs and state); see `forward`."""
+        c = self.config
+        keys = self.attn_key(outputs)
+        # The context enters the decoder only through the pre-linear layer, so the encoder outputs
+        # are multiplied by that layer's context weights once, not the context at every step.
+        values = outputs @ self.pre.weight[:, c.pose_dim :].T
+        mask = torch.arange(outputs.shape[1], device=outputs.device)[None, :] >= lengths[:, None].to(outputs.device)
+        # The seed poses are known: their share of the pre-linear layer in one multiplication.
+        w_pose = self.pre.weight[:, : c.pose_dim]
+        seed_part = torch.addmm(self.pre.bias, poses[:, : c.n_seed].reshape(-1, c.pose_dim), w_pose.T)
+        seed_part = seed_part.view(poses.shape[0], c.n_seed, -1)
+        # The top layer's state is both the attention query and its own GRU input: one product.
+        top = c.decoder_layers - 1
+        w_top = torch.cat([self.attn_query.weight, getattr(self.decoder, f"weight_hh_l{top}")])
+        b_top = torch.cat([torch.zeros_like(self.attn_query.weight[:, 0]), getattr(self.decoder, f"bias_hh_l{top}")])
+
+        hidden = list(hidden.unbind(0))
+        tops, poses_out, weights = [], {}, []
+        previous_pose = poses[:, 0]
+        for t in range(1, poses.shape[1]):
+            pose_part = seed_part[:, t - 1] if t - 1 < c.n_seed else torch.addmm(self.pre.bias, previous_pose, w_pose.T)
+            query, top_hh = torch.addmm(b_top, hidden[-1], w_top.T).split([c.hidden, 3 * c.hidden], dim=1)
+            scores = self.attn_v(torch.tanh(keys + query[:, None, :])).squeeze(-1)
+            attention = torch.softmax(scores.masked_fill(mask, float("-inf")), dim=-1)
+            x = torch.relu(self.pre_norm(pose_part + torch.bmm(attention[:, None, :], values).squeeze(1)))
+            hidden = self._decoder_layers(x, hidden, top_hh)
+            weights.append(attention)
+            tops.append(hidden[-1])
+            if t >= c.n_seed - 1:  # fed back as the next input
+                previous_pose = poses_out[t] = self.post(hidden[-1])
+        # Predictions during the seed steps are not fed back: make them all at once.
+        seed_steps = torch.stack(tops[: c.n_seed - 2], dim=1) if c.n_seed > 2 else None
+        results = [poses[:, :1]]
+        if seed_steps is not None:
+            results.append(self.post(seed_steps))
+        results.append(torch.stack([poses_out[t] for t in sorted(poses_out)], dim=1))
+        return torch.cat(results, dim=1), torch.stack(weights, dim=1)
+
+    def _decoder_layers(self, x, hidden: list, top_hh):
+        """The stacked GRU for one step; the top layer's hidden product is given (`top_hh`)."""
+        gru, new_hidden = self.decoder, []
+        for layer, h in enumerate(hidden):
+            w_ih, b_ih = getattr(gru, f"weight_ih_l{layer}"), getattr(gru, f"bias_ih_l{layer}")
+            gi = torch.addmm(b_ih, x, w_ih.T)
+            if layer == len(hidden) - 1:
+                gh = top_hh
+            else:
+                gh = torch.addmm(getattr(gru, f"bias_hh_l{layer}"), h, getattr(gru, f"weight_hh_l{layer}").T)
+            x = gru_update(gi, gh, h)
+            new_hidden.append(x)
+            if layer < len(hidden) - 1 and self.training and gru.dropout > 0:
+                x = nn.functional.dropout(x, gru.dropout, training=True)
+        return new_hidden
+
+
+def gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+    """PyTorch's GRU cell from the input and hidden products (gates in the order r, z, n)."""
+    hidden = h.shape[1]
+    rz = torch.sigmoid(gi[:, : 2 * hidden] + gh[:, : 2 * hidden])
+    r, z = rz[:, :hidden], rz[:, hidden:]
+    n = torch.tanh(gi[:, 2 * hidden :] + r * gh[:, 2 * hidden :])
+    return n + z * (h - n)
+
+
+@dataclass
+class LossWeights:
+    continuity: float = 0.01  # the paper's alpha
+    variance: float = 1.0  # the paper's beta
+
+
+def gesture_loss(predicted: torch.Tensor, target: torch.Tensor, weights: LossWeights = LossWeights()):
+    """The paper's loss on the m generated poses (B, m, D): MSE + alpha continuity + beta variance.
+
+    continuity = mean over t of ||p_t - p_{t-1}||; variance = minus the variance of p_t over time.
+    Returns (total, {"mse", "continuity", "variance"}) with detached parts for logging.
+    """
+    mse = torch.mean((predicted - target) ** 2)
+    continuity = torch.linalg.vector_norm(predicted[:, 1:] - predicted[:, :-1], dim=-1).mean()
+    variance = -predicted.var(dim=1).mean()
+    total = mse + weights.continuity * continuity + weights.variance * variance
+    return total, {"mse": mse.detach(), "continuity": continuity.detach(), "variance": variance.detach()}

@@ -1,0 +1,241 @@
+"""Training the proposed network (the paper's Section IV-C).
+
+Adam (lr 1e-4), batch 64, gradients clipped to (-5, 5), the paper's loss; validation loss each
+epoch; the best checkpoint kept; resumable; deterministic for a seed on the CPU; CUDA when present;
+several GPUs under `torchrun` (DistributedDataParallel) with the same command.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from model.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
+from model.errors import UserError
+from model.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
+from model.pca import PAPER_CLIP, PosePCA
+from model.vocabulary import Vocabulary
+from model.windows import Samples, WindowConfig, make_samples
+
+
+@dataclass
+class TrainConfig:
+    epochs: int = 30
+    batch_size: int = 64
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.999)
+    grad_clip: float = 5.0  # gradients clipped to (-clip, clip)
+    seed: int = 0
+    device: str = "auto"  # auto | cpu | cuda
+    window: WindowConfig = field(default_factory=WindowConfig)
+    loss: LossWeights = field(default_factory=LossWeights)
+    n_components: int = 10
+    pca_clip: dict = field(default_factory=lambda: dict(PAPER_CLIP))
+    hidden: int = 200
+    dropout: float = 0.1
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["pca_clip"] = {str(k): list(v) for k, v in self.pca_clip.items()}
+        d["betas"] = list(self.betas)
+        return d
+
+
+@dataclass
+class Batches:
+    """Encoded samples: word ids (N, L), lengths (N,), PCA poses (N, n + m, k)."""
+
+    words: torch.Tensor
+    lengths: torch.Tensor
+    poses: torch.Tensor
+
+    def __len__(self) -> int:
+        return len(self.lengths)
+
+    @classmethod
+    def from_samples(cls, samples: Samples, vocabulary: Vocabulary, pca: PosePCA) -> "Batches":
+        ids, lengths = vocabulary.batch(samples.words)
+        return cls(torch.from_numpy(ids), torch.from_numpy(lengths), torch.from_numpy(pca.transform(samples.poses)))
+
+    def take(self, index, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        lengths = self.lengths[index]
+        width = int(lengths.max())
+        return self.words[index, :width].to(device), lengths.to(device), self.poses[index].to(device)
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise UserError("--device cuda: no CUDA device is available here; use --device cpu or auto")
+    if name not in ("cpu", "cuda"):
+        raise UserError(f"--device must be auto, cpu or cuda, not {name!r}")
+    return torch.device(name)
+
+
+def prepare(corpus, config: TrainConfig, vectors=None):
+    """Vocabulary, PCA, embedding matrix and the encoded train/val windows of a corpus."""
+    from model.wordvec import load_word_vectors
+
+    train = make_samples(corpus.split("train"), config.window)
+    val = make_samples(corpus.split("val"), config.window)
+    if len(train) < config.batch_size:
+        raise UserError(f"only {len(train)} training windows (need at least one batch of {config.batch_size}); "
+                        "use a larger corpus or a smaller --batch-size")
+    pca = PosePCA(config.n_components, clip=dict(config.pca_clip)).fit(
+        np.concatenate([c.motion.poses for c in corpus.split("train")]))
+    vocabulary = Vocabulary.build(train.words)
+    vectors = vectors if vectors is not None else load_word_vectors(vocabulary=vocabulary.words)
+    embeddings = torch.from_numpy(vectors.lookup(vocabulary.words))
+    embeddings[: 4] = 0.0  # special tokens start at zero and are learnt
+    return vocabulary, pca, embeddings, vectors.source, Batches.from_samples(train, vocabulary, pca), \
+        (Batches.from_samples(val, vocabulary, pca) if len(val) else None)
+
+
+def _distributed() -> tuple[int, int, int]:
+    """(rank, world size, local rank) under torchrun; (0, 1, 0) otherwise."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return 0, 1, 0
+    return int(os.environ["RANK"]), world, int(os.environ.get("LOCAL_RANK", "0"))
+
+
+def train(
+    corpus_dir: str | Path | None,
+    out: str | Path,
+    config: TrainConfig = TrainConfig(),
+    resume: bool = False,
+    progress: bool = True,
+    vectors_path: str | Path | None = None,
+    log=print,
+) -> dict:
+    """Train on a corpus (the default synthetic one when None); write the best checkpoint to `out`
+    and the resumable training state to `out` + ".state". Returns the history."""
+    from tqdm import tqdm
+
+    from model.synthetic_corpus import default_corpus
+    from model.ted import load_corpus
+    from model.wordvec import load_word_vectors
+
+    out = Path(out)
+    state_path = out.with_name(out.name + ".state")
+    rank, world, local_rank = _distributed()
+    device = pick_device(config.device)
+    if world > 1:
+        import torch.distributed as dist
+
+        if device.type == "cuda":
+            device = torch.device("cuda", local_rank)
+            torch.cuda.set_device(device)
+        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    main_process = rank == 0
+    log = log if main_process else (lambda *a, **k: None)
+
+    corpus = load_corpus(corpus_dir if corpus_dir is not None else default_corpus(progress=progress and main_process),
+                         progress=False)
+    vectors = load_word_vectors(vectors_path) if vectors_path else None
+    vocabulary, pca, embeddings, vector_source, train_data, val_data = prepare(corpus, config, vectors)
+    net_config = NetworkConfig(vocab_size=len(vocabulary), embed_dim=embeddings.shape[1], hidden=config.hidden,
+                               pose_dim=config.n_components, n_seed=config.window.n_seed,
+                               n_target=config.window.n_target, dropout=config.dropout)
+    torch.manual_seed(config.seed)
+    model = Seq2SeqGesture(net_config, embeddings).to(device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
+    start_epoch, best_val, history = 0, math.inf, []
+    if resume:
+        if not state_path.exists():
+            raise UserError(f"{state_path}: nothing to resume; train without --resume first")
+        state = load_file(state_path, STATE_FORMAT)
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        start_epoch, best_val, history = state["epoch"], state["best_val"], list(state["history"])
+        log(f"resuming after epoch {start_epoch} (best validation loss {best_val:.5f})")
+    if start_epoch >= config.epochs:
+        log(f"already trained for {start_epoch} epochs; nothing to do")
+    wrapped = model
+    if world > 1:
+        from torch.nn.parallel import DistributedDataParallel
+
+        wrapped = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+
+    n_seed = config.window.n_seed
+    for epoch in range(start_epoch, config.epochs):
+        # Seeded per epoch, so a resumed run equals an uninterrupted one.
+        torch.manual_seed(config.seed * 100_003 + epoch)
+        order = np.random.default_rng([config.seed, epoch]).permutation(len(train_data))
+        n_batches = len(order) // (config.batch_size * world)
+        order = order[: n_batches * config.batch_size * world].reshape(n_batches, world, config.batch_size)[:, rank]
+        wrapped.train()
+        sums = {"loss": 0.0, "mse": 0.0, "continuity": 0.0, "variance": 0.0}
+        started = time.perf_counter()
+        bar = tqdm(order, desc=f"epoch {epoch + 1}/{config.epochs}", unit="batch", disable=not (progress and main_process),
+                   leave=False)
+        for index in bar:
+            words, lengths, poses = train_data.take(torch.from_numpy(index), device)
+            predicted, _ = wrapped(words, lengths, poses)
+            loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_value_(model.parameters(), config.grad_clip)
+            optimizer.step()
+            sums["loss"] += loss.item()
+            for k, v in parts.items():
+                sums[k] += v.item()
+            bar.set_postfix(loss=f"{loss.item():.4f}", mse=f"{parts['mse'].item():.4f}",
+                            cont=f"{parts['continuity'].item():.3f}", var=f"{parts['variance'].item():.3f}")
+        seconds = time.perf_counter() - started
+        record = {k: v / max(n_batches, 1) for k, v in sums.items()}
+        record.update(epoch=epoch + 1, seconds=seconds, samples_per_s=n_batches * config.batch_size * world / seconds)
+        if val_data is not None:
+            record.update({f"val_{k}": v for k, v in evaluate_loss(model, val_data, config, device).items()})
+        history.append(record)
+        val_loss = record.get("val_loss", record["loss"])
+        improved = val_loss < best_val
+        if improved:
+            best_val = val_loss
+        if main_process:
+            extra = {"vocabulary": vocabulary.words, "pca": pca_to_tensors(pca), "word_vectors": vector_source,
+                     "train_config": config.to_dict(), "history": history, "epoch": epoch + 1, "best_val": best_val}
+            if improved:
+                save_model(out, model, net_config, extra)
+            atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
+                         "optimizer": optimizer.state_dict(), "epoch": epoch + 1, "best_val": best_val,
+                         "history": history, "train_config": config.to_dict()}, state_path)
+        log(f"epoch {epoch + 1:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} cont {record['continuity']:.4f} "
+            f"var {record['variance']:.4f})  val {record.get('val_loss', float('nan')):.5f} "
+            f"val_mse {record.get('val_mse', float('nan')):.5f}  {record['samples_per_s']:.0f} samples/s"
+            + ("  * best" if improved else ""))
+    if world > 1:
+        import torch.distributed as dist
+
+        dist.destroy_process_group()
+    return {"history": history, "best_val": best_val, "checkpoint": str(out)}
+
+
+def save_model(path: Path, model: Seq2SeqGesture, net_config: NetworkConfig, extra: dict) -> None:
+    atomic_save({"format": FORMAT, "version": VERSION, "network_config": net_config.to_dict(),
+                 "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()}, **extra}, path)
+
+
+@torch.no_grad()
+def evaluate_loss(model, data: Batches, config: TrainConfig, device, batch_size: int = 256) -> dict:
+    """Mean loss terms over a data set, in eval mode."""
+    model.eval()
+    n_seed = config.window.n_seed
+    sums, count = {"loss": 0.0, "mse": 0.0, "continuity": 0.0, "variance": 0.0}, 0
+    for start in range(0, len(data), batch_size):
+        index = torch.arange(start, min(start + batch_size, len(data)))
+        words, lengths, poses = data.take(index, device)
+        predicted, _ = model(words, lengths, poses)
+        loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss)
+        sums["loss"] += loss.item() * len(index)
+        for k, v in parts.items():
+            sums[k] += v.item() * len(index)
+        count += len(index)
+    return {k: v / count for k, v in sums.items()}

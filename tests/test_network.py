@@ -1,0 +1,98 @@
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from model.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from reference_network import ReferenceSeq2Seq  # noqa: E402
+
+
+def small_batch(vocab=50, batch=6, length=7, steps=30, dim=10, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    lengths = torch.randint(3, length + 1, (batch,), generator=g)
+    words = torch.randint(4, vocab, (batch, length), generator=g)
+    words[torch.arange(length)[None, :] >= lengths[:, None]] = 0
+    return words, lengths, torch.randn(batch, steps, dim, generator=g)
+
+
+def test_sizes_follow_the_paper():
+    net = Seq2SeqGesture(NetworkConfig(vocab_size=100))
+    assert net.encoder.hidden_size == 200 and net.encoder.num_layers == 2 and net.encoder.bidirectional
+    assert net.decoder.hidden_size == 200 and net.decoder.num_layers == 2
+    assert net.post.out_features == 10 and net.pre.in_features == 10 + 200
+    assert net.encoder.dropout == pytest.approx(0.1) and net.decoder.dropout == pytest.approx(0.1)
+
+
+def test_forward_shapes_and_seed_handling():
+    torch.manual_seed(0)
+    net = Seq2SeqGesture(NetworkConfig(vocab_size=50, hidden=32)).eval()
+    words, lengths, poses = small_batch()
+    out, attention = net(words, lengths, poses)
+    assert out.shape == (6, 30, 10) and attention.shape == (6, 29, 7)
+    torch.testing.assert_close(out[:, 0], poses[:, 0])
+    torch.testing.assert_close(attention.sum(-1), torch.ones(6, 29))
+    # No attention on padding.
+    pad = torch.arange(7)[None, :] >= lengths[:, None]
+    assert attention.masked_select(pad[:, None, :].expand_as(attention)).abs().max() == 0
+    # The targets after the seed are never looked at: the network feeds on its own outputs.
+    changed = poses.clone()
+    changed[:, 10:] = 99.0
+    torch.testing.assert_close(net(words, lengths, changed)[0], out)
+    # But the seed is.
+    changed[:, 5] += 1.0
+    assert not torch.allclose(net(words, lengths, changed)[0][:, 10:], out[:, 10:])
+
+
+def test_agrees_with_the_straightforward_reference():
+    torch.manual_seed(1)
+    net = Seq2SeqGesture(NetworkConfig(vocab_size=50, hidden=24)).eval()
+    ref = ReferenceSeq2Seq(net).eval()
+    words, lengths, poses = small_batch(seed=2)
+    with torch.no_grad():
+        a, wa = net(words, lengths, poses)
+        b, wb = ref(words, lengths, poses)
+    torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(wa, wb, atol=1e-6, rtol=1e-5)
+
+
+def test_gradients_agree_with_the_reference():
+    torch.manual_seed(3)
+    net = Seq2SeqGesture(NetworkConfig(vocab_size=50, hidden=24, dropout=0.0))
+    ref = ReferenceSeq2Seq(net)
+    words, lengths, poses = small_batch(seed=4)
+    for model in (net, ref):
+        loss, _ = gesture_loss(model(words, lengths, poses)[0][:, 10:], poses[:, 10:])
+        loss.backward()
+    torch.testing.assert_close(net.attn_query.weight.grad, ref.attn.weight.grad[:, :24], atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(net.decoder.weight_hh_l1.grad, ref.gru.weight_hh_l1.grad, atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(net.embedding.weight.grad, ref.embedding.weight.grad, atol=1e-5, rtol=1e-4)
+
+
+def test_loss_terms_by_hand():
+    p = torch.tensor([[[0.0, 0.0], [3.0, 4.0], [3.0, 4.0]]])  # (B=1, m=3, D=2)
+    y = torch.zeros_like(p)
+    total, parts = gesture_loss(p, y, LossWeights(continuity=0.5, variance=2.0))
+    assert parts["mse"].item() == pytest.approx((9 + 16) * 2 / 6)
+    assert parts["continuity"].item() == pytest.approx((5 + 0) / 2)  # mean step length
+    var = np.var([0, 3, 3], ddof=1), np.var([0, 4, 4], ddof=1)
+    assert parts["variance"].item() == pytest.approx(-np.mean(var))
+    assert total.item() == pytest.approx(parts["mse"].item() + 0.5 * 2.5 - 2.0 * np.mean(var))
+
+
+def test_the_papers_variance_weight_cannot_see_temporal_noise():
+    """With beta = 1, zero-mean noise added over time changes MSE and -variance by opposite
+    amounts: the paper's weights leave the loss blind to it (why training uses a smaller beta)."""
+    g = torch.Generator().manual_seed(0)
+    target = torch.randn(256, 20, 10, generator=g)
+    noise = torch.randn(256, 20, 10, generator=g)
+    noise -= noise.mean(dim=1, keepdim=True)
+    paper = LossWeights(continuity=0.0, variance=1.0)
+    clean, _ = gesture_loss(target, target, paper)
+    noisy, _ = gesture_loss(target + noise, target, paper)
+    assert abs(noisy.item() - clean.item()) < 0.1 * noise.pow(2).mean().item()
+    smaller = LossWeights(continuity=0.0, variance=0.1)
+    assert gesture_loss(target + noise, target, smaller)[0] > gesture_loss(target, target, smaller)[0] + 0.5

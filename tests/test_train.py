@@ -1,0 +1,116 @@
+import numpy as np
+import pytest
+import torch
+
+from model import Transcript, UserError
+from model.checkpoint import FORMAT, atomic_save, load_file
+from model.generate import GestureGenerator
+from model.network import LossWeights
+from model.train import TrainConfig, train
+from model.windows import WindowConfig
+
+TINY = dict(hidden=16, batch_size=16, lr=1e-3, loss=LossWeights(variance=0.1), window=WindowConfig(stride=20))
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(small_corpus, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ckpt") / "tiny.pt"
+    result = train(small_corpus, out, TrainConfig(epochs=2, seed=1, **TINY), progress=False, log=lambda *a: None)
+    return out, result
+
+
+def weights(path):
+    return load_file(path)["state_dict"]
+
+
+def test_training_writes_a_loadable_checkpoint_with_history(tiny_checkpoint):
+    path, result = tiny_checkpoint
+    data = load_file(path)
+    assert data["format"] == FORMAT and data["network_config"]["hidden"] == 16
+    assert data["vocabulary"][:4] == ["<pad>", "<sos>", "<eos>", "<unk>"]
+    assert len(data["history"]) == 2 and all(np.isfinite(h["val_loss"]) for h in data["history"])
+    for key in ("loss", "mse", "continuity", "variance", "val_mse", "samples_per_s"):
+        assert key in data["history"][-1]
+    assert data["best_val"] == min(h["val_loss"] for h in data["history"])
+    assert path.with_name(path.name + ".state").exists()
+
+
+def test_training_is_deterministic_and_resumes_exactly(small_corpus, tiny_checkpoint, tmp_path):
+    path, _ = tiny_checkpoint
+    again = tmp_path / "again.pt"
+    train(small_corpus, again, TrainConfig(epochs=2, seed=1, **TINY), progress=False, log=lambda *a: None)
+    for key, value in weights(path).items():
+        torch.testing.assert_close(weights(again)[key], value, rtol=0, atol=0)
+    # One epoch, then resume for the second: the same weights as two epochs straight.
+    split = tmp_path / "split.pt"
+    train(small_corpus, split, TrainConfig(epochs=1, seed=1, **TINY), progress=False, log=lambda *a: None)
+    train(small_corpus, split, TrainConfig(epochs=2, seed=1, **TINY), resume=True, progress=False, log=lambda *a: None)
+    state = load_file(split.with_name("split.pt.state"), "gesture-study training state")
+    straight = load_file(path.with_name("tiny.pt.state"), "gesture-study training state")
+    for key, value in straight["model"].items():
+        torch.testing.assert_close(state["model"][key], value, rtol=0, atol=0)
+    assert state["epoch"] == 2
+    other = tmp_path / "other.pt"
+    train(small_corpus, other, TrainConfig(epochs=1, seed=2, **TINY), progress=False, log=lambda *a: None)
+    assert not torch.equal(load_file(other.with_name("other.pt.state"), "gesture-study training state")["model"]["post.weight"],
+                           load_file(split.with_name("split.pt.state"), "gesture-study training state")["model"]["post.weight"])
+
+
+def test_damaged_and_foreign_files_are_one_line_errors(tmp_path, tiny_checkpoint):
+    path, _ = tiny_checkpoint
+    damaged = tmp_path / "damaged.pt"
+    damaged.write_bytes(path.read_bytes()[:5000])
+    with pytest.raises(UserError, match="not a readable checkpoint"):
+        load_file(damaged)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    with pytest.raises(UserError, match="not a gesture-study seq2seq checkpoint"):
+        GestureGenerator(foreign)
+    old = tmp_path / "old.pt"
+    atomic_save({"format": FORMAT, "version": 0}, old)
+    with pytest.raises(UserError, match="version 0 is not supported"):
+        load_file(old)
+    with pytest.raises(UserError, match="no such checkpoint"):
+        load_file(tmp_path / "missing.pt")
+    with pytest.raises(UserError, match="nothing to resume"):
+        train(None, tmp_path / "fresh.pt", TrainConfig(epochs=1, **TINY), resume=True, progress=False)
+
+
+def test_generation_numpy_path_equals_torch(tiny_checkpoint):
+    path, _ = tiny_checkpoint
+    fast, slow = GestureGenerator(path, engine="numpy"), GestureGenerator(path, engine="torch")
+    text = Transcript.from_text("you can hold the whole world in your hands but never give up on more big ideas")
+    a, b = fast.generate_detailed(text, 7.0), slow.generate_detailed(text, 7.0)
+    np.testing.assert_allclose(a.motion.poses, b.motion.poses, atol=1e-4)
+    for x, y in zip(a.chunks, b.chunks):
+        np.testing.assert_allclose(x.attention, y.attention, atol=1e-5)
+
+
+def test_generation_lengths_chunks_and_timing(tiny_checkpoint):
+    generator = GestureGenerator(tiny_checkpoint[0])
+    text = Transcript.from_text("we will give you the world and all the big ideas in it today")
+    result = generator.generate_detailed(text, 5.0)
+    assert result.motion.fps == 12 and result.motion.poses.shape == (60, 8, 2)
+    # 60 frames: chunks start every m = 20 frames and cover n + m = 30: ceil((60 - 10) / 20) = 3.
+    assert [c.start_frame for c in result.chunks] == [0, 20, 40]
+    # Untimed: words spread evenly, 13 words over 5 s; chunk 0 covers [0, 2.5) s -> words 0..6.
+    assert result.chunks[0].words == text.tokens()[:7]
+    assert all(c.attention.shape == (29, len(c.words) + 2) for c in result.chunks)
+    # Timed: a chunk gets the words spoken in its time, wherever they fall.
+    timed = Transcript.from_timed([("big", 0.2, 0.5), ("world", 3.9, 4.4)])
+    chunks = generator.generate_detailed(timed, 5.0).chunks
+    assert [c.words for c in chunks] == [["big"], ["world"], ["world"]]
+    assert np.isfinite(result.motion.poses).all()
+
+
+def test_generation_for_long_empty_and_unknown_text(tiny_checkpoint):
+    generator = GestureGenerator(tiny_checkpoint[0])
+    long = Transcript.from_text(" ".join(["hold the big world"] * 250))  # 1,000 words
+    motion = generator.generate(long, 400.0)
+    assert motion.poses.shape == (4800, 8, 2) and np.isfinite(motion.poses).all()
+    unknown = generator.generate("zorblax quuxify flimflam", 2.0)
+    assert unknown.poses.shape == (24, 8, 2)
+    with pytest.raises(UserError, match="no words"):
+        generator.generate("  ...  ", 2.0)
+    with pytest.raises(UserError, match="duration must be positive"):
+        generator.generate("hello", 0.0)
