@@ -28,6 +28,7 @@ DEFAULT_CHECKPOINT = Path(__file__).parent / "data" / "default_checkpoint.pt"
 @dataclass
 class Chunk:
     words: list[str]
+    word_index: list[int]  # positions of `words` in the transcript
     start_frame: int  # first output frame the chunk covers
     attention: np.ndarray  # (n + m - 1, len(words) + 2): decoder steps x [SOS] words [EOS]
 
@@ -36,6 +37,19 @@ class Chunk:
 class Generation:
     motion: Motion
     chunks: list[Chunk]
+    words: list[str]  # the transcript's tokens
+
+    def attention_matrix(self) -> np.ndarray:
+        """All chunks' attention as one (words, frames) matrix; a frame two chunks cover takes the
+        later chunk's weights, as the crossfade hands over to it. Frame 0 has none."""
+        matrix = np.zeros((len(self.words), len(self.motion)))
+        for chunk in self.chunks:
+            frames = chunk.start_frame + 1 + np.arange(len(chunk.attention))
+            keep = frames < len(self.motion)
+            matrix[:, frames[keep]] = 0.0
+            for i, row in enumerate(chunk.word_index):
+                matrix[row, frames[keep]] = chunk.attention[keep, i + 1]
+        return matrix
 
 
 class GestureGenerator:
@@ -92,7 +106,10 @@ class GestureGenerator:
         n_frames = max(1, round(duration * FPS))
         n_chunks = max(1, math.ceil((n_frames - n) / m))
         timed = transcript if transcript.timed else _spread(transcript, duration)
-        chunk_words = [timed.between(k * m / FPS, (k * m + n + m) / FPS).tokens() for k in range(n_chunks)]
+        tokens = transcript.tokens()
+        chunk_index = [[i for i, w in enumerate(timed.words) if w.end > k * m / FPS and w.start < (k * m + n + m) / FPS]
+                       for k in range(n_chunks)]
+        chunk_words = [[tokens[i] for i in index] for index in chunk_index]
 
         outputs, hidden, lengths = self._encode(chunk_words)
         zs = np.zeros((n, c.pose_dim), np.float32)  # the mean pose in PCA space
@@ -103,9 +120,9 @@ class GestureGenerator:
             length = int(lengths[k])
             poses, attention = self._decode(outputs[k, :length], hidden[:, k], seed, n + m)
             running = poses if running is None else crossfade_arrays(running, poses, n)
-            chunks.append(Chunk(chunk_words[k], k * m, attention))
+            chunks.append(Chunk(chunk_words[k], chunk_index[k], k * m, attention))
         poses = self.pca.inverse_transform(running[:n_frames])
-        return Generation(Motion(poses, FPS, {"method": "proposed", "checkpoint": str(self.path)}), chunks)
+        return Generation(Motion(poses, FPS, {"method": "proposed", "checkpoint": str(self.path)}), chunks, tokens)
 
     def _encode(self, chunk_words):
         torch = self._torch

@@ -19,6 +19,19 @@ def draw_stick(ax, pose: np.ndarray, x0: float = 0.0, y0: float = 0.0, lw: float
     ax.plot(x0 + pose[NOSE, 0], y0 + pose[NOSE, 1], "o", color=SIDE_COLOURS["centre"], ms=lw * 2)
 
 
+def save_figure(fig, out_prefix: str | Path, dpi: int = 150) -> list[Path]:
+    """Write `<prefix>.png` and `<prefix>.pdf` and close the figure."""
+    import matplotlib.pyplot as plt
+
+    out_prefix = Path(out_prefix)
+    out_prefix.parent.mkdir(parents=True, exist_ok=True)
+    paths = [out_prefix.with_suffix(".png"), out_prefix.with_suffix(".pdf")]
+    for path in paths:
+        fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return paths
+
+
 def pca_figure(pca: PosePCA, out_prefix: str | Path, sigmas=(-2, -1, 0, 1, 2)) -> list[Path]:
     """Write `<prefix>.png` and `<prefix>.pdf`: component k varied by `sigmas` standard deviations
     (columns: components, rows: values), and the mean pose on the right."""
@@ -47,10 +60,4 @@ def pca_figure(pca: PosePCA, out_prefix: str | Path, sigmas=(-2, -1, 0, 1, 2)) -
     ax.set_aspect("equal")
     ax.axis("off")
     fig.tight_layout(rect=(0, 0, 1, 0.96))
-    out_prefix = Path(out_prefix)
-    out_prefix.parent.mkdir(parents=True, exist_ok=True)
-    paths = [out_prefix.with_suffix(".png"), out_prefix.with_suffix(".pdf")]
-    for path in paths:
-        fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out_prefix, dpi=150)

@@ -68,6 +68,38 @@ def build_parser() -> argparse.ArgumentParser:
     pca.add_argument("--components", type=int, default=10)
     _corpus_options(pca)
     pca.set_defaults(run=_run_figure_pca)
+    attention = figure_commands.add_parser("attention", parents=[common],
+                                           help="Fig. 5: stick frames and the attention map for a sentence")
+    attention.add_argument("text", help="the sentence")
+    attention.add_argument("--checkpoint", type=Path, default=None, help="default: the shipped checkpoint")
+    attention.add_argument("--duration", type=_positive_float, default=None,
+                           help="speech duration in seconds (default: 2.5 words per second)")
+    attention.add_argument("--mark", default="", help="comma-separated words to mark (default: the gesture lexicon's)")
+    attention.add_argument("--out", type=Path, default=Path("fig5_attention"), help="output prefix")
+    attention.set_defaults(run=_run_figure_attention)
+
+    train = commands.add_parser("train", parents=[common], help="train the proposed model")
+    train.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
+    train.add_argument("--out", type=Path, required=True, help="checkpoint to write (the best epoch); OUT.state resumes")
+    train.add_argument("--epochs", type=int, default=30)
+    train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--resume", action="store_true", help="continue from OUT.state")
+    train.add_argument("--lr", type=_positive_float, default=1e-4, help="Adam learning rate (the paper: 1e-4)")
+    train.add_argument("--batch-size", type=int, default=64)
+    train.add_argument("--stride", type=int, default=10, help="frames between training windows")
+    train.add_argument("--continuity-weight", type=float, default=0.01, help="alpha (the paper: 0.01)")
+    train.add_argument("--variance-weight", type=float, default=0.1, help="beta (the paper: 1.0; see the README)")
+    train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
+    train.set_defaults(run=_run_train)
+
+    evaluate = commands.add_parser("evaluate", parents=[common], help="objective evaluation on the test split")
+    evaluate.add_argument("checkpoint", type=Path, nargs="?", default=None, help="default: the shipped checkpoint")
+    evaluate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
+    evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N test clips only")
+    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--json", action="store_true")
+    evaluate.set_defaults(run=_run_evaluate)
     return parser
 
 
@@ -129,6 +161,41 @@ def _run_figure_pca(args) -> None:
 
     for path in pca_figure(pca, args.out):
         print(f"wrote {path}")
+
+
+def _run_figure_attention(args) -> None:
+    from model.generate import GestureGenerator
+    from model.generation_figure import generation_figure
+    from model.synthetic_text import Lexicon
+
+    generation = GestureGenerator(args.checkpoint).generate_detailed(args.text, args.duration)
+    marked = {w.strip() for w in args.mark.split(",") if w.strip()} or set(Lexicon.load().gestures)
+    for path in generation_figure(generation, args.out, marked, title=args.text):
+        print(f"wrote {path}")
+
+
+def _run_train(args) -> None:
+    from model.network import LossWeights
+    from model.train import TrainConfig, train
+    from model.windows import WindowConfig
+
+    if args.epochs < 1 or args.batch_size < 1 or args.stride < 1:
+        raise UserError("--epochs, --batch-size and --stride must be at least 1")
+    config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
+                         window=WindowConfig(stride=args.stride),
+                         loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight))
+    result = train(args.corpus, args.out, config, resume=args.resume, vectors_path=args.vectors)
+    print(f"best validation loss {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
+
+
+def _run_evaluate(args) -> None:
+    from model.synthetic_corpus import default_corpus
+
+    from study.evaluation import evaluate_checkpoint
+
+    corpus = args.corpus if args.corpus is not None else default_corpus()
+    result = evaluate_checkpoint(args.checkpoint, corpus, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
+    print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
 
 
 if __name__ == "__main__":

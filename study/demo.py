@@ -1,7 +1,8 @@
 """`gesture-study demo`: the main job on the embedded defaults, end to end.
 
 So far: the synthetic corpus (generated once and cached), its Table I, the word vectors'
-coverage and the PCA pose space with the paper's Fig. 3. Later stages join as they land.
+coverage, the PCA pose space with the paper's Fig. 3, the proposed model's gestures and attention
+for a sentence (Fig. 5) and its objective evaluation. Later stages join as they land.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from model.errors import UserError
+
+DEMO_SENTENCE = "so today i want to show you how we can hold the whole world in our hands and never give up on big ideas"
 
 
 def load_default_or(path: Path | None, **load_options):
@@ -66,12 +69,32 @@ def run_demo(out: Path, hours: float = 2.0, seed: int = 0) -> dict:
     print(f"   10 components explain {100 * pca.explained_variance_ratio.sum():.2f}% of the variance")
     print(f"   wrote {paths[0]} and {paths[1]}")
 
+    print("4. the proposed model (the shipped default checkpoint): gestures for a sentence, Fig. 5")
+    from model.generate import GestureGenerator
+    from model.generation_figure import generation_figure
+    from model.synthetic_text import Lexicon
+
+    generator = GestureGenerator()
+    generation = generator.generate_detailed(DEMO_SENTENCE)
+    motion_path = out / "demo_sentence_proposed.npz"
+    generation.motion.save(motion_path)
+    fig5 = generation_figure(generation, out / "fig5_attention", set(Lexicon.load().gestures), title=DEMO_SENTENCE)
+    print(f"   {len(generation.motion)} frames at 12 fps in {len(generation.chunks)} chunks -> {motion_path}")
+    print(f"   wrote {fig5[0]} and {fig5[1]}")
+
+    print("5. objective evaluation on the test split")
+    from study.evaluation import evaluate_checkpoint
+
+    evaluation = evaluate_checkpoint(None, corpus_dir, seed=seed, progress=True)
+    print("   " + evaluation.table().replace("\n", "\n   "))
+
     summary = {
         "corpus": str(corpus_dir),
+        "evaluation": evaluation.to_dict(),
         "table_1": stats.to_dict(),
         "word_vector_coverage": {"source": coverage.source, "share": coverage.share},
         "pca_explained_variance_ratio": pca.explained_variance_ratio.tolist(),
-        "figures": [str(p) for p in paths],
+        "figures": [str(p) for p in paths + fig5],
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(f"done: results in {out}/")

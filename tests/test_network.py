@@ -67,9 +67,15 @@ def test_gradients_agree_with_the_reference():
     for model in (net, ref):
         loss, _ = gesture_loss(model(words, lengths, poses)[0][:, 10:], poses[:, 10:])
         loss.backward()
-    torch.testing.assert_close(net.attn_query.weight.grad, ref.attn.weight.grad[:, :24], atol=1e-5, rtol=1e-4)
-    torch.testing.assert_close(net.decoder.weight_hh_l1.grad, ref.gru.weight_hh_l1.grad, atol=1e-5, rtol=1e-4)
-    torch.testing.assert_close(net.embedding.weight.grad, ref.embedding.weight.grad, atol=1e-5, rtol=1e-4)
+    h = 24
+    pairs = [(net.attn_query.weight.grad, ref.attn.weight.grad[:, :h]), (net.attn_key.weight.grad, ref.attn.weight.grad[:, h:]),
+             (net.attn_key.bias.grad, ref.attn.bias.grad), (net.attn_v.weight.grad[0], ref.v.grad),
+             (net.embedding.weight.grad, ref.embedding.weight.grad), (net.pre.weight.grad, ref.pre_linear.weight.grad),
+             (net.pre.bias.grad, ref.pre_linear.bias.grad), (net.post.weight.grad, ref.out.weight.grad)]
+    pairs += [(p.grad, getattr(ref.gru, n).grad) for n, p in net.decoder.named_parameters()]
+    pairs += [(p.grad, getattr(ref.encoder, n).grad) for n, p in net.encoder.named_parameters()]
+    for ours, theirs in pairs:
+        torch.testing.assert_close(ours, theirs, atol=1e-5, rtol=1e-4)
 
 
 def test_loss_terms_by_hand():

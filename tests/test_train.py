@@ -114,3 +114,24 @@ def test_generation_for_long_empty_and_unknown_text(tiny_checkpoint):
         generator.generate("  ...  ", 2.0)
     with pytest.raises(UserError, match="duration must be positive"):
         generator.generate("hello", 0.0)
+
+
+def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path):
+    """Two processes with DistributedDataParallel (gloo on the CPU): each trains on its half of
+    every epoch's batches, rank 0 writes the checkpoint."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).parent / "gesture-study"
+    out = tmp_path / "ddp.pt"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    result = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", str(script), "train",
+         "--corpus", str(small_corpus), "--out", str(out), "--epochs", "1", "--batch-size", "16", "--stride", "20"],
+        capture_output=True, text=True, env=env, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.count("epoch   1") == 1  # only rank 0 reports
+    data = load_file(out)
+    assert len(data["history"]) == 1 and np.isfinite(data["history"][0]["val_loss"])

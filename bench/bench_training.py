@@ -1,0 +1,79 @@
+"""Benchmark: training throughput, ours against the straightforward reference, same process.
+
+    ./dev run python bench/bench_training.py [--device cpu|cuda] [--steps 20]
+
+Both networks hold the same weights and get the same batch (64 windows of the default corpus).
+Printed: the largest output difference (eval mode), median time per training step (forward,
+loss, backward, clipping, Adam), samples/s, and the ratio. Target (issue: proposed model): ours at
+least 2x faster per training step.
+"""
+
+import argparse
+import statistics
+import time
+
+import torch
+
+from model.network import NetworkConfig, Seq2SeqGesture, gesture_loss
+from model.synthetic_corpus import default_corpus
+from model.train import TrainConfig, prepare
+from model.ted import load_corpus
+from reference_network import ReferenceSeq2Seq
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--batch-size", type=int, default=64)
+    args = parser.parse_args()
+    device = torch.device(args.device)
+    config = TrainConfig(batch_size=args.batch_size)
+    vocabulary, pca, embeddings, _, data, _ = prepare(load_corpus(default_corpus()), config)
+    torch.manual_seed(0)
+    ours = Seq2SeqGesture(NetworkConfig(vocab_size=len(vocabulary), embed_dim=embeddings.shape[1]), embeddings).to(device)
+    reference = ReferenceSeq2Seq(ours.cpu()).to(device)
+    ours.to(device)
+    words, lengths, poses = data.take(torch.arange(args.batch_size), device)
+
+    ours.eval(), reference.eval()
+    with torch.no_grad():
+        a, wa = ours(words, lengths, poses)
+        b, wb = reference(words, lengths, poses)
+    diff = max((a - b).abs().max().item(), (wa - wb).abs().max().item())
+    ours.train(), reference.train()
+
+    def stepper(model):
+        optimizer = torch.optim.Adam(model.parameters(), lr=1e-4)
+
+        def step():
+            predicted, _ = model(words, lengths, poses)
+            loss, _ = gesture_loss(predicted[:, 10:], poses[:, 10:])
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_value_(model.parameters(), 5.0)
+            optimizer.step()
+            if device.type == "cuda":
+                torch.cuda.synchronize()
+        return step
+
+    steps = {"ours": stepper(ours), "reference": stepper(reference)}
+    times = {name: [] for name in steps}
+    for _ in range(3):
+        for step in steps.values():
+            step()
+    for _ in range(args.steps):  # interleaved, so both see the same machine load
+        for name, step in steps.items():
+            start = time.perf_counter()
+            step()
+            times[name].append(time.perf_counter() - start)
+    median = {name: statistics.median(t) for name, t in times.items()}
+    print(f"device {device}, batch {args.batch_size}, {torch.get_num_threads()} threads; max output difference {diff:.1e}")
+    for name, t in median.items():
+        print(f"{name:10s} {1000 * t:7.1f} ms/step  {args.batch_size / t:7.0f} samples/s")
+    ratio = median["reference"] / median["ours"]
+    print(f"ours is {ratio:.2f}x faster per training step; target at least 2x -> {'met' if ratio >= 2 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()

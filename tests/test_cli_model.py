@@ -1,0 +1,42 @@
+"""The model's commands: train, evaluate, figure attention."""
+
+import json
+
+import numpy as np
+from PIL import Image
+
+from study.cli import main
+from tests_helpers import colour_share
+
+
+def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
+    ckpt = tmp_path / "m.pt"
+    code = main(["train", "--corpus", str(small_corpus), "--out", str(ckpt), "--epochs", "1", "--batch-size", "16",
+                 "--stride", "20", "--lr", "1e-3"])
+    out = capsys.readouterr().out
+    assert code == 0 and "epoch   1" in out and "best validation loss" in out and ckpt.exists()
+
+    code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "3", "--json"])
+    result = json.loads(capsys.readouterr().out)
+    assert code == 0 and set(result["rows"]) == {"ground_truth", "proposed", "random"}
+    gt = result["rows"]["ground_truth"]
+    assert gt["mae"] == 0 and abs(gt["fgd"]) < 1e-6 and gt["acceleration_ratio"] == 1.0
+    assert result["rows"]["proposed"]["mae"] > 0 and result["settings"]["clips"] == 3
+    assert result["settings"]["checkpoint"] == "m.pt"
+
+    prefix = tmp_path / "fig5"
+    code = main(["figure", "attention", "we hold the whole world", "--checkpoint", str(ckpt), "--out", str(prefix)])
+    assert code == 0
+    image = np.asarray(Image.open(prefix.with_suffix(".png")).convert("RGB"))
+    assert colour_share(image, (214, 39, 40)) > 0.0005  # marked words and right-side limbs
+    assert prefix.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
+
+
+def test_model_command_errors(tmp_path, capsys):
+    assert main(["evaluate", str(tmp_path / "missing.pt"), "--corpus", str(tmp_path)]) == 2
+    assert "no such" in capsys.readouterr().err
+    bad = tmp_path / "bad.pt"
+    bad.write_text("not a checkpoint")
+    assert main(["figure", "attention", "hello", "--checkpoint", str(bad)]) == 2
+    assert "not a readable checkpoint" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path / "x.pt"), "--epochs", "0"]) == 2
