@@ -1,4 +1,4 @@
-"""Benchmark: make the default synthetic corpus (about 2 h) and load it; prints the figures.
+"""Benchmark: make the default synthetic corpus (8 h) and load it; prints the figures.
 
     ./dev run python bench/bench_corpus.py [--hours 2]
 
@@ -17,7 +17,7 @@ from model.ted import load_corpus
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--hours", type=float, default=2.0)
+    parser.add_argument("--hours", type=float, default=8.0)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:

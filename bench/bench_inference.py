@@ -20,7 +20,7 @@ from model.types import Transcript
 from reference_network import ReferenceSeq2Seq
 
 SENTENCE = ("so today i want to show you how we can hold the whole world in our hands "
-            "and never give up on the big ideas that make us grow")
+            "and never give up on the big ideas")
 
 
 def median_ms(fn, repeats):

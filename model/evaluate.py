@@ -47,6 +47,13 @@ class GestureClassifier:
         return scores.argmax(axis=1)
 
 
+def standardise(poses: np.ndarray, floor: float = 0.02) -> np.ndarray:
+    """Each coordinate of a sequence to zero mean and unit spread over time (spread floored, in
+    shoulder widths, so a still sequence stays still). The semantic check judges what a method's
+    gestures do, not their size: size is what acceleration, jerk and FGD report."""
+    return (poses - poses.mean(axis=0)) / np.maximum(poses.std(axis=0), floor)
+
+
 def frame_labels(clip, truth) -> np.ndarray:
     """The truth's gesture labels at the clip's frame rate, as classifier classes: 0 none, else
     1 + index in LEXICAL_KINDS for frames in the stroke or hold of a lexical gesture."""
@@ -60,7 +67,7 @@ def frame_labels(clip, truth) -> np.ndarray:
 
 
 def train_classifier(clips, truths) -> GestureClassifier:
-    poses = np.concatenate([c.motion.poses for c in clips])
+    poses = np.concatenate([standardise(c.motion.poses) for c in clips])
     labels = np.concatenate([frame_labels(c, truths[c.key]) for c in clips])
     return GestureClassifier().fit(poses, labels)
 
@@ -70,7 +77,7 @@ def semantic_hits(poses: np.ndarray, clip, lexicon: dict[str, str], classifier: 
     """(hits, occurrences): lexicon words whose gesture is detected within [start - before,
     start + after] seconds of the word in `poses`."""
     fps = clip.motion.fps
-    predicted = classifier.predict(poses)
+    predicted = classifier.predict(standardise(poses))
     hits = total = 0
     for word in clip.transcript:
         kind = lexicon.get(word.text.lower())

@@ -98,17 +98,15 @@ class Seq2SeqGesture(nn.Module):
         b_top = torch.cat([torch.zeros_like(self.attn_query.weight[:, 0]), getattr(self.decoder, f"bias_hh_l{top}")])
 
         hidden = list(hidden.unbind(0))
-        stashes = {name: [] for name in ("top", "ih0", "hh0", "ih1")}
         tops, poses_out, weights = [], {}, []
         previous_pose = poses[:, 0]
         for t in range(1, poses.shape[1]):
             pose_part = seed_part[:, t - 1] if t - 1 < c.n_seed else torch.addmm(self.pre.bias, previous_pose, w_pose.T)
-            first = t == 1
-            query, top_hh = step_linear(hidden[-1], w_top, b_top, stashes["top"], first).split([c.hidden, 3 * c.hidden], dim=1)
+            query, top_hh = torch.addmm(b_top, hidden[-1], w_top.T).split([c.hidden, 3 * c.hidden], dim=1)
             scores = self.attn_v(torch.tanh(keys + query[:, None, :])).squeeze(-1)
             attention = torch.softmax(scores.masked_fill(mask, float("-inf")), dim=-1)
             x = torch.relu(self.pre_norm(pose_part + torch.bmm(attention[:, None, :], values).squeeze(1)))
-            hidden = self._decoder_layers(x, hidden, top_hh, stashes, first)
+            hidden = self._decoder_layers(x, hidden, top_hh)
             weights.append(attention)
             tops.append(hidden[-1])
             if t >= c.n_seed - 1:  # fed back as the next input
@@ -121,57 +119,21 @@ class Seq2SeqGesture(nn.Module):
         results.append(torch.stack([poses_out[t] for t in sorted(poses_out)], dim=1))
         return torch.cat(results, dim=1), torch.stack(weights, dim=1)
 
-    def _decoder_layers(self, x, hidden: list, top_hh, stashes: dict, first: bool):
+    def _decoder_layers(self, x, hidden: list, top_hh):
         """The stacked GRU for one step; the top layer's hidden product is given (`top_hh`)."""
         gru, new_hidden = self.decoder, []
         for layer, h in enumerate(hidden):
             w_ih, b_ih = getattr(gru, f"weight_ih_l{layer}"), getattr(gru, f"bias_ih_l{layer}")
-            gi = step_linear(x, w_ih, b_ih, stashes[f"ih{layer}"], first)
+            gi = torch.addmm(b_ih, x, w_ih.T)
             if layer == len(hidden) - 1:
                 gh = top_hh
             else:
-                gh = step_linear(h, getattr(gru, f"weight_hh_l{layer}"), getattr(gru, f"bias_hh_l{layer}"),
-                                 stashes[f"hh{layer}"], first)
+                gh = torch.addmm(getattr(gru, f"bias_hh_l{layer}"), h, getattr(gru, f"weight_hh_l{layer}").T)
             x = gru_update(gi, gh, h)
             new_hidden.append(x)
             if layer < len(hidden) - 1 and self.training and gru.dropout > 0:
                 x = nn.functional.dropout(x, gru.dropout, training=True)
         return new_hidden
-
-
-class _StepLinear(torch.autograd.Function):
-    """x @ W.T + b for one decoder step, with the weight's gradient batched over all steps.
-
-    Autograd would multiply each step's (B, out) output gradient with its (B, in) input and add
-    the (out, in) result into the weight's gradient, once per step: many small products. Here each
-    step only passes the input gradient on and keeps (input, output gradient); the first step,
-    whose backward runs last, returns the weight's and bias's gradients for all steps in one
-    product. The result is the same; the work is done in one large, efficient multiplication.
-    """
-
-    @staticmethod
-    def forward(ctx, x, weight, bias, stash, first):
-        ctx.save_for_backward(x, weight)
-        ctx.stash, ctx.first = stash, first
-        return torch.addmm(bias, x, weight.T)
-
-    @staticmethod
-    def backward(ctx, grad):
-        x, weight = ctx.saved_tensors
-        grad_x = grad @ weight if ctx.needs_input_grad[0] else None
-        ctx.stash.append((x, grad))
-        if not ctx.first:
-            return grad_x, None, None, None, None
-        xs = torch.cat([s[0] for s in ctx.stash])
-        grads = torch.cat([s[1] for s in ctx.stash])
-        ctx.stash.clear()
-        return grad_x, grads.T @ xs, grads.sum(dim=0), None, None
-
-
-def step_linear(x, weight, bias, stash: list, first: bool):
-    if not torch.is_grad_enabled():
-        return torch.addmm(bias, x, weight.T)
-    return _StepLinear.apply(x, weight, bias, stash, first)
 
 
 def gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:

@@ -32,7 +32,7 @@ BAD_SHOT_KINDS = ("short", "back", "sideways", "still", "missing", "tiny", "stat
 
 @dataclass(frozen=True)
 class SyntheticConfig:
-    hours: float = 2.0  # total length of all shots
+    hours: float = 8.0  # total length of all shots (2 h was too little: the network memorised it)
     seed: int = 0
     fps: float = 25.0  # the source videos' frame rate
     n_speakers: int = 12

@@ -125,6 +125,8 @@ def train(
 
     out = Path(out)
     state_path = out.with_name(out.name + ".state")
+    if resume and not state_path.exists():
+        raise UserError(f"{state_path}: nothing to resume; train without --resume first")
     rank, world, local_rank = _distributed()
     device = pick_device(config.device)
     if world > 1:
@@ -149,8 +151,6 @@ def train(
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
     start_epoch, best_val, history = 0, math.inf, []
     if resume:
-        if not state_path.exists():
-            raise UserError(f"{state_path}: nothing to resume; train without --resume first")
         state = load_file(state_path, STATE_FORMAT)
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])

@@ -41,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     demo = commands.add_parser("demo", parents=[common], help="the main job on the embedded defaults, end to end")
     demo.add_argument("--out", type=Path, default=Path("gesture-study-demo"), help="output folder (default ./gesture-study-demo)")
-    demo.add_argument("--hours", type=_positive_float, default=2.0, help="size of the synthetic corpus (default 2)")
+    demo.add_argument("--hours", type=_positive_float, default=8.0, help="size of the synthetic corpus in hours (default 8)")
     demo.add_argument("--seed", type=int, default=0)
     demo.set_defaults(run=_run_demo)
 
@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     corpus_commands = corpus.add_subparsers(dest="corpus_command", metavar="ACTION", required=True)
     make = corpus_commands.add_parser("make", parents=[common], help="write the synthetic TED-format corpus")
     make.add_argument("--out", type=Path, required=True, help="folder to write (must not hold a corpus yet)")
-    make.add_argument("--hours", type=_positive_float, default=2.0, help="total length of its shots (default 2)")
+    make.add_argument("--hours", type=_positive_float, default=8.0, help="total length of its shots in hours (default 8)")
     make.add_argument("--seed", type=int, default=0)
     make.set_defaults(run=_run_corpus_make)
     stats = corpus_commands.add_parser("stats", parents=[common], help="the paper's Table I for a corpus")

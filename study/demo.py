@@ -37,7 +37,7 @@ def fit_pca(corpus, n_components: int = 10):
     return PosePCA(n_components=n_components).fit(np.concatenate([c.motion.poses for c in train]))
 
 
-def run_demo(out: Path, hours: float = 2.0, seed: int = 0) -> dict:
+def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     """Run every stage that exists on the embedded defaults; write results into `out`."""
     from model.corpus_stats import corpus_stats
     from model.pca_figure import pca_figure

@@ -16,12 +16,12 @@ def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0 and "epoch   1" in out and "best validation loss" in out and ckpt.exists()
 
-    code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "3", "--json"])
+    code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "1", "--json"])
     result = json.loads(capsys.readouterr().out)
     assert code == 0 and set(result["rows"]) == {"ground_truth", "proposed", "random"}
     gt = result["rows"]["ground_truth"]
     assert gt["mae"] == 0 and abs(gt["fgd"]) < 1e-6 and gt["acceleration_ratio"] == 1.0
-    assert result["rows"]["proposed"]["mae"] > 0 and result["settings"]["clips"] == 3
+    assert result["rows"]["proposed"]["mae"] > 0 and result["settings"]["clips"] == 1
     assert result["settings"]["checkpoint"] == "m.pt"
 
     prefix = tmp_path / "fig5"

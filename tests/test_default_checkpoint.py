@@ -1,0 +1,48 @@
+"""The checkpoint shipped inside the package: loads with the current code and does its job."""
+
+import numpy as np
+import pytest
+
+from model.generate import DEFAULT_CHECKPOINT, GestureGenerator
+
+
+@pytest.fixture(scope="module")
+def generator():
+    return GestureGenerator()
+
+
+def test_shipped_checkpoint_loads_and_has_the_papers_sizes(generator):
+    assert DEFAULT_CHECKPOINT.stat().st_size < 10 * 2**20
+    c = generator.config
+    assert (c.hidden, c.encoder_layers, c.decoder_layers, c.pose_dim, c.n_seed, c.n_target) == (200, 2, 2, 10, 20 - 10, 20)
+    assert len(generator.vocabulary) > 1000 and generator.info["word_vectors"].startswith("glove-6B-50d")
+
+
+def test_shipped_checkpoint_generates_the_same_with_both_engines(generator):
+    text = "so today i want to show you how we can hold the whole world in our hands"
+    fast = generator.generate(text, 6.0)
+    slow = GestureGenerator(engine="torch").generate(text, 6.0)
+    assert fast.poses.shape == (72, 8, 2)
+    np.testing.assert_allclose(fast.poses, slow.poses, atol=1e-4)
+    # Plausible bodies: neck at the origin, shoulders about one shoulder width apart.
+    width = np.linalg.norm(fast.poses[:, 2] - fast.poses[:, 5], axis=1)
+    assert np.all(np.abs(fast.poses[:, 1]) < 0.05) and np.all((width > 0.7) & (width < 1.3))
+
+
+def test_shipped_model_beats_random_on_the_semantic_check(tmp_path):
+    """On a corpus it never saw (another seed: new sentences and shots), the lexicon's gestures
+    appear around their words far more often than in random training motion."""
+    from model.evaluate import evaluate_methods, random_segments
+    from model.synthetic_corpus import SyntheticConfig, make_corpus
+    from model.ted import load_corpus
+
+    corpus = make_corpus(tmp_path / "unseen", SyntheticConfig(hours=0.6, seed=12345), progress=False)
+    generator = GestureGenerator()
+    train = load_corpus(corpus, splits=("train",)).clips
+    result = evaluate_methods(corpus, {
+        "proposed": lambda clip, rng: generator.generate(clip.transcript, clip.motion.duration).poses,
+        "random": random_segments(train)}, progress=False)
+    rows = result.rows
+    assert rows["proposed"]["semantic_occurrences"] > 40
+    assert rows["proposed"]["semantic"] > rows["random"]["semantic"] + 0.15
+    assert rows["proposed"]["mae"] < rows["random"]["mae"]
