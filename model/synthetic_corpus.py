@@ -243,10 +243,12 @@ def load_truth(corpus_dir: str | Path, split: str) -> dict[tuple[str, int], Clip
     if not path.exists():
         raise UserError(f"{path}: no synthetic truth here; only corpora from `gesture-study corpus make` have it")
     with np.load(path) as d:
-        out = {}
-        for i, (vid, idx, bad) in enumerate(zip(d["vid"], d["clip_index"], d["bad"])):
-            a, b = d["offsets"][i], d["offsets"][i + 1]
-            out[(str(vid), int(idx))] = ClipTruth(str(vid), int(idx), str(bad), d["poses3d"][a:b], d["kinds"][a:b], d["phases"][a:b])
+        arrays = {k: d[k] for k in d.files}  # each access of an .npz member reads it again: once only
+    offsets, out = arrays["offsets"], {}
+    for i, (vid, idx, bad) in enumerate(zip(arrays["vid"], arrays["clip_index"], arrays["bad"])):
+        a, b = offsets[i], offsets[i + 1]
+        out[(str(vid), int(idx))] = ClipTruth(str(vid), int(idx), str(bad), arrays["poses3d"][a:b],
+                                               arrays["kinds"][a:b], arrays["phases"][a:b])
     return out
 
 
