@@ -33,11 +33,15 @@ class GestureClassifier:
 
     def fit(self, poses: np.ndarray, labels: np.ndarray) -> "GestureClassifier":
         x = poses.reshape(len(poses), -1).astype(np.float64)
-        self.means = np.stack([x[labels == k].mean(axis=0) for k in range(len(self.classes))])
+        counts = np.bincount(labels, minlength=len(self.classes))
+        # A class without training frames keeps a zero mean and prior 0 (log -inf): never predicted.
+        self.means = np.stack([x[labels == k].mean(axis=0) if counts[k] else np.zeros(x.shape[1])
+                               for k in range(len(self.classes))])
         centred = x - self.means[labels]
         cov = centred.T @ centred / len(x) + 1e-4 * np.eye(x.shape[1])
         self.precision = np.linalg.inv(cov)
-        self.log_prior = np.log(np.bincount(labels, minlength=len(self.classes)) / len(labels))
+        with np.errstate(divide="ignore"):
+            self.log_prior = np.log(counts / len(labels))
         return self
 
     def predict(self, poses: np.ndarray) -> np.ndarray:
@@ -118,15 +122,20 @@ def evaluate_methods(
     seed: int = 0,
     max_clips: int | None = None,
     progress: bool = True,
+    corpus=None,
 ) -> EvaluationResult:
-    """Run each method on every test clip and compare with ground truth."""
+    """Run each method on every test clip and compare with ground truth (`corpus`: the corpus at
+    `corpus_dir`, when it is already loaded)."""
     from tqdm import tqdm
 
+    from model.errors import UserError
     from model.synthetic_corpus import load_truth
     from model.ted import load_corpus
 
-    corpus = load_corpus(corpus_dir)
+    corpus = corpus if corpus is not None else load_corpus(corpus_dir)
     train, test = corpus.split("train"), corpus.split("test")[:max_clips]
+    if not train or not test:
+        raise UserError(f"{corpus_dir}: evaluation needs a train split (for the feature model) and a test split")
     fps = corpus.fps
     autoencoder = MotionAutoencoder(seed=seed).fit(motion_windows([c.motion.poses for c in train]))
     truth_dir = Path(corpus_dir)
@@ -142,12 +151,12 @@ def evaluate_methods(
         rng = np.random.default_rng(seed)
         generated[name] = [np.asarray(method(c, rng)) for c in tqdm(test, desc=name, disable=not progress, leave=False)]
 
-    gt_windows = autoencoder.features(motion_windows(generated["ground_truth"]))
+    gt_features = autoencoder.features(motion_windows(generated["ground_truth"]))
     gt_acc = np.mean([mean_acceleration(p, fps) for p in generated["ground_truth"]])
     gt_jerk = np.mean([mean_jerk(p, fps) for p in generated["ground_truth"]])
     rows = {}
     for name, poses in generated.items():
-        features = autoencoder.features(motion_windows(poses))
+        features = gt_features if name == "ground_truth" else autoencoder.features(motion_windows(poses))
         acc = float(np.mean([mean_acceleration(p, fps) for p in poses]))
         jerk = float(np.mean([mean_jerk(p, fps) for p in poses]))
         row = {
@@ -155,7 +164,7 @@ def evaluate_methods(
             "acceleration": acc, "acceleration_ratio": acc / gt_acc,
             "jerk": jerk, "jerk_ratio": jerk / gt_jerk,
             "diversity": diversity(features, seed),
-            "fgd": frechet_distance(gt_windows, features),
+            "fgd": frechet_distance(gt_features, features),
             "semantic": None,
         }
         if synthetic:
@@ -177,7 +186,7 @@ def random_segments(train_clips, fps: float = 12.0) -> Callable:
         pieces, have = [], 0
         while have < n:
             source = pool[rng.integers(len(pool))]
-            start = rng.integers(max(1, len(source) - (n - have)))
+            start = rng.integers(max(1, len(source) - (n - have) + 1))
             piece = source[start : start + n - have]
             pieces.append(piece)
             have += len(piece)

@@ -69,23 +69,25 @@ class GestureGenerator:
         from model.network import NetworkConfig, Seq2SeqGesture
         from model.vocabulary import Vocabulary
 
+        if engine not in ("numpy", "torch"):
+            raise ValueError("engine must be 'numpy' or 'torch'")
         path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
         data = load_file(path)
         self.path = path
-        self.config = NetworkConfig(**data["network_config"])
-        self.model = Seq2SeqGesture(self.config)
         try:
+            self.config = NetworkConfig(**data["network_config"])
+            self.model = Seq2SeqGesture(self.config)
             self.model.load_state_dict(data["state_dict"])
-        except RuntimeError as err:
-            raise UserError(f"{path}: weights do not fit the network config ({str(err).splitlines()[0]})") from None
+            pca, vocabulary = data["pca"], data["vocabulary"]
+        except (KeyError, TypeError, RuntimeError) as err:
+            reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise UserError(f"{path}: an incomplete or inconsistent checkpoint ({reason}); retrain it") from None
         self.model.eval()
-        self.pca = pca_from_tensors(data["pca"])
-        self.vocabulary = Vocabulary(data["vocabulary"])
+        self.pca = pca_from_tensors(pca)
+        self.vocabulary = Vocabulary(vocabulary)
         self.info = {k: data.get(k) for k in ("word_vectors", "epoch", "best_val", "train_config")}
-        if engine not in ("numpy", "torch"):
-            raise ValueError("engine must be 'numpy' or 'torch'")
         self.engine = engine
-        self.fast = NumpyDecoder(self.model)
+        self.fast = NumpyDecoder(self.model) if engine == "numpy" else None
         self._torch = torch
 
     def generate(self, transcript: Transcript | str, duration: float | None = None) -> Motion:

@@ -98,8 +98,8 @@ class Seq2SeqGesture(nn.Module):
         b_top = torch.cat([torch.zeros_like(self.attn_query.weight[:, 0]), getattr(self.decoder, f"bias_hh_l{top}")])
 
         hidden = list(hidden.unbind(0))
-        tops, poses_out, weights = [], {}, []
-        previous_pose = poses[:, 0]
+        tops, weights = [], []
+        previous_pose = None
         for t in range(1, poses.shape[1]):
             pose_part = seed_part[:, t - 1] if t - 1 < c.n_seed else torch.addmm(self.pre.bias, previous_pose, w_pose.T)
             query, top_hh = torch.addmm(b_top, hidden[-1], w_top.T).split([c.hidden, 3 * c.hidden], dim=1)
@@ -109,15 +109,11 @@ class Seq2SeqGesture(nn.Module):
             hidden = self._decoder_layers(x, hidden, top_hh)
             weights.append(attention)
             tops.append(hidden[-1])
-            if t >= c.n_seed - 1:  # fed back as the next input
-                previous_pose = poses_out[t] = self.post(hidden[-1])
-        # Predictions during the seed steps are not fed back: make them all at once.
-        seed_steps = torch.stack(tops[: c.n_seed - 2], dim=1) if c.n_seed > 2 else None
-        results = [poses[:, :1]]
-        if seed_steps is not None:
-            results.append(self.post(seed_steps))
-        results.append(torch.stack([poses_out[t] for t in sorted(poses_out)], dim=1))
-        return torch.cat(results, dim=1), torch.stack(weights, dim=1)
+            if t >= c.n_seed:  # from now on the decoder feeds on its own output
+                previous_pose = self.post(hidden[-1])
+        # Every step's pose in one product (the fed-back ones are the same values).
+        predicted = self.post(torch.stack(tops, dim=1))
+        return torch.cat([poses[:, :1], predicted], dim=1), torch.stack(weights, dim=1)
 
     def _decoder_layers(self, x, hidden: list, top_hh):
         """The stacked GRU for one step; the top layer's hidden product is given (`top_hh`)."""

@@ -143,6 +143,9 @@ def train(
                          progress=False)
     vectors = load_word_vectors(vectors_path) if vectors_path else None
     vocabulary, pca, embeddings, vector_source, train_data, val_data = prepare(corpus, config, vectors)
+    if len(train_data) < config.batch_size * world:
+        raise UserError(f"only {len(train_data)} training windows for {world} processes x batch {config.batch_size}; "
+                        "use fewer processes, a smaller --batch-size or a larger corpus")
     net_config = NetworkConfig(vocab_size=len(vocabulary), embed_dim=embeddings.shape[1], hidden=config.hidden,
                                pose_dim=config.n_components, n_seed=config.window.n_seed,
                                n_target=config.window.n_target, dropout=config.dropout)
@@ -152,6 +155,9 @@ def train(
     start_epoch, best_val, history = 0, math.inf, []
     if resume:
         state = load_file(state_path, STATE_FORMAT)
+        if state.get("vocabulary") != vocabulary.words or state.get("network_config") != net_config.to_dict():
+            raise UserError(f"{state_path} was trained on another corpus, word vectors or network size; "
+                            "resume with the same --corpus and --vectors, or train afresh")
         model.load_state_dict(state["model"])
         optimizer.load_state_dict(state["optimizer"])
         start_epoch, best_val, history = state["epoch"], state["best_val"], list(state["history"])
@@ -166,8 +172,9 @@ def train(
 
     n_seed = config.window.n_seed
     for epoch in range(start_epoch, config.epochs):
-        # Seeded per epoch, so a resumed run equals an uninterrupted one.
-        torch.manual_seed(config.seed * 100_003 + epoch)
+        # Seeded per epoch, so a resumed run equals an uninterrupted one (and per process, so
+        # DDP ranks draw different dropout masks).
+        torch.manual_seed(config.seed * 100_003 + epoch * 101 + rank)
         order = np.random.default_rng([config.seed, epoch]).permutation(len(train_data))
         n_batches = len(order) // (config.batch_size * world)
         order = order[: n_batches * config.batch_size * world].reshape(n_batches, world, config.batch_size)[:, rank]
@@ -205,6 +212,7 @@ def train(
             if improved:
                 save_model(out, model, net_config, extra)
             atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
+                         "vocabulary": vocabulary.words, "network_config": net_config.to_dict(),
                          "optimizer": optimizer.state_dict(), "epoch": epoch + 1, "best_val": best_val,
                          "history": history, "train_config": config.to_dict()}, state_path)
         log(f"epoch {epoch + 1:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} cont {record['continuity']:.4f} "

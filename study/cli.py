@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -16,8 +17,8 @@ from model.errors import UserError
 
 def _positive_float(text: str) -> float:
     value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
     return value
 
 
@@ -193,6 +194,8 @@ def _run_evaluate(args) -> None:
 
     from study.evaluation import evaluate_checkpoint
 
+    if args.max_clips is not None and args.max_clips < 1:
+        raise UserError("--max-clips must be at least 1")
     corpus = args.corpus if args.corpus is not None else default_corpus()
     result = evaluate_checkpoint(args.checkpoint, corpus, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())

@@ -85,7 +85,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     print("5. objective evaluation on the test split")
     from study.evaluation import evaluate_checkpoint
 
-    evaluation = evaluate_checkpoint(None, corpus_dir, seed=seed, progress=True)
+    evaluation = evaluate_checkpoint(None, corpus_dir, seed=seed, progress=True, corpus=corpus)
     print("   " + evaluation.table().replace("\n", "\n   "))
 
     summary = {

@@ -40,3 +40,14 @@ def test_model_command_errors(tmp_path, capsys):
     assert main(["figure", "attention", "hello", "--checkpoint", str(bad)]) == 2
     assert "not a readable checkpoint" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "x.pt"), "--epochs", "0"]) == 2
+
+
+def test_infinite_or_zero_numbers_are_refused(capsys):
+    for argv in (["figure", "attention", "hello world", "--duration", "inf"], ["evaluate", "--max-clips", "0"],
+                 ["demo", "--hours", "nan"]):
+        try:
+            code = main(argv)
+        except SystemExit as stop:  # argparse's own errors
+            code = stop.code
+        assert code == 2, argv
+    assert "must be" in capsys.readouterr().err

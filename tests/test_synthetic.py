@@ -155,3 +155,13 @@ def test_minimum_jerk_path_and_inverse_kinematics():
     np.testing.assert_allclose(np.linalg.norm(reached - elbow, axis=1), 0.7, atol=1e-9)
     np.testing.assert_allclose(reached[:2], wrist[:2])  # reachable targets are met
     assert np.linalg.norm(reached[2]) == pytest.approx(1.5 - 1e-3)  # out of reach: arm stretched toward it
+
+
+def test_gesture_classifier_ignores_classes_without_frames():
+    from model.evaluate import GestureClassifier
+
+    rng = np.random.default_rng(0)
+    poses = np.concatenate([rng.normal(0, 0.1, (50, 8, 2)), rng.normal(1, 0.1, (50, 8, 2))])
+    labels = np.array([0] * 50 + [3] * 50)  # classes 1, 2, 4, 5, 6 have no frames
+    predicted = GestureClassifier().fit(poses, labels).predict(poses)
+    assert (predicted == labels).mean() == 1.0

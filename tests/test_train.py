@@ -135,3 +135,14 @@ def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path):
     assert result.stdout.count("epoch   1") == 1  # only rank 0 reports
     data = load_file(out)
     assert len(data["history"]) == 1 and np.isfinite(data["history"][0]["val_loss"])
+
+
+def test_resuming_on_another_corpus_is_refused(small_corpus, tiny_checkpoint, tmp_path):
+    from model.synthetic_corpus import SyntheticConfig, make_corpus
+
+    path, _ = tiny_checkpoint
+    other = make_corpus(tmp_path / "other", SyntheticConfig(hours=0.1, seed=99), progress=False)
+    copy = tmp_path / "copy.pt"
+    copy.with_name("copy.pt.state").write_bytes(path.with_name(path.name + ".state").read_bytes())
+    with pytest.raises(UserError, match="trained on another corpus"):
+        train(other, copy, TrainConfig(epochs=3, seed=1, **TINY), resume=True, progress=False, log=lambda *a: None)
