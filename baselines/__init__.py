@@ -1,2 +1,6 @@
 """The method registry (all five methods behind one interface) and the four non-learned methods:
 ground truth, BLEU nearest neighbour, random and manual."""
+
+from baselines.registry import METHODS, get_method, sentence_rng
+
+__all__ = ["METHODS", "get_method", "sentence_rng"]

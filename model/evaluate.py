@@ -175,21 +175,3 @@ def evaluate_methods(
     settings = {"corpus": Path(corpus_dir).name, "split": "test", "clips": len(test), "fps": fps, "seed": seed,
                 "fgd_autoencoder": f"mlp{autoencoder.latent}-e{autoencoder.epochs}", "semantic_window": "-0.2s..+1.0s"}
     return EvaluationResult(rows, settings)
-
-
-def random_segments(train_clips, fps: float = 12.0) -> Callable:
-    """A reference for the semantic check: a random stretch of training motion as long as the clip."""
-    pool = [c.motion.poses for c in train_clips]
-
-    def method(clip, rng):
-        n = len(clip.motion)
-        pieces, have = [], 0
-        while have < n:
-            source = pool[rng.integers(len(pool))]
-            start = rng.integers(max(1, len(source) - (n - have) + 1))
-            piece = source[start : start + n - have]
-            pieces.append(piece)
-            have += len(piece)
-        return np.concatenate(pieces)[:n]
-
-    return method

@@ -32,16 +32,11 @@ def test_shipped_checkpoint_generates_the_same_with_both_engines(generator):
 def test_shipped_model_beats_random_on_the_semantic_check(tmp_path):
     """On a corpus it never saw (another seed: new sentences and shots), the lexicon's gestures
     appear around their words far more often than in random training motion."""
-    from model.evaluate import evaluate_methods, random_segments
     from model.synthetic_corpus import SyntheticConfig, make_corpus
-    from model.ted import load_corpus
+    from study.evaluation import evaluate_checkpoint
 
     corpus = make_corpus(tmp_path / "unseen", SyntheticConfig(hours=0.6, seed=12345), progress=False)
-    generator = GestureGenerator()
-    train = load_corpus(corpus, splits=("train",)).clips
-    result = evaluate_methods(corpus, {
-        "proposed": lambda clip, rng: generator.generate(clip.transcript, clip.motion.duration).poses,
-        "random": random_segments(train)}, progress=False)
+    result = evaluate_checkpoint(None, corpus, progress=False)
     rows = result.rows
     assert rows["proposed"]["semantic_occurrences"] > 40
     assert rows["proposed"]["semantic"] > rows["random"]["semantic"] + 0.15

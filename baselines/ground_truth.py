@@ -1,0 +1,47 @@
+"""Ground truth: the human poses of a test-set clip, time-stretched to the speech duration (the
+paper adjusted playback speed to the synthesised audio)."""
+
+from __future__ import annotations
+
+from model.errors import UserError
+from model.types import Motion, Transcript
+
+
+def sentence_id(clip) -> str:
+    return f"{clip.vid}:{clip.clip_index}"
+
+
+def sentence_ids(corpus, split: str = "test") -> list[str]:
+    """The ids ("vid:clip_index") of the sentences a study can use: the test split's clips."""
+    return [sentence_id(c) for c in corpus.split(split)]
+
+
+class GroundTruth:
+    name = "ground_truth"
+
+    def __init__(self, corpus, sentence: str | None = None):
+        self.clips = {sentence_id(c): c for c in corpus.split("test")}
+        if not self.clips:
+            raise UserError("the corpus has no test clips; ground truth comes from the test split")
+        if sentence is not None and sentence not in self.clips:
+            shown = ", ".join(list(self.clips)[:5])
+            raise UserError(f"no test sentence {sentence!r}; valid ids look like: {shown} "
+                            f"({len(self.clips)} in all; list them with baselines.ground_truth.sentence_ids)")
+        self.sentence = sentence
+
+    def clip_for(self, transcript: Transcript):
+        """The clip of the chosen sentence, or the test clip whose words are `transcript`'s."""
+        if self.sentence is not None:
+            return self.clips[self.sentence]
+        tokens = transcript.tokens()
+        for clip in self.clips.values():
+            if clip.transcript.tokens() == tokens:
+                return clip
+        raise UserError("ground truth needs a test sentence: pass sentence=ID (see sentence_ids), "
+                        "or the exact words of a test clip")
+
+    def generate(self, transcript: Transcript, duration: float, rng=None) -> Motion:
+        clip = self.clip_for(transcript)
+        motion = clip.motion.time_stretch(duration)
+        motion.meta.update(method=self.name, sentence=sentence_id(clip))
+        return motion

@@ -1,0 +1,18 @@
+"""The proposed model (model/generate.py) through the methods' interface."""
+
+from __future__ import annotations
+
+from model.types import Motion, Transcript
+
+
+class Proposed:
+    name = "proposed"
+
+    def __init__(self, checkpoint=None):
+        from model.generate import GestureGenerator
+
+        self.generator = GestureGenerator(checkpoint)
+
+    def generate(self, transcript: Transcript, duration: float, rng=None) -> Motion:
+        """Deterministic: the network needs no random draws at inference."""
+        return self.generator.generate(transcript, duration)

@@ -1,0 +1,51 @@
+"""All five methods behind one interface: `get_method(name, **resources)`.
+
+A method has a `name` and `generate(transcript, duration, rng) -> Motion` (12 fps, exactly
+round(duration * 12) frames, normalised body coordinates).
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+from model.errors import UserError
+
+METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")
+
+
+def sentence_rng(seed: int, text: str) -> np.random.Generator:
+    """A generator for one sentence: the same seed gives the same draws, another sentence other ones."""
+    return np.random.default_rng([seed, zlib.crc32(text.encode("utf-8"))])
+
+
+def get_method(name: str, **resources):
+    """The method called `name`.
+
+    Resources: `corpus` (a loaded `model.ted.Corpus`) for ground_truth and random, `sentence` (an id
+    from `sentence_ids(corpus)`) for ground_truth, `checkpoint` (a path; default: the shipped one)
+    for proposed.
+    """
+    if name == "proposed":
+        from baselines.proposed import Proposed
+
+        return Proposed(resources.get("checkpoint"))
+    if name == "ground_truth":
+        from baselines.ground_truth import GroundTruth
+
+        return GroundTruth(_corpus(name, resources), resources.get("sentence"))
+    if name == "random":
+        from baselines.random_motion import RandomMotion
+
+        return RandomMotion(_corpus(name, resources))
+    if name in METHODS:
+        raise UserError(f"method {name!r} is not available yet; available: ground_truth, proposed, random")
+    raise UserError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}")
+
+
+def _corpus(name: str, resources: dict):
+    corpus = resources.get("corpus")
+    if corpus is None:
+        raise UserError(f"method {name!r} needs a corpus (get_method({name!r}, corpus=load_corpus(...)))")
+    return corpus

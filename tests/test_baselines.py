@@ -1,0 +1,81 @@
+"""Every method behind the registry: lengths, values, seeding, smoothness and errors."""
+
+import numpy as np
+import pytest
+
+from baselines import METHODS, get_method, sentence_rng
+from baselines.ground_truth import sentence_ids
+from model import Transcript, UserError
+from model.ted import load_corpus
+
+AVAILABLE = ("ground_truth", "proposed", "random")
+
+
+@pytest.fixture(scope="module")
+def corpus(small_corpus):
+    return load_corpus(small_corpus)
+
+
+@pytest.fixture(scope="module")
+def methods(corpus):
+    sentence = sentence_ids(corpus)[0]
+    return {name: get_method(name, corpus=corpus, sentence=sentence) for name in AVAILABLE}
+
+
+@pytest.mark.parametrize("name", AVAILABLE)
+@pytest.mark.parametrize("size", [0, 1, 2])
+def test_every_method_makes_plausible_motion_of_the_right_length(corpus, methods, name, size):
+    text = Transcript.from_text("we can hold the whole world in our hands and never give up")
+    # Ground truth is played faster or slower to fit the speech, which is about as long as the
+    # clip: a 20 s clip squeezed into 1 s would jump, as it should.
+    clip_duration = corpus.split("test")[0].motion.duration
+    duration = (clip_duration * (0.8, 1.0, 1.25)[size]) if name == "ground_truth" else (0.7, 3.3, 11.0)[size]
+    motion = methods[name].generate(text, duration, sentence_rng(0, text.text))
+    assert methods[name].name == name
+    assert motion.fps == 12 and motion.poses.shape == (round(duration * 12), 8, 2)
+    assert np.isfinite(motion.poses).all() and np.abs(motion.poses).max() < 3.0
+    assert np.abs(motion.poses[:, 1]).max() < 0.05  # the neck stays at the origin
+    if len(motion) > 1:  # no jump between frames (joins included), in shoulder widths per 1/12 s
+        assert np.linalg.norm(np.diff(motion.poses, axis=0), axis=-1).max() < 1.0
+
+
+@pytest.mark.parametrize("name", AVAILABLE)
+def test_same_seed_same_output(methods, name):
+    text = Transcript.from_text("you will give me more big ideas")
+    a = methods[name].generate(text, 4.0, sentence_rng(3, text.text)).poses
+    b = methods[name].generate(text, 4.0, sentence_rng(3, text.text)).poses
+    np.testing.assert_array_equal(a, b)
+
+
+def test_random_differs_per_sentence_and_joins_clips_smoothly(methods):
+    random = methods["random"]
+    a = random.generate(Transcript.from_text("first sentence"), 3.0, sentence_rng(0, "first sentence")).poses
+    b = random.generate(Transcript.from_text("second one"), 3.0, sentence_rng(0, "second one")).poses
+    assert not np.array_equal(a, b)
+    longest = max(len(m) for m in random.pool)
+    long = random.generate(Transcript.from_text("long"), (longest + 50) / 12, sentence_rng(0, "long")).poses
+    assert len(long) == longest + 50  # had to join clips
+    assert np.linalg.norm(np.diff(long, axis=0), axis=-1).max() < 1.0
+
+
+def test_ground_truth_is_the_clip_stretched_to_the_duration(corpus, methods):
+    clip = corpus.split("test")[0]
+    motion = methods["ground_truth"].generate(clip.transcript, clip.motion.duration * 1.5, None)
+    assert len(motion) == round(clip.motion.duration * 1.5 * 12)
+    np.testing.assert_allclose(motion.poses[0], clip.motion.poses[0], atol=1e-6)
+    np.testing.assert_allclose(motion.poses[-1], clip.motion.poses[-1], atol=1e-6)
+    by_words = get_method("ground_truth", corpus=corpus)  # found by the clip's own words
+    np.testing.assert_allclose(by_words.generate(clip.transcript, clip.motion.duration, None).poses,
+                               clip.motion.time_stretch(clip.motion.duration).poses)
+
+
+def test_errors_name_the_valid_choices(corpus):
+    with pytest.raises(UserError, match="choose one of: ground_truth, proposed, nearest_neighbour, random, manual"):
+        get_method("telepathy")
+    with pytest.raises(UserError, match=r"no test sentence 'nope:0'; valid ids look like: "):
+        get_method("ground_truth", corpus=corpus, sentence="nope:0")
+    with pytest.raises(UserError, match="needs a corpus"):
+        get_method("random")
+    with pytest.raises(UserError, match="needs a test sentence"):
+        get_method("ground_truth", corpus=corpus).generate(Transcript.from_text("not a test clip"), 2.0, None)
+    assert set(AVAILABLE) < set(METHODS)
