@@ -101,6 +101,19 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--json", action="store_true")
     evaluate.set_defaults(run=_run_evaluate)
+
+    generate = commands.add_parser("generate", parents=[common], help="one sentence -> a motion file, any method")
+    generate.add_argument("text", help="the sentence")
+    generate.add_argument("--method", default="proposed",
+                          choices=("ground_truth", "proposed", "nearest_neighbour", "random", "manual"))
+    generate.add_argument("--out", type=Path, required=True, help="motion file: .npz, .json or .bvh")
+    generate.add_argument("--seed", type=int, default=0)
+    generate.add_argument("--sentence", default=None, help="ground_truth: a test sentence id (vid:clip)")
+    generate.add_argument("--duration", type=_positive_float, default=None,
+                          help="speech duration in seconds (default: 2.5 words per second)")
+    generate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
+    generate.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
+    generate.set_defaults(run=_run_generate)
     return parser
 
 
@@ -199,6 +212,28 @@ def _run_evaluate(args) -> None:
     corpus = args.corpus if args.corpus is not None else default_corpus()
     result = evaluate_checkpoint(args.checkpoint, corpus, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
+
+
+def _run_generate(args) -> None:
+    from baselines import get_method, sentence_rng
+    from model.generate import WORDS_PER_SECOND
+    from model.motion_io import write_motion
+    from model.types import Transcript
+
+    transcript = Transcript.from_text(args.text)
+    if len(transcript) == 0:
+        raise UserError("nothing to gesture to: the text has no words")
+    resources = {"checkpoint": args.checkpoint, "sentence": args.sentence}
+    if args.method in ("ground_truth", "random", "nearest_neighbour"):
+        from model.synthetic_corpus import default_corpus
+        from model.ted import load_corpus
+
+        resources["corpus"] = load_corpus(args.corpus if args.corpus is not None else default_corpus())
+    method = get_method(args.method, **resources)
+    duration = args.duration if args.duration is not None else len(transcript) / WORDS_PER_SECOND
+    motion = method.generate(transcript, duration, sentence_rng(args.seed, transcript.text))
+    path = write_motion(motion, args.out)
+    print(f"wrote {path}: {len(motion)} frames at {motion.fps:g} fps ({args.method})")
 
 
 if __name__ == "__main__":

@@ -32,9 +32,11 @@ def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
     assert prefix.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
 
 
-def test_model_command_errors(tmp_path, capsys):
-    assert main(["evaluate", str(tmp_path / "missing.pt"), "--corpus", str(tmp_path)]) == 2
-    assert "no such" in capsys.readouterr().err
+def test_model_command_errors(tmp_path, capsys, small_corpus):
+    assert main(["evaluate", str(tmp_path / "missing.pt"), "--corpus", str(small_corpus)]) == 2
+    assert "no such checkpoint" in capsys.readouterr().err
+    assert main(["evaluate", "--corpus", str(tmp_path)]) == 2
+    assert "no ted_gesture_dataset" in capsys.readouterr().err
     bad = tmp_path / "bad.pt"
     bad.write_text("not a checkpoint")
     assert main(["figure", "attention", "hello", "--checkpoint", str(bad)]) == 2
@@ -51,3 +53,26 @@ def test_infinite_or_zero_numbers_are_refused(capsys):
             code = stop.code
         assert code == 2, argv
     assert "must be" in capsys.readouterr().err
+
+
+def test_generate_writes_each_format_for_each_method(small_corpus, tmp_path, capsys):
+    from baselines.ground_truth import sentence_ids
+    from model import Motion
+    from model.ted import load_corpus
+
+    sentence = sentence_ids(load_corpus(small_corpus))[0]
+    lengths = set()
+    for method in ("proposed", "random", "ground_truth"):
+        for suffix in (".npz", ".json", ".bvh"):
+            out = tmp_path / f"{method}{suffix}"
+            code = main(["generate", "you can hold the whole world", "--method", method, "--out", str(out),
+                         "--corpus", str(small_corpus), "--sentence", sentence, "--duration", "3"])
+            assert code == 0 and out.exists(), (method, suffix)
+        lengths.add(len(Motion.load(tmp_path / f"{method}.npz")))
+    assert lengths == {36}  # the same length for every method: 3 s at 12 fps
+    assert (tmp_path / "proposed.bvh").read_text().startswith("HIERARCHY")
+    capsys.readouterr()
+    assert main(["generate", "hello", "--method", "ground_truth", "--sentence", "x:1", "--corpus", str(small_corpus),
+                 "--out", str(tmp_path / "x.npz")]) == 2
+    assert "no test sentence 'x:1'" in capsys.readouterr().err
+    assert main(["generate", "hello", "--method", "manual", "--out", str(tmp_path / "m.npz")]) == 2

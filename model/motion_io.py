@@ -1,0 +1,118 @@
+"""Writing motions: `.npz` (numpy), `.json` (any language) and `.bvh` (an upper-body skeleton that
+Blender and other animation tools import).
+
+BVH stores a fixed skeleton (bone offsets) and per-frame joint rotations. Bone lengths are the
+motion's mean lengths; each bone's rotation is the smallest one that turns its rest direction
+(a T-pose: arms out to the sides, head up) into its direction in the frame. 2D motions are
+written in the image plane (z = 0). Units: centimetres, for a 38 cm shoulder width.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from model.errors import UserError
+from model.skeleton import JOINTS, L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
+from model.types import Motion
+
+CM_PER_SHOULDER_WIDTH = 38.0
+# The BVH skeleton, depth first: (name, parent, the bone its rotation turns, that bone's rest
+# direction). Head and collars sit at the neck, so that each bone from the neck turns on its own.
+# Rest pose: a T-pose, x to the image's right (the speaker's left), y up.
+BVH_JOINTS = (
+    ("Neck", None, None, None),
+    ("Head", "Neck", (NECK, NOSE), (0.0, 1.0, 0.0)),
+    ("RightCollar", "Neck", (NECK, R_SHOULDER), (-1.0, 0.0, 0.0)),
+    ("RightShoulder", "RightCollar", (R_SHOULDER, R_ELBOW), (-1.0, 0.0, 0.0)),
+    ("RightElbow", "RightShoulder", (R_ELBOW, R_WRIST), (-1.0, 0.0, 0.0)),
+    ("LeftCollar", "Neck", (NECK, L_SHOULDER), (1.0, 0.0, 0.0)),
+    ("LeftShoulder", "LeftCollar", (L_SHOULDER, L_ELBOW), (1.0, 0.0, 0.0)),
+    ("LeftElbow", "LeftShoulder", (L_ELBOW, L_WRIST), (1.0, 0.0, 0.0)),
+)
+
+
+def write_motion(motion: Motion, path: str | Path) -> Path:
+    """Write by the file's suffix: .npz, .json or .bvh. Written whole or not at all."""
+    import os
+
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".npz", ".json", ".bvh"):
+        raise UserError(f"{path}: unknown motion format {suffix or '(none)'}; use .npz, .json or .bvh")
+    tmp = path.with_name(path.name + ".part" + suffix)
+    try:
+        if suffix == ".npz":
+            motion.save(tmp)
+        elif suffix == ".json":
+            tmp.write_text(json.dumps({"fps": motion.fps, "joints": list(JOINTS),
+                                       "coordinates": "neck at the origin, shoulder width 1, x right, y up",
+                                       "poses": np.round(motion.poses, 5).tolist(), "meta": motion.meta}))
+        else:
+            tmp.write_text(bvh_text(motion))
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise UserError(f"{path}: cannot write ({err.strerror}); choose another --out") from None
+    return path
+
+
+def bvh_text(motion: Motion) -> str:
+    from scipy.spatial.transform import Rotation
+
+    poses = motion.poses.astype(np.float64)
+    if poses.shape[2] == 2:
+        poses = np.concatenate([poses, np.zeros(poses.shape[:2] + (1,))], axis=2)
+    poses = poses * CM_PER_SHOULDER_WIDTH
+    n = len(poses)
+    info = {name: (parent, bone, np.array(rest) if rest else None) for name, parent, bone, rest in BVH_JOINTS}
+    length = {name: float(np.linalg.norm(poses[:, b[1]] - poses[:, b[0]], axis=1).mean())
+              for name, (_, b, _) in info.items() if b}
+    world = {"Neck": Rotation.identity(n)}
+    local = {}
+    for name, parent, bone, rest in BVH_JOINTS[1:]:
+        world[name] = _rotation_between(np.array(rest), poses[:, bone[1]] - poses[:, bone[0]])
+        local[name] = world[parent].inv() * world[name]
+
+    children = {name: [c for c, p, _, _ in BVH_JOINTS if p == name] for name, *_ in BVH_JOINTS}
+    lines = ["HIERARCHY"]
+
+    def emit(name, depth):
+        pad, (parent, bone, rest) = "  " * depth, info[name]
+        # A joint sits at the end of its parent's bone (head and collars at the neck itself).
+        offset = np.zeros(3) if parent in (None, "Neck") else info[parent][2] * length[parent]
+        lines.append(f"{pad}{'ROOT' if parent is None else 'JOINT'} {name}")
+        lines.append(f"{pad}{{")
+        lines.append(f"{pad}  OFFSET {offset[0]:.4f} {offset[1]:.4f} {offset[2]:.4f}")
+        lines.append(f"{pad}  CHANNELS " + ("6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+                                            if parent is None else "3 Zrotation Xrotation Yrotation"))
+        for child in children[name]:
+            emit(child, depth + 1)
+        if not children[name]:
+            end = rest * length[name]
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {end[0]:.4f} {end[1]:.4f} {end[2]:.4f}", f"{pad}  }}"])
+        lines.append(f"{pad}}}")
+
+    emit("Neck", 0)
+    columns = [poses[:, NECK], np.zeros((n, 3))] + [local[name].as_euler("ZXY", degrees=True) for name, *_ in BVH_JOINTS[1:]]
+    frames = np.concatenate(columns, axis=1)
+    lines += ["MOTION", f"Frames: {n}", f"Frame Time: {1.0 / motion.fps:.6f}"]
+    lines += [" ".join(f"{v:.4f}" for v in row) for row in frames]
+    return "\n".join(lines) + "\n"
+
+
+def _rotation_between(rest: np.ndarray, directions: np.ndarray):
+    """Per frame, the smallest rotation taking the unit vector `rest` to each of `directions`."""
+    from scipy.spatial.transform import Rotation
+
+    unit = directions / np.maximum(np.linalg.norm(directions, axis=1, keepdims=True), 1e-12)
+    axis = np.cross(rest, unit)
+    sin = np.linalg.norm(axis, axis=1)
+    cos = unit @ rest
+    angle = np.arctan2(sin, cos)
+    # Opposite directions: any axis perpendicular to `rest` will do.
+    fallback = np.cross(rest, [0.0, 0.0, 1.0]) if abs(rest[2]) < 0.9 else np.cross(rest, [1.0, 0.0, 0.0])
+    axis = np.where(sin[:, None] > 1e-9, axis / np.maximum(sin[:, None], 1e-12), fallback / np.linalg.norm(fallback))
+    return Rotation.from_rotvec(axis * angle[:, None])
