@@ -23,7 +23,7 @@ def sentence_rng(seed: int, text: str) -> np.random.Generator:
 def get_method(name: str, **resources):
     """The method called `name`.
 
-    Resources: `corpus` (a loaded `model.ted.Corpus`) for ground_truth and random, `sentence` (an id
+    Resources: `corpus` (a loaded `model.ted.Corpus`) for ground_truth, nearest_neighbour and random, `sentence` (an id
     from `sentence_ids(corpus)`) for ground_truth, `checkpoint` (a path; default: the shipped one)
     for proposed.
     """
@@ -39,8 +39,12 @@ def get_method(name: str, **resources):
         from baselines.random_motion import RandomMotion
 
         return RandomMotion(_corpus(name, resources))
+    if name == "nearest_neighbour":
+        from baselines.nearest_neighbour import NearestNeighbour
+
+        return NearestNeighbour(_corpus(name, resources))
     if name in METHODS:
-        raise UserError(f"method {name!r} is not available yet; available: ground_truth, proposed, random")
+        raise UserError(f"method {name!r} is not available yet; available: ground_truth, proposed, nearest_neighbour, random")
     raise UserError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}")
 
 

@@ -95,22 +95,11 @@ class GestureGenerator:
 
     def generate_detailed(self, transcript: Transcript | str, duration: float | None = None) -> Generation:
         """Poses (T, 8, 2) at 12 fps with T = round(duration * 12), plus each chunk's attention."""
-        if isinstance(transcript, str):
-            transcript = Transcript.from_text(transcript)
-        if len(transcript) == 0:
-            raise UserError("nothing to gesture to: the text has no words")
-        if duration is None:
-            duration = transcript.duration if transcript.timed else len(transcript) / WORDS_PER_SECOND
-        if not duration > 0:
-            raise UserError(f"the duration must be positive, got {duration}")
         c = self.config
         n, m = c.n_seed, c.n_target
-        n_frames = max(1, round(duration * FPS))
-        n_chunks = max(1, math.ceil((n_frames - n) / m))
-        timed = transcript if transcript.timed else _spread(transcript, duration)
+        transcript, n_frames, chunk_index = plan_chunks(transcript, duration, n, m)
+        n_chunks = len(chunk_index)
         tokens = transcript.tokens()
-        chunk_index = [[i for i, w in enumerate(timed.words) if w.end > k * m / FPS and w.start < (k * m + n + m) / FPS]
-                       for k in range(n_chunks)]
         chunk_words = [[tokens[i] for i in index] for index in chunk_index]
 
         outputs, hidden, lengths = self._encode(chunk_words)
@@ -143,6 +132,28 @@ class GestureGenerator:
             result, attention = self.model.decode(torch.from_numpy(outputs)[None], torch.from_numpy(hidden)[:, None],
                                                   torch.tensor([len(outputs)]), poses)
         return result[0].numpy(), attention[0].numpy()
+
+
+def plan_chunks(transcript: Transcript | str, duration: float | None, n: int = 10, m: int = 20):
+    """Algorithm 1's chunks: (transcript, output frames, the word positions of each chunk).
+
+    Chunk k covers frames [k m, k m + n + m) at 12 fps and gets the words spoken in that time
+    (evenly spread over the duration when the transcript has no timings).
+    """
+    if isinstance(transcript, str):
+        transcript = Transcript.from_text(transcript)
+    if len(transcript) == 0:
+        raise UserError("nothing to gesture to: the text has no words")
+    if duration is None:
+        duration = transcript.duration if transcript.timed else len(transcript) / WORDS_PER_SECOND
+    if not duration > 0:
+        raise UserError(f"the duration must be positive, got {duration}")
+    n_frames = max(1, round(duration * FPS))
+    n_chunks = max(1, math.ceil((n_frames - n) / m))
+    timed = transcript if transcript.timed else _spread(transcript, duration)
+    chunks = [[i for i, w in enumerate(timed.words) if w.end > k * m / FPS and w.start < (k * m + n + m) / FPS]
+              for k in range(n_chunks)]
+    return transcript, n_frames, chunks
 
 
 def _spread(transcript: Transcript, duration: float) -> Transcript:

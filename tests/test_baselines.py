@@ -8,7 +8,7 @@ from baselines.ground_truth import sentence_ids
 from model import Transcript, UserError
 from model.ted import load_corpus
 
-AVAILABLE = ("ground_truth", "proposed", "random")
+AVAILABLE = ("ground_truth", "proposed", "nearest_neighbour", "random")
 
 
 @pytest.fixture(scope="module")
