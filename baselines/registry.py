@@ -25,7 +25,7 @@ def get_method(name: str, **resources):
 
     Resources: `corpus` (a loaded `model.ted.Corpus`) for ground_truth, nearest_neighbour and random, `sentence` (an id
     from `sentence_ids(corpus)`) for ground_truth, `checkpoint` (a path; default: the shipped one)
-    for proposed.
+    for proposed, `library` (a gesture library file; default the shipped one) for manual.
     """
     if name == "proposed":
         from baselines.proposed import Proposed
@@ -43,8 +43,10 @@ def get_method(name: str, **resources):
         from baselines.nearest_neighbour import NearestNeighbour
 
         return NearestNeighbour(_corpus(name, resources))
-    if name in METHODS:
-        raise UserError(f"method {name!r} is not available yet; available: ground_truth, proposed, nearest_neighbour, random")
+    if name == "manual":
+        from baselines.manual import Manual
+
+        return Manual(resources.get("library"))
     raise UserError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}")
 
 

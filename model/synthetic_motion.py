@@ -86,6 +86,7 @@ def schedule(
     gestures: dict[str, str],
     content_words: frozenset[str],
     rng: np.random.Generator,
+    strokes: dict | None = None,
 ) -> list[GestureEvent]:
     """Gesture events for timed words, never overlapping.
 
@@ -99,7 +100,7 @@ def schedule(
         kind = gestures.get(word.text.lower())
         if kind is None or rng.random() >= speaker.lexical_rate:
             continue
-        event = _timed_event(kind, word, speaker, rng)
+        event = _timed_event(kind, word, speaker, rng, strokes)
         if lexical and event.prep_start < lexical[-1].hold_end + 0.02:
             # Crowded: shorten the previous hold and this preparation (co-articulation), but
             # never below a preparation the arm can make at a human speed.
@@ -115,7 +116,7 @@ def schedule(
         token = word.text.lower()
         if token in gestures or token not in content_words or rng.random() >= speaker.beat_rate:
             continue
-        beat = _timed_event("beat", word, speaker, rng)
+        beat = _timed_event("beat", word, speaker, rng, strokes)
         if all(beat.hold_end + 0.05 < e.prep_start or beat.prep_start > e.hold_end + 0.05 for e in events):
             events.append(beat)
     events.sort(key=lambda e: e.prep_start)
@@ -127,10 +128,10 @@ def schedule(
     return events
 
 
-def _timed_event(kind: str, word: Word, speaker: Speaker, rng: np.random.Generator) -> GestureEvent:
+def _timed_event(kind: str, word: Word, speaker: Speaker, rng: np.random.Generator, strokes: dict | None = None) -> GestureEvent:
     """One gesture timed to its word: the stroke starts up to 0.15 s before the word."""
     tempo, beat = speaker.tempo, kind == "beat"
-    hands_rule, start, end = STROKES[kind]
+    hands_rule, start, end = (strokes or STROKES)[kind]
     # Longer strokes take longer, so that peak hand speed stays human (about 2 m/s).
     distance = speaker.amplitude * np.linalg.norm(np.subtract(end, start))
     stroke_start = word.start - rng.uniform(0.0, 0.15) * tempo
@@ -242,7 +243,7 @@ def body_poses(
     kinds = np.zeros(n_frames, dtype=np.int8)
     phases = np.zeros(n_frames, dtype=np.int8)
     for event in events:
-        kind = GESTURE_KINDS.index(event.kind)
+        kind = GESTURE_KINDS.index(event.kind) if event.kind in GESTURE_KINDS else -1  # -1: not a corpus kind
         bounds = [event.prep_start, event.stroke_start, event.stroke_end, event.hold_end,
                   event.retract_end if event.retract_end is not None else event.hold_end]
         frames = np.clip(np.round(np.array(bounds) * fps).astype(int), 0, n_frames)

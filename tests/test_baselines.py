@@ -8,7 +8,7 @@ from baselines.ground_truth import sentence_ids
 from model import Transcript, UserError
 from model.ted import load_corpus
 
-AVAILABLE = ("ground_truth", "proposed", "nearest_neighbour", "random")
+AVAILABLE = METHODS
 
 
 @pytest.fixture(scope="module")
@@ -78,4 +78,34 @@ def test_errors_name_the_valid_choices(corpus):
         get_method("random")
     with pytest.raises(UserError, match="needs a test sentence"):
         get_method("ground_truth", corpus=corpus).generate(Transcript.from_text("not a test clip"), 2.0, None)
-    assert set(AVAILABLE) < set(METHODS)
+
+
+def test_manual_gestures_follow_their_trigger_words_and_vary_by_seed():
+    manual = get_method("manual")
+    text = Transcript.from_timed([("you", 0.5, 0.8), ("hold", 1.6, 1.9), ("the", 2.0, 2.1), ("whole", 2.2, 2.5),
+                                  ("world", 3.4, 3.8), ("never", 4.6, 5.0)])
+    motion = manual.generate(text, 6.0, sentence_rng(0, "x"))
+    assert {"other", "cup", "open_arms", "negate"} <= set(motion.meta["gestures"])
+    poses = motion.poses
+    spread = np.abs(poses[:, 7, 0] - poses[:, 4, 0])
+    # Arms open wide around "whole"/"world" (2.2 - 4.2 s), not at the start.
+    assert spread[int(2.6 * 12) : int(4.2 * 12)].max() > spread[:4].mean() + 0.8
+    other = manual.generate(text, 6.0, sentence_rng(1, "x")).poses
+    assert not np.allclose(other, poses)
+
+
+def test_an_experimenter_adds_a_gesture_by_editing_the_library(tmp_path):
+    from importlib import resources
+
+    text = resources.files("baselines").joinpath("data/manual_gestures.toml").read_text()
+    text += '\n[gestures.count]\nhands = "dominant"\nstart = [0.4, -0.6, 0.5]\nend = [0.45, 0.3, 0.6]\ntriggers = ["three"]\n'
+    library = tmp_path / "gestures.toml"
+    library.write_text(text)
+    manual = get_method("manual", library=library)
+    motion = manual.generate(Transcript.from_timed([("three", 1.0, 1.4)]), 3.0, sentence_rng(0, "three"))
+    assert motion.meta["gestures"] == ["count"]
+    assert motion.poses[:, 4, 1].max() > 0.1  # the right wrist goes up above the neck
+    broken = tmp_path / "broken.toml"
+    broken.write_text('[gestures.x]\nhands = "three"\nstart = [0, 0, 0]\nend = [0, 0, 0]\n[beats]\n')
+    with pytest.raises(UserError, match="broken.toml: not a usable gesture library"):
+        get_method("manual", library=broken)

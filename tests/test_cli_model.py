@@ -18,7 +18,7 @@ def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
 
     code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "1", "--json"])
     result = json.loads(capsys.readouterr().out)
-    assert code == 0 and set(result["rows"]) == {"ground_truth", "proposed", "random"}
+    assert code == 0 and set(result["rows"]) == {"ground_truth", "proposed", "nearest_neighbour", "random", "manual"}
     gt = result["rows"]["ground_truth"]
     assert gt["mae"] == 0 and abs(gt["fgd"]) < 1e-6 and gt["acceleration_ratio"] == 1.0
     assert result["rows"]["proposed"]["mae"] > 0 and result["settings"]["clips"] == 1
@@ -75,4 +75,4 @@ def test_generate_writes_each_format_for_each_method(small_corpus, tmp_path, cap
     assert main(["generate", "hello", "--method", "ground_truth", "--sentence", "x:1", "--corpus", str(small_corpus),
                  "--out", str(tmp_path / "x.npz")]) == 2
     assert "no test sentence 'x:1'" in capsys.readouterr().err
-    assert main(["generate", "hello", "--method", "manual", "--out", str(tmp_path / "m.npz")]) == 2
+    assert main(["generate", "hello big world", "--method", "manual", "--out", str(tmp_path / "m.npz")]) == 0
