@@ -92,6 +92,18 @@ class Transcript:
 
 
 @dataclass
+class Speech:
+    """Synthesised speech: a WAV file, its duration (s), sample rate and (timed when the engine
+    reports word timings) transcript."""
+
+    wav_path: Path
+    duration: float
+    sample_rate: int
+    transcript: Transcript
+    cached: bool = False
+
+
+@dataclass
 class Motion:
     """A pose sequence: `poses` float32 (T, 8, 2) or (T, 8, 3) at `fps` frames per second."""
 

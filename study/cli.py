@@ -110,7 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--seed", type=int, default=0)
     generate.add_argument("--sentence", default=None, help="ground_truth: a test sentence id (vid:clip)")
     generate.add_argument("--duration", type=_positive_float, default=None,
-                          help="speech duration in seconds (default: 2.5 words per second)")
+                          help="speech duration in seconds (default: that of the synthesised speech)")
+    generate.add_argument("--tts", default="espeak", choices=("espeak", "gtts"),
+                          help="speech engine that sets the duration and word timings (default espeak, offline)")
     generate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     generate.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
     generate.set_defaults(run=_run_generate)
@@ -216,13 +218,18 @@ def _run_evaluate(args) -> None:
 
 def _run_generate(args) -> None:
     from baselines import get_method, sentence_rng
-    from model.generate import WORDS_PER_SECOND
     from model.motion_io import write_motion
     from model.types import Transcript
+    from render.speech import synthesize
 
     transcript = Transcript.from_text(args.text)
     if len(transcript) == 0:
         raise UserError("nothing to gesture to: the text has no words")
+    if args.duration is None:  # the length and word timings of the speech the video would have
+        speech = synthesize(args.text, engine=args.tts)
+        transcript, duration = speech.transcript, speech.duration
+    else:
+        duration = args.duration
     resources = {"checkpoint": args.checkpoint, "sentence": args.sentence}
     if args.method in ("ground_truth", "random", "nearest_neighbour"):
         from model.synthetic_corpus import default_corpus
@@ -230,8 +237,7 @@ def _run_generate(args) -> None:
 
         resources["corpus"] = load_corpus(args.corpus if args.corpus is not None else default_corpus())
     method = get_method(args.method, **resources)
-    duration = args.duration if args.duration is not None else len(transcript) / WORDS_PER_SECOND
-    motion = method.generate(transcript, duration, sentence_rng(args.seed, transcript.text))
+    motion = method.generate(transcript, duration, sentence_rng(args.seed, args.text))
     path = write_motion(motion, args.out)
     print(f"wrote {path}: {len(motion)} frames at {motion.fps:g} fps ({args.method})")
 

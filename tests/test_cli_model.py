@@ -76,3 +76,16 @@ def test_generate_writes_each_format_for_each_method(small_corpus, tmp_path, cap
                  "--out", str(tmp_path / "x.npz")]) == 2
     assert "no test sentence 'x:1'" in capsys.readouterr().err
     assert main(["generate", "hello big world", "--method", "manual", "--out", str(tmp_path / "m.npz")]) == 0
+
+
+def test_generate_takes_the_duration_from_the_speech(tmp_path, monkeypatch, small_corpus):
+    from model import Motion
+    from render.speech import synthesize
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    text = "we can hold the whole world in our hands"
+    expected = round(synthesize(text).duration * 12)
+    for method in ("proposed", "manual", "random"):
+        assert main(["generate", text, "--method", method, "--corpus", str(small_corpus),
+                     "--out", str(tmp_path / f"{method}.npz")]) == 0
+        assert len(Motion.load(tmp_path / f"{method}.npz")) == expected

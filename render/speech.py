@@ -1,0 +1,166 @@
+"""Speech synthesis: `synthesize(text, engine=..., voice=..., rate=...) -> Speech`.
+
+- `espeak` (default, offline): eSpeak NG from the `espeakng-loader` package, called through ctypes;
+  word timings from its word events.
+- `gtts`: Google TTS (the paper's), online only; offline it fails at once with a clear message.
+
+Results are cached by (engine, voice, rate, text) under the toolkit's cache folder.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import wave
+from pathlib import Path
+
+import numpy as np
+
+from model.errors import UserError
+from model.types import Speech, Transcript, Word
+
+ENGINES = ("espeak", "gtts")
+_AUDIO_OUTPUT_SYNCHRONOUS = 2
+_EVENT_WORD, _EVENT_END, _EVENT_LIST_TERMINATED = 1, 5, 0
+_CHARS_UTF8, _POS_CHARACTER, _RATE = 1, 1, 1
+
+
+class _Event(ctypes.Structure):
+    _fields_ = [("type", ctypes.c_int), ("unique_identifier", ctypes.c_uint), ("text_position", ctypes.c_int),
+                ("length", ctypes.c_int), ("audio_position", ctypes.c_int), ("sample", ctypes.c_int),
+                ("user_data", ctypes.c_void_p), ("id", ctypes.c_char * 8)]
+
+
+_CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int, ctypes.POINTER(_Event))
+_espeak = {}
+
+
+def _espeak_library():
+    """libespeak-ng, initialised once (synchronous output: audio comes back through a callback)."""
+    if "lib" not in _espeak:
+        import espeakng_loader
+
+        lib = ctypes.CDLL(espeakng_loader.get_library_path())
+        lib.espeak_Initialize.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
+        lib.espeak_Synth.argtypes = [ctypes.c_char_p, ctypes.c_size_t, ctypes.c_uint, ctypes.c_int, ctypes.c_uint,
+                                     ctypes.c_uint, ctypes.c_void_p, ctypes.c_void_p]
+        lib.espeak_SetVoiceByName.argtypes = [ctypes.c_char_p]
+        lib.espeak_SetParameter.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
+        rate = lib.espeak_Initialize(_AUDIO_OUTPUT_SYNCHRONOUS, 0, espeakng_loader.get_data_path().encode(), 0)
+        if rate <= 0:
+            raise UserError("eSpeak NG could not start (its data folder is missing); reinstall espeakng-loader")
+        _espeak.update(lib=lib, sample_rate=rate)
+    return _espeak["lib"], _espeak["sample_rate"]
+
+
+def _synthesize_espeak(text: str, voice: str, rate: int):
+    """(pcm int16, sample rate, [(text position, length, start ms)] per word)."""
+    lib, sample_rate = _espeak_library()
+    chunks, words = [], []
+
+    def callback(wav, n_samples, events):
+        if n_samples > 0:
+            chunks.append(np.ctypeslib.as_array(wav, shape=(n_samples,)).copy())
+        i = 0
+        while events[i].type != _EVENT_LIST_TERMINATED:
+            e = events[i]
+            if e.type == _EVENT_WORD:
+                words.append((e.text_position, e.length, e.audio_position))
+            i += 1
+        return 0
+
+    keep = _CALLBACK(callback)  # referenced until synthesis ends
+    lib.espeak_SetSynthCallback(keep)
+    if lib.espeak_SetVoiceByName(voice.encode()) != 0:
+        raise UserError(f"eSpeak NG has no voice {voice!r}; try 'en' or 'en-us'")
+    lib.espeak_SetParameter(_RATE, int(rate), 0)
+    data = text.encode("utf-8")
+    if lib.espeak_Synth(data, len(data) + 1, 0, _POS_CHARACTER, 0, _CHARS_UTF8, None, None) != 0:
+        raise UserError("eSpeak NG failed to synthesise the text")
+    lib.espeak_Synchronize()
+    pcm = np.concatenate(chunks) if chunks else np.zeros(0, np.int16)
+    return pcm.astype(np.int16), sample_rate, words
+
+
+def _synthesize_gtts(text: str, voice: str, path: Path):
+    try:
+        from gtts import gTTS
+        from gtts.tts import gTTSError
+    except ImportError:
+        raise UserError("gTTS is not installed; use --tts espeak") from None
+    mp3 = path.with_suffix(".mp3")
+    try:
+        gTTS(text, lang=voice.split("-")[0] if voice else "en").save(str(mp3))
+    except gTTSError as err:
+        raise UserError(f"Google TTS is not reachable ({str(err).splitlines()[0][:80]}); offline, use --tts espeak") from None
+    return mp3
+
+
+def synthesize(text: str, engine: str = "espeak", voice: str = "en-us", rate: int = 160,
+               cache: str | Path | None = None) -> Speech:
+    """Speak `text` to a WAV file; the transcript carries word timings when the engine gives them."""
+    from model.synthetic_corpus import cache_dir
+
+    if engine not in ENGINES:
+        raise UserError(f"unknown TTS engine {engine!r}; choose one of: {', '.join(ENGINES)}")
+    words = Transcript.from_text(text)
+    if len(words) == 0:
+        raise UserError("nothing to say: the text has no words")
+    folder = Path(cache) if cache is not None else cache_dir() / "speech"
+    folder.mkdir(parents=True, exist_ok=True)
+    key = hashlib.sha256(json.dumps([engine, voice, rate, text]).encode()).hexdigest()[:24]
+    wav_path, meta_path = folder / f"{key}.wav", folder / f"{key}.json"
+    if wav_path.exists() and meta_path.exists():
+        meta = json.loads(meta_path.read_text())
+        return Speech(wav_path, meta["duration"], meta["sample_rate"], Transcript.from_timed(meta["words"]) if meta["words"]
+                      else words, cached=True)
+    if engine == "espeak":
+        pcm, sample_rate, events = _synthesize_espeak(text, voice, rate)
+        duration = len(pcm) / sample_rate
+        timed = _word_timings(text, events, duration)
+        _write_wav(wav_path, pcm, sample_rate)
+    else:
+        mp3 = _synthesize_gtts(text, voice, wav_path)
+        pcm, sample_rate = _decode_to_pcm(mp3)
+        mp3.unlink(missing_ok=True)
+        duration, timed = len(pcm) / sample_rate, []
+        _write_wav(wav_path, pcm, sample_rate)
+    meta_path.write_text(json.dumps({"duration": duration, "sample_rate": sample_rate, "words": timed}))
+    return Speech(wav_path, duration, sample_rate, Transcript.from_timed(timed) if timed else words)
+
+
+def _word_timings(text: str, events, duration: float) -> list:
+    """[(word, start, end)] from eSpeak's word events: a word lasts until the next one starts."""
+    data = text.encode("utf-8")
+    starts = [(data[p - 1 : p - 1 + n].decode("utf-8", "replace"), ms / 1000.0) for p, n, ms in events if n > 0]
+    timed = []
+    for i, (word, start) in enumerate(starts):
+        end = starts[i + 1][1] if i + 1 < len(starts) else duration
+        timed.append((word.strip(".,;:!?\"'()"), min(start, duration), min(max(end, start), duration)))
+    return [t for t in timed if t[0]]
+
+
+def _write_wav(path: Path, pcm: np.ndarray, sample_rate: int) -> None:
+    tmp = path.with_name(path.name + ".part")
+    with wave.open(str(tmp), "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(sample_rate)
+        w.writeframes(pcm.astype("<i2").tobytes())
+    os.replace(tmp, path)
+
+
+def _decode_to_pcm(path: Path):
+    """Any audio file -> (mono int16 pcm, sample rate) through the imageio-ffmpeg binary."""
+    import subprocess
+
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise UserError("decoding gTTS audio needs imageio-ffmpeg; use --tts espeak") from None
+    rate = 24000
+    out = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(path), "-f", "s16le", "-ac", "1",
+                          "-ar", str(rate), "-"], capture_output=True, check=True).stdout
+    return np.frombuffer(out, dtype="<i2"), rate

@@ -1,0 +1,44 @@
+import wave
+
+import numpy as np
+import pytest
+
+from model import UserError
+from render.speech import synthesize
+
+TEXT = "So today I want to show you how we can hold the whole world in our hands."
+
+
+def test_espeak_duration_timings_and_cache(tmp_path):
+    speech = synthesize(TEXT, cache=tmp_path)
+    with wave.open(str(speech.wav_path)) as w:
+        frames, rate = w.getnframes(), w.getframerate()
+        audio = np.frombuffer(w.readframes(frames), dtype="<i2")
+    assert rate == speech.sample_rate and speech.duration == pytest.approx(frames / rate)
+    assert 2.0 < speech.duration < 10.0 and np.abs(audio).max() > 1000  # real sound
+    words = speech.transcript.words
+    assert [w.text.lower() for w in words] == [w.lower() for w in TEXT.rstrip(".").split()]
+    starts = np.array([w.start for w in words])
+    assert np.all(np.diff(starts) > 0) and starts[0] >= 0
+    assert all(w.start <= w.end <= speech.duration for w in words)
+    again = synthesize(TEXT, cache=tmp_path)
+    assert again.cached and again.wav_path == speech.wav_path and again.transcript.words == words
+    slower = synthesize(TEXT, rate=110, cache=tmp_path)
+    assert not slower.cached and slower.duration > speech.duration * 1.2
+
+
+def test_speech_errors_are_one_line(tmp_path, monkeypatch):
+    with pytest.raises(UserError, match="no words"):
+        synthesize("  ...  ", cache=tmp_path)
+    with pytest.raises(UserError, match="unknown TTS engine"):
+        synthesize("hello", engine="nope", cache=tmp_path)
+    with pytest.raises(UserError, match="no voice"):
+        synthesize("hello", voice="xx-nonexistent", cache=tmp_path)
+    import gtts.tts
+
+    def offline(self, path):
+        raise gtts.tts.gTTSError("Failed to connect. Probable cause: Unknown")
+
+    monkeypatch.setattr(gtts.tts.gTTS, "save", offline)
+    with pytest.raises(UserError, match="offline, use --tts espeak"):
+        synthesize("hello", engine="gtts", cache=tmp_path)
