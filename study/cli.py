@@ -106,7 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("text", help="the sentence")
     generate.add_argument("--method", default="proposed",
                           choices=("ground_truth", "proposed", "nearest_neighbour", "random", "manual"))
-    generate.add_argument("--out", type=Path, required=True, help="motion file: .npz, .json or .bvh")
+    generate.add_argument("--out", type=Path, default=None, help="motion file: .npz, .json or .bvh")
+    generate.add_argument("--video", type=Path, default=None, help="also (or only) a stick-figure mp4 with the speech")
     generate.add_argument("--seed", type=int, default=0)
     generate.add_argument("--sentence", default=None, help="ground_truth: a test sentence id (vid:clip)")
     generate.add_argument("--duration", type=_positive_float, default=None,
@@ -225,8 +226,12 @@ def _run_generate(args) -> None:
     transcript = Transcript.from_text(args.text)
     if len(transcript) == 0:
         raise UserError("nothing to gesture to: the text has no words")
-    if args.duration is None:  # the length and word timings of the speech the video would have
+    if args.out is None and args.video is None:
+        raise UserError("say where to write: --out FILE.{npz,json,bvh} and/or --video FILE.mp4")
+    speech = None
+    if args.duration is None or args.video is not None:  # the speech the video has (or would have)
         speech = synthesize(args.text, engine=args.tts)
+    if args.duration is None:
         transcript, duration = speech.transcript, speech.duration
     else:
         duration = args.duration
@@ -238,8 +243,14 @@ def _run_generate(args) -> None:
         resources["corpus"] = load_corpus(args.corpus if args.corpus is not None else default_corpus())
     method = get_method(args.method, **resources)
     motion = method.generate(transcript, duration, sentence_rng(args.seed, args.text))
-    path = write_motion(motion, args.out)
-    print(f"wrote {path}: {len(motion)} frames at {motion.fps:g} fps ({args.method})")
+    if args.out is not None:
+        path = write_motion(motion, args.out)
+        print(f"wrote {path}: {len(motion)} frames at {motion.fps:g} fps ({args.method})")
+    if args.video is not None:
+        from render.video import write_video
+
+        path = write_video(motion, speech, args.video)
+        print(f"wrote {path}: {speech.duration:.2f} s stick-figure video with speech ({args.method})")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,68 @@
+"""Stimulus videos: stick-figure frames streamed into ffmpeg (H.264 + AAC mp4) with the speech.
+
+The 12 fps motion is fitted to the speech duration and interpolated to the video's frame rate, so
+audio and video are equally long. The file is written to a temporary name and renamed when
+complete. Encoder: libx264, preset "veryfast", CRF 23, yuv420p: flat-coloured stick figures
+compress well, and a slower preset buys little size for much time.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from model.errors import UserError
+from model.types import Motion, Speech
+from render.stick import StickStyle, render_frames
+
+PRESET, CRF = "veryfast", 23
+
+
+def ffmpeg_binary() -> str:
+    try:
+        import imageio_ffmpeg
+
+        path = imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError) as err:
+        raise UserError(f"no ffmpeg binary ({err}); reinstall imageio-ffmpeg") from None
+    if not Path(path).exists():
+        raise UserError(f"the ffmpeg binary {path} is missing; reinstall imageio-ffmpeg")
+    return path
+
+
+def write_video(motion: Motion, speech: Speech | None, path: str | Path, fps: float = 30, style: StickStyle = StickStyle(),
+                text: str = "") -> Path:
+    """Write an mp4 of the stick figure moving as `motion`, with `speech`'s audio when given."""
+    import ffmpeg
+
+    path = Path(path)
+    if not path.parent.exists() or not os.access(path.parent, os.W_OK):
+        raise UserError(f"{path}: cannot write into {path.parent}; choose another --video path")
+    binary = ffmpeg_binary()
+    duration = speech.duration if speech is not None else motion.duration
+    frames_motion = motion.time_stretch(duration).resample(fps) if speech is not None else motion.resample(fps)
+    n_frames = max(1, int(duration * fps))  # whole frames within the audio
+    poses = frames_motion.poses[:n_frames]
+    width, height = style.size
+    video = ffmpeg.input("pipe:", format="rawvideo", pix_fmt="rgb24", s=f"{width}x{height}", framerate=fps)
+    tmp = path.with_name(path.name + ".part.mp4")
+    streams = [video]
+    if speech is not None:
+        streams.append(ffmpeg.input(str(speech.wav_path)).audio)
+    out = ffmpeg.output(*streams, str(tmp), vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p",
+                        **({"acodec": "aac", "shortest": None} if speech is not None else {}), movflags="+faststart")
+    process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary, pipe_stdin=True,
+                               pipe_stderr=True)
+    try:
+        for frame in render_frames(poses, style, text):
+            process.stdin.write(frame.tobytes())
+        process.stdin.close()
+        error = process.stderr.read().decode(errors="replace")
+        if process.wait() != 0:
+            raise UserError(f"{path}: ffmpeg failed ({error.strip().splitlines()[-1] if error.strip() else 'no message'})")
+        os.replace(tmp, path)
+    except BaseException:
+        process.kill()
+        tmp.unlink(missing_ok=True)
+        raise
+    return path

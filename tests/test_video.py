@@ -1,0 +1,81 @@
+import subprocess
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+from model import Motion, UserError
+from render.speech import synthesize
+from render.stick import StickStyle, draw_frame, to_pixels
+from render.video import write_video
+from study.cli import main
+from tests_helpers import colour_share
+
+RED = (214, 39, 40)
+
+
+def decode(path):
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3) for f in reader]
+    info = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-i", str(path), "-map", "0:a", "-f", "null", "-"],
+                          capture_output=True, text=True).stderr
+    return meta, frames, info
+
+
+def still_with_right_wrist_at(x, y, n=24):
+    poses = np.zeros((n, 8, 2), np.float32)
+    poses[:, 0], poses[:, 2], poses[:, 5] = [0, 0.5], [-0.5, 0], [0.5, 0]
+    poses[:, 3], poses[:, 6], poses[:, 7] = [-0.7, -0.6], [0.7, -0.6], [0.6, -1.2]
+    poses[:, 4] = [x, y]
+    return Motion(poses, 12.0)
+
+
+def test_video_has_the_speech_length_fps_and_audio(tmp_path):
+    speech = synthesize("we can hold the whole world", cache=tmp_path / "tts")
+    motion = still_with_right_wrist_at(-0.6, -1.2, n=10)
+    path = write_video(motion, speech, tmp_path / "v.mp4", fps=30)
+    meta, frames, info = decode(path)
+    assert meta["fps"] == 30 and meta["size"] == (640, 480) and meta["codec"] == "h264"
+    assert len(frames) == int(speech.duration * 30)
+    assert "Audio: aac" in info and meta["audio_codec"] == "aac"
+    assert abs(meta["duration"] - speech.duration) < 0.1
+    assert not list(tmp_path.glob("*.part*"))
+
+
+def test_the_figure_is_where_the_motion_says(tmp_path):
+    style = StickStyle()
+    for x, y in ((-1.2, 0.4), (-0.3, -1.0)):  # wrist raised out to the side, then low in front
+        frame = draw_frame(to_pixels(still_with_right_wrist_at(x, y).poses, style)[0], style)
+        px, py = to_pixels(np.array([[x, y]]), style)[0].round().astype(int)
+        patch = frame[py - 3 : py + 4, px - 3 : px + 4]
+        assert colour_share(patch, RED) > 0.3, (x, y)
+    # In a video, the raised wrist's region turns red only while the wrist is there.
+    poses = still_with_right_wrist_at(-0.3, -1.0, n=24).poses
+    poses[12:, 4] = [-1.2, 0.4]
+    _, frames, _ = decode(write_video(Motion(poses, 12.0), None, tmp_path / "m.mp4", fps=12))
+    px, py = to_pixels(np.array([[-1.2, 0.4]]), style)[0].round().astype(int)
+    red = [colour_share(f[py - 3 : py + 4, px - 3 : px + 4], RED, tolerance=60) for f in frames]
+    assert max(red[:10]) < 0.05 and min(red[14:]) > 0.3
+
+
+def test_video_errors(tmp_path, monkeypatch):
+    motion = still_with_right_wrist_at(0, -1)
+    with pytest.raises(UserError, match="cannot write into"):
+        write_video(motion, None, tmp_path / "missing" / "v.mp4")
+    import imageio_ffmpeg as module
+
+    monkeypatch.setattr(module, "get_ffmpeg_exe", lambda: str(tmp_path / "no-ffmpeg"))
+    with pytest.raises(UserError, match="ffmpeg binary .* is missing"):
+        write_video(motion, None, tmp_path / "v.mp4")
+
+
+def test_generate_video_end_to_end(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    video = tmp_path / "out.mp4"
+    assert main(["generate", "you can hold the whole world", "--method", "manual", "--video", str(video)]) == 0
+    meta, frames, info = decode(video)
+    assert len(frames) > 30 and "Audio: aac" in info
+    assert main(["generate", "   ", "--video", str(video)]) == 2
+    assert main(["generate", "hello"]) == 2
+    assert "say where to write" in capsys.readouterr().err
