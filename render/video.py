@@ -2,8 +2,10 @@
 
 The 12 fps motion is fitted to the speech duration and interpolated to the video's frame rate, so
 audio and video are equally long. The file is written to a temporary name and renamed when
-complete. Encoder: libx264, preset "veryfast", CRF 23, yuv420p: flat-coloured stick figures
-compress well, and a slower preset buys little size for much time.
+complete. Encoder: libx264, preset "ultrafast", CRF 23, yuv420p. Encoding, not drawing, is the
+cost here; measured on a 2-core machine for a 20 s stimulus, "ultrafast" takes about 1.1 s and
+writes 1.2 MB, "veryfast" 1.6 s and 0.27 MB: a stick figure on a flat background is small either
+way, and a study builds hundreds of stimuli.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from model.errors import UserError
 from model.types import Motion, Speech
 from render.stick import StickStyle, render_frames
 
-PRESET, CRF = "veryfast", 23
+PRESET, CRF = "ultrafast", 23
 
 
 def ffmpeg_binary() -> str:
@@ -55,7 +57,7 @@ def write_video(motion: Motion, speech: Speech | None, path: str | Path, fps: fl
                                pipe_stderr=True)
     try:
         for frame in render_frames(poses, style, text):
-            process.stdin.write(frame.tobytes())
+            process.stdin.write(frame)
         process.stdin.close()
         error = process.stderr.read().decode(errors="replace")
         if process.wait() != 0:

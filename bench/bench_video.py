@@ -1,0 +1,84 @@
+"""Benchmark: a 20 s stimulus, 640x480 at 30 fps with audio, ours against the common way.
+
+    ./dev run python bench/bench_video.py
+
+The common way in gesture research code: matplotlib FuncAnimation drawing the same stick figure,
+saved with matplotlib's ffmpeg writer (libx264 at its default preset, CRF 23, yuv420p), the audio
+muxed afterwards. Both use the same motion, speech and ffmpeg binary, in one run.
+Targets (issue: speech and stick-figure videos): at least 3x faster, and under 1.2 s in all.
+"""
+
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from model.generate import GestureGenerator
+from model.skeleton import BONES, SIDE_COLOURS, bone_side
+from render.speech import synthesize
+from render.stick import StickStyle, to_pixels
+from render.video import CRF, PRESET, ffmpeg_binary, write_video
+
+TEXT = ("so today i want to show you how we can hold the whole world in our hands and never give up on the "
+        "big ideas that make us grow, because every one of you can change something and we will keep going "
+        "for all of us, day after day, until the whole world sees what we see, and then we will ask the "
+        "next question together")
+
+
+def common_way(motion, speech, path, fps=30):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.animation as animation
+    import matplotlib.pyplot as plt
+
+    matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg_binary()
+    style = StickStyle()
+    pixels = to_pixels(motion.poses, style)
+    fig = plt.figure(figsize=(6.4, 4.8), dpi=100)
+    ax = fig.add_axes([0, 0, 1, 1])
+    ax.set_xlim(0, 640), ax.set_ylim(480, 0), ax.axis("off")
+    lines = [ax.plot([], [], color=SIDE_COLOURS[bone_side(b)], lw=8, solid_capstyle="round")[0] for b in BONES]
+
+    def update(i):
+        for line, (a, b) in zip(lines, BONES):
+            line.set_data([pixels[i, a, 0], pixels[i, b, 0]], [pixels[i, a, 1], pixels[i, b, 1]])
+        return lines
+
+    anim = animation.FuncAnimation(fig, update, frames=len(pixels), blit=True)
+    silent = path.with_name("silent.mp4")
+    anim.save(str(silent), writer=animation.FFMpegWriter(fps=fps, codec="libx264",
+                                                        extra_args=["-crf", "23", "-pix_fmt", "yuv420p"]))
+    plt.close(fig)
+    subprocess.run([ffmpeg_binary(), "-v", "error", "-y", "-i", str(silent), "-i", str(speech.wav_path), "-c:v", "copy",
+                    "-c:a", "aac", "-shortest", str(path)], check=True)
+
+
+def main():
+    speech = synthesize(TEXT)
+    generator = GestureGenerator()
+    motion = generator.generate(speech.transcript, speech.duration)
+    frames = int(speech.duration * 30)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        started = time.perf_counter()
+        write_video(motion, speech, tmp / "ours.mp4")
+        ours = time.perf_counter() - started
+        fitted = motion.time_stretch(speech.duration).resample(30)
+        fitted.poses = fitted.poses[:frames]
+        started = time.perf_counter()
+        common_way(fitted, speech, tmp / "common.mp4")
+        common = time.perf_counter() - started
+        sizes = [(tmp / n).stat().st_size / 2**20 for n in ("ours.mp4", "common.mp4")]
+    print(f"stimulus: {speech.duration:.1f} s of speech, {frames} frames at 640x480, 30 fps, with audio")
+    print(f"ours (Pillow frames -> ffmpeg stdin, libx264 {PRESET}, CRF {CRF}): {ours:.2f} s, {frames / ours:.0f} frames/s, {sizes[0]:.2f} MiB")
+    print(f"matplotlib FuncAnimation + ffmpeg writer (libx264 default preset, CRF 23): {common:.2f} s, "
+          f"{frames / common:.0f} frames/s, {sizes[1]:.2f} MiB")
+    print(f"ours is {common / ours:.1f}x faster (target 3x: {'met' if common / ours >= 3 else 'NOT met'}); "
+          f"under 1.2 s: {'met' if ours < 1.2 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
