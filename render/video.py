@@ -15,7 +15,7 @@ from pathlib import Path
 
 from model.errors import UserError
 from model.types import Motion, Speech
-from render.stick import StickStyle, render_frames
+from render.stick import StickPainter, StickStyle, render_frames, to_pixels
 
 PRESET, CRF = "ultrafast", 23
 
@@ -35,17 +35,53 @@ def ffmpeg_binary() -> str:
 def write_video(motion: Motion, speech: Speech | None, path: str | Path, fps: float = 30, style: StickStyle = StickStyle(),
                 text: str = "") -> Path:
     """Write an mp4 of the stick figure moving as `motion`, with `speech`'s audio when given."""
+    poses, _ = _fit(motion, speech, fps)
+    return _encode(render_frames(poses, style, text), style.size, fps, speech, path)
+
+
+def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Path, fps: float = 30,
+                     panel: tuple[int, int] = (320, 240), columns: int = 3) -> Path:
+    """All methods side by side, labelled, with one audio track: for an experimenter's quick look."""
+    from PIL import Image, ImageDraw
+
+    style = StickStyle(size=panel)
+    fitted = {name: to_pixels(_fit(m, speech, fps)[0], style) for name, m in motions.items()}
+    rows = -(-len(motions) // columns)
+    size = (panel[0] * columns, panel[1] * rows)
+    painters = {name: StickPainter(style) for name in motions}
+
+    def frames():
+        canvas = Image.new("RGB", size, (255, 255, 255))
+        draw = ImageDraw.Draw(canvas)
+        n = min(len(p) for p in fitted.values())
+        for i in range(n):
+            for k, name in enumerate(motions):
+                tile = Image.frombytes("RGB", panel, painters[name].paint(fitted[name][i]))
+                x, y = (k % columns) * panel[0], (k // columns) * panel[1]
+                canvas.paste(tile, (x, y))
+                draw.text((x + 8, y + 6), name.replace("_", " "), fill=(20, 20, 20))
+            yield canvas.tobytes()
+
+    return _encode(frames(), size, fps, speech, path)
+
+
+def _fit(motion: Motion, speech: Speech | None, fps: float):
+    """The motion fitted to the speech (when given) at the video's rate: (poses, frames)."""
+    duration = speech.duration if speech is not None else motion.duration
+    fitted = motion.time_stretch(duration).resample(fps) if speech is not None else motion.resample(fps)
+    n_frames = max(1, int(duration * fps))  # whole frames within the audio
+    return fitted.poses[:n_frames], n_frames
+
+
+def _encode(frames, size: tuple[int, int], fps: float, speech: Speech | None, path: str | Path) -> Path:
+    """Raw RGB frames (bytes) through ffmpeg's stdin into an H.264 (+ AAC) mp4, renamed when complete."""
     import ffmpeg
 
     path = Path(path)
     if not path.parent.exists() or not os.access(path.parent, os.W_OK):
         raise UserError(f"{path}: cannot write into {path.parent}; choose another --video path")
     binary = ffmpeg_binary()
-    duration = speech.duration if speech is not None else motion.duration
-    frames_motion = motion.time_stretch(duration).resample(fps) if speech is not None else motion.resample(fps)
-    n_frames = max(1, int(duration * fps))  # whole frames within the audio
-    poses = frames_motion.poses[:n_frames]
-    width, height = style.size
+    width, height = size
     video = ffmpeg.input("pipe:", format="rawvideo", pix_fmt="rgb24", s=f"{width}x{height}", framerate=fps)
     tmp = path.with_name(path.name + ".part.mp4")
     streams = [video]
@@ -56,7 +92,7 @@ def write_video(motion: Motion, speech: Speech | None, path: str | Path, fps: fl
     process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary, pipe_stdin=True,
                                pipe_stderr=True)
     try:
-        for frame in render_frames(poses, style, text):
+        for frame in frames:
             process.stdin.write(frame)
         process.stdin.close()
         error = process.stderr.read().decode(errors="replace")

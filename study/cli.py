@@ -117,6 +117,16 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     generate.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
     generate.set_defaults(run=_run_generate)
+
+    compare = commands.add_parser("compare", parents=[common], help="all methods side by side in one video")
+    compare.add_argument("text", help="the sentence")
+    compare.add_argument("--video", type=Path, required=True, help="the mp4 to write")
+    compare.add_argument("--sentence", default=None, help="a test sentence id (vid:clip), to include ground truth")
+    compare.add_argument("--seed", type=int, default=0)
+    compare.add_argument("--tts", default="espeak", choices=("espeak", "gtts"))
+    compare.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
+    compare.add_argument("--checkpoint", type=Path, default=None)
+    compare.set_defaults(run=_run_compare)
     return parser
 
 
@@ -251,6 +261,25 @@ def _run_generate(args) -> None:
 
         path = write_video(motion, speech, args.video)
         print(f"wrote {path}: {speech.duration:.2f} s stick-figure video with speech ({args.method})")
+
+
+def _run_compare(args) -> None:
+    from baselines import METHODS, get_method, sentence_rng
+    from model.synthetic_corpus import default_corpus
+    from model.ted import load_corpus
+    from render.speech import synthesize
+    from render.video import write_comparison
+
+    speech = synthesize(args.text, engine=args.tts)
+    corpus = load_corpus(args.corpus if args.corpus is not None else default_corpus())
+    names = [m for m in METHODS if m != "ground_truth" or args.sentence is not None]
+    motions = {}
+    for name in names:
+        method = get_method(name, corpus=corpus, sentence=args.sentence, checkpoint=args.checkpoint)
+        motions[name] = method.generate(speech.transcript, speech.duration, sentence_rng(args.seed, args.text))
+    path = write_comparison(motions, speech, args.video)
+    left_out = "" if args.sentence else " (ground truth needs --sentence)"
+    print(f"wrote {path}: {', '.join(names)}{left_out}")
 
 
 if __name__ == "__main__":

@@ -79,3 +79,22 @@ def test_generate_video_end_to_end(tmp_path, monkeypatch, capsys):
     assert main(["generate", "   ", "--video", str(video)]) == 2
     assert main(["generate", "hello"]) == 2
     assert "say where to write" in capsys.readouterr().err
+
+
+def test_compare_shows_every_method_with_one_audio_track(tmp_path, monkeypatch, small_corpus, capsys):
+    from baselines.ground_truth import sentence_ids
+    from model.ted import load_corpus
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    sentence = sentence_ids(load_corpus(small_corpus))[0]
+    video = tmp_path / "grid.mp4"
+    assert main(["compare", "we can hold the whole world", "--video", str(video), "--corpus", str(small_corpus),
+                 "--sentence", sentence]) == 0
+    assert "ground_truth, proposed, nearest_neighbour, random, manual" in capsys.readouterr().out
+    meta, frames, info = decode(video)
+    assert meta["size"] == (960, 480) and "Audio: aac" in info
+    # Five panels drawn: red (right arm) appears in each of the five filled cells, the sixth is empty.
+    frame = frames[len(frames) // 2]
+    cells = [frame[r * 240 : (r + 1) * 240, c * 320 : (c + 1) * 320] for r in range(2) for c in range(3)]
+    assert all(colour_share(cell, RED, tolerance=60) > 0.002 for cell in cells[:5])
+    assert colour_share(cells[5], RED, tolerance=60) == 0
