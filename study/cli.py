@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--sentence", default=None, help="ground_truth: a test sentence id (vid:clip)")
     generate.add_argument("--duration", type=_positive_float, default=None,
                           help="speech duration in seconds (default: that of the synthesised speech)")
-    generate.add_argument("--tts", default="espeak", choices=("espeak", "gtts"),
+    generate.add_argument("--tts", default="espeak", choices=("espeak", "gtts", "piper"),
                           help="speech engine that sets the duration and word timings (default espeak, offline)")
     generate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     generate.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
@@ -123,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--video", type=Path, required=True, help="the mp4 to write")
     compare.add_argument("--sentence", default=None, help="a test sentence id (vid:clip), to include ground truth")
     compare.add_argument("--seed", type=int, default=0)
-    compare.add_argument("--tts", default="espeak", choices=("espeak", "gtts"))
+    compare.add_argument("--tts", default="espeak", choices=("espeak", "gtts", "piper"))
     compare.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     compare.add_argument("--checkpoint", type=Path, default=None)
     compare.set_defaults(run=_run_compare)

@@ -42,3 +42,16 @@ def test_speech_errors_are_one_line(tmp_path, monkeypatch):
     monkeypatch.setattr(gtts.tts.gTTS, "save", offline)
     with pytest.raises(UserError, match="offline, use --tts espeak"):
         synthesize("hello", engine="gtts", cache=tmp_path)
+
+
+def test_piper_neural_voice_with_word_timings(tmp_path):
+    text = "So today, I want to show you the whole world. And you will never give up!"
+    speech = synthesize(text, engine="piper", cache=tmp_path)
+    with wave.open(str(speech.wav_path)) as w:
+        assert speech.duration == pytest.approx(w.getnframes() / w.getframerate())
+    words = speech.transcript.words
+    assert [w.text for w in words] == ["So", "today", "I", "want", "to", "show", "you", "the", "whole", "world",
+                                       "And", "you", "will", "never", "give", "up"]
+    assert all(a.end <= b.start + 1e-9 for a, b in zip(words, words[1:]))
+    assert all(0 <= w.start < w.end <= speech.duration for w in words)
+    assert synthesize(text, engine="piper", rate=110, cache=tmp_path).duration > speech.duration * 1.2
