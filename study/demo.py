@@ -2,7 +2,8 @@
 
 So far: the synthetic corpus (generated once and cached), its Table I, the word vectors'
 coverage, the PCA pose space with the paper's Fig. 3, the proposed model's gestures and attention
-for a sentence (Fig. 5) and its objective evaluation. Later stages join as they land.
+for a sentence (Fig. 5), the objective evaluation of every method, and a stimulus video with the
+methods side by side. Later stages join as they land.
 """
 
 from __future__ import annotations
@@ -88,8 +89,21 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     evaluation = evaluate_checkpoint(None, corpus_dir, seed=seed, progress=True, corpus=corpus)
     print("   " + evaluation.table().replace("\n", "\n   "))
 
+    print("6. stimuli: the demo sentence spoken (eSpeak NG), every method side by side in one video")
+    from baselines import METHODS, get_method, sentence_rng
+    from render.speech import synthesize
+    from render.video import write_comparison
+
+    speech = synthesize(DEMO_SENTENCE)
+    motions = {name: get_method(name, corpus=corpus).generate(speech.transcript, speech.duration,
+                                                              sentence_rng(seed, DEMO_SENTENCE))
+               for name in METHODS if name != "ground_truth"}
+    video = write_comparison(motions, speech, out / "compare_methods.mp4")
+    print(f"   {speech.duration:.1f} s of speech; wrote {video}")
+
     summary = {
         "corpus": str(corpus_dir),
+        "video": str(video),
         "evaluation": evaluation.to_dict(),
         "table_1": stats.to_dict(),
         "word_vector_coverage": {"source": coverage.source, "share": coverage.share},

@@ -87,7 +87,8 @@ def test_demo_end_to_end(tmp_path, monkeypatch, capsys):
     assert code == 0 and "TABLE I" in text
     summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
     assert summary["table_1"]["shots_kept"] > 0 and len(summary["pca_explained_variance_ratio"]) == 10
-    assert all((tmp_path / "demo" / name).exists() for name in ("fig3_pca.png", "fig3_pca.pdf"))
+    assert all((tmp_path / "demo" / name).exists() for name in ("fig3_pca.png", "fig3_pca.pdf", "fig5_attention.png"))
+    assert (tmp_path / "demo" / "compare_methods.mp4").stat().st_size > 10_000
 
 
 def test_console_script_is_installed():
