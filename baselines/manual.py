@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from model.errors import UserError
-from model.generate import FPS, _spread
+from model.generate import FPS, spread_words
 from model.synthetic_motion import Speaker, body_poses, schedule
 from model.types import Motion, Transcript
 
@@ -60,7 +60,7 @@ class Manual:
     def generate(self, transcript: Transcript, duration: float, rng: np.random.Generator) -> Motion:
         if len(transcript) == 0:
             raise UserError("nothing to gesture to: the text has no words")
-        timed = transcript if transcript.timed else _spread(transcript, duration)
+        timed = transcript if transcript.timed else spread_words(transcript, duration)
         content = frozenset(t for t in timed.tokens() if len(t) >= self.min_letters and t not in self.function_words)
         events = schedule(list(timed.words), self.performer, self.library["triggers"], content, rng,
                           strokes=self.library["strokes"])

@@ -150,13 +150,13 @@ def plan_chunks(transcript: Transcript | str, duration: float | None, n: int = 1
         raise UserError(f"the duration must be positive, got {duration}")
     n_frames = max(1, round(duration * FPS))
     n_chunks = max(1, math.ceil((n_frames - n) / m))
-    timed = transcript if transcript.timed else _spread(transcript, duration)
+    timed = transcript if transcript.timed else spread_words(transcript, duration)
     chunks = [[i for i, w in enumerate(timed.words) if w.end > k * m / FPS and w.start < (k * m + n + m) / FPS]
               for k in range(n_chunks)]
     return transcript, n_frames, chunks
 
 
-def _spread(transcript: Transcript, duration: float) -> Transcript:
+def spread_words(transcript: Transcript, duration: float) -> Transcript:
     """Untimed words spread evenly over the duration (Algorithm 1's words-per-chunk rule)."""
     step = duration / len(transcript)
     return Transcript(tuple(Word(w.text, i * step, (i + 1) * step) for i, w in enumerate(transcript.words)))

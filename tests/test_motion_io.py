@@ -58,8 +58,8 @@ def rigid_motion(n=40):
     """Arms swinging with constant bone lengths, so a BVH skeleton reproduces it exactly."""
     t = np.linspace(0, 2 * np.pi, n)
     poses = np.zeros((n, 8, 3))
-    poses[:, 0] = np.stack([0.1 * np.sin(t), 0.5 * np.cos(0.1 * t), 0.05 * np.ones(n)], axis=1) / np.sqrt(
-        (0.1 * np.sin(t)) ** 2 + (0.5 * np.cos(0.1 * t)) ** 2 + 0.05**2)[:, None] * 0.5
+    head = np.stack([0.1 * np.sin(t), np.full(n, 0.5), np.full(n, 0.05)], axis=1)
+    poses[:, 0] = 0.5 * head / np.linalg.norm(head, axis=1, keepdims=True)  # constant neck-nose length
     poses[:, 2], poses[:, 5] = [-0.5, 0, 0], [0.5, 0, 0]
     for side, (sh, el, wr) in ((-1, (2, 3, 4)), (1, (5, 6, 7))):
         a, b = 0.8 * np.sin(t) - 1.2, 1.0 * np.cos(t) - 0.5
