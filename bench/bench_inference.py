@@ -1,11 +1,13 @@
 """Benchmark: latency of one whole `generate` call for a 25-word sentence on the CPU.
 
-    ./dev run python bench/bench_inference.py [--checkpoint CKPT] [--repeats 50]
+    ./dev run python bench/bench_inference.py [--checkpoint CKPT] [--rounds 20]
 
-The paper reports 0.14 s for its 7 inferences. Printed: the median of many calls for the numpy
-decoder (the default engine), the same generator with the eager torch decoder, and the
-straightforward reference network (bench/reference_network.py) decoding the same 7 chunks step
-by step. Target (issue: proposed model): at most 15 ms for the whole call.
+The paper reports 0.14 s for its 7 inferences. Printed: the median of many calls for the fast
+lock-step decoder (the default engine, model/fast_decoder.py), the same generator with the eager
+torch decoder, and the straightforward reference network (bench/reference_network.py) decoding the
+same 7 chunks step by step. The three are timed in turns, round after round, so that a slow spell
+of this shared machine falls on all of them. Target (issue: proposed model): at most 15 ms for the
+whole call.
 """
 
 import argparse
@@ -23,21 +25,24 @@ SENTENCE = ("so today i want to show you how we can hold the whole world in our 
             "and never give up on the big ideas")
 
 
-def median_ms(fn, repeats):
-    for _ in range(3):
-        fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return 1000 * statistics.median(times)
+def median_ms(fns, rounds, calls_per_round=10):
+    """Median wall time of each function, timed in turns: `rounds` rounds of a few calls each,
+    after one untimed call that brings the function's weights back into the caches."""
+    times = [[] for _ in fns]
+    for _ in range(rounds):
+        for fn, record in zip(fns, times):
+            fn()
+            for _ in range(calls_per_round):
+                start = time.perf_counter()
+                fn()
+                record.append(time.perf_counter() - start)
+    return [1000 * statistics.median(t) for t in times]
 
 
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--checkpoint", default=None)
-    parser.add_argument("--repeats", type=int, default=50)
+    parser.add_argument("--rounds", type=int, default=20)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -62,14 +67,15 @@ def main():
                 seed = torch.zeros(1, 30, fast.config.pose_dim)
                 seed[:, :10] = out[:, -10:]
 
-    numpy_ms = median_ms(lambda: fast.generate(transcript, duration), args.repeats)
-    torch_ms = median_ms(lambda: eager.generate(transcript, duration), args.repeats)
-    reference_ms = median_ms(reference_call, max(5, args.repeats // 5))
-    print(f"25 words, 12.5 s, 7 chunks, {args.threads} torch threads; numpy vs torch engine max diff {diff:.1e}")
-    print(f"generate, numpy decoder (default): {numpy_ms:7.2f} ms")
-    print(f"generate, eager torch decoder:     {torch_ms:7.2f} ms")
-    print(f"reference network, 7 chunks:       {reference_ms:7.2f} ms  ({reference_ms / numpy_ms:.1f}x the numpy path)")
-    print(f"paper: 140 ms; target: at most 15 ms -> {'met' if numpy_ms <= 15 else 'NOT met'}")
+    fast_ms, torch_ms, reference_ms = median_ms(
+        [lambda: fast.generate(transcript, duration), lambda: eager.generate(transcript, duration), reference_call],
+        args.rounds)
+
+    print(f"25 words, 12.5 s, 7 chunks, {args.threads} torch threads; fast vs torch engine max diff {diff:.1e}")
+    print(f"generate, fast decoder (default): {fast_ms:7.2f} ms")
+    print(f"generate, eager torch decoder:    {torch_ms:7.2f} ms  ({torch_ms / fast_ms:.1f}x the fast path)")
+    print(f"reference network, 7 chunks:      {reference_ms:7.2f} ms  ({reference_ms / fast_ms:.1f}x the fast path)")
+    print(f"paper: 140 ms; target: at most 15 ms -> {'met' if fast_ms <= 15 else 'NOT met'}")
 
 
 if __name__ == "__main__":

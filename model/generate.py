@@ -65,7 +65,7 @@ class GestureGenerator:
         import torch
 
         from model.checkpoint import load_file, pca_from_tensors
-        from model.fast_decoder import NumpyDecoder
+        from model.fast_decoder import FastDecoder
         from model.network import NetworkConfig, Seq2SeqGesture
         from model.vocabulary import Vocabulary
 
@@ -87,7 +87,7 @@ class GestureGenerator:
         self.vocabulary = Vocabulary(vocabulary)
         self.info = {k: data.get(k) for k in ("word_vectors", "epoch", "best_val", "train_config")}
         self.engine = engine
-        self.fast = NumpyDecoder(self.model) if engine == "numpy" else None
+        self.fast = FastDecoder(self.model) if engine == "numpy" else None
         self._torch = torch
 
     def generate(self, transcript: Transcript | str, duration: float | None = None) -> Motion:
@@ -106,10 +106,7 @@ class GestureGenerator:
         zs = np.zeros((n, c.pose_dim), np.float32)  # the mean pose in PCA space
         running = None
         chunks = []
-        for k in range(n_chunks):
-            seed = zs if running is None else running[-n:]
-            length = int(lengths[k])
-            poses, attention = self._decode(outputs[k, :length], hidden[:, k], seed, n + m)
+        for k, (poses, attention) in enumerate(self._decode(outputs, hidden, lengths, zs)):
             running = poses if running is None else crossfade_arrays(running, poses, n)
             chunks.append(Chunk(chunk_words[k], chunk_index[k], k * m, attention))
         poses = self.pca.inverse_transform(running[:n_frames])
@@ -122,16 +119,23 @@ class GestureGenerator:
             out, hidden = self.model.encode(torch.from_numpy(ids), torch.from_numpy(lengths))
         return out.numpy(), hidden.numpy(), lengths
 
-    def _decode(self, outputs, hidden, seed, steps):
+    def _decode(self, outputs, hidden, lengths, seed):
+        """Raw poses and attention of every chunk, chunk k seeded with chunk k - 1's last n poses."""
         if self.engine == "numpy":
-            return self.fast.decode(outputs, hidden, seed, steps)
+            return self.fast.decode_chunks(outputs, hidden, lengths, seed)
         torch = self._torch
-        with torch.inference_mode():
-            poses = torch.zeros(1, steps, seed.shape[1])
-            poses[0, : len(seed)] = torch.from_numpy(seed)
-            result, attention = self.model.decode(torch.from_numpy(outputs)[None], torch.from_numpy(hidden)[:, None],
-                                                  torch.tensor([len(outputs)]), poses)
-        return result[0].numpy(), attention[0].numpy()
+        n, steps = len(seed), self.config.n_seed + self.config.n_target
+        results = []
+        for k, length in enumerate(lengths):
+            with torch.inference_mode():
+                poses = torch.zeros(1, steps, seed.shape[1])
+                poses[0, :n] = torch.from_numpy(seed)
+                result, attention = self.model.decode(torch.from_numpy(outputs[k, :length])[None],
+                                                      torch.from_numpy(hidden[:, k])[:, None],
+                                                      torch.tensor([int(length)]), poses)
+            results.append((result[0].numpy(), attention[0].numpy()))
+            seed = results[-1][0][-n:]
+        return results
 
 
 def plan_chunks(transcript: Transcript | str, duration: float | None, n: int = 10, m: int = 20):
