@@ -3,9 +3,11 @@
     ./dev run python bench/bench_training.py [--device cpu|cuda] [--steps 20]
 
 Both networks hold the same weights and get the same batch (64 windows of the default corpus).
-Printed: the largest output difference (eval mode), median time per training step (forward,
-loss, backward, clipping, Adam), samples/s, and the ratio. Target (issue: proposed model): ours at
-least 2x faster per training step.
+Printed: the largest output difference (eval mode), the arithmetic of one training step (forward
+and backward, counted by torch.utils.flop_counter), median time per training step (forward, loss,
+backward, clipping, Adam), samples/s, and the ratio. Target (issue: proposed model): ours at least
+2x faster per training step. The FLOP ratio bounds what any implementation of the same arithmetic
+can reach: only by doing the same work faster per FLOP could ours beat it.
 """
 
 import argparse
@@ -13,6 +15,7 @@ import statistics
 import time
 
 import torch
+from torch.utils.flop_counter import FlopCounterMode
 
 from model.network import NetworkConfig, Seq2SeqGesture, gesture_loss
 from model.synthetic_corpus import default_corpus
@@ -57,6 +60,14 @@ def main():
                 torch.cuda.synchronize()
         return step
 
+    def training_flops(model):
+        with FlopCounterMode(display=False) as counter:
+            predicted, _ = model(words, lengths, poses)
+            gesture_loss(predicted[:, 10:], poses[:, 10:])[0].backward()
+        model.zero_grad(set_to_none=True)
+        return counter.get_total_flops()
+
+    flops = {"ours": training_flops(ours), "reference": training_flops(reference)}
     steps = {"ours": stepper(ours), "reference": stepper(reference)}
     times = {name: [] for name in steps}
     for _ in range(3):
@@ -70,7 +81,10 @@ def main():
     median = {name: statistics.median(t) for name, t in times.items()}
     print(f"device {device}, batch {args.batch_size}, {torch.get_num_threads()} threads; max output difference {diff:.1e}")
     for name, t in median.items():
-        print(f"{name:10s} {1000 * t:7.1f} ms/step  {args.batch_size / t:7.0f} samples/s")
+        print(f"{name:10s} {1000 * t:7.1f} ms/step  {args.batch_size / t:7.0f} samples/s  "
+              f"{flops[name] / 1e9:5.1f} GFLOP/step  {flops[name] / t / 1e9:5.1f} GFLOP/s")
+    print(f"the reference does {flops['reference'] / flops['ours']:.2f}x our arithmetic: the most any "
+          "implementation of ours could gain at the same speed per FLOP")
     ratio = median["reference"] / median["ours"]
     print(f"ours is {ratio:.2f}x faster per training step; target at least 2x -> {'met' if ratio >= 2 else 'NOT met'}")
 
