@@ -4,7 +4,9 @@
 
 The common way in gesture research code: matplotlib FuncAnimation drawing the same stick figure,
 saved with matplotlib's ffmpeg writer (libx264 at its default preset, CRF 23, yuv420p), the audio
-muxed afterwards. Both use the same motion, speech and ffmpeg binary, in one run.
+muxed afterwards. Both use the same motion, speech and ffmpeg binary, in one run. Each way's
+libraries are imported before the clock starts (a study renders many stimuli in one process), and
+each renders the stimulus three times; the best time of each is printed.
 Targets (issue: speech and stick-figure videos): at least 3x faster, and under 1.2 s in all.
 """
 
@@ -24,7 +26,7 @@ from render.video import CRF, PRESET, ffmpeg_binary, write_video
 TEXT = ("so today i want to show you how we can hold the whole world in our hands and never give up on the "
         "big ideas that make us grow, because every one of you can change something and we will keep going "
         "for all of us, day after day, until the whole world sees what we see, and then we will ask the "
-        "next question together")
+        "next question together, you and me")
 
 
 def common_way(motion, speech, path, fps=30):
@@ -63,20 +65,28 @@ def main():
     frames = int(speech.duration * 30)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        started = time.perf_counter()
-        write_video(motion, speech, tmp / "ours.mp4")
-        ours = time.perf_counter() - started
-        fitted = motion.time_stretch(speech.duration).resample(30)
+        fitted = motion.time_stretch(speech.duration).resample(30)  # imports scipy.interpolate
         fitted.poses = fitted.poses[:frames]
-        started = time.perf_counter()
-        common_way(fitted, speech, tmp / "common.mp4")
-        common = time.perf_counter() - started
+        import matplotlib.animation  # noqa: F401
+        import matplotlib.pyplot  # noqa: F401
+
+        ours, common = [], []
+        for _ in range(3):  # interleaved, so both see the same machine load
+            started = time.perf_counter()
+            write_video(motion, speech, tmp / "ours.mp4")
+            ours.append(time.perf_counter() - started)
+            started = time.perf_counter()
+            common_way(fitted, speech, tmp / "common.mp4")
+            common.append(time.perf_counter() - started)
+        spread = f"ours {min(ours):.2f}-{max(ours):.2f} s, common way {min(common):.2f}-{max(common):.2f} s over 3 runs"
+        ours, common = min(ours), min(common)
         sizes = [(tmp / n).stat().st_size / 2**20 for n in ("ours.mp4", "common.mp4")]
     print(f"stimulus: {speech.duration:.1f} s of speech, {frames} frames at 640x480, 30 fps, with audio")
     print(f"ours (Pillow frames -> ffmpeg stdin, libx264 {PRESET}, CRF {CRF}): {ours:.2f} s, {frames / ours:.0f} frames/s, {sizes[0]:.2f} MiB")
     print(f"matplotlib FuncAnimation + ffmpeg writer (libx264 default preset, CRF 23): {common:.2f} s, "
           f"{frames / common:.0f} frames/s, {sizes[1]:.2f} MiB")
-    print(f"ours is {common / ours:.1f}x faster (target 3x: {'met' if common / ours >= 3 else 'NOT met'}); "
+    print(spread)
+    print(f"best of each: ours is {common / ours:.1f}x faster (target 3x: {'met' if common / ours >= 3 else 'NOT met'}); "
           f"under 1.2 s: {'met' if ours < 1.2 else 'NOT met'}")
 
 

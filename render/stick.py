@@ -1,6 +1,8 @@
 """Stick figures like the paper's stimuli: the 8-joint upper body as thick coloured limbs (one
 colour per side, the same in every video), a head, a neutral background; a fixed scale and
-placement so that methods compare side by side. Frames are numpy RGB arrays (drawn with Pillow).
+placement so that methods compare side by side. Frames are drawn with Pillow, as RGB or straight
+into the planes of yuv420p, the video encoder's own format: a frame the encoder need not convert
+is half the bytes through the pipe, and the conversion cost more than the drawing.
 """
 
 from __future__ import annotations
@@ -12,10 +14,20 @@ import numpy as np
 from model.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST, SIDE_COLOURS
 
 BACKGROUND = (235, 235, 230)
+PIXEL_FORMATS = ("rgb24", "yuv420p")
 
 
 def _rgb(hex_colour: str) -> tuple[int, int, int]:
     return tuple(int(hex_colour[i : i + 2], 16) for i in (1, 3, 5))
+
+
+def rgb_to_ycbcr(rgb) -> tuple[int, int, int]:
+    """BT.601 limited range, what ffmpeg assumes for yuv420p video and uses to decode it."""
+    r, g, b = rgb
+    y = 16 + (65.481 * r + 128.553 * g + 24.966 * b) / 255
+    cb = 128 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255
+    cr = 128 + (112.0 * r - 93.786 * g - 18.214 * b) / 255
+    return round(y), round(cb), round(cr)
 
 
 @dataclass(frozen=True)
@@ -42,35 +54,57 @@ def to_pixels(poses: np.ndarray, style: StickStyle = StickStyle()) -> np.ndarray
 
 
 class StickPainter:
-    """Draws frames into one reused image: three polylines (arms through the shoulders, the neck)
-    and the head, with rounded joints; about a third of a millisecond a frame at 640x480."""
+    """Draws frames into reused images: three polylines (arms through the shoulders, the neck)
+    and the head, with rounded joints; about a third of a millisecond a frame at 640x480.
 
-    def __init__(self, style: StickStyle = StickStyle()):
+    pixel_format "rgb24": one RGB image. "yuv420p": a full-size luma plane and two half-size
+    chroma planes, each drawn with the same strokes at its own scale (subtitles in luma only).
+    """
+
+    def __init__(self, style: StickStyle = StickStyle(), pixel_format: str = "rgb24"):
         from PIL import Image, ImageDraw
 
-        self.style = style
-        self.background = Image.new("RGB", style.size, BACKGROUND)
-        self.image = self.background.copy()
-        self.draw = ImageDraw.Draw(self.image)
+        if pixel_format not in PIXEL_FORMATS:
+            raise ValueError(f"pixel_format must be one of {PIXEL_FORMATS}")
+        width, height = style.size
+        if pixel_format == "yuv420p" and (width % 2 or height % 2):
+            raise ValueError(f"yuv420p needs an even frame size, not {width}x{height}")
+        self.style, self.pixel_format = style, pixel_format
+        colours = {side: _rgb(c) for side, c in SIDE_COLOURS.items()} | {"background": BACKGROUND}
+        if pixel_format == "rgb24":
+            planes = [("RGB", 1.0, colours)]
+        else:
+            ycbcr = {name: rgb_to_ycbcr(c) for name, c in colours.items()}
+            planes = [("L", scale, {name: c[i] for name, c in ycbcr.items()}) for i, scale in enumerate((1.0, 0.5, 0.5))]
+        self.planes = []  # (background, image, draw, scale, colours)
+        for mode, scale, plane_colours in planes:
+            size = (round(width * scale), round(height * scale))
+            background = Image.new(mode, size, plane_colours["background"])
+            image = background.copy()
+            self.planes.append((background, image, ImageDraw.Draw(image), scale, plane_colours))
         self.width = style.thickness()
-        self.colours = {side: _rgb(c) for side, c in SIDE_COLOURS.items()}
 
     def paint(self, pixels: np.ndarray, text: str = "") -> bytes:
-        """One frame as raw RGB bytes (H x W x 3) from one pose in pixels (8, 2)."""
-        self.image.paste(self.background)
-        p = [tuple(map(float, q)) for q in pixels]
-        w, draw = self.width, self.draw
-        draw.line([p[NECK], p[R_SHOULDER], p[R_ELBOW], p[R_WRIST]], fill=self.colours["right"], width=w, joint="curve")
-        draw.line([p[NECK], p[L_SHOULDER], p[L_ELBOW], p[L_WRIST]], fill=self.colours["left"], width=w, joint="curve")
-        head = self.colours["centre"]
-        draw.line([p[NECK], p[NOSE]], fill=head, width=w)
-        r = 0.22 * self.style.scale()
-        draw.ellipse([p[NOSE][0] - r, p[NOSE][1] - r, p[NOSE][0] + r, p[NOSE][1] + r], outline=head, width=max(2, w // 2))
-        for end, side in ((R_WRIST, "right"), (L_WRIST, "left")):  # round hands
-            draw.ellipse([p[end][0] - w / 2, p[end][1] - w / 2, p[end][0] + w / 2, p[end][1] + w / 2], fill=self.colours[side])
-        if self.style.subtitles and text:
-            draw.text((10, self.style.size[1] - 24), text, fill=(20, 20, 20))
-        return self.image.tobytes()
+        """One frame as raw bytes in the painter's pixel format from one pose in pixels (8, 2)."""
+        frame = []
+        for background, image, draw, scale, colours in self.planes:
+            image.paste(background)
+            p = [tuple(map(float, q * scale)) for q in pixels]
+            w = max(1, round(self.width * scale))
+            draw.line([p[NECK], p[R_SHOULDER], p[R_ELBOW], p[R_WRIST]], fill=colours["right"], width=w, joint="curve")
+            draw.line([p[NECK], p[L_SHOULDER], p[L_ELBOW], p[L_WRIST]], fill=colours["left"], width=w, joint="curve")
+            head = colours["centre"]
+            draw.line([p[NECK], p[NOSE]], fill=head, width=w)
+            r = 0.22 * self.style.scale() * scale
+            draw.ellipse([p[NOSE][0] - r, p[NOSE][1] - r, p[NOSE][0] + r, p[NOSE][1] + r], outline=head,
+                         width=max(1, w // 2))
+            for end, side in ((R_WRIST, "right"), (L_WRIST, "left")):  # round hands
+                draw.ellipse([p[end][0] - w / 2, p[end][1] - w / 2, p[end][0] + w / 2, p[end][1] + w / 2],
+                             fill=colours[side])
+            if self.style.subtitles and text and scale == 1.0:
+                draw.text((10, self.style.size[1] - 24), text, fill=0 if image.mode == "L" else (20, 20, 20))
+            frame.append(image.tobytes())
+        return b"".join(frame)
 
 
 def draw_frame(pixels: np.ndarray, style: StickStyle = StickStyle(), text: str = "") -> np.ndarray:
@@ -79,8 +113,8 @@ def draw_frame(pixels: np.ndarray, style: StickStyle = StickStyle(), text: str =
     return np.frombuffer(frame, np.uint8).reshape(style.size[1], style.size[0], 3)
 
 
-def render_frames(poses: np.ndarray, style: StickStyle = StickStyle(), text: str = ""):
-    """Raw RGB frames (bytes) for every pose, one at a time: nothing is held in memory."""
-    painter = StickPainter(style)
+def render_frames(poses: np.ndarray, style: StickStyle = StickStyle(), text: str = "", pixel_format: str = "rgb24"):
+    """Raw frames (bytes) for every pose, one at a time: nothing is held in memory."""
+    painter = StickPainter(style, pixel_format)
     for p in to_pixels(poses, style):
         yield painter.paint(p, text)

@@ -2,10 +2,14 @@
 
 The 12 fps motion is fitted to the speech duration and interpolated to the video's frame rate, so
 audio and video are equally long. The file is written to a temporary name and renamed when
-complete. Encoder: libx264, preset "ultrafast", CRF 23, yuv420p. Encoding, not drawing, is the
-cost here; measured on a 2-core machine for a 20 s stimulus, "ultrafast" takes about 1.1 s and
-writes 1.2 MB, "veryfast" 1.6 s and 0.27 MB: a stick figure on a flat background is small either
-way, and a study builds hundreds of stimuli.
+complete. Encoder: libx264, preset "ultrafast", CRF 23, yuv420p. The frames are painted in
+yuv420p, so ffmpeg neither converts them nor reads twice the bytes: measured on a 2-core machine
+for 557 frames at 640x480, feeding RGB took 0.87 s to encode and yuv420p 0.35 s. "ultrafast"
+rather than "veryfast" (about 1.7x the time) because a stick figure on a flat background is small
+either way and a study builds hundreds of stimuli; "-tune zerolatency" measured slower. Audio:
+AAC with ffmpeg's "fast" coder, 0.13 s for 18 s of speech against 0.74 s for its default. One
+encoder thread: the painter has the other core, and x264's own threads only fought it (median of
+4 runs 0.60 s against 0.90 s with ffmpeg's automatic thread count).
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ def write_video(motion: Motion, speech: Speech | None, path: str | Path, fps: fl
                 text: str = "") -> Path:
     """Write an mp4 of the stick figure moving as `motion`, with `speech`'s audio when given."""
     poses, _ = _fit(motion, speech, fps)
-    return _encode(render_frames(poses, style, text), style.size, fps, speech, path)
+    return _encode(render_frames(poses, style, text, "yuv420p"), style.size, fps, speech, path, "yuv420p")
 
 
 def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Path, fps: float = 30,
@@ -73,8 +77,9 @@ def _fit(motion: Motion, speech: Speech | None, fps: float):
     return fitted.poses[:n_frames], n_frames
 
 
-def _encode(frames, size: tuple[int, int], fps: float, speech: Speech | None, path: str | Path) -> Path:
-    """Raw RGB frames (bytes) through ffmpeg's stdin into an H.264 (+ AAC) mp4, renamed when complete."""
+def _encode(frames, size: tuple[int, int], fps: float, speech: Speech | None, path: str | Path,
+            pixel_format: str = "rgb24") -> Path:
+    """Raw frames (bytes) through ffmpeg's stdin into an H.264 (+ AAC) mp4, renamed when complete."""
     import ffmpeg
 
     path = Path(path)
@@ -82,13 +87,13 @@ def _encode(frames, size: tuple[int, int], fps: float, speech: Speech | None, pa
         raise UserError(f"{path}: cannot write into {path.parent}; choose another --video path")
     binary = ffmpeg_binary()
     width, height = size
-    video = ffmpeg.input("pipe:", format="rawvideo", pix_fmt="rgb24", s=f"{width}x{height}", framerate=fps)
+    video = ffmpeg.input("pipe:", format="rawvideo", pix_fmt=pixel_format, s=f"{width}x{height}", framerate=fps)
     tmp = path.with_name(path.name + ".part.mp4")
     streams = [video]
     if speech is not None:
         streams.append(ffmpeg.input(str(speech.wav_path)).audio)
-    out = ffmpeg.output(*streams, str(tmp), vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p",
-                        **({"acodec": "aac", "shortest": None} if speech is not None else {}), movflags="+faststart")
+    out = ffmpeg.output(*streams, str(tmp), vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p", threads=1,
+                        **({"acodec": "aac", "aac_coder": "fast", "shortest": None} if speech is not None else {}), movflags="+faststart")
     process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary, pipe_stdin=True,
                                pipe_stderr=True)
     try:

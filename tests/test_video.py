@@ -6,7 +6,7 @@ import pytest
 
 from model import Motion, UserError
 from render.speech import synthesize
-from render.stick import StickStyle, draw_frame, to_pixels
+from render.stick import BACKGROUND, StickPainter, StickStyle, draw_frame, rgb_to_ycbcr, to_pixels
 from render.video import write_video
 from study.cli import main
 from tests_helpers import colour_share
@@ -57,6 +57,43 @@ def test_the_figure_is_where_the_motion_says(tmp_path):
     px, py = to_pixels(np.array([[-1.2, 0.4]]), style)[0].round().astype(int)
     red = [colour_share(f[py - 3 : py + 4, px - 3 : px + 4], RED, tolerance=60) for f in frames]
     assert max(red[:10]) < 0.05 and min(red[14:]) > 0.3
+
+
+def ffmpeg_yuv420p(rgb_frame: np.ndarray) -> np.ndarray:
+    """ffmpeg's own rgb24 -> yuv420p conversion of one frame, as its planes' bytes."""
+    height, width = rgb_frame.shape[:2]
+    return np.frombuffer(subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
+         "-i", "pipe:", "-f", "rawvideo", "-pix_fmt", "yuv420p", "pipe:"],
+        input=rgb_frame.tobytes(), capture_output=True, check=True).stdout, np.uint8)
+
+
+def test_colour_conversion_agrees_with_ffmpeg():
+    for rgb in [(255, 255, 255), (0, 0, 0), BACKGROUND, RED, (31, 119, 180), (90, 90, 90)]:
+        flat = np.empty((16, 16, 3), np.uint8)
+        flat[:] = rgb
+        planes = ffmpeg_yuv420p(flat)
+        y, cb, cr = planes[0], planes[256], planes[256 + 64]
+        assert np.abs(np.array(rgb_to_ycbcr(rgb)) - [y, cb, cr]).max() <= 1, rgb
+    assert rgb_to_ycbcr((255, 255, 255)) == (235, 128, 128) and rgb_to_ycbcr((0, 0, 0)) == (16, 128, 128)
+
+
+def test_yuv420p_frames_are_the_rgb_frames_in_the_encoders_format():
+    style = StickStyle()
+    pixels = to_pixels(still_with_right_wrist_at(-1.1, 0.3).poses, style)[0]
+    rgb = np.frombuffer(StickPainter(style).paint(pixels), np.uint8).reshape(480, 640, 3)
+    ours = np.frombuffer(StickPainter(style, "yuv420p").paint(pixels), np.uint8)
+    reference = ffmpeg_yuv420p(rgb)
+    assert ours.shape == reference.shape == (640 * 480 * 3 // 2,)
+    # Luma is drawn at full size: the same as ffmpeg's, figure included.
+    luma = ours[: 640 * 480].astype(int)
+    assert np.mean(np.abs(luma - reference[: 640 * 480]) <= 1) > 0.999
+    assert np.sum(luma != rgb_to_ycbcr(BACKGROUND)[0]) > 5000  # the figure is drawn
+    # Chroma at half size: ffmpeg averages 2x2 blocks, the painter draws each plane at its scale.
+    chroma = np.abs(ours[640 * 480 :].astype(int) - reference[640 * 480 :])
+    assert np.mean(chroma <= 4) > 0.98
+    with pytest.raises(ValueError, match="even frame size"):
+        StickPainter(StickStyle(size=(641, 480)), "yuv420p")
 
 
 def test_video_errors(tmp_path, monkeypatch):
