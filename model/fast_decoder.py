@@ -88,6 +88,7 @@ class FastDecoder:
         values[..., h] = np.arange(width) < lengths[:, None]  # the context's last entry: the weights' sum
         mask = np.where(values[..., h] > 0, 0.0, -np.inf).astype(np.float32)
         seed_part = _matmul(seed, self.w_pose.T) + self.b_pre
+        start_low_hh = _matmul(hidden[0], self.w_hh0.T) + self.b_hh0  # each chunk's first lower hidden product
 
         sizes = dict(top=h + 1, x=h + 1, low=h + 1, top_out=5 * h, input_out=3 * h, low_out=6 * h, low_hh=3 * h,
                      keys=(width, h), values=(width, h + 1), projected=(width, h), scores=width, mask=width,
@@ -137,7 +138,7 @@ class FastDecoder:
                     if slot - m * k <= n:
                         pose[k % rows] = rows + slot - m * k - 1 if k == 0 else (k - 1) % rows
             plan.append((start, v, pose))
-        tops = np.empty((n_slots + 1, rows, h), np.float32)
+        tops = np.zeros((n_slots + 1, rows, h), np.float32)
         energies = np.empty((n_slots + 1, rows, width), np.float32)
         add, mul, tanh, mm = np.add, np.multiply, np.tanh, torch.mm
         top_matrix, input_matrix, low_matrix = self.top_matrix.T, self.input_matrix.T, self.low_matrix.T
@@ -160,7 +161,7 @@ class FastDecoder:
             if start is not None:
                 r = start % rows
                 b["low"][r, :h], b["top"][r, :h] = hidden[0, start], hidden[1, start]
-                b["low_hh"][r] = _matmul(self.w_hh0, hidden[0, start]) + self.b_hh0
+                b["low_hh"][r] = start_low_hh[start]
                 b["keys"][r], b["values"][r], b["mask"][r] = keys[start], values[start], mask[start]
             mm(v["top_t"], top_matrix, out=v["top_out_t"])
             projected, scores = v["projected"], v["scores"]
@@ -187,11 +188,12 @@ class FastDecoder:
             tops[slot, v["rows"]] = v["top_h"]
         results = []
         first = seed[0]
+        slot_poses = _matmul(tops, self.w_post.T) + self.b_post
         for k in range(n_chunks):
             slots, r = m * k + np.arange(1, steps), k % rows
             poses = np.empty((steps, seed.shape[1]), np.float32)
             poses[0] = first
-            poses[1:] = _matmul(tops[slots, r], self.w_post.T) + self.b_post
+            poses[1:] = slot_poses[slots, r]
             weights = energies[slots, r, : lengths[k]]
             results.append((poses, weights / weights.sum(1, keepdims=True)))
             first = poses[m]
