@@ -1,0 +1,99 @@
+"""The tidy responses table, the study's questionnaire and one score per rating.
+
+Responses: one row per answered item, with the columns of `RESPONSE_COLUMNS` (`position`,
+`flipped` and `batch` are optional here). A *rating* is one participant's answers about one
+stimulus (sentence x method); its index score is the mean of that index's items, the
+dependent variable of the paper's ANOVA.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+# The paper's Table II: three indexes, 5-point semantic differentials (low anchor, high anchor).
+QUESTIONNAIRE = {
+    "anthropomorphism": [("Fake", "Natural"), ("Machinelike", "Humanlike"), ("Unconscious", "Conscious"),
+                         ("Artificial", "Lifelike"), ("Moving rigidly", "Moving elegantly")],
+    "likeability": [("Dislike", "Like"), ("Unfriendly", "Friendly"), ("Unkind", "Kind"),
+                    ("Unpleasant", "Pleasant"), ("Awful", "Nice")],
+    "correlation": [("Motions and speech are independent", "Motions and speech are correlated"),
+                    ("Gestures ignore content", "Gestures reflect content"),
+                    ("Gestures are not necessary", "Gestures help to understand content")],
+}
+INDEXES = tuple(QUESTIONNAIRE)
+METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")  # the paper's Fig. 6 order
+METHOD_LABELS = {"ground_truth": "GT", "proposed": "Proposed", "nearest_neighbour": "NN", "random": "Random",
+                 "manual": "Manual"}
+METHOD_COLOURS = {"ground_truth": "#7f7f7f", "proposed": "#d62728", "nearest_neighbour": "#1f77b4",
+                  "random": "#ff7f0e", "manual": "#2ca02c"}
+RESPONSE_COLUMNS = ("participant", "sentence_id", "method", "position", "index", "item", "score", "flipped", "batch")
+REQUIRED_COLUMNS = ("participant", "sentence_id", "method", "index", "item", "score")
+RATING = ["participant", "sentence_id", "method"]  # the columns that identify one rating
+
+
+class AnalysisError(ValueError):
+    """Bad input a user can fix; the message is one line naming the fix."""
+
+
+def item_name(index: str, position: int) -> str:
+    low, high = QUESTIONNAIRE[index][position]
+    return f"{low} - {high}"
+
+
+def read_responses(path: str | Path) -> pd.DataFrame:
+    """Read a tidy responses table (CSV or Parquet) and check it."""
+    path = Path(path)
+    if not path.exists():
+        raise AnalysisError(f"{path}: no such file; give the tidy responses table (CSV or Parquet)")
+    try:
+        data = pd.read_parquet(path) if path.suffix.lower() in (".parquet", ".pq") else pd.read_csv(path)
+    except Exception as err:  # noqa: BLE001 - any reader failure is the file's fault here
+        raise AnalysisError(f"{path}: cannot read it as {'Parquet' if path.suffix == '.parquet' else 'CSV'} "
+                            f"({str(err).splitlines()[0] if str(err) else type(err).__name__})") from None
+    return check_responses(data, str(path))
+
+
+def check_responses(data: pd.DataFrame, source: str = "responses") -> pd.DataFrame:
+    """The table with its required columns present, scores numeric and no empty keys."""
+    missing = [c for c in REQUIRED_COLUMNS if c not in data.columns]
+    if missing:
+        raise AnalysisError(f"{source}: missing column(s) {', '.join(missing)}; the tidy responses table needs "
+                            f"{', '.join(REQUIRED_COLUMNS)}")
+    if len(data) == 0:
+        raise AnalysisError(f"{source}: no responses in it")
+    scores = pd.to_numeric(data["score"], errors="coerce")
+    bad = scores.isna() & data["score"].notna()
+    if bad.any():
+        raise AnalysisError(f"{source}: score {data['score'][bad].iloc[0]!r} (row {int(bad.idxmax())}) is not a number")
+    empty = data[list(RATING) + ["index", "item"]].isna().any(axis=1)
+    if empty.any():
+        raise AnalysisError(f"{source}: row {int(empty.idxmax())} has an empty participant, sentence_id, method, "
+                            "index or item; fill or drop it")
+    data = data.copy()
+    data["score"] = scores
+    return data
+
+
+def index_scores(responses: pd.DataFrame) -> pd.DataFrame:
+    """One row per rating and index: the mean of the index's answered items (missing items skipped).
+
+    >>> r = pd.DataFrame({"participant": ["p1"] * 4, "sentence_id": ["s1"] * 4, "method": ["proposed"] * 4,
+    ...                   "index": ["likeability"] * 2 + ["correlation"] * 2, "item": ["a", "b", "c", "d"],
+    ...                   "score": [4, 5, 2, 3]})
+    >>> index_scores(r)[["index", "score", "n_items"]].to_dict("records")
+    [{'index': 'correlation', 'score': 2.5, 'n_items': 2}, {'index': 'likeability', 'score': 4.5, 'n_items': 2}]
+    """
+    data = check_responses(responses)
+    grouped = data.groupby(RATING + ["index"], sort=True, observed=True)["score"]
+    out = grouped.agg(score="mean", n_items="count").reset_index()
+    out = out[out["n_items"] > 0].reset_index(drop=True)
+    return out[["participant", "sentence_id", "method", "index", "score", "n_items"]]
+
+
+def method_order(values) -> list:
+    """The paper's method order for the methods present, then any others in sorted order."""
+    present = list(pd.unique(pd.Series(values)))
+    known = [m for m in METHODS if m in present]
+    return known + sorted((m for m in present if m not in METHODS), key=str)

@@ -1,0 +1,72 @@
+"""The paper's Figure 6: mean and standard error of each index per method, marked where a method
+differs from the proposed one by Fisher's LSD (+ p < .1, * p < .05)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from analysis.data import METHOD_COLOURS, METHOD_LABELS, method_order
+
+
+def summary_table(scores: pd.DataFrame, dv: str = "score", between: str = "method", index: str = "index") -> pd.DataFrame:
+    """Mean, standard deviation, standard error and count per index and method."""
+    grouped = scores.groupby([index, between], observed=True)[dv]
+    out = grouped.agg(mean="mean", sd="std", n="count").reset_index()
+    out["se"] = out["sd"] / np.sqrt(out["n"])
+    order = {m: i for i, m in enumerate(method_order(out[between]))}
+    return out.sort_values([index, between], key=lambda c: c.map(order) if c.name == between else c).reset_index(drop=True)
+
+
+def significance_marker(p: float) -> str:
+    return "*" if p < 0.05 else "+" if p < 0.1 else ""
+
+
+def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], out: str | Path, reference: str = "proposed",
+            title: str | None = None) -> list[Path]:
+    """Write Figure 6 as PNG and PDF (`out` without suffix, or with either); returns the paths.
+
+    scores: index scores (one row per rating and index); lsd: Fisher's LSD table per index.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    table = summary_table(scores)
+    indexes = [i for i in ("anthropomorphism", "likeability", "correlation") if i in set(table["index"])]
+    indexes += sorted(set(table["index"]) - set(indexes))
+    methods = method_order(table["method"])
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(7.0, 3.6), dpi=150)
+    for j, method in enumerate(methods):
+        rows = table[table["method"] == method].set_index("index").reindex(indexes)
+        x = np.arange(len(indexes)) + (j - (len(methods) - 1) / 2) * width
+        ax.bar(x, rows["mean"], width, yerr=rows["se"], capsize=2, color=METHOD_COLOURS.get(method, "#9467bd"),
+               label=METHOD_LABELS.get(method, str(method)), edgecolor="black", linewidth=0.4)
+        for k, name in enumerate(indexes):
+            pairs = lsd.get(name)
+            if method == reference or pairs is None or pd.isna(rows["mean"].iloc[k]):
+                continue
+            hit = pairs[((pairs["A"] == reference) & (pairs["B"] == method)) | ((pairs["A"] == method) & (pairs["B"] == reference))]
+            if len(hit):
+                mark = significance_marker(float(hit["p"].iloc[0]))
+                ax.text(x[k], rows["mean"].iloc[k] + rows["se"].fillna(0).iloc[k] + 0.05, mark, ha="center", va="bottom",
+                        fontsize=11)
+    ax.set_xticks(np.arange(len(indexes)), [i.replace("correlation", "speech-gesture correlation").capitalize()
+                                           for i in indexes])
+    ax.set_ylabel("mean rating (1-5) and standard error")
+    ax.set_ylim(1, 5.4)
+    ax.legend(ncol=len(methods), fontsize=8, loc="upper center", frameon=False)
+    ax.set_title(title or f"Ratings per method; against {METHOD_LABELS.get(reference, reference)}: + p < .1, * p < .05 "
+                 "(Fisher's LSD)", fontsize=9)
+    fig.tight_layout()
+    base = Path(out)
+    base = base.with_suffix("") if base.suffix.lower() in (".png", ".pdf") else base
+    paths = [base.with_suffix(".png"), base.with_suffix(".pdf")]
+    for path in paths:
+        fig.savefig(path)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,135 @@
+"""Models that respect the ratings' scale: a cumulative-link (ordinal) model of the item answers,
+and the nonparametric route (Friedman, then Wilcoxon signed-rank tests with Holm's correction).
+
+Liddell & Kruschke (2018) show that treating 1-5 answers as metric can mislead; a cumulative-link
+model treats them as ordered categories. Its coefficients are log odds of a higher answer.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+import pingouin
+from scipy import stats
+
+from analysis.data import AnalysisError, method_order
+
+
+def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method", reference: str | None = None,
+                  cluster: str | None = "participant", link: str = "logit") -> pd.DataFrame:
+    """Cumulative-link model `dv ~ between` (statsmodels' OrderedModel) on the item answers.
+
+    Treatment contrasts against `reference` (default: the first method in the paper's order).
+    Standard errors are clustered by `cluster` (answers of one participant are not independent);
+    `cluster=None` gives the model-based ones (what R's `ordinal::clm` reports). Returns the
+    contrasts (estimate in log odds, se, z, p, ci, odds_ratio); the thresholds, the likelihood
+    ratio test of the method effect and the settings are in `.attrs["settings"]`.
+    """
+    from statsmodels.miscmodels.ordinal_model import OrderedModel
+
+    columns = [dv, between] + ([cluster] if cluster else [])
+    for column in columns:
+        if column not in data.columns:
+            raise AnalysisError(f"no column {column!r} for the ordinal model")
+    clean = data[columns].dropna()
+    levels = method_order(clean[between])
+    reference = levels[0] if reference is None else reference
+    if reference not in levels:
+        raise AnalysisError(f"no {between} {reference!r} to compare against")
+    others = [m for m in levels if m != reference]
+    categories = np.sort(clean[dv].unique())
+    if len(categories) < 2 or not others:
+        raise AnalysisError("the ordinal model needs at least two answer categories and two methods")
+    X = pd.DataFrame({f"{between}[{m}]": (clean[between] == m).to_numpy(float) for m in others})
+    y = pd.Categorical(clean[dv], categories=categories, ordered=True)
+    model = OrderedModel(y, X, distr=link)
+    fit_kwargs = {"method": "bfgs", "disp": False, "maxiter": 2000}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # convergence chatter; `converged` is reported
+        if cluster:
+            codes = pd.factorize(clean[cluster])[0]
+            result = model.fit(cov_type="cluster", cov_kwds={"groups": codes}, **fit_kwargs)
+        else:
+            result = model.fit(**fit_kwargs)
+    k = len(others)
+    beta, se = np.asarray(result.params)[:k], np.asarray(result.bse)[:k]
+    z = beta / se
+    crit = stats.norm.ppf(0.975)
+    out = pd.DataFrame({"term": list(X.columns), "estimate": beta, "se": se, "z": z, "p": 2 * stats.norm.sf(np.abs(z)),
+                        "ci_low": beta - crit * se, "ci_high": beta + crit * se, "odds_ratio": np.exp(beta)})
+    raw = np.asarray(result.params)[k:]  # first threshold, then log increments
+    thresholds = np.cumsum(np.r_[raw[0], np.exp(raw[1:])])
+    counts = np.bincount(pd.Categorical(clean[dv], categories=categories).codes, minlength=len(categories))
+    null_llf = float(np.sum(counts[counts > 0] * np.log(counts[counts > 0] / counts.sum())))  # thresholds only
+    lr = 2 * (float(result.llf) - null_llf)
+    out.attrs["settings"] = {
+        "procedure": "cumulative-link model (OrderedModel)", "link": link, "reference": reference,
+        "categories": [float(c) for c in categories], "thresholds": [float(t) for t in thresholds],
+        "se": f"clustered by {cluster}" if cluster else "model-based", "llf": float(result.llf),
+        "lr_chi2": lr, "lr_df": k, "lr_p": float(stats.chi2.sf(lr, k)), "n_obs": len(clean),
+        "converged": bool(result.mle_retvals.get("converged", True))}
+    return out
+
+
+def _per_subject(data, dv, within, subject):
+    for column in (dv, within, subject):
+        if column not in data.columns:
+            raise AnalysisError(f"no column {column!r} for the nonparametric tests")
+    means = data.groupby([subject, within], observed=True)[dv].mean().reset_index()
+    levels = method_order(means[within])
+    complete = means.groupby(subject)[within].transform("nunique") == len(levels)
+    return means[complete], levels, int(means.loc[~complete, subject].nunique())
+
+
+def friedman_test(data: pd.DataFrame, dv: str = "score", within: str = "method", subject: str = "participant") -> pd.DataFrame:
+    """Friedman's test of the methods on each participant's mean score per method.
+
+    Participants who did not rate every method are left out (counted in the settings). Kendall's
+    W is the effect size.
+    """
+    means, levels, left_out = _per_subject(data, dv, within, subject)
+    if len(levels) < 2 or means[subject].nunique() < 2:
+        raise AnalysisError("Friedman's test needs at least two methods rated by at least two participants")
+    table = pingouin.friedman(data=means, dv=dv, within=within, subject=subject)
+    row = table.iloc[0]
+    out = pd.DataFrame([{"Q": float(row["Q"]), "df": int(row["ddof1"]), "p": float(row["p_unc"]), "kendall_w": float(row["W"]),
+                         "n_participants": int(means[subject].nunique())}])
+    out.attrs["settings"] = {"procedure": "Friedman test (chi-square)", "dv": f"mean {dv} per {subject} and {within}",
+                             "participants_left_out": left_out}
+    return out
+
+
+def wilcoxon_holm(data: pd.DataFrame, dv: str = "score", within: str = "method", subject: str = "participant",
+                  reference: str | None = None) -> pd.DataFrame:
+    """Wilcoxon signed-rank tests between methods on each participant's mean score per method,
+    Holm-corrected; every pair, or every method against `reference`. Effect size: the matched-pairs
+    rank-biserial correlation."""
+    from statsmodels.stats.multitest import multipletests
+
+    means, levels, left_out = _per_subject(data, dv, within, subject)
+    wide = means.pivot(index=subject, columns=within, values=dv)
+    if reference is not None and reference not in levels:
+        raise AnalysisError(f"no {within} {reference!r} to compare against")
+    pairs = ([(reference, m) for m in levels if m != reference] if reference is not None
+             else [(a, b) for i, a in enumerate(levels) for b in levels[i + 1 :]])
+    rows = []
+    for a, b in pairs:
+        diff = (wide[a] - wide[b]).to_numpy()
+        nonzero = diff[diff != 0]
+        if len(nonzero) == 0:
+            stat, p, rbc = math.nan, 1.0, 0.0
+        else:
+            test = stats.wilcoxon(wide[a], wide[b], zero_method="wilcox")
+            stat, p = float(test.statistic), float(test.pvalue)
+            ranks = stats.rankdata(np.abs(nonzero))
+            rbc = float((ranks[nonzero > 0].sum() - ranks[nonzero < 0].sum()) / ranks.sum())
+        rows.append({"A": a, "B": b, "median_diff": float(np.median(diff)), "W": stat, "p_unc": p, "rank_biserial": rbc,
+                     "n": len(diff)})
+    out = pd.DataFrame(rows)
+    out["p_holm"] = multipletests(out["p_unc"], method="holm")[1] if len(out) else []
+    out.attrs["settings"] = {"procedure": "Wilcoxon signed-rank, Holm", "zero_method": "wilcox",
+                             "dv": f"mean {dv} per {subject} and {within}", "participants_left_out": left_out}
+    return out

@@ -1,0 +1,255 @@
+"""The whole analysis of a study in one call: tables (CSV), Figure 6, and a report in Markdown and
+HTML with APA-style sentences. `gesture-study analyze` runs it."""
+
+from __future__ import annotations
+
+import html
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
+from analysis.data import METHOD_LABELS, AnalysisError, check_responses, index_scores, method_order
+from analysis.figure import figure6, summary_table
+from analysis.mixed import mixed_model
+from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
+from analysis.reliability import cronbach_alpha
+
+INDEX_NAMES = {"anthropomorphism": "anthropomorphism", "likeability": "likeability",
+               "correlation": "speech-gesture correlation"}
+
+
+def apa_p(p: float) -> str:
+    """'p = .030', 'p < .001': three decimals without the leading zero.
+
+    >>> apa_p(0.0301), apa_p(0.00004), apa_p(0.5)
+    ('p = .030', 'p < .001', 'p = .500')
+    """
+    if p is None or (isinstance(p, float) and math.isnan(p)):
+        return "p = n/a"
+    return "p < .001" if p < 0.001 else f"p = {p:.3f}".replace("0.", ".", 1)
+
+
+def apa_number(x: float, digits: int = 2) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+@dataclass
+class Report:
+    """Every table of the analysis, the files written, and the report's blocks."""
+
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    files: list[Path] = field(default_factory=list)
+    blocks: list[tuple[str, object]] = field(default_factory=list)
+
+    def markdown(self) -> str:
+        out = []
+        for kind, content in self.blocks:
+            if kind == "h1":
+                out.append(f"# {content}\n")
+            elif kind == "h2":
+                out.append(f"## {content}\n")
+            elif kind == "p":
+                out.append(f"{content}\n")
+            elif kind == "table":
+                out.append(_markdown_table(content) + "\n")
+            elif kind == "img":
+                out.append(f"![{content[1]}]({content[0]})\n")
+        return "\n".join(out)
+
+    def html(self) -> str:
+        body = []
+        for kind, content in self.blocks:
+            if kind in ("h1", "h2"):
+                body.append(f"<{kind}>{html.escape(content)}</{kind}>")
+            elif kind == "p":
+                body.append(f"<p>{html.escape(content)}</p>")
+            elif kind == "table":
+                body.append(_formatted(content).to_html(index=False, border=0, classes="table"))
+            elif kind == "img":
+                body.append(f'<p><img src="{html.escape(content[0])}" alt="{html.escape(content[1])}" width="700"></p>')
+        style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
+                 "table{border-collapse:collapse;margin:0.5em 0}td,th{padding:2px 8px;border-bottom:1px solid #ccc;"
+                 "text-align:right}th{background:#f3f3f3}")
+        return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(str(self.blocks[0][1]))}</title>"
+                f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+def _formatted(table: pd.DataFrame) -> pd.DataFrame:
+    def cell(value):
+        if isinstance(value, float):
+            return "" if math.isnan(value) else f"{value:.3g}" if abs(value) < 1e-3 and value != 0 else f"{value:.3f}"
+        return str(value)
+
+    return table.map(cell)
+
+
+def _markdown_table(table: pd.DataFrame) -> str:
+    text = _formatted(table)
+    lines = ["| " + " | ".join(map(str, text.columns)) + " |", "|" + "---|" * len(text.columns)]
+    lines += ["| " + " | ".join(row) + " |" for row in text.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants: pd.DataFrame | None = None,
+            title: str = "Gesture rating study", note: str | None = None, reference: str = "proposed") -> Report:
+    """Run every analysis on a tidy responses table; with `out`, write the tables, Figure 6 and
+    report.md / report.html there (all written to a temporary folder first and moved in at the
+    end, so an error leaves nothing half-written).
+
+    participants: optional table with `participant`, `excluded` (bool) and `reason`, from the
+    study's ingestion: the report then summarises the exclusions.
+    """
+    responses = check_responses(responses)
+    scores = index_scores(responses)
+    methods = method_order(scores["method"])
+    reference = reference if reference in methods else methods[0]
+    report = Report()
+    r = report.tables
+    r["alpha"] = cronbach_alpha(responses)
+    r["descriptives"] = summary_table(scores)
+    anova_rows, lsd, effects, mixed, ordinal, friedman, wilcoxon = [], {}, [], [], [], [], []
+    for index, part in scores.groupby("index", sort=True):
+        a = anova_oneway(part)
+        a.insert(0, "index", index)
+        anova_rows.append(a)
+        lsd[index] = fisher_lsd(part)
+        e = pairwise_effect_sizes(part, reference=reference)
+        e.insert(0, "index", index)
+        effects.append(e)
+        m = mixed_model(part, reference=reference)
+        settings = m.attrs["settings"]
+        m.insert(0, "index", index)
+        mixed.append((m, settings))
+        o = ordinal_model(responses[responses["index"] == index], reference=reference)
+        ordinal.append((o.assign(index=index), o.attrs["settings"]))
+        f = friedman_test(part)
+        f.insert(0, "index", index)
+        friedman.append(f)
+        w = wilcoxon_holm(part, reference=reference)
+        w.insert(0, "index", index)
+        wilcoxon.append(w)
+    r["anova"] = pd.concat(anova_rows, ignore_index=True)
+    r["lsd"] = pd.concat([t.assign(index=i) for i, t in lsd.items()], ignore_index=True)
+    r["effect_sizes"] = pd.concat(effects, ignore_index=True)
+    r["mixed"] = pd.concat([m for m, _ in mixed], ignore_index=True)
+    r["mixed_variance"] = pd.DataFrame([{"index": m["index"].iloc[0], **{k: s[k] for k in (
+        "var_participant", "var_item", "var_residual", "wald_chi2", "wald_df", "wald_p", "converged")}} for m, s in mixed])
+    r["ordinal"] = pd.concat([o for o, _ in ordinal], ignore_index=True)
+    r["friedman"] = pd.concat(friedman, ignore_index=True)
+    r["wilcoxon"] = pd.concat(wilcoxon, ignore_index=True)
+    if participants is not None:
+        r["exclusions"] = _exclusions(participants)
+    if "position" in responses.columns:
+        r["balance"] = (responses.drop_duplicates(["participant", "sentence_id", "method"])
+                        .pivot_table(index="method", columns="position", values="participant", aggfunc="count",
+                                     fill_value=0).reindex(methods).reset_index())
+        r["balance"].columns = [str(c) for c in r["balance"].columns]
+    _write_blocks(report, responses, scores, lsd, reference, title, note, [s for _, s in ordinal])
+    if out is not None:
+        _write(report, scores, lsd, reference, Path(out))
+    return report
+
+
+def _exclusions(participants: pd.DataFrame) -> pd.DataFrame:
+    if "participant" not in participants.columns or "excluded" not in participants.columns:
+        raise AnalysisError("the participants table needs the columns participant and excluded (and reason)")
+    excluded = participants[participants["excluded"].astype(bool)]
+    reasons = excluded["reason"].fillna("unspecified") if "reason" in excluded.columns else pd.Series("unspecified",
+                                                                                                    index=excluded.index)
+    table = reasons.value_counts().rename_axis("reason").reset_index(name="participants")
+    total = pd.DataFrame([{"reason": "kept", "participants": int((~participants["excluded"].astype(bool)).sum())}])
+    return pd.concat([table, total], ignore_index=True)
+
+
+def _write_blocks(report, responses, scores, lsd, reference, title, note, ordinal_settings):
+    r, b = report.tables, report.blocks
+    n_participants = responses["participant"].nunique()
+    methods = method_order(scores["method"])
+    b.append(("h1", title))
+    if note:
+        b.append(("p", note))
+    b.append(("p", f"{n_participants} participants, {scores.drop_duplicates(['participant', 'sentence_id', 'method']).shape[0]} "
+                   f"ratings of {responses['sentence_id'].nunique()} sentences by {len(methods)} methods "
+                   f"({', '.join(METHOD_LABELS.get(m, m) for m in methods)}); {len(responses)} answered items."))
+    if "exclusions" in r:
+        kept = int(r["exclusions"].loc[r["exclusions"]["reason"] == "kept", "participants"].iloc[0])
+        b.append(("h2", "Participants"))
+        b.append(("p", f"{int(r['exclusions']['participants'].sum())} took part, {kept} were kept."))
+        b.append(("table", r["exclusions"]))
+    if "balance" in r:
+        b.append(("h2", "Design balance"))
+        b.append(("p", "Ratings per method at each position in a participant's session (a balanced design has equal counts)."))
+        b.append(("table", r["balance"]))
+    b.append(("h2", "Reliability"))
+    sentences = [f"{INDEX_NAMES.get(row['index'], row['index'])} {apa_number(row['alpha'])} "
+                 f"[{apa_number(row['ci_low'])}, {apa_number(row['ci_high'])}]" for _, row in r["alpha"].iterrows()]
+    b.append(("p", "Cronbach's alpha (95% CI): " + "; ".join(sentences) + "."))
+    b.append(("h2", "Ratings"))
+    b.append(("img", ("figure6.png", "Figure 6: mean rating per method and index")))
+    b.append(("table", r["descriptives"]))
+    b.append(("h2", "One-way ANOVA and Fisher's LSD"))
+    for _, row in r["anova"].iterrows():
+        name = INDEX_NAMES.get(row["index"], row["index"])
+        effect = "a significant" if row["p"] < 0.05 else "no significant"
+        text = (f"{name.capitalize()}: {effect} effect of method, F({int(row['df1'])}, {int(row['df2'])}) = "
+                f"{apa_number(row['F'])}, {apa_p(row['p'])}, eta squared = {apa_number(row['eta2'])} "
+                f"(90% CI [{apa_number(row['eta2_ci_low'])}, {apa_number(row['eta2_ci_high'])}]).")
+        pairs = lsd[row["index"]]
+        versus = pairs[(pairs["A"] == reference) | (pairs["B"] == reference)]
+        parts = []
+        for _, pair in versus.iterrows():
+            other = pair["B"] if pair["A"] == reference else pair["A"]
+            parts.append(f"{METHOD_LABELS.get(other, other)} {apa_p(pair['p'])}")
+        if parts:
+            text += f" Fisher's LSD, {METHOD_LABELS.get(reference, reference)} against " + ", ".join(parts) + "."
+        b.append(("p", text))
+    b.append(("table", r["anova"][["index", "F", "df1", "df2", "p", "eta2", "eta2_ci_low", "eta2_ci_high", "mse"]]))
+    b.append(("table", r["lsd"][["index", "A", "B", "diff", "se", "t", "df", "p", "lsd", "significant"]]))
+    b.append(("h2", "Beyond the paper"))
+    b.append(("p", "Linear mixed model with random intercepts for participants and sentences (REML); contrasts against "
+                   f"{METHOD_LABELS.get(reference, reference)}; Wald tests."))
+    for _, row in r["mixed_variance"].iterrows():
+        b.append(("p", f"{INDEX_NAMES.get(row['index'], row['index']).capitalize()}: method effect chi2({int(row['wald_df'])}) = "
+                       f"{apa_number(row['wald_chi2'])}, {apa_p(row['wald_p'])}; variance participant "
+                       f"{apa_number(row['var_participant'])}, sentence {apa_number(row['var_item'])}, residual "
+                       f"{apa_number(row['var_residual'])}."))
+    b.append(("table", r["mixed"]))
+    b.append(("p", "Cumulative-link (ordinal, logit) model of the item answers, standard errors clustered by participant; "
+                   "estimates are log odds of a higher answer than under the reference."))
+    for settings, (index, _) in zip(ordinal_settings, scores.groupby("index", sort=True)):
+        b.append(("p", f"{INDEX_NAMES.get(index, index).capitalize()}: likelihood ratio chi2({settings['lr_df']}) = "
+                       f"{apa_number(settings['lr_chi2'])}, {apa_p(settings['lr_p'])}."))
+    b.append(("table", r["ordinal"][["index", "term", "estimate", "se", "z", "p", "odds_ratio"]]))
+    b.append(("p", "Nonparametric: Friedman's test on each participant's mean per method, then Wilcoxon signed-rank tests "
+                   "against the reference with Holm's correction."))
+    b.append(("table", r["friedman"]))
+    b.append(("table", r["wilcoxon"]))
+    b.append(("p", "Effect sizes: Hedges' g against the reference with 95% confidence intervals."))
+    b.append(("table", r["effect_sizes"]))
+
+
+def _write(report: Report, scores, lsd, reference, out: Path):
+    if out.exists() and not out.is_dir():
+        raise AnalysisError(f"{out} is a file; give a folder for the analysis (--out DIR)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not os.access(out.parent, os.W_OK):
+        raise AnalysisError(f"cannot write into {out.parent}; choose another --out folder")
+    staging = Path(tempfile.mkdtemp(prefix=".analysis-", dir=out.parent))
+    try:
+        for name, table in report.tables.items():
+            table.to_csv(staging / f"{name}.csv", index=False)
+        figure6(scores, lsd, staging / "figure6", reference=reference)
+        (staging / "report.md").write_text(report.markdown())
+        (staging / "report.html").write_text(report.html())
+        out.mkdir(exist_ok=True)
+        for path in sorted(staging.iterdir()):
+            os.replace(path, out / path.name)
+            report.files.append(out / path.name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
