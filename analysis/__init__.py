@@ -10,18 +10,30 @@ settings that produced it in `.attrs["settings"]`.
 195
 """
 
-from analysis.anova import anova_oneway, eta_squared_ci, fisher_lsd, pairwise_effect_sizes
-from analysis.data import (INDEXES, METHOD_COLOURS, METHODS, QUESTIONNAIRE, AnalysisError, check_responses,
-                           index_scores, read_responses)
-from analysis.figure import figure6, summary_table
-from analysis.mixed import mixed_model
-from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
-from analysis.reliability import cronbach_alpha
-from analysis.report import Report, analyze, apa_p
-from analysis.simulate import PAPER_LIKE_EFFECTS, SimulationConfig, power_analysis, simulate_ratings
+import importlib
 
-__all__ = ["INDEXES", "METHODS", "METHOD_COLOURS", "PAPER_LIKE_EFFECTS", "QUESTIONNAIRE", "AnalysisError", "Report",
-           "SimulationConfig", "analyze", "anova_oneway", "apa_p", "check_responses", "cronbach_alpha", "eta_squared_ci",
-           "figure6", "fisher_lsd", "friedman_test", "index_scores", "mixed_model", "ordinal_model",
-           "pairwise_effect_sizes", "power_analysis", "read_responses", "simulate_ratings", "summary_table",
-           "wilcoxon_holm"]
+# Names load their module on first use (PEP 562), so `import analysis` and its error type stay
+# light for the command line; pingouin alone takes about 2 s to import.
+_WHERE = {
+    "anova_oneway": "anova", "eta_squared_ci": "anova", "fisher_lsd": "anova", "pairwise_effect_sizes": "anova",
+    "INDEXES": "data", "METHOD_COLOURS": "data", "METHODS": "data", "QUESTIONNAIRE": "data", "AnalysisError": "errors",
+    "check_responses": "data", "index_scores": "data", "read_responses": "data",
+    "figure6": "figure", "summary_table": "figure", "mixed_model": "mixed",
+    "friedman_test": "ordinal", "ordinal_model": "ordinal", "wilcoxon_holm": "ordinal",
+    "cronbach_alpha": "reliability", "Report": "report", "analyze": "report", "apa_p": "report",
+    "PAPER_LIKE_EFFECTS": "simulate", "SimulationConfig": "simulate", "power_analysis": "simulate",
+    "simulate_ratings": "simulate",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name):
+    if name not in _WHERE:
+        raise AttributeError(f"module 'analysis' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"analysis.{_WHERE[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

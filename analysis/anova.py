@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pandas as pd
-import pingouin
 from scipy import optimize, stats
 
 from analysis.data import AnalysisError, method_order
@@ -43,8 +42,9 @@ def anova_oneway(data: pd.DataFrame, dv: str = "score", between: str = "method",
     (13.0, 2, 6, 0.812)
     """
     clean, groups, df_error = _groups(data, dv, between)
-    table = pingouin.anova(data=clean, dv=dv, between=between, detailed=True)
-    ss_between, ss_within = float(table["SS"].iloc[0]), float(table["SS"].iloc[1])
+    grand = clean[dv].mean()
+    ss_between = sum(len(g) * (g.mean() - grand) ** 2 for g in groups.values())
+    ss_within = sum(float(((g - g.mean()) ** 2).sum()) for g in groups.values())
     df1 = len(groups) - 1
     mse = ss_within / df_error
     if ss_within == 0:  # every group constant: F is infinite when the means differ, undefined when not
@@ -126,6 +126,8 @@ def pairwise_effect_sizes(data: pd.DataFrame, dv: str = "score", between: str = 
                           ci: float = 0.95) -> pd.DataFrame:
     """Hedges' g for every pair (or every group against `reference`), with a confidence interval
     from g's standard error (pingouin's `compute_esci`)."""
+    import pingouin
+
     _, groups, _ = _groups(data, dv, between)
     if reference is not None and reference not in groups:
         raise AnalysisError(f"no group {reference!r} in {between!r}; it has {', '.join(map(str, groups))}")

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from analysis.errors import AnalysisError  # noqa: F401 - re-exported
+
 # The paper's Table II: three indexes, 5-point semantic differentials (low anchor, high anchor).
 QUESTIONNAIRE = {
     "anthropomorphism": [("Fake", "Natural"), ("Machinelike", "Humanlike"), ("Unconscious", "Conscious"),
@@ -31,10 +33,6 @@ METHOD_COLOURS = {"ground_truth": "#7f7f7f", "proposed": "#d62728", "nearest_nei
 RESPONSE_COLUMNS = ("participant", "sentence_id", "method", "position", "index", "item", "score", "flipped", "batch")
 REQUIRED_COLUMNS = ("participant", "sentence_id", "method", "index", "item", "score")
 RATING = ["participant", "sentence_id", "method"]  # the columns that identify one rating
-
-
-class AnalysisError(ValueError):
-    """Bad input a user can fix; the message is one line naming the fix."""
 
 
 def item_name(index: str, position: int) -> str:

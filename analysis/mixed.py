@@ -55,9 +55,9 @@ class _Profile:
 
     def _per_participant(self, M):
         """Z_p' M: sums of M's rows within each participant."""
-        out = np.zeros((self.n_p,) + M.shape[1:])
-        np.add.at(out, self.p, M)
-        return out
+        if M.ndim == 1:
+            return np.bincount(self.p, weights=M, minlength=self.n_p)
+        return np.column_stack([np.bincount(self.p, weights=col, minlength=self.n_p) for col in M.T])
 
     def solve(self, theta):
         tp, ts = theta

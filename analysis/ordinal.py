@@ -12,7 +12,6 @@ import warnings
 
 import numpy as np
 import pandas as pd
-import pingouin
 from scipy import stats
 
 from analysis.data import AnalysisError, method_order
@@ -46,7 +45,7 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     X = pd.DataFrame({f"{between}[{m}]": (clean[between] == m).to_numpy(float) for m in others})
     y = pd.Categorical(clean[dv], categories=categories, ordered=True)
     model = OrderedModel(y, X, distr=link)
-    fit_kwargs = {"method": "bfgs", "disp": False, "maxiter": 2000}
+    fit_kwargs = {"method": "bfgs", "disp": False, "maxiter": 5000, "gtol": 1e-10}  # the default gtol stops 1e-4 short
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # convergence chatter; `converged` is reported
         if cluster:
@@ -90,6 +89,8 @@ def friedman_test(data: pd.DataFrame, dv: str = "score", within: str = "method",
     Participants who did not rate every method are left out (counted in the settings). Kendall's
     W is the effect size.
     """
+    import pingouin
+
     means, levels, left_out = _per_subject(data, dv, within, subject)
     if len(levels) < 2 or means[subject].nunique() < 2:
         raise AnalysisError("Friedman's test needs at least two methods rated by at least two participants")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pandas as pd
-import pingouin
 
 from analysis.data import RATING, AnalysisError, check_responses
 
@@ -21,8 +20,10 @@ def cronbach_alpha(data: pd.DataFrame, items: str = "item", scores: str = "score
     >>> d = pd.DataFrame({"participant": [1, 1, 2, 2, 3, 3], "sentence_id": "s", "method": "m",
     ...                   "index": "likeability", "item": ["a", "b"] * 3, "score": [1, 2, 3, 3, 5, 4]})
     >>> round(float(cronbach_alpha(d)["alpha"].iloc[0]), 3)
-    0.923
+    0.889
     """
+    import pingouin
+
     subject = [subject] if isinstance(subject, str) else list(subject)
     data = check_responses(data) if {"participant", "sentence_id", "method"} <= set(data.columns) else data
     missing = [c for c in [items, scores, *subject] + ([index] if index else []) if c not in data.columns]

@@ -12,6 +12,7 @@ import math
 import sys
 from pathlib import Path
 
+from analysis.errors import AnalysisError
 from model.errors import UserError
 
 
@@ -127,6 +128,16 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     compare.add_argument("--checkpoint", type=Path, default=None)
     compare.set_defaults(run=_run_compare)
+
+    analyze = commands.add_parser("analyze", parents=[common],
+                                  help="alpha, ANOVA, Fisher's LSD, mixed/ordinal/nonparametric models, Figure 6, report")
+    analyze.add_argument("responses", type=Path, help="the tidy responses table (CSV or Parquet)")
+    analyze.add_argument("--out", type=Path, required=True, help="folder for the tables, Figure 6 and report.md/.html")
+    analyze.add_argument("--participants", type=Path, default=None,
+                         help="participants table (participant, excluded, reason) for the exclusion summary")
+    analyze.add_argument("--title", default="Gesture rating study")
+    analyze.add_argument("--reference", default="proposed", help="the method the others are compared with (default proposed)")
+    analyze.set_defaults(run=_run_analyze)
     return parser
 
 
@@ -136,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     debug = getattr(args, "debug", False)
     try:
         args.run(args)
-    except UserError as err:
+    except (UserError, AnalysisError) as err:
         if debug:
             raise
         print(f"gesture-study: error: {err}", file=sys.stderr)
@@ -280,6 +291,23 @@ def _run_compare(args) -> None:
     path = write_comparison(motions, speech, args.video)
     left_out = "" if args.sentence else " (ground truth needs --sentence)"
     print(f"wrote {path}: {', '.join(names)}{left_out}")
+
+
+def _run_analyze(args) -> None:
+    import pandas as pd
+
+    from analysis import analyze, read_responses
+
+    responses = read_responses(args.responses)
+    participants = None
+    if args.participants is not None:
+        if not args.participants.exists():
+            raise AnalysisError(f"{args.participants}: no such file; give the participants table or leave --participants out")
+        participants = pd.read_csv(args.participants)
+    report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference)
+    for _, row in report.tables["anova"].iterrows():
+        print(f"{row['index']}: F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, p = {row['p']:.3g}")
+    print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, figure6.png/.pdf, tables)")
 
 
 if __name__ == "__main__":

@@ -101,6 +101,17 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     video = write_comparison(motions, speech, out / "compare_methods.mp4")
     print(f"   {speech.duration:.1f} s of speech; wrote {video}")
 
+    print("7. analysis of a SIMULATED study shaped like the paper's (5 methods, 2 sentences each, 46 participants)")
+    from analysis import analyze, simulate_ratings
+
+    responses = simulate_ratings(participants=46, seed=seed)
+    report = analyze(responses, out / "analysis", title="Analysis of a simulated study (not real participants)",
+                     note="Simulated ratings (analysis.simulate_ratings, effects shaped like the paper's Fig. 6), "
+                          "to show the analysis; no person rated these stimuli.")
+    for _, row in report.tables["anova"].iterrows():
+        print(f"   {row['index']}: F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, p = {row['p']:.3g}")
+    print(f"   wrote {out / 'analysis' / 'report.html'} (and report.md, figure6.png/.pdf, the tables as CSV)")
+
     summary = {
         "corpus": str(corpus_dir),
         "video": str(video),
@@ -109,6 +120,8 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
         "word_vector_coverage": {"source": coverage.source, "share": coverage.share},
         "pca_explained_variance_ratio": pca.explained_variance_ratio.tolist(),
         "figures": [str(p) for p in paths + fig5],
+        "simulated_analysis": {"report": str(out / "analysis" / "report.html"),
+                               "anova": report.tables["anova"][["index", "F", "df1", "df2", "p"]].to_dict("records")},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(f"done: results in {out}/")

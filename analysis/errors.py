@@ -1,0 +1,5 @@
+"""The one error type of the analysis (no heavy imports: the command line catches it)."""
+
+
+class AnalysisError(ValueError):
+    """Bad input a user can fix; the message is one line naming the fix."""

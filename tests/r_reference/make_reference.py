@@ -1,0 +1,60 @@
+"""Write the data sets the statistics are checked on, and R's answers for them (expected.csv).
+
+    ./dev run python tests/r_reference/make_reference.py
+
+The data are seeded, so running this again rewrites the same files; R must be installed (see
+reference.R). The tests compare the toolkit with expected.csv always, and rerun R when it is there.
+"""
+
+from pathlib import Path
+import subprocess
+
+import numpy as np
+import pandas as pd
+
+from analysis import index_scores, simulate_ratings
+
+HERE = Path(__file__).parent
+METHODS = ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]
+
+# Dobson (1983), an annual's dry weight of plants under a control and two treatments; the
+# textbook one-way ANOVA (R's PlantGrowth): F(2, 27) = 4.846, p = .0159.
+PLANT_GROWTH = {
+    "ctrl": [4.17, 5.58, 5.18, 6.11, 4.50, 4.61, 5.17, 4.53, 5.33, 5.14],
+    "trt1": [4.81, 4.17, 4.41, 3.59, 5.87, 3.83, 6.03, 4.89, 4.32, 4.69],
+    "trt2": [6.31, 5.12, 5.54, 5.50, 5.37, 5.29, 4.92, 6.15, 5.80, 5.26],
+}
+
+
+def groups(rng, sizes, shifts):
+    return pd.DataFrame([{"method": m, "score": float(np.round(3 + s + rng.normal(0, 0.8), 4))}
+                         for m, n, s in zip(METHODS, sizes, shifts) for _ in range(n)])
+
+
+def main():
+    rng = np.random.default_rng(2019)
+    data = {}
+    for i in (1, 2, 3):
+        data[f"anova_balanced_{i}"] = groups(rng, [20] * 5, rng.normal(0, 0.3, 5))
+    for i in (1, 2):
+        data[f"anova_unbalanced_{i}"] = groups(rng, rng.integers(3, 30, 5), rng.normal(0, 0.3, 5))
+    data["anova_two_methods"] = groups(rng, [12, 17], [0.0, 0.5])
+    data["anova_one_rating"] = groups(rng, [1, 9, 11, 8, 10], [0, 0, 0.4, 0, 0])
+    data["anova_plant_growth"] = pd.DataFrame([{"method": g, "score": w} for g, ws in PLANT_GROWTH.items() for w in ws])
+    for i, k in ((1, 5), (2, 3), (3, 4)):
+        common = rng.normal(0, 1, (60, 1))
+        data[f"alpha_{i}"] = pd.DataFrame(np.clip(np.rint(3 + common + rng.normal(0, 0.7 + 0.3 * i, (60, k))), 1, 5),
+                                          columns=[f"item{j + 1}" for j in range(k)]).astype(int)
+    for i, (participants, seed) in enumerate(((30, 11), (80, 12)), 1):
+        scores = index_scores(simulate_ratings(participants=participants, seed=seed))
+        data[f"mixed_{i}"] = scores[scores["index"] == "anthropomorphism"][["participant", "sentence_id", "method", "score"]]
+    responses = simulate_ratings(participants=40, seed=13)
+    data["ordinal_1"] = responses[responses["index"] == "correlation"][["participant", "method", "score"]]
+    for name, table in data.items():
+        table.to_csv(HERE / f"{name}.csv", index=False)
+    subprocess.run(["Rscript", str(HERE / "reference.R"), str(HERE)], check=True)
+    print(f"wrote {len(data)} data sets and {HERE / 'expected.csv'}")
+
+
+if __name__ == "__main__":
+    main()

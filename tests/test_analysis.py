@@ -1,0 +1,224 @@
+"""The analysis: edge cases, agreement with scipy/statsmodels/pingouin, the simulator, power, the
+report and the command line. (R's answers are checked in test_analysis_reference.py.)"""
+
+import numpy as np
+import pandas as pd
+import pytest
+import statsmodels.formula.api as smf
+from scipy import stats
+
+import analysis
+from analysis import (AnalysisError, analyze, anova_oneway, cronbach_alpha, eta_squared_ci, fisher_lsd, friedman_test,
+                      index_scores, mixed_model, pairwise_effect_sizes, power_analysis, simulate_ratings, wilcoxon_holm)
+from analysis.figure import significance_marker
+from analysis.report import apa_p
+from study.cli import main
+
+
+@pytest.fixture(scope="module")
+def study():
+    responses = simulate_ratings(participants=30, seed=5)
+    return responses, index_scores(responses)
+
+
+def one_index(scores, index="anthropomorphism"):
+    return scores[scores["index"] == index]
+
+
+def test_two_methods_lsd_is_the_pooled_t_test_and_f_is_t_squared():
+    rng = np.random.default_rng(0)
+    data = pd.DataFrame({"method": ["a"] * 12 + ["b"] * 17, "score": np.r_[rng.normal(3, 1, 12), rng.normal(3.6, 1, 17)]})
+    t = stats.ttest_ind(data.score[data.method == "a"], data.score[data.method == "b"], equal_var=True)
+    pair = fisher_lsd(data).iloc[0]
+    assert pair["t"] == pytest.approx(t.statistic) and pair["p"] == pytest.approx(t.pvalue)
+    assert anova_oneway(data)["F"].iloc[0] == pytest.approx(t.statistic**2)
+
+
+def test_a_method_with_one_rating():
+    data = pd.DataFrame({"method": ["a", "b", "b", "b", "c", "c", "c"], "score": [5.0, 1, 2, 3, 3, 4, 5]})
+    result = anova_oneway(data).iloc[0]
+    assert (result["df1"], result["df2"]) == (2, 4) and result["mse"] == pytest.approx(1.0)
+    pair = fisher_lsd(data).set_index(["A", "B"]).loc[("a", "b")]
+    assert pair["se"] == pytest.approx(np.sqrt(1 + 1 / 3)) and pair["diff"] == pytest.approx(3.0)
+    g = pairwise_effect_sizes(data).set_index(["A", "B"])
+    assert np.isnan(g.loc[("a", "b"), "hedges_g"]) and np.isfinite(g.loc[("b", "c"), "hedges_g"])
+
+
+def test_a_constant_index_has_no_alpha_and_no_f():
+    rows = [(p, "s1", m, "likeability", item, 3) for p in range(5) for m in ("a", "b") for item in ("x", "y")]
+    responses = pd.DataFrame(rows, columns=["participant", "sentence_id", "method", "index", "item", "score"])
+    alpha = cronbach_alpha(responses)
+    assert np.isnan(alpha["alpha"].iloc[0]) and alpha["n_cases"].iloc[0] == 10
+    result = anova_oneway(index_scores(responses)).iloc[0]
+    assert np.isnan(result["F"]) and np.isnan(result["p"])
+
+
+def test_missing_items_are_skipped(study):
+    responses, _ = study
+    some = responses[responses["index"] == "likeability"].copy()
+    dropped = some.sample(frac=0.1, random_state=1).index
+    gappy = some.drop(dropped)
+    scores = index_scores(gappy)
+    assert scores["n_items"].min() < 5 and scores["n_items"].max() == 5
+    wide = gappy.pivot_table(index=["participant", "sentence_id", "method"], columns="item", values="score")
+    assert np.allclose(scores.set_index(["participant", "sentence_id", "method"])["score"].sort_index(),
+                       wide.mean(axis=1).sort_index())
+    pairwise = cronbach_alpha(gappy)["alpha"].iloc[0]
+    listwise = cronbach_alpha(gappy, nan_policy="listwise")
+    complete = wide.dropna()
+    k = complete.shape[1]
+    by_hand = k / (k - 1) * (1 - complete.var(ddof=1).sum() / complete.sum(axis=1).var(ddof=1))
+    assert listwise["alpha"].iloc[0] == pytest.approx(by_hand) and listwise["n_cases"].iloc[0] == len(complete)
+    assert abs(pairwise - by_hand) < 0.05
+
+
+def test_eta_squared_interval_inverts_the_noncentral_f():
+    F, df1, df2 = 3.2, 4, 120
+    low, high = eta_squared_ci(F, df1, df2, 0.90)
+    n = df1 + df2 + 1
+    lam_low, lam_high = low * n / (1 - low), high * n / (1 - high)
+    assert stats.ncf.cdf(F, df1, df2, lam_low) == pytest.approx(0.95, abs=1e-6)
+    assert stats.ncf.cdf(F, df1, df2, lam_high) == pytest.approx(0.05, abs=1e-6)
+    assert eta_squared_ci(0.2, 4, 120)[0] == 0.0  # F below its null median: the interval starts at 0
+
+
+def test_mixed_model_equals_statsmodels_crossed_fit():
+    # sentences that differ clearly, so that statsmodels' optimiser is not at the boundary
+    scores = index_scores(simulate_ratings(participants=30, seed=8, sentence_sd=0.5))
+    data = one_index(scores).reset_index(drop=True)
+    ours = mixed_model(data, reference="random")
+    data = data.assign(one=1)
+    theirs = smf.mixedlm("score ~ C(method, Treatment('random'))", data, groups="one",
+                         vc_formula={"participant": "0 + C(participant)", "sentence": "0 + C(sentence_id)"}).fit(reml=True)
+    by_name = dict(zip(theirs.params.index, theirs.params))
+    for _, row in ours.iterrows():
+        name = "Intercept" if row["term"] == "(Intercept)" else f"C(method, Treatment('random'))[T.{row['term'][7:-1]}]"
+        assert row["estimate"] == pytest.approx(by_name[name], abs=1e-5)
+    settings = ours.attrs["settings"]
+    assert settings["var_residual"] == pytest.approx(theirs.scale, rel=1e-4)
+    assert [settings["var_participant"], settings["var_item"]] == pytest.approx(list(theirs.vcomp), rel=1e-2, abs=1e-4)
+    assert settings["reml_criterion"] == pytest.approx(-2 * theirs.llf, rel=1e-6)
+
+
+def test_friedman_and_wilcoxon_equal_scipy(study):
+    _, scores = study
+    data = one_index(scores, "correlation")
+    means = data.groupby(["participant", "method"])["score"].mean().unstack()
+    result = friedman_test(data).iloc[0]
+    expected = stats.friedmanchisquare(*[means[m] for m in means.columns])
+    assert result["Q"] == pytest.approx(expected.statistic) and result["p"] == pytest.approx(expected.pvalue)
+    pairs = wilcoxon_holm(data, reference="proposed")
+    raw = [stats.wilcoxon(means["proposed"], means[m]).pvalue for m in pairs["B"]]
+    assert np.allclose(pairs["p_unc"], raw)
+    order = np.argsort(raw)  # Holm by hand: step down, multiply by the remaining count, keep monotone
+    holm, running = np.empty(len(raw)), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(raw) - rank) * raw[i]))
+        holm[i] = running
+    assert np.allclose(pairs["p_holm"], holm)
+
+
+def test_simulated_study_design(study):
+    responses, scores = study
+    assert set(responses.columns) == {"participant", "sentence_id", "method", "position", "index", "item", "score",
+                                      "flipped", "batch"}
+    assert responses["score"].between(1, 5).all() and responses["score"].dtype.kind == "i"
+    per_participant = scores.groupby("participant").apply(lambda d: d.groupby("method")["sentence_id"].nunique())
+    assert (per_participant == 2).all().all()  # every participant: 2 sentences under every method
+    balance = scores.drop_duplicates(["participant", "sentence_id", "method"])
+    balance = responses.drop_duplicates(["participant", "sentence_id", "method"]).pivot_table(
+        index="method", columns="position", values="participant", aggfunc="count")
+    assert balance.to_numpy().max() - balance.to_numpy().min() <= 1
+    assert 0.4 < responses["flipped"].mean() < 0.6
+    again = simulate_ratings(participants=30, seed=5)
+    pd.testing.assert_frame_equal(responses, again)
+    assert not simulate_ratings(participants=30, seed=6).equals(responses)
+
+
+def test_simulated_effects_come_through():
+    big = index_scores(simulate_ratings(participants=400, seed=1, effects={"correlation": {"proposed": 0.6, "random": -0.6}}))
+    means = big[big["index"] == "correlation"].groupby("method")["score"].mean()
+    assert means["proposed"] - means["random"] == pytest.approx(1.2, abs=0.2)
+    assert abs(means["manual"] - means["ground_truth"]) < 0.15
+    with pytest.raises(AnalysisError, match="unknown index"):
+        simulate_ratings(effects={"warmth": {}})
+
+
+def test_power_by_simulation():
+    strong = power_analysis("lsd", "correlation", n_simulations=20, progress=False, participants=20,
+                            effects={"correlation": {"proposed": 1.0, "random": -1.0}})
+    assert strong["power"].iloc[0] == 1.0
+    # Independent ratings and no effect: the test rejects at its nominal 5%.
+    null = power_analysis("anova", "likeability", n_simulations=200, progress=False, participants=10, effects={},
+                          participant_sd=0.0, sentence_sd=0.0)
+    assert null["ci_low"].iloc[0] <= 0.05 <= null["ci_high"].iloc[0]
+    # Every participant rates every method: the between-groups ANOVA counts the participants'
+    # differences as error and is conservative, which the mixed model is not.
+    anova, mixed = (power_analysis(test, "likeability", n_simulations=40, progress=False, participants=20,
+                                   effects={"likeability": {"proposed": 0.25}}, participant_sd=1.0) for test in ("lsd", "mixed"))
+    assert mixed["power"].iloc[0] > anova["power"].iloc[0]
+    assert mixed.attrs["settings"]["participants"] == 20 and mixed["n_simulations"].iloc[0] == 40
+
+
+def test_apa_formatting():
+    assert apa_p(0.0301) == "p = .030" and apa_p(0.0004) == "p < .001" and apa_p(0.11) == "p = .110"
+    assert [significance_marker(p) for p in (0.01, 0.07, 0.2)] == ["*", "+", ""]
+
+
+def test_report_and_figure_files(tmp_path, study):
+    responses, _ = study
+    participants = pd.DataFrame({"participant": list(responses["participant"].unique()) + ["X1", "X2"],
+                                 "excluded": [False] * responses["participant"].nunique() + [True, True],
+                                 "reason": [None] * responses["participant"].nunique() + ["attention check", "vague answers"]})
+    report = analyze(responses, tmp_path / "out", participants=participants, title="T")
+    names = {p.name for p in report.files}
+    assert {"report.md", "report.html", "figure6.png", "figure6.pdf", "alpha.csv", "anova.csv", "lsd.csv", "mixed.csv",
+            "ordinal.csv", "friedman.csv", "wilcoxon.csv", "effect_sizes.csv", "exclusions.csv", "balance.csv"} <= names
+    text = (tmp_path / "out" / "report.md").read_text()
+    row = report.tables["anova"].iloc[0]
+    assert f"F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, {apa_p(row['p'])}" in text
+    assert "2 were excluded" not in text and "32 took part, 30 were kept." in text
+    html = (tmp_path / "out" / "report.html").read_text()
+    assert html.count("<table") >= 8 and 'src="figure6.png"' in html
+    assert (tmp_path / "out" / "figure6.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert pd.read_csv(tmp_path / "out" / "lsd.csv").shape[0] == 3 * 10
+    assert not list(tmp_path.glob(".analysis-*"))  # the staging folder is gone
+
+
+def test_nothing_half_written_on_error(tmp_path, study):
+    responses, _ = study
+    target = tmp_path / "taken"
+    target.write_text("a file")
+    with pytest.raises(AnalysisError, match="is a file"):
+        analyze(responses, target)
+    assert target.read_text() == "a file" and not list(tmp_path.glob(".analysis-*"))
+
+
+def test_cli_analyze(tmp_path, study, capsys):
+    responses, _ = study
+    responses.to_csv(tmp_path / "r.csv", index=False)
+    responses.to_parquet(tmp_path / "r.parquet")
+    assert main(["analyze", str(tmp_path / "r.csv"), "--out", str(tmp_path / "a")]) == 0
+    assert main(["analyze", str(tmp_path / "r.parquet"), "--out", str(tmp_path / "b")]) == 0
+    out = capsys.readouterr().out
+    assert "anthropomorphism: F(4, 295)" in out and (tmp_path / "b" / "report.html").exists()
+    assert pd.read_csv(tmp_path / "a" / "anova.csv").equals(pd.read_csv(tmp_path / "b" / "anova.csv"))
+    responses.drop(columns="item").to_csv(tmp_path / "bad.csv", index=False)
+    assert main(["analyze", str(tmp_path / "bad.csv"), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert "missing column(s) item" in err and len(err.strip().splitlines()) == 1
+    broken = responses.astype({"score": object})
+    broken.loc[3, "score"] = "five"
+    broken.to_csv(tmp_path / "bad2.csv", index=False)
+    assert main(["analyze", str(tmp_path / "bad2.csv"), "--out", str(tmp_path / "d")]) == 2
+    assert "'five'" in capsys.readouterr().err and not (tmp_path / "c").exists() and not (tmp_path / "d").exists()
+
+
+def test_analysis_needs_no_torch():
+    import subprocess
+    import sys
+
+    code = ("import sys, analysis; analysis.analyze; analysis.mixed_model; analysis.ordinal_model; "
+            "analysis.simulate_ratings; assert 'torch' not in sys.modules, 'torch imported'")
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert "analyze" in dir(analysis)

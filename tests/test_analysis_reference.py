@@ -1,0 +1,122 @@
+"""The statistics against R: aov, pairwise.t.test(pool.sd = TRUE, p.adjust.method = "none"),
+psych::alpha, lme4::lmer and ordinal::clm on the data sets in tests/r_reference/, balanced and
+unbalanced, plus the textbook PlantGrowth ANOVA. R's answers are stored in expected.csv (made by
+make_reference.py); when R is installed the last test recomputes them."""
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pingouin
+import pytest
+from scipy import stats
+
+from analysis import anova_oneway, cronbach_alpha, fisher_lsd, mixed_model, ordinal_model
+
+HERE = Path(__file__).parent / "r_reference"
+EXPECTED = pd.read_csv(HERE / "expected.csv")
+
+
+def r_value(dataset, quantity):
+    hit = EXPECTED[(EXPECTED["dataset"] == dataset) & (EXPECTED["quantity"] == quantity)]
+    assert len(hit) == 1, (dataset, quantity)
+    return float(hit["value"].iloc[0])
+
+
+def datasets(prefix):
+    return sorted(p.stem for p in HERE.glob(f"{prefix}_*.csv"))
+
+
+@pytest.mark.parametrize("name", datasets("anova"))
+def test_anova_and_lsd_equal_r(name):
+    data = pd.read_csv(HERE / f"{name}.csv")
+    result = anova_oneway(data).iloc[0]
+    for quantity in ("F", "df1", "df2", "p", "mse"):
+        assert result[quantity] == pytest.approx(r_value(name, quantity), rel=1e-9, abs=1e-12), quantity
+    pairs = fisher_lsd(data)
+    r_pairs = EXPECTED[(EXPECTED["dataset"] == name) & EXPECTED["quantity"].str.startswith("lsd_p:")]
+    if name == "anova_one_rating":
+        # R's pairwise.t.test gives NA for every pair once a group has one value (its sd is NA and
+        # poisons the pooled sd); the LSD is still defined: the group adds nothing to the error
+        # sum of squares. Check against R's aov error term and the textbook formula instead.
+        mse, df = r_value(name, "mse"), r_value(name, "df2")
+        means, sizes = data.groupby("method")["score"].mean(), data.groupby("method").size()
+        for _, row in pairs.iterrows():
+            t = (means[row["A"]] - means[row["B"]]) / np.sqrt(mse * (1 / sizes[row["A"]] + 1 / sizes[row["B"]]))
+            assert row["p"] == pytest.approx(2 * stats.t.sf(abs(t), df), rel=1e-9)
+        return
+    assert len(pairs) == len(r_pairs) > 0
+    for _, row in pairs.iterrows():
+        key = {f"lsd_p:{row['A']}|{row['B']}", f"lsd_p:{row['B']}|{row['A']}"}
+        expected = r_pairs[r_pairs["quantity"].isin(key)]["value"]
+        assert row["p"] == pytest.approx(float(expected.iloc[0]), rel=1e-9), (row["A"], row["B"])
+
+
+def test_the_textbook_plant_growth_anova():
+    # Dobson (1983) as published: F(2, 27) = 4.846, p = 0.0159.
+    result = anova_oneway(pd.read_csv(HERE / "anova_plant_growth.csv")).iloc[0]
+    assert (result["df1"], result["df2"]) == (2, 27)
+    assert round(result["F"], 3) == 4.846 and round(result["p"], 4) == 0.0159
+
+
+@pytest.mark.parametrize("name", datasets("alpha"))
+def test_cronbach_alpha_equals_psych(name):
+    wide = pd.read_csv(HERE / f"{name}.csv")
+    long = wide.reset_index().melt(id_vars="index", var_name="item", value_name="score")
+    result = cronbach_alpha(long, subject="index", index=None)
+    assert result["alpha"].iloc[0] == pytest.approx(r_value(name, "raw_alpha"), rel=1e-9)
+    assert result["ci_low"].iloc[0] < result["alpha"].iloc[0] < result["ci_high"].iloc[0]
+
+
+def r_term(term):
+    return "(Intercept)" if term == "(Intercept)" else term.replace("method[", "method").rstrip("]")
+
+
+@pytest.mark.parametrize("name", datasets("mixed"))
+def test_mixed_model_equals_lme4(name):
+    data = pd.read_csv(HERE / f"{name}.csv")
+    result = mixed_model(data, reference="proposed")
+    settings = result.attrs["settings"]
+    assert settings["reml_criterion"] == pytest.approx(r_value(name, "reml_criterion"), rel=1e-7)
+    for _, row in result.iterrows():
+        assert row["estimate"] == pytest.approx(r_value(name, f"estimate:{r_term(row['term'])}"), abs=1e-6)
+        assert row["se"] == pytest.approx(r_value(name, f"se:{r_term(row['term'])}"), rel=1e-3)
+    assert settings["var_participant"] == pytest.approx(r_value(name, "var:participant"), rel=1e-3, abs=1e-5)
+    assert settings["var_item"] == pytest.approx(r_value(name, "var:sentence_id"), rel=1e-2, abs=1e-4)
+    assert settings["var_residual"] == pytest.approx(r_value(name, "var:Residual"), rel=1e-4)
+
+
+def test_ordinal_model_equals_clm():
+    data = pd.read_csv(HERE / "ordinal_1.csv")
+    result = ordinal_model(data, reference="proposed", cluster=None)
+    settings = result.attrs["settings"]
+    assert settings["llf"] == pytest.approx(r_value("ordinal_1", "logLik"), rel=1e-6)
+    for _, row in result.iterrows():
+        assert row["estimate"] == pytest.approx(r_value("ordinal_1", f"estimate:{r_term(row['term'])}"), abs=1e-4)
+        assert row["se"] == pytest.approx(r_value("ordinal_1", f"se:{r_term(row['term'])}"), rel=1e-3)
+    for j, threshold in enumerate(settings["thresholds"], 1):
+        assert threshold == pytest.approx(r_value("ordinal_1", f"estimate:{j}|{j + 1}"), abs=1e-4)
+
+
+def test_lsd_is_not_pingouins_separate_t_tests():
+    # The reason fisher_lsd exists: pingouin's pairwise tests pool nothing.
+    data = pd.read_csv(HERE / "anova_unbalanced_1.csv")
+    ours = fisher_lsd(data).set_index(["A", "B"])["p"]
+    theirs = pingouin.pairwise_tests(data=data, dv="score", between="method", padjust="none")
+    theirs = theirs.set_index(["A", "B"])["p_unc"]
+    common = ours.index.intersection(theirs.index)
+    assert len(common) > 0 and not np.allclose(ours[common], theirs[common], rtol=1e-3)
+
+
+@pytest.mark.skipif(shutil.which("Rscript") is None,
+                    reason="R is not installed here, so R's stored answers (expected.csv) were checked but not "
+                           "recomputed; ./dev test installs R where apt-get can")
+def test_stored_answers_are_rs_answers(tmp_path):
+    out = tmp_path / "expected.csv"
+    subprocess.run(["Rscript", str(HERE / "reference.R"), str(HERE), str(out)], check=True, capture_output=True)
+    fresh = pd.read_csv(out).set_index(["dataset", "quantity"])["value"]
+    stored = EXPECTED.set_index(["dataset", "quantity"])["value"]
+    assert set(fresh.index) == set(stored.index)
+    np.testing.assert_allclose(fresh[stored.index].to_numpy(), stored.to_numpy(), rtol=1e-6, atol=1e-9)
