@@ -3,11 +3,11 @@
     ./dev run python bench/bench_inference.py [--checkpoint CKPT] [--rounds 20]
 
 The paper reports 0.14 s for its 7 inferences. Printed: the median of many calls for the fast
-lock-step decoder (the default engine, model/fast_decoder.py), the same generator with the eager
-torch decoder, and the straightforward reference network (bench/reference_network.py) decoding the
-same 7 chunks step by step. The three are timed in turns, round after round, so that a slow spell
-of this shared machine falls on all of them. Target (issue: proposed model): at most 15 ms for the
-whole call.
+path (the default engine: model/fast_encoder.py and the lock-step model/fast_decoder.py), the
+same generator running the eager torch network, and the straightforward reference network
+(bench/reference_network.py) decoding the same 7 chunks step by step. The three are timed in
+turns, round after round, so that a slow spell of this shared machine falls on all of them.
+Target (issue: proposed model): at most 15 ms for the whole call.
 """
 
 import argparse
@@ -72,8 +72,8 @@ def main():
         args.rounds)
 
     print(f"25 words, 12.5 s, 7 chunks, {args.threads} torch threads; fast vs torch engine max diff {diff:.1e}")
-    print(f"generate, fast decoder (default): {fast_ms:7.2f} ms")
-    print(f"generate, eager torch decoder:    {torch_ms:7.2f} ms  ({torch_ms / fast_ms:.1f}x the fast path)")
+    print(f"generate, fast path (default):    {fast_ms:7.2f} ms")
+    print(f"generate, eager torch network:    {torch_ms:7.2f} ms  ({torch_ms / fast_ms:.1f}x the fast path)")
     print(f"reference network, 7 chunks:      {reference_ms:7.2f} ms  ({reference_ms / fast_ms:.1f}x the fast path)")
     print(f"paper: 140 ms; target: at most 15 ms -> {'met' if fast_ms <= 15 else 'NOT met'}")
 

@@ -28,8 +28,31 @@ import numpy as np
 import torch
 
 
-def _with_bias(weight: np.ndarray, bias: np.ndarray) -> torch.Tensor:
+def with_bias(weight: np.ndarray, bias: np.ndarray) -> torch.Tensor:
+    """[weight | bias] as one float32 (out, in + 1) matrix, for a state that ends in a 1."""
     return torch.from_numpy(np.ascontiguousarray(np.concatenate([weight, bias[:, None]], 1), dtype=np.float32))
+
+
+def halve_gates(*arrays: np.ndarray) -> list[np.ndarray]:
+    """The reset and update gates' rows (the first two thirds) halved: sigmoid(a) = (1 + tanh(a/2))
+    / 2, and numpy's tanh is several times faster than scipy's expit."""
+    return [np.concatenate([a[: 2 * (len(a) // 3)] / 2, a[2 * (len(a) // 3) :]]) for a in arrays]
+
+
+def gru_in_place(gi: np.ndarray, gh: np.ndarray, state: np.ndarray, gates: np.ndarray, candidate: np.ndarray):
+    """PyTorch's GRU update of `state` (..., H) from the input and hidden products (..., 3H) whose
+    gate rows were halved (`halve_gates`); `gates` (..., 2H) and `candidate` (..., H) are scratch."""
+    h = state.shape[-1]
+    np.add(gi[..., : 2 * h], gh[..., : 2 * h], out=gates)
+    np.tanh(gates, out=gates)
+    np.multiply(gates, 0.5, out=gates)
+    np.add(gates, 0.5, out=gates)  # reset and update gates
+    np.multiply(gates[..., :h], gh[..., 2 * h :], out=candidate)
+    np.add(candidate, gi[..., 2 * h :], out=candidate)
+    np.tanh(candidate, out=candidate)
+    np.subtract(state, candidate, out=state)  # h' = n + z (h - n)
+    np.multiply(state, gates[..., h:], out=state)
+    np.add(state, candidate, out=state)
 
 
 class FastDecoder:
@@ -51,18 +74,16 @@ class FastDecoder:
         self.w_post, self.b_post = g["post.weight"], g["post.bias"]
         w_ih0, w_hh0, b_ih0, b_hh0 = (g[f"decoder.{n}_l0"] for n in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"))
         w_ih1, w_hh1, b_ih1, b_hh1 = (g[f"decoder.{n}_l1"] for n in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"))
-        # sigmoid(a) = (1 + tanh(a / 2)) / 2, and numpy's tanh is several times faster than
-        # scipy's expit: the reset and update gates' rows are halved here, once.
-        w_ih0, w_hh0, w_ih1, w_hh1, b_ih0, b_hh0, b_ih1, b_hh1 = (
-            np.concatenate([a[: 2 * h] / 2, a[2 * h :]]) for a in (w_ih0, w_hh0, w_ih1, w_hh1, b_ih0, b_hh0, b_ih1, b_hh1))
+        w_ih0, w_hh0, w_ih1, w_hh1, b_ih0, b_hh0, b_ih1, b_hh1 = halve_gates(
+            w_ih0, w_hh0, w_ih1, w_hh1, b_ih0, b_hh0, b_ih1, b_hh1)
         self.w_hh0, self.b_hh0 = w_hh0, b_hh0
         # top state -> [query, top GRU hidden product, next pose's pre-linear share]
-        self.top_matrix = _with_bias(np.concatenate([g["attn_query.weight"], w_hh1, w_pose @ self.w_post]),
+        self.top_matrix = with_bias(np.concatenate([g["attn_query.weight"], w_hh1, w_pose @ self.w_post]),
                                      np.concatenate([np.zeros(h), b_hh1, w_pose @ self.b_post + b_pre]))
         # pre-linear output -> lower GRU input product
-        self.input_matrix = _with_bias(w_ih0, b_ih0)
+        self.input_matrix = with_bias(w_ih0, b_ih0)
         # lower state -> [top layer's input product, its own next hidden product]
-        self.low_matrix = _with_bias(np.concatenate([w_ih1, w_hh0]), np.concatenate([b_ih1, b_hh0]))
+        self.low_matrix = with_bias(np.concatenate([w_ih1, w_hh0]), np.concatenate([b_ih1, b_hh0]))
         self.hidden, self.n_seed, self.n_target = h, c.n_seed, c.n_target
         for name in [k for k, v in vars(self).items() if isinstance(v, np.ndarray)]:
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float32))
@@ -140,22 +161,11 @@ class FastDecoder:
             plan.append((start, v, pose))
         tops = np.zeros((n_slots + 1, rows, h), np.float32)
         energies = np.empty((n_slots + 1, rows, width), np.float32)
-        add, mul, tanh, mm = np.add, np.multiply, np.tanh, torch.mm
+        add, tanh, mm = np.add, np.tanh, torch.mm
+        # `state @ M.T` with the transposed view: at one or two rows this measured no slower in the
+        # loop than a contiguous (in, out) copy (at seven rows, in the encoder, the copy is faster)
         top_matrix, input_matrix, low_matrix = self.top_matrix.T, self.input_matrix.T, self.low_matrix.T
         v_attn = self.v
-
-        def gru(gi, gh, state, v):
-            gates, candidate = v["gates"], v["candidate"]
-            add(gi[:, : 2 * h], gh[:, : 2 * h], out=gates)  # halved: see __init__
-            tanh(gates, out=gates)
-            mul(gates, 0.5, out=gates)
-            add(gates, 0.5, out=gates)
-            mul(gates[:, :h], gh[:, 2 * h :], out=candidate)
-            add(candidate, gi[:, 2 * h :], out=candidate)
-            tanh(candidate, out=candidate)
-            np.subtract(state, candidate, out=state)  # h' = n + z (h - n)
-            mul(state, gates[:, h:], out=state)
-            add(state, candidate, out=state)
 
         for slot, (start, v, pose) in enumerate(plan, 1):
             if start is not None:
@@ -181,10 +191,10 @@ class FastDecoder:
             add(x_h, pose, out=x_h)
             np.maximum(x_h, 0.0, out=x_h)
             mm(v["x_t"], input_matrix, out=v["input_out_t"])
-            gru(v["input_out"], v["low_hh"], v["low_h"], v)
+            gru_in_place(v["input_out"], v["low_hh"], v["low_h"], v["gates"], v["candidate"])
             mm(v["low_t"], low_matrix, out=v["low_out_t"])
             v["low_hh"][:] = v["low_next_hh"]
-            gru(v["top_in"], v["top_hh"], v["top_h"], v)
+            gru_in_place(v["top_in"], v["top_hh"], v["top_h"], v["gates"], v["candidate"])
             tops[slot, v["rows"]] = v["top_h"]
         results = []
         first = seed[0]

@@ -66,6 +66,7 @@ class GestureGenerator:
 
         from model.checkpoint import load_file, pca_from_tensors
         from model.fast_decoder import FastDecoder
+        from model.fast_encoder import FastEncoder
         from model.network import NetworkConfig, Seq2SeqGesture
         from model.vocabulary import Vocabulary
 
@@ -87,7 +88,7 @@ class GestureGenerator:
         self.vocabulary = Vocabulary(vocabulary)
         self.info = {k: data.get(k) for k in ("word_vectors", "epoch", "best_val", "train_config")}
         self.engine = engine
-        self.fast = FastDecoder(self.model) if engine == "numpy" else None
+        self.fast = (FastEncoder(self.model), FastDecoder(self.model)) if engine == "numpy" else None
         self._torch = torch
 
     def generate(self, transcript: Transcript | str, duration: float | None = None) -> Motion:
@@ -115,6 +116,8 @@ class GestureGenerator:
     def _encode(self, chunk_words):
         torch = self._torch
         ids, lengths = self.vocabulary.batch(chunk_words)
+        if self.engine == "numpy":
+            return (*self.fast[0].encode(ids, lengths), lengths)
         with torch.inference_mode():
             out, hidden = self.model.encode(torch.from_numpy(ids), torch.from_numpy(lengths))
         return out.numpy(), hidden.numpy(), lengths
@@ -122,7 +125,7 @@ class GestureGenerator:
     def _decode(self, outputs, hidden, lengths, seed):
         """Raw poses and attention of every chunk, chunk k seeded with chunk k - 1's last n poses."""
         if self.engine == "numpy":
-            return self.fast.decode_chunks(outputs, hidden, lengths, seed)
+            return self.fast[1].decode_chunks(outputs, hidden, lengths, seed)
         torch = self._torch
         n, steps = len(seed), self.config.n_seed + self.config.n_target
         results = []

@@ -1,16 +1,19 @@
-"""The lock-step fast decoder against the torch network decoding chunk after chunk."""
+"""The fast encoder against the torch encoder, and the lock-step fast decoder against the torch
+network decoding chunk after chunk."""
 
 import numpy as np
 import pytest
 import torch
 
 from model.fast_decoder import FastDecoder
+from model.fast_encoder import FastEncoder
 from model.network import NetworkConfig, Seq2SeqGesture
 
 
-def random_model(n_seed, n_target, attention_scale=1.0, seed=0):
+def random_model(n_seed=10, n_target=20, attention_scale=1.0, seed=0, encoder_layers=2):
     torch.manual_seed(seed)
-    model = Seq2SeqGesture(NetworkConfig(vocab_size=40, hidden=32, n_seed=n_seed, n_target=n_target))
+    model = Seq2SeqGesture(NetworkConfig(vocab_size=40, hidden=32, n_seed=n_seed, n_target=n_target,
+                                         encoder_layers=encoder_layers))
     with torch.no_grad():  # batch norm statistics away from the identity, so folding them matters
         model.pre_norm.running_mean.uniform_(-0.5, 0.5)
         model.pre_norm.running_var.uniform_(0.5, 2.0)
@@ -76,3 +79,24 @@ def test_large_attention_scores_are_shifted_before_exp():
         assert np.isfinite(attention).all()
         np.testing.assert_allclose(attention, want_attention[:, : attention.shape[1]], atol=1e-4)
         np.testing.assert_allclose(poses, want_poses, atol=1e-4)
+
+
+@pytest.mark.parametrize("lengths, encoder_layers", [
+    ([6, 6, 6, 5, 6, 6, 4], 2),  # a 25-word sentence's chunks (with <sos> and <eos>)
+    ([1, 9, 3], 2),  # a chunk of one token beside a long one
+    ([5, 5], 2),  # all the same length: no masking
+    ([4, 7, 2, 7], 3),  # three layers: the decoder starts from the last two
+])
+def test_fast_encoder_equals_the_torch_encoder(lengths, encoder_layers):
+    model = random_model(encoder_layers=encoder_layers, seed=len(lengths))
+    rng = np.random.default_rng(encoder_layers)
+    lengths = np.array(lengths)
+    ids = rng.integers(4, 40, (len(lengths), lengths.max()))
+    ids[np.arange(lengths.max()) >= lengths[:, None]] = 0
+    with torch.inference_mode():
+        want_outputs, want_hidden = model.encode(torch.from_numpy(ids), torch.from_numpy(lengths))
+    outputs, hidden = FastEncoder(model).encode(ids, lengths)
+    assert outputs.shape == tuple(want_outputs.shape) and hidden.shape == tuple(want_hidden.shape)
+    np.testing.assert_allclose(outputs, want_outputs.numpy(), atol=1e-5)
+    np.testing.assert_allclose(hidden, want_hidden.numpy(), atol=1e-5)
+    assert not outputs[np.arange(lengths.max())[None, :] >= lengths[:, None]].any()  # zero past each length
