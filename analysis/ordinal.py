@@ -111,6 +111,8 @@ def wilcoxon_holm(data: pd.DataFrame, dv: str = "score", within: str = "method",
     from statsmodels.stats.multitest import multipletests
 
     means, levels, left_out = _per_subject(data, dv, within, subject)
+    if len(levels) < 2 or means[subject].nunique() < 2:
+        raise AnalysisError("Wilcoxon's tests need at least two methods rated by at least two participants")
     wide = means.pivot(index=subject, columns=within, values=dv)
     if reference is not None and reference not in levels:
         raise AnalysisError(f"no {within} {reference!r} to compare against")

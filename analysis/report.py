@@ -113,36 +113,38 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     r = report.tables
     r["alpha"] = cronbach_alpha(responses)
     r["descriptives"] = summary_table(scores)
-    anova_rows, lsd, effects, mixed, ordinal, friedman, wilcoxon = [], {}, [], [], [], [], []
+    tables = {name: [] for name in ("anova", "lsd", "effect_sizes", "mixed", "ordinal", "friedman", "wilcoxon")}
+    settings = {"mixed": {}, "ordinal": {}}
+    skipped = []
     for index, part in scores.groupby("index", sort=True):
-        a = anova_oneway(part)
-        a.insert(0, "index", index)
-        anova_rows.append(a)
-        lsd[index] = fisher_lsd(part)
-        e = pairwise_effect_sizes(part, reference=reference)
-        e.insert(0, "index", index)
-        effects.append(e)
-        m = mixed_model(part, reference=reference)
-        settings = m.attrs["settings"]
-        m.insert(0, "index", index)
-        mixed.append((m, settings))
-        o = ordinal_model(responses[responses["index"] == index], reference=reference)
-        ordinal.append((o.assign(index=index), o.attrs["settings"]))
-        f = friedman_test(part)
-        f.insert(0, "index", index)
-        friedman.append(f)
-        w = wilcoxon_holm(part, reference=reference)
-        w.insert(0, "index", index)
-        wilcoxon.append(w)
-    r["anova"] = pd.concat(anova_rows, ignore_index=True)
-    r["lsd"] = pd.concat([t.assign(index=i) for i, t in lsd.items()], ignore_index=True)
-    r["effect_sizes"] = pd.concat(effects, ignore_index=True)
-    r["mixed"] = pd.concat([m for m, _ in mixed], ignore_index=True)
-    r["mixed_variance"] = pd.DataFrame([{"index": m["index"].iloc[0], **{k: s[k] for k in (
-        "var_participant", "var_item", "var_residual", "wald_chi2", "wald_df", "wald_p", "converged")}} for m, s in mixed])
-    r["ordinal"] = pd.concat([o for o, _ in ordinal], ignore_index=True)
-    r["friedman"] = pd.concat(friedman, ignore_index=True)
-    r["wilcoxon"] = pd.concat(wilcoxon, ignore_index=True)
+        items = responses[responses["index"] == index]
+        runs = {
+            "anova": lambda: anova_oneway(part),
+            "lsd": lambda: fisher_lsd(part),
+            "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference),
+            "mixed": lambda: mixed_model(part, reference=reference),
+            "ordinal": lambda: ordinal_model(items, reference=reference),
+            "friedman": lambda: friedman_test(part),
+            "wilcoxon": lambda: wilcoxon_holm(part, reference=reference),
+        }
+        for name, run in runs.items():
+            try:
+                table = run()
+            except AnalysisError as err:
+                if name in ("anova", "lsd"):  # the paper's own tests must run
+                    raise AnalysisError(f"index {index!r}: {err}") from None
+                skipped.append({"index": index, "analysis": name, "reason": str(err)})
+                continue
+            if name in settings:
+                settings[name][index] = table.attrs["settings"]
+            tables[name].append(table.assign(index=index)[["index"] + [c for c in table.columns if c != "index"]])
+    for name, parts in tables.items():
+        r[name] = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["index"])
+    lsd = {t["index"].iloc[0]: t for t in tables["lsd"]}
+    r["mixed_variance"] = pd.DataFrame([{"index": index, **{k: s[k] for k in (
+        "var_participant", "var_item", "var_residual", "wald_chi2", "wald_df", "wald_p", "converged")}}
+        for index, s in settings["mixed"].items()])
+    r["skipped"] = pd.DataFrame(skipped, columns=["index", "analysis", "reason"])
     if participants is not None:
         r["exclusions"] = _exclusions(participants)
     if "position" in responses.columns:
@@ -150,7 +152,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
                         .pivot_table(index="method", columns="position", values="participant", aggfunc="count",
                                      fill_value=0).reindex(methods).reset_index())
         r["balance"].columns = [str(c) for c in r["balance"].columns]
-    _write_blocks(report, responses, scores, lsd, reference, title, note, [s for _, s in ordinal])
+    _write_blocks(report, responses, scores, lsd, reference, title, note, settings["ordinal"])
     if out is not None:
         _write(report, scores, lsd, reference, Path(out))
     return report
@@ -222,16 +224,20 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
     b.append(("table", r["mixed"]))
     b.append(("p", "Cumulative-link (ordinal, logit) model of the item answers, standard errors clustered by participant; "
                    "estimates are log odds of a higher answer than under the reference."))
-    for settings, (index, _) in zip(ordinal_settings, scores.groupby("index", sort=True)):
+    for index, settings in ordinal_settings.items():
         b.append(("p", f"{INDEX_NAMES.get(index, index).capitalize()}: likelihood ratio chi2({settings['lr_df']}) = "
                        f"{apa_number(settings['lr_chi2'])}, {apa_p(settings['lr_p'])}."))
-    b.append(("table", r["ordinal"][["index", "term", "estimate", "se", "z", "p", "odds_ratio"]]))
+    b.append(("table", r["ordinal"].reindex(columns=["index", "term", "estimate", "se", "z", "p", "odds_ratio"])))
     b.append(("p", "Nonparametric: Friedman's test on each participant's mean per method, then Wilcoxon signed-rank tests "
                    "against the reference with Holm's correction."))
     b.append(("table", r["friedman"]))
     b.append(("table", r["wilcoxon"]))
     b.append(("p", "Effect sizes: Hedges' g against the reference with 95% confidence intervals."))
     b.append(("table", r["effect_sizes"]))
+    if len(r["skipped"]):
+        b.append(("h2", "Not run"))
+        b.append(("p", "These analyses could not run on these data; the reasons:"))
+        b.append(("table", r["skipped"]))
 
 
 def _write(report: Report, scores, lsd, reference, out: Path):

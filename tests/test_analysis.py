@@ -185,6 +185,23 @@ def test_report_and_figure_files(tmp_path, study):
     assert not list(tmp_path.glob(".analysis-*"))  # the staging folder is gone
 
 
+def test_report_runs_on_awkward_designs(tmp_path, study):
+    responses, _ = study
+    # a method rated once: the paper's tests run, the within-participant tests cannot and say why
+    keep = responses[(responses["method"] != "manual")
+                     | ((responses["participant"] == "P00001") & (responses["sentence_id"] == "s1"))]
+    report = analyze(keep, tmp_path / "one")
+    assert report.tables["anova"]["df2"].iloc[0] == 30 * 2 * 4 + 1 - 5
+    skipped = report.tables["skipped"]
+    assert set(skipped["analysis"]) == {"friedman", "wilcoxon"} and len(skipped) == 6
+    assert "Not run" in (tmp_path / "one" / "report.md").read_text()
+    # two methods only
+    two = simulate_ratings(participants=8, methods=("proposed", "random"), seed=2)
+    report = analyze(two, tmp_path / "two")
+    assert len(report.tables["lsd"]) == 3 and report.tables["skipped"].empty
+    assert set(report.tables["mixed"]["term"]) == {"(Intercept)", "method[random]"}
+
+
 def test_nothing_half_written_on_error(tmp_path, study):
     responses, _ = study
     target = tmp_path / "taken"
