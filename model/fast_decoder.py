@@ -15,9 +15,9 @@ eval mode:
 Chunks are decoded in lock step. Chunk k + 1 is seeded with chunk k's poses m .. m + n - 1, so
 its step t only needs chunk k's step m + t - 1: chunk k + 1 runs m steps behind chunk k, the two
 share every weight pass (a product with two rows costs what one costs), and a sentence of K chunks
-takes m (K - 1) + n + m - 1 passes instead of K (n + m - 1). The products run in PyTorch (its
-BLAS splits them over the cores, so each core keeps half the weights in its L2 cache); the rest
-is numpy, which costs less per small op. Tests check the result against the torch model.
+takes m (K - 1) + n + m - 1 passes instead of K (n + m - 1). The products run in PyTorch, whose
+BLAS splits them over both cores (twice as fast as one core here); the rest is numpy, which costs
+less per small op. Tests check the result against the torch model.
 """
 
 from __future__ import annotations
