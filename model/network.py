@@ -91,7 +91,7 @@ class Seq2SeqGesture(nn.Module):
         # The seed poses are known: their share of the pre-linear layer in one multiplication.
         w_pose = self.pre.weight[:, : c.pose_dim]
         seed_part = torch.addmm(self.pre.bias, poses[:, : c.n_seed].reshape(-1, c.pose_dim), w_pose.T)
-        seed_part = seed_part.view(poses.shape[0], c.n_seed, -1)
+        seed_part = seed_part.view(poses.shape[0], c.n_seed, -1).unbind(1)  # one backward op, not one per step
         # The top layer's state is both the attention query and its own GRU input: one product.
         top = c.decoder_layers - 1
         w_top = torch.cat([self.attn_query.weight, getattr(self.decoder, f"weight_hh_l{top}")])
@@ -101,7 +101,7 @@ class Seq2SeqGesture(nn.Module):
         tops, weights = [], []
         previous_pose = None
         for t in range(1, poses.shape[1]):
-            pose_part = seed_part[:, t - 1] if t - 1 < c.n_seed else torch.addmm(self.pre.bias, previous_pose, w_pose.T)
+            pose_part = seed_part[t - 1] if t - 1 < c.n_seed else torch.addmm(self.pre.bias, previous_pose, w_pose.T)
             query, top_hh = torch.addmm(b_top, hidden[-1], w_top.T).split([c.hidden, 3 * c.hidden], dim=1)
             scores = self.attn_v(torch.tanh(keys + query[:, None, :])).squeeze(-1)
             attention = torch.softmax(scores.masked_fill(mask, float("-inf")), dim=-1)
@@ -133,11 +133,15 @@ class Seq2SeqGesture(nn.Module):
 
 
 def gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
-    """PyTorch's GRU cell from the input and hidden products (gates in the order r, z, n)."""
+    """PyTorch's GRU cell from the input and hidden products (gates in the order r, z, n).
+
+    `split` and `chunk` rather than slicing: their backward is one concatenation, where every
+    slice's backward fills a zero tensor and copies into it."""
     hidden = h.shape[1]
-    rz = torch.sigmoid(gi[:, : 2 * hidden] + gh[:, : 2 * hidden])
-    r, z = rz[:, :hidden], rz[:, hidden:]
-    n = torch.tanh(gi[:, 2 * hidden :] + r * gh[:, 2 * hidden :])
+    gi_rz, gi_n = gi.split([2 * hidden, hidden], dim=1)
+    gh_rz, gh_n = gh.split([2 * hidden, hidden], dim=1)
+    r, z = torch.sigmoid(gi_rz + gh_rz).chunk(2, dim=1)
+    n = torch.tanh(gi_n + r * gh_n)
     return n + z * (h - n)
 
 
