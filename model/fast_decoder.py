@@ -85,6 +85,7 @@ class FastDecoder:
         # lower state -> [top layer's input product, its own next hidden product]
         self.low_matrix = with_bias(np.concatenate([w_ih1, w_hh0]), np.concatenate([b_ih1, b_hh0]))
         self.hidden, self.n_seed, self.n_target = h, c.n_seed, c.n_target
+        self._layouts = {}
         for name in [k for k, v in vars(self).items() if isinstance(v, np.ndarray)]:
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float32))
 
@@ -98,8 +99,7 @@ class FastDecoder:
         h, n, m = self.hidden, self.n_seed, self.n_target
         n_chunks, width = outputs.shape[:2]
         steps = n + m
-        rows = math.ceil(steps / m)  # chunks in flight at once; chunk k uses row k % rows
-        n_slots = m * (n_chunks - 1) + steps - 1
+        b, plan, rows = self._layout(n_chunks, width)
         # |score| <= sum |v| (tanh is bounded): below 60, exp cannot overflow and needs no shift
         shift_scores = float(np.abs(self.v).sum()) > 60.0
 
@@ -108,59 +108,9 @@ class FastDecoder:
         values[..., :h] = _matmul(outputs, self.w_context.T)
         values[..., h] = np.arange(width) < lengths[:, None]  # the context's last entry: the weights' sum
         mask = np.where(values[..., h] > 0, 0.0, -np.inf).astype(np.float32)
-        seed_part = _matmul(seed, self.w_pose.T) + self.b_pre
+        b["bank"][rows:] = _matmul(seed, self.w_pose.T) + self.b_pre  # the first chunk's seed poses
         start_low_hh = _matmul(hidden[0], self.w_hh0.T) + self.b_hh0  # each chunk's first lower hidden product
-
-        sizes = dict(top=h + 1, x=h + 1, low=h + 1, top_out=5 * h, input_out=3 * h, low_out=6 * h, low_hh=3 * h,
-                     keys=(width, h), values=(width, h + 1), projected=(width, h), scores=width, mask=width,
-                     context=(1, h + 1), gates=2 * h, candidate=h)
-        # Every buffer has one row per chunk in flight; a row not in use holds finite numbers. The
-        # states end in a 1 that multiplies the bias column of each matrix.
-        b = {name: np.zeros((rows, *np.atleast_1d(size)), np.float32) for name, size in sizes.items()}
-        b["top"][:, h] = b["x"][:, h] = b["low"][:, h] = 1.0
-        b["values"][:] = 1.0
-
-        made = {}
-
-        def views(lo, hi):
-            """The rows lo:hi of every buffer, and the slices a step reads, made once."""
-            if (lo, hi) in made:
-                return made[lo, hi]
-            v = made[lo, hi] = {k: a[lo:hi] for k, a in b.items()}
-            v["rows"] = slice(lo, hi)
-            v.update({f"{k}_t": torch.from_numpy(v[k]) for k in ("top", "x", "low", "top_out", "input_out", "low_out")})
-            to, lo_, ih = v["top_out"], v["low_out"], v["input_out"]
-            v.update(query=to[:, None, :h], top_hh=to[:, h : 4 * h], fed=to[:, 4 * h :],
-                     top_in=lo_[:, : 3 * h], low_next_hh=lo_[:, 3 * h :], input_out=ih,
-                     top_h=v["top"][:, :h], x_h=v["x"][:, :h], low_h=v["low"][:, :h],
-                     weights_sum=v["context"][:, 0, h:], context_h=v["context"][:, 0, :h])
-            return v
-
-        all_rows = views(0, rows)
-        bank = np.empty((rows + n, h), np.float32)  # generic pose inputs: every row's fed-back pose, the seed
-        bank[rows:] = seed_part
-        plan = []  # per slot: (chunk starting or None, row views, pose input or bank indices)
-        for slot in range(1, n_slots + 1):
-            active = range(max(0, -((steps - slot) // m)), min(n_chunks, (slot - 1) // m + 1))
-            step_of = {k % rows: slot - m * k for k in active}
-            lo, hi = min(step_of), max(step_of) + 1
-            start = active[-1] if step_of[active[-1] % rows] == 1 else None
-            if len(active) == 1:  # a lone chunk feeds on its own poses, or the first chunk on the seed
-                t = step_of[lo]
-                v = views(lo, hi)
-                pose = seed_part[t - 1] if active[0] == 0 and t <= n else v["fed"]
-            elif len(active) == 2 and hi - lo == 2 and m >= n:  # both feed on the older chunk's poses
-                v = views(lo, hi)
-                pose = b["top_out"][active[0] % rows, 4 * h :]
-            else:  # more chunks in flight (n > m): each row's source from the bank
-                v = all_rows
-                pose = np.arange(rows)
-                for k in active:
-                    if slot - m * k <= n:
-                        pose[k % rows] = rows + slot - m * k - 1 if k == 0 else (k - 1) % rows
-            plan.append((start, v, pose))
-        tops = np.zeros((n_slots + 1, rows, h), np.float32)
-        energies = np.empty((n_slots + 1, rows, width), np.float32)
+        tops, energies, bank = b["tops"], b["energies"], b["bank"]
         add, tanh, mm = np.add, np.tanh, torch.mm
         # `state @ M.T` with the transposed view: at one or two rows this measured no slower in the
         # loop than a contiguous (in, out) copy (at seven rows, in the encoder, the copy is faster)
@@ -208,6 +158,72 @@ class FastDecoder:
             results.append((poses, weights / weights.sum(1, keepdims=True)))
             first = poses[m]
         return results
+
+    def _layout(self, n_chunks: int, width: int):
+        """Buffers and the slot-by-slot plan for K chunks of `width` encoder positions, made once
+        per (K, width) and reused (so a generator is not for several threads at once).
+
+        Plan: per slot, (the chunk that starts in it or None, views of the rows in flight, their
+        pose input: a view, or row indices into `bank` when more than two chunks are in flight)."""
+        key = (n_chunks, width)
+        if key in self._layouts:
+            return self._layouts[key]
+        h, n, m = self.hidden, self.n_seed, self.n_target
+        steps = n + m
+        rows = math.ceil(steps / m)  # chunks in flight at once; chunk k uses row k % rows
+        n_slots = m * (n_chunks - 1) + steps - 1
+        sizes = dict(top=h + 1, x=h + 1, low=h + 1, top_out=5 * h, input_out=3 * h, low_out=6 * h, low_hh=3 * h,
+                     keys=(width, h), values=(width, h + 1), projected=(width, h), scores=width, mask=width,
+                     context=(1, h + 1), gates=2 * h, candidate=h)
+        # Every buffer has one row per chunk in flight; a row not in use holds finite numbers. The
+        # states end in a 1 that multiplies the bias column of each matrix.
+        b = {name: np.zeros((rows, *np.atleast_1d(size)), np.float32) for name, size in sizes.items()}
+        b["top"][:, h] = b["x"][:, h] = b["low"][:, h] = 1.0
+        b["values"][:] = 1.0
+        made = {}
+
+        def views(lo, hi):
+            """The rows lo:hi of every buffer, and the slices a step reads, made once."""
+            if (lo, hi) in made:
+                return made[lo, hi]
+            v = made[lo, hi] = {k: a[lo:hi] for k, a in b.items() if k in sizes}
+            v["rows"] = slice(lo, hi)
+            v.update({f"{k}_t": torch.from_numpy(v[k]) for k in ("top", "x", "low", "top_out", "input_out", "low_out")})
+            to, lo_, ih = v["top_out"], v["low_out"], v["input_out"]
+            v.update(query=to[:, None, :h], top_hh=to[:, h : 4 * h], fed=to[:, 4 * h :],
+                     top_in=lo_[:, : 3 * h], low_next_hh=lo_[:, 3 * h :], input_out=ih,
+                     top_h=v["top"][:, :h], x_h=v["x"][:, :h], low_h=v["low"][:, :h],
+                     weights_sum=v["context"][:, 0, h:], context_h=v["context"][:, 0, :h])
+            return v
+
+        all_rows = views(0, rows)
+        b["bank"] = np.zeros((rows + n, h), np.float32)  # every row's fed-back pose, then the seed's
+        b["tops"] = np.zeros((n_slots + 1, rows, h), np.float32)
+        b["energies"] = np.zeros((n_slots + 1, rows, width), np.float32)
+        plan = []
+        for slot in range(1, n_slots + 1):
+            active = range(max(0, -((steps - slot) // m)), min(n_chunks, (slot - 1) // m + 1))
+            step_of = {k % rows: slot - m * k for k in active}
+            lo, hi = min(step_of), max(step_of) + 1
+            start = active[-1] if step_of[active[-1] % rows] == 1 else None
+            if len(active) == 1:  # a lone chunk feeds on its own poses, or the first chunk on the seed
+                t = step_of[lo]
+                v = views(lo, hi)
+                pose = b["bank"][rows + t - 1] if active[0] == 0 and t <= n else v["fed"]
+            elif len(active) == 2 and hi - lo == 2 and m >= n:  # both feed on the older chunk's poses
+                v = views(lo, hi)
+                pose = b["top_out"][active[0] % rows, 4 * h :]
+            else:  # more chunks in flight (n > m): each row's source from the bank
+                v = all_rows
+                pose = np.arange(rows)
+                for k in active:
+                    if slot - m * k <= n:
+                        pose[k % rows] = rows + slot - m * k - 1 if k == 0 else (k - 1) % rows
+            plan.append((start, v, pose))
+        if len(self._layouts) > 32:
+            self._layouts.clear()
+        self._layouts[key] = b, plan, rows
+        return self._layouts[key]
 
 
 def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -100,3 +100,21 @@ def test_fast_encoder_equals_the_torch_encoder(lengths, encoder_layers):
     np.testing.assert_allclose(outputs, want_outputs.numpy(), atol=1e-5)
     np.testing.assert_allclose(hidden, want_hidden.numpy(), atol=1e-5)
     assert not outputs[np.arange(lengths.max())[None, :] >= lengths[:, None]].any()  # zero past each length
+
+
+def test_reused_buffers_keep_calls_apart():
+    # The decoder keeps its buffers per (chunks, width) between calls; each call must still stand alone.
+    model = random_model()
+    decoder = FastDecoder(model)
+    rng = np.random.default_rng(4)
+    for lengths in ([5, 7, 3], [2, 7, 7], [4, 4]):  # same shape twice, then another
+        lengths = np.array(lengths)
+        ids = rng.integers(4, 40, (len(lengths), 7))
+        ids[np.arange(7) >= lengths[:, None]] = 0
+        seed = rng.normal(size=(10, 10)).astype(np.float32)
+        outputs, hidden, expected = chunk_by_chunk(model, torch.from_numpy(ids), torch.from_numpy(lengths), seed)
+        got = decoder.decode_chunks(outputs, hidden, lengths, seed)
+        for (poses, attention), (want_poses, want_attention) in zip(got, expected):
+            np.testing.assert_allclose(poses, want_poses, atol=2e-5)
+            np.testing.assert_allclose(attention, want_attention[:, : attention.shape[1]], atol=2e-6)
+    assert len(decoder._layouts) == 2
