@@ -39,20 +39,32 @@ def halve_gates(*arrays: np.ndarray) -> list[np.ndarray]:
     return [np.concatenate([a[: 2 * (len(a) // 3)] / 2, a[2 * (len(a) // 3) :]]) for a in arrays]
 
 
-def gru_in_place(gi: np.ndarray, gh: np.ndarray, state: np.ndarray, gates: np.ndarray, candidate: np.ndarray):
-    """PyTorch's GRU update of `state` (..., H) from the input and hidden products (..., 3H) whose
-    gate rows were halved (`halve_gates`); `gates` (..., 2H) and `candidate` (..., H) are scratch."""
+def gru_views(gi: np.ndarray, gh: np.ndarray, state: np.ndarray, gates: np.ndarray, candidate: np.ndarray):
+    """The slices `gru_step` reads and writes, made once for buffers that are used again and again."""
     h = state.shape[-1]
-    np.add(gi[..., : 2 * h], gh[..., : 2 * h], out=gates)
+    return (gi[..., : 2 * h], gi[..., 2 * h :], gh[..., : 2 * h], gh[..., 2 * h :], state, gates, gates[..., :h],
+            gates[..., h:], candidate)
+
+
+def gru_step(views) -> None:
+    """PyTorch's GRU update, in place, from the input and hidden products whose gate rows were
+    halved (`halve_gates`); `views` from `gru_views`."""
+    gi_rz, gi_n, gh_rz, gh_n, state, gates, reset, update, candidate = views
+    np.add(gi_rz, gh_rz, out=gates)
     np.tanh(gates, out=gates)
     np.multiply(gates, 0.5, out=gates)
-    np.add(gates, 0.5, out=gates)  # reset and update gates
-    np.multiply(gates[..., :h], gh[..., 2 * h :], out=candidate)
-    np.add(candidate, gi[..., 2 * h :], out=candidate)
+    np.add(gates, 0.5, out=gates)  # sigmoid of the (unhalved) sums
+    np.multiply(reset, gh_n, out=candidate)
+    np.add(candidate, gi_n, out=candidate)
     np.tanh(candidate, out=candidate)
     np.subtract(state, candidate, out=state)  # h' = n + z (h - n)
-    np.multiply(state, gates[..., h:], out=state)
+    np.multiply(state, update, out=state)
     np.add(state, candidate, out=state)
+
+
+def gru_in_place(gi: np.ndarray, gh: np.ndarray, state: np.ndarray, gates: np.ndarray, candidate: np.ndarray) -> None:
+    """`gru_step` on `state` (..., H) from products (..., 3H); `gates` (..., 2H), `candidate` (..., H) are scratch."""
+    gru_step(gru_views(gi, gh, state, gates, candidate))
 
 
 class FastDecoder:
@@ -141,10 +153,10 @@ class FastDecoder:
             add(x_h, pose, out=x_h)
             np.maximum(x_h, 0.0, out=x_h)
             mm(v["x_t"], input_matrix, out=v["input_out_t"])
-            gru_in_place(v["input_out"], v["low_hh"], v["low_h"], v["gates"], v["candidate"])
+            gru_step(v["low_gru"])
             mm(v["low_t"], low_matrix, out=v["low_out_t"])
             v["low_hh"][:] = v["low_next_hh"]
-            gru_in_place(v["top_in"], v["top_hh"], v["top_h"], v["gates"], v["candidate"])
+            gru_step(v["top_gru"])
             tops[slot, v["rows"]] = v["top_h"]
         results = []
         first = seed[0]
@@ -194,6 +206,8 @@ class FastDecoder:
                      top_in=lo_[:, : 3 * h], low_next_hh=lo_[:, 3 * h :], input_out=ih,
                      top_h=v["top"][:, :h], x_h=v["x"][:, :h], low_h=v["low"][:, :h],
                      weights_sum=v["context"][:, 0, h:], context_h=v["context"][:, 0, :h])
+            v["low_gru"] = gru_views(ih, v["low_hh"], v["low_h"], v["gates"], v["candidate"])
+            v["top_gru"] = gru_views(v["top_in"], v["top_hh"], v["top_h"], v["gates"], v["candidate"])
             return v
 
         all_rows = views(0, rows)
