@@ -76,6 +76,10 @@ def main():
     print(f"generate, eager torch network:    {torch_ms:7.2f} ms  ({torch_ms / fast_ms:.1f}x the fast path)")
     print(f"reference network, 7 chunks:      {reference_ms:7.2f} ms  ({reference_ms / fast_ms:.1f}x the fast path)")
     print(f"paper: 140 ms; target: at most 15 ms -> {'met' if fast_ms <= 15 else 'NOT met'}")
+    for words in (100, 1000):  # time grows linearly with the text (2.5 words a second)
+        long = Transcript.from_text(" ".join((SENTENCE.split() * 40)[:words]))
+        (long_ms,) = median_ms([lambda: fast.generate(long, words / 2.5)], rounds=3, calls_per_round=3)
+        print(f"{words:5d} words: {long_ms:7.1f} ms, {long_ms / words:.3f} ms a word")
 
 
 if __name__ == "__main__":
