@@ -110,9 +110,21 @@ def test_lsd_is_not_pingouins_separate_t_tests():
     assert len(common) > 0 and not np.allclose(ours[common], theirs[common], rtol=1e-3)
 
 
-@pytest.mark.skipif(shutil.which("Rscript") is None,
-                    reason="R is not installed here, so R's stored answers (expected.csv) were checked but not "
-                           "recomputed; ./dev test installs R where apt-get can")
+def r_missing() -> str | None:
+    """Why R cannot recompute the answers here, or None when it can."""
+    if shutil.which("Rscript") is None:
+        return "R is not installed"
+    check = subprocess.run(["Rscript", "-e", "suppressMessages({library(psych); library(lme4); library(ordinal)})"],
+                           capture_output=True, text=True)
+    return None if check.returncode == 0 else "R lacks psych, lme4 or ordinal"
+
+
+R_MISSING = r_missing()
+
+
+@pytest.mark.skipif(R_MISSING is not None,
+                    reason=f"{R_MISSING}, so R's stored answers (expected.csv) were checked but not recomputed; "
+                           "./dev test installs R where apt-get can")
 def test_stored_answers_are_rs_answers(tmp_path):
     out = tmp_path / "expected.csv"
     subprocess.run(["Rscript", str(HERE / "reference.R"), str(HERE), str(out)], check=True, capture_output=True)
