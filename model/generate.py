@@ -61,7 +61,7 @@ class GestureGenerator:
     (36, 8, 2)
     """
 
-    def __init__(self, checkpoint: str | Path | None = None, engine: str = "numpy"):
+    def __init__(self, checkpoint: str | Path | None = None, engine: str = "fast"):
         import torch
 
         from model.checkpoint import load_file, pca_from_tensors
@@ -70,8 +70,8 @@ class GestureGenerator:
         from model.network import NetworkConfig, Seq2SeqGesture
         from model.vocabulary import Vocabulary
 
-        if engine not in ("numpy", "torch"):
-            raise ValueError("engine must be 'numpy' or 'torch'")
+        if engine not in ("fast", "torch"):
+            raise ValueError("engine must be 'fast' or 'torch'")
         path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
         data = load_file(path)
         self.path = path
@@ -88,7 +88,9 @@ class GestureGenerator:
         self.vocabulary = Vocabulary(vocabulary)
         self.info = {k: data.get(k) for k in ("word_vectors", "epoch", "best_val", "train_config")}
         self.engine = engine
-        self.fast = (FastEncoder(self.model), FastDecoder(self.model)) if engine == "numpy" else None
+        fast = engine == "fast"
+        self.fast_encoder = FastEncoder(self.model) if fast else None
+        self.fast_decoder = FastDecoder(self.model) if fast else None
         self._torch = torch
 
     def generate(self, transcript: Transcript | str, duration: float | None = None) -> Motion:
@@ -116,16 +118,16 @@ class GestureGenerator:
     def _encode(self, chunk_words):
         torch = self._torch
         ids, lengths = self.vocabulary.batch(chunk_words)
-        if self.engine == "numpy":
-            return (*self.fast[0].encode(ids, lengths), lengths)
+        if self.engine == "fast":
+            return (*self.fast_encoder.encode(ids, lengths), lengths)
         with torch.inference_mode():
             out, hidden = self.model.encode(torch.from_numpy(ids), torch.from_numpy(lengths))
         return out.numpy(), hidden.numpy(), lengths
 
     def _decode(self, outputs, hidden, lengths, seed):
         """Raw poses and attention of every chunk, chunk k seeded with chunk k - 1's last n poses."""
-        if self.engine == "numpy":
-            return self.fast[1].decode_chunks(outputs, hidden, lengths, seed)
+        if self.engine == "fast":
+            return self.fast_decoder.decode_chunks(outputs, hidden, lengths, seed)
         torch = self._torch
         n, steps = len(seed), self.config.n_seed + self.config.n_target
         results = []

@@ -76,9 +76,9 @@ def test_damaged_and_foreign_files_are_one_line_errors(tmp_path, tiny_checkpoint
         train(None, tmp_path / "fresh.pt", TrainConfig(epochs=1, **TINY), resume=True, progress=False)
 
 
-def test_generation_numpy_path_equals_torch(tiny_checkpoint):
+def test_generation_fast_path_equals_torch(tiny_checkpoint):
     path, _ = tiny_checkpoint
-    fast, slow = GestureGenerator(path, engine="numpy"), GestureGenerator(path, engine="torch")
+    fast, slow = GestureGenerator(path, engine="fast"), GestureGenerator(path, engine="torch")
     text = Transcript.from_text("you can hold the whole world in your hands but never give up on more big ideas")
     a, b = fast.generate_detailed(text, 7.0), slow.generate_detailed(text, 7.0)
     np.testing.assert_allclose(a.motion.poses, b.motion.poses, atol=1e-4)
