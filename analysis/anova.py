@@ -47,13 +47,14 @@ def anova_oneway(data: pd.DataFrame, dv: str = "score", between: str = "method",
     ss_within = sum(float(((g - g.mean()) ** 2).sum()) for g in groups.values())
     df1 = len(groups) - 1
     mse = ss_within / df_error
-    if ss_within == 0:  # every group constant: F is infinite when the means differ, undefined when not
+    total = ss_between + ss_within
+    if ss_within <= 1e-12 * total or total == 0:  # every group constant (up to rounding): F is
+        # infinite when the means differ, undefined when they do not
         F = math.inf if ss_between > 0 else math.nan
         p = 0.0 if ss_between > 0 else math.nan
     else:
         F = (ss_between / df1) / mse
         p = float(stats.f.sf(F, df1, df_error))
-    total = ss_between + ss_within
     eta2 = ss_between / total if total > 0 else math.nan
     low, high = eta_squared_ci(F, df1, df_error, ci)
     out = pd.DataFrame([{"dv": dv, "F": F, "df1": df1, "df2": df_error, "p": p, "eta2": eta2, "eta2_ci_low": low,
@@ -67,6 +68,8 @@ def eta_squared_ci(F: float, df1: int, df2: int, ci: float = 0.90) -> tuple[floa
     """Confidence interval for eta squared from F by inverting the noncentral F's noncentrality."""
     if not math.isfinite(F):
         return (math.nan, math.nan) if math.isnan(F) else (1.0, 1.0)
+    if not math.isfinite(stats.ncf.cdf(F, df1, df2, 2 * F * df1)):  # beyond the distribution's numerics
+        return (1.0, 1.0)
     tail = (1 - ci) / 2
 
     def noncentrality(prob):  # lambda with P(F' <= F | lambda) = prob; 0 if even lambda = 0 is below
@@ -136,7 +139,10 @@ def pairwise_effect_sizes(data: pd.DataFrame, dv: str = "score", between: str = 
     rows = []
     for a, b in pairs:
         ga, gb = groups[a], groups[b]
-        if len(ga) < 2 or len(gb) < 2 or np.var(np.r_[ga, gb]) == 0:
+        both = np.r_[ga, gb]
+        spread = ((ga - ga.mean()) ** 2).sum() + ((gb - gb.mean()) ** 2).sum()
+        if len(ga) < 2 or len(gb) < 2 or spread <= 1e-20 * len(both) * np.mean(both**2):  # no spread within
+            # the groups (up to rounding): g is undefined
             g, low, high = math.nan, math.nan, math.nan
         else:
             g = float(pingouin.compute_effsize(ga, gb, eftype="hedges"))

@@ -64,10 +64,10 @@ def check_responses(data: pd.DataFrame, source: str = "responses") -> pd.DataFra
     scores = pd.to_numeric(data["score"], errors="coerce")
     bad = scores.isna() & data["score"].notna()
     if bad.any():
-        raise AnalysisError(f"{source}: score {data['score'][bad].iloc[0]!r} (row {int(bad.idxmax())}) is not a number")
+        raise AnalysisError(f"{source}: score {data['score'][bad].iloc[0]!r} (row {bad.idxmax()}) is not a number")
     empty = data[list(RATING) + ["index", "item"]].isna().any(axis=1)
     if empty.any():
-        raise AnalysisError(f"{source}: row {int(empty.idxmax())} has an empty participant, sentence_id, method, "
+        raise AnalysisError(f"{source}: row {empty.idxmax()} has an empty participant, sentence_id, method, "
                             "index or item; fill or drop it")
     data = data.copy()
     data["score"] = scores

@@ -40,18 +40,37 @@ def _design(data, dv, between, participant, item, reference):
     s_codes, s_levels = pd.factorize(clean[item], sort=True)
     if len(clean) <= X.shape[1]:
         raise AnalysisError(f"{len(clean)} ratings are too few for {X.shape[1]} fixed effects")
+    # as lme4 refuses them: a random intercept needs several levels, and a participant variance
+    # cannot be told from the residual one when every participant gave a single rating
+    if len(s_levels) < 2 or len(p_levels) < 2:
+        raise AnalysisError(f"the mixed model needs at least two {participant}s and two {item}s "
+                            f"(there are {len(p_levels)} and {len(s_levels)})")
+    if len(p_levels) == len(clean):
+        raise AnalysisError(f"every {participant} gave one rating: their variance cannot be told from the residual")
     return y, X, p_codes, len(p_levels), s_codes, len(s_levels), ["(Intercept)"] + [f"{between}[{m}]" for m in others], reference
 
 
 class _Profile:
-    """The REML criterion as a function of theta = (participant sd, sentence sd) / residual sd."""
+    """The REML criterion as a function of theta = (participant sd, sentence sd) / residual sd.
+
+    With W = [theta_s S, X] (sentence indicators, fixed effects), eliminating the participants'
+    diagonal block leaves C = W'W - theta_p^2 ZW' D^-1 ZW + diag(1 for sentences), where ZW sums W's
+    rows per participant and D = theta_p^2 n_i + 1. Written as within-participant cross-products
+    plus ZW' diag(1 / (n_i D_i)) ZW, it has no cancellation however large theta_p grows; and
+    since W scales with theta_s column by column, those cross-products are computed once.
+    """
 
     def __init__(self, y, X, p_codes, n_p, s_codes, n_s):
-        self.y, self.X, self.p, self.n_p, self.s, self.n_s = y, X, p_codes, n_p, s_codes, n_s
+        self.y, self.X, self.p, self.n_p, self.n_s = y, X, p_codes, n_p, n_s
         self.n, self.k = X.shape
         self.counts = np.bincount(p_codes, minlength=n_p).astype(float)
-        self.S = np.zeros((len(y), n_s))
-        self.S[np.arange(len(y)), s_codes] = 1.0
+        S = np.zeros((len(y), n_s))
+        S[np.arange(len(y)), s_codes] = 1.0
+        self.V = np.column_stack([S, X])  # W with theta_s = 1
+        self.ZV, self.Zy = self._per_participant(self.V), self._per_participant(y)
+        mean_V, mean_y = self.ZV / self.counts[:, None], self.Zy / self.counts
+        Vc, yc = self.V - mean_V[p_codes], y - mean_y[p_codes]  # centred within each participant
+        self.G, self.Gy = Vc.T @ Vc, Vc.T @ yc
 
     def _per_participant(self, M):
         """Z_p' M: sums of M's rows within each participant."""
@@ -60,24 +79,27 @@ class _Profile:
         return np.column_stack([np.bincount(self.p, weights=col, minlength=self.n_p) for col in M.T])
 
     def solve(self, theta):
-        tp, ts = theta
-        W = np.column_stack([ts * self.S, self.X])  # sentence effects (scaled) and fixed effects
+        tp, ts = np.abs(theta)
         q = self.n_s
+        scale = np.r_[np.full(q, ts), np.ones(self.k)]  # W = V * scale
         D = tp**2 * self.counts + 1.0  # the participants' diagonal block of Lambda' Z' Z Lambda + I
-        ZW, Zy = self._per_participant(W), self._per_participant(self.y)
-        C = W.T @ W - tp**2 * (ZW.T / D) @ ZW
+        weight = 1.0 / (self.counts * D)
+        C = np.outer(scale, scale) * (self.G + (self.ZV.T * weight) @ self.ZV)
         C[np.arange(q), np.arange(q)] += 1.0
-        rhs = W.T @ self.y - tp**2 * ZW.T @ (Zy / D)
+        rhs = scale * (self.Gy + self.ZV.T @ (weight * self.Zy))
         chol = np.linalg.cholesky(C)
         b = np.linalg.solve(chol.T, np.linalg.solve(chol, rhs))  # [sentence effects; beta]
-        u_p = tp * (Zy - ZW @ b) / D
-        fitted = tp * u_p[self.p] + W @ b
-        r2 = float(((self.y - fitted) ** 2).sum() + (u_p**2).sum() + (b[:q] ** 2).sum())
+        Wb = self.V @ (scale * b)
+        u_p = tp * (self.Zy - self._per_participant(Wb)) / D
+        r2 = float(((self.y - tp * u_p[self.p] - Wb) ** 2).sum() + (u_p**2).sum() + (b[:q] ** 2).sum())
         logdet = float(np.log(D).sum() + 2 * np.log(np.diag(chol)).sum())
         return b, u_p, C, r2, logdet
 
     def reml(self, theta):
-        _, _, _, r2, logdet = self.solve(theta)
+        try:
+            _, _, _, r2, logdet = self.solve(theta)
+        except np.linalg.LinAlgError:  # numerically singular far out: not the optimum
+            return math.inf
         dof = self.n - self.k
         return logdet + dof * (1 + math.log(2 * math.pi * r2 / dof))
 
@@ -93,10 +115,14 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
     """
     y, X, p_codes, n_p, s_codes, n_s, names, reference = _design(data, dv, between, participant, item, reference)
     profile = _Profile(y, X, p_codes, n_p, s_codes, n_s)
-    starts = [(1.0, 0.5), (0.3, 0.1), (2.0, 1.0)]
-    fits = [optimize.minimize(profile.reml, x0, method="L-BFGS-B", bounds=[(0, None), (0, None)]) for x0 in starts]
+    # The criterion depends on theta only through theta^2, so its slope is zero at theta = 0 and a
+    # bounded gradient method that reaches the boundary stays there; a derivative-free search over
+    # |theta| (lme4 also optimises without derivatives) crosses it freely.
+    starts = [(1.0, 0.5), (0.3, 0.1), (2.0, 1.0), (0.05, 0.05)]
+    options = {"xatol": 1e-9, "fatol": 1e-11, "maxiter": 4000}
+    fits = [optimize.minimize(profile.reml, x0, method="Nelder-Mead", options=options) for x0 in starts]
     best = min(fits, key=lambda f: f.fun)
-    theta = best.x
+    theta = np.abs(best.x)
     b, _, C, r2, _ = profile.solve(theta)
     sigma2 = r2 / (profile.n - profile.k)
     beta = b[n_s:]

@@ -50,6 +50,9 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
         warnings.simplefilter("ignore")  # convergence chatter; `converged` is reported
         if cluster:
             codes = pd.factorize(clean[cluster])[0]
+            if codes.max() < 1:
+                raise AnalysisError(f"standard errors clustered by {cluster} need at least two of them; "
+                                    "cluster=None gives the model-based ones")
             result = model.fit(cov_type="cluster", cov_kwds={"groups": codes}, **fit_kwargs)
         else:
             result = model.fit(**fit_kwargs)
@@ -77,7 +80,7 @@ def _per_subject(data, dv, within, subject):
     for column in (dv, within, subject):
         if column not in data.columns:
             raise AnalysisError(f"no column {column!r} for the nonparametric tests")
-    means = data.groupby([subject, within], observed=True)[dv].mean().reset_index()
+    means = data.dropna(subset=[dv]).groupby([subject, within], observed=True)[dv].mean().reset_index()
     levels = method_order(means[within])
     complete = means.groupby(subject)[within].transform("nunique") == len(levels)
     return means[complete], levels, int(means.loc[~complete, subject].nunique())

@@ -111,14 +111,14 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     reference = reference if reference in methods else methods[0]
     report = Report()
     r = report.tables
-    r["alpha"] = cronbach_alpha(responses)
     r["descriptives"] = summary_table(scores)
-    tables = {name: [] for name in ("anova", "lsd", "effect_sizes", "mixed", "ordinal", "friedman", "wilcoxon")}
+    tables = {name: [] for name in ("alpha", "anova", "lsd", "effect_sizes", "mixed", "ordinal", "friedman", "wilcoxon")}
     settings = {"mixed": {}, "ordinal": {}}
     skipped = []
     for index, part in scores.groupby("index", sort=True):
         items = responses[responses["index"] == index]
         runs = {
+            "alpha": lambda: cronbach_alpha(items).drop(columns="index"),
             "anova": lambda: anova_oneway(part),
             "lsd": lambda: fisher_lsd(part),
             "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference),
@@ -178,7 +178,7 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
         b.append(("p", note))
     b.append(("p", f"{n_participants} participants, {scores.drop_duplicates(['participant', 'sentence_id', 'method']).shape[0]} "
                    f"ratings of {responses['sentence_id'].nunique()} sentences by {len(methods)} methods "
-                   f"({', '.join(METHOD_LABELS.get(m, m) for m in methods)}); {len(responses)} answered items."))
+                   f"({', '.join(str(METHOD_LABELS.get(m, m)) for m in methods)}); {len(responses)} answered items."))
     if "exclusions" in r:
         kept = int(r["exclusions"].loc[r["exclusions"]["reason"] == "kept", "participants"].iloc[0])
         b.append(("h2", "Participants"))

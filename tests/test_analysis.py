@@ -239,3 +239,32 @@ def test_analysis_needs_no_torch():
             "analysis.simulate_ratings; assert 'torch' not in sys.modules, 'torch imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
     assert "analyze" in dir(analysis)
+
+
+def test_awkward_inputs_a_review_found():
+    # all groups constant at values that do not add up exactly: F is infinite, not 1e32 and a crash
+    flat = pd.DataFrame({"method": list("aaabbb"), "score": [0.1] * 3 + [0.7] * 3})
+    result = anova_oneway(flat).iloc[0]
+    assert result["F"] == np.inf and result["p"] == 0.0 and (result["eta2_ci_low"], result["eta2_ci_high"]) == (1.0, 1.0)
+    assert np.isnan(pairwise_effect_sizes(flat)["hedges_g"].iloc[0])  # no spread within groups: g undefined
+    # a NaN score neither counts a participant as complete nor poisons Holm's correction
+    responses = simulate_ratings(participants=12, seed=3)
+    scores = index_scores(responses)
+    part = scores[scores["index"] == "likeability"].copy()
+    gap = part.index[(part["participant"] == "P00001") & (part["method"] == "random")][:1]
+    part.loc[gap, "score"] = np.nan
+    friedman = friedman_test(part)
+    assert friedman["n_participants"].iloc[0] == 12  # P00001's other sentence still rates random
+    part.loc[part["participant"] == "P00002", "score"] = np.nan
+    assert friedman_test(part)["n_participants"].iloc[0] == 11
+    pairs = wilcoxon_holm(part, reference="proposed")
+    assert pairs["p_unc"].notna().all() and pairs["p_holm"].notna().all()
+    # integer method codes, and an index with a single item, do not stop the report
+    coded = responses.assign(method=responses["method"].map({m: i for i, m in enumerate(analysis.METHODS, 1)}))
+    single = pd.concat([coded[coded["index"] != "correlation"],
+                        coded[(coded["index"] == "correlation")].groupby(["participant", "sentence_id", "method"]).head(1)])
+    report = analyze(single, reference=2)
+    assert "alpha" in set(report.tables["skipped"]["analysis"]) and len(report.tables["anova"]) == 3
+    assert "by 5 methods (1, 2, 3, 4, 5)" in report.markdown()
+    with pytest.raises(AnalysisError, match="at least two"):
+        mixed_model(scores[scores["sentence_id"] == "s1"])

@@ -4,6 +4,10 @@
 
 The data are seeded, so running this again rewrites the same files; R must be installed (see
 reference.R). The tests compare the toolkit with expected.csv always, and rerun R when it is there.
+Three data sets are kept as a review found them, not made here: mixed_boundary_sentence.csv and
+mixed_boundary_participant.csv, where the optimum has a variance near zero (a bounded gradient
+search stopped at zero), and mixed_far_theta.csv, where a search far out once made the system
+numerically singular.
 """
 
 from pathlib import Path
