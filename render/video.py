@@ -17,6 +17,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
+
 from model.errors import UserError
 from model.types import Motion, Speech
 from render.stick import StickPainter, StickStyle, render_frames, to_pixels
@@ -45,28 +47,39 @@ def write_video(motion: Motion, speech: Speech | None, path: str | Path, fps: fl
 
 def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Path, fps: float = 30,
                      panel: tuple[int, int] = (320, 240), columns: int = 3) -> Path:
-    """All methods side by side, labelled, with one audio track: for an experimenter's quick look."""
+    """All methods side by side, labelled, with one audio track: for an experimenter's quick look.
+
+    Panels are painted in yuv420p, like single stimuli, and copied into the grid's planes."""
     from PIL import Image, ImageDraw
 
     style = StickStyle(size=panel)
     fitted = {name: to_pixels(_fit(m, speech, fps)[0], style) for name, m in motions.items()}
     rows = -(-len(motions) // columns)
-    size = (panel[0] * columns, panel[1] * rows)
-    painters = {name: StickPainter(style) for name in motions}
+    width, height = panel[0] * columns, panel[1] * rows
+    painters = {name: StickPainter(style, "yuv420p") for name in motions}
+    white_y, white_c = 235, 128  # BT.601 limited range white
+    labels = []  # each panel's label as a luma mask, drawn once
+    for name in motions:
+        mask = Image.new("L", panel, 0)
+        ImageDraw.Draw(mask).text((8, 6), name.replace("_", " "), fill=255)
+        labels.append(np.asarray(mask) > 127)
 
     def frames():
-        canvas = Image.new("RGB", size, (255, 255, 255))
-        draw = ImageDraw.Draw(canvas)
+        luma = np.full((height, width), white_y, np.uint8)
+        chroma = np.full((2, height // 2, width // 2), white_c, np.uint8)
+        pw, ph = panel
         n = min(len(p) for p in fitted.values())
         for i in range(n):
             for k, name in enumerate(motions):
-                tile = Image.frombytes("RGB", panel, painters[name].paint(fitted[name][i]))
-                x, y = (k % columns) * panel[0], (k // columns) * panel[1]
-                canvas.paste(tile, (x, y))
-                draw.text((x + 8, y + 6), name.replace("_", " "), fill=(20, 20, 20))
-            yield canvas.tobytes()
+                tile = np.frombuffer(painters[name].paint(fitted[name][i]), np.uint8)
+                x, y = (k % columns) * pw, (k // columns) * ph
+                tile_y = luma[y : y + ph, x : x + pw]
+                tile_y[:] = tile[: pw * ph].reshape(ph, pw)
+                tile_y[labels[k]] = 30
+                chroma[:, y // 2 : (y + ph) // 2, x // 2 : (x + pw) // 2] = tile[pw * ph :].reshape(2, ph // 2, pw // 2)
+            yield luma.tobytes() + chroma.tobytes()
 
-    return _encode(frames(), size, fps, speech, path)
+    return _encode(frames(), (width, height), fps, speech, path, "yuv420p")
 
 
 def _fit(motion: Motion, speech: Speech | None, fps: float):
