@@ -10,13 +10,11 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-from analysis.data import AnalysisError, method_order
+from analysis.data import AnalysisError, method_order, require_columns
 
 
 def _groups(data: pd.DataFrame, dv: str, between: str):
-    for column in (dv, between):
-        if column not in data.columns:
-            raise AnalysisError(f"no column {column!r}; the data has {', '.join(map(str, data.columns))}")
+    require_columns(data, (dv, between), "the comparison of groups")
     clean = data[[dv, between]].dropna()
     order = method_order(clean[between])
     if len(order) < 2:

@@ -40,6 +40,14 @@ def item_name(index: str, position: int) -> str:
     return f"{low} - {high}"
 
 
+def require_columns(data: pd.DataFrame, columns, purpose: str) -> None:
+    """A one-line AnalysisError naming the columns `purpose` needs and the data lacks."""
+    missing = [c for c in columns if c not in data.columns]
+    if missing:
+        raise AnalysisError(f"missing column(s) {', '.join(map(str, missing))} for {purpose}; "
+                            f"the data has {', '.join(map(str, data.columns))}")
+
+
 def read_responses(path: str | Path) -> pd.DataFrame:
     """Read a tidy responses table (CSV or Parquet) and check it."""
     path = Path(path)
@@ -69,6 +77,8 @@ def check_responses(data: pd.DataFrame, source: str = "responses") -> pd.DataFra
     if empty.any():
         raise AnalysisError(f"{source}: row {empty.idxmax()} has an empty participant, sentence_id, method, "
                             "index or item; fill or drop it")
+    if data["score"].dtype.kind in "iuf":  # already numbers: no copy (the analysis checks a table several times)
+        return data
     data = data.copy()
     data["score"] = scores
     return data

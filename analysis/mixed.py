@@ -20,13 +20,11 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-from analysis.data import AnalysisError, method_order
+from analysis.data import AnalysisError, method_order, require_columns
 
 
 def _design(data, dv, between, participant, item, reference):
-    for column in (dv, between, participant, item):
-        if column not in data.columns:
-            raise AnalysisError(f"no column {column!r} for the mixed model")
+    require_columns(data, (dv, between, participant, item), "the mixed model")
     clean = data[[dv, between, participant, item]].dropna()
     levels = method_order(clean[between])
     if reference is None:

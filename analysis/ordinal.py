@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from analysis.data import AnalysisError, method_order
+from analysis.data import AnalysisError, method_order, require_columns
 
 
 def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method", reference: str | None = None,
@@ -30,9 +30,7 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     from statsmodels.miscmodels.ordinal_model import OrderedModel
 
     columns = [dv, between] + ([cluster] if cluster else [])
-    for column in columns:
-        if column not in data.columns:
-            raise AnalysisError(f"no column {column!r} for the ordinal model")
+    require_columns(data, columns, "the ordinal model")
     clean = data[columns].dropna()
     levels = method_order(clean[between])
     reference = levels[0] if reference is None else reference
@@ -77,9 +75,7 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
 
 
 def _per_subject(data, dv, within, subject):
-    for column in (dv, within, subject):
-        if column not in data.columns:
-            raise AnalysisError(f"no column {column!r} for the nonparametric tests")
+    require_columns(data, (dv, within, subject), "the nonparametric tests")
     means = data.dropna(subset=[dv]).groupby([subject, within], observed=True)[dv].mean().reset_index()
     levels = method_order(means[within])
     complete = means.groupby(subject)[within].transform("nunique") == len(levels)

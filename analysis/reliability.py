@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from analysis.data import RATING, AnalysisError, check_responses
+from analysis.data import RATING, AnalysisError, check_responses, require_columns
 
 
 def cronbach_alpha(data: pd.DataFrame, items: str = "item", scores: str = "score", subject=RATING,
@@ -26,9 +26,7 @@ def cronbach_alpha(data: pd.DataFrame, items: str = "item", scores: str = "score
 
     subject = [subject] if isinstance(subject, str) else list(subject)
     data = check_responses(data) if {"participant", "sentence_id", "method"} <= set(data.columns) else data
-    missing = [c for c in [items, scores, *subject] + ([index] if index else []) if c not in data.columns]
-    if missing:
-        raise AnalysisError(f"missing column(s) {', '.join(missing)} for Cronbach's alpha")
+    require_columns(data, [items, scores, *subject] + ([index] if index else []), "Cronbach's alpha")
     groups = data.groupby(index, sort=True) if index else [("all", data)]
     rows = []
     for name, part in groups:

@@ -98,6 +98,8 @@ class FastDecoder:
         self.low_matrix = with_bias(np.concatenate([w_ih1, w_hh0]), np.concatenate([b_ih1, b_hh0]))
         self.hidden, self.n_seed, self.n_target = h, c.n_seed, c.n_target
         self._layouts = {}
+        # |score| <= sum |v| (tanh is bounded): below 60, exp cannot overflow and needs no shift
+        self.shift_scores = float(np.abs(self.v).sum()) > 60.0
         for name in [k for k, v in vars(self).items() if isinstance(v, np.ndarray)]:
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=np.float32))
 
@@ -112,8 +114,7 @@ class FastDecoder:
         n_chunks, width = outputs.shape[:2]
         steps = n + m
         b, plan, rows = self._layout(n_chunks, width)
-        # |score| <= sum |v| (tanh is bounded): below 60, exp cannot overflow and needs no shift
-        shift_scores = float(np.abs(self.v).sum()) > 60.0
+        shift_scores = self.shift_scores
 
         keys = _matmul(outputs, self.w_key.T) + self.b_key
         values = np.zeros((n_chunks, width, h + 1), np.float32)  # padding rows stay zero

@@ -21,7 +21,7 @@ import numpy as np
 
 from model.errors import UserError
 from model.types import Motion, Speech
-from render.stick import StickPainter, StickStyle, render_frames, to_pixels
+from render.stick import StickPainter, StickStyle, render_frames, rgb_to_ycbcr, to_pixels
 
 PRESET, CRF = "ultrafast", 23
 
@@ -57,7 +57,8 @@ def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Pat
     rows = -(-len(motions) // columns)
     width, height = panel[0] * columns, panel[1] * rows
     painters = {name: StickPainter(style, "yuv420p") for name in motions}
-    white_y, white_c = 235, 128  # BT.601 limited range white
+    white_y, white_cb, white_cr = rgb_to_ycbcr((255, 255, 255))
+    label_y = rgb_to_ycbcr((20, 20, 20))[0]
     labels = []  # each panel's label as a luma mask, drawn once
     for name in motions:
         mask = Image.new("L", panel, 0)
@@ -66,7 +67,8 @@ def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Pat
 
     def frames():
         luma = np.full((height, width), white_y, np.uint8)
-        chroma = np.full((2, height // 2, width // 2), white_c, np.uint8)
+        chroma = np.empty((2, height // 2, width // 2), np.uint8)
+        chroma[0], chroma[1] = white_cb, white_cr
         pw, ph = panel
         n = min(len(p) for p in fitted.values())
         for i in range(n):
@@ -75,7 +77,7 @@ def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Pat
                 x, y = (k % columns) * pw, (k // columns) * ph
                 tile_y = luma[y : y + ph, x : x + pw]
                 tile_y[:] = tile[: pw * ph].reshape(ph, pw)
-                tile_y[labels[k]] = 30
+                tile_y[labels[k]] = label_y
                 chroma[:, y // 2 : (y + ph) // 2, x // 2 : (x + pw) // 2] = tile[pw * ph :].reshape(2, ph // 2, pw // 2)
             yield luma.tobytes() + chroma.tobytes()
 
