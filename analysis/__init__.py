@@ -18,7 +18,7 @@ _WHERE = {
     "anova_oneway": "anova", "eta_squared_ci": "anova", "fisher_lsd": "anova", "pairwise_effect_sizes": "anova",
     "INDEXES": "data", "METHOD_COLOURS": "data", "METHODS": "data", "QUESTIONNAIRE": "data", "AnalysisError": "errors",
     "check_responses": "data", "index_scores": "data", "read_responses": "data",
-    "figure6": "figure", "summary_table": "figure", "mixed_model": "mixed",
+    "figure6": "figure", "save_figure": "figure", "summary_table": "figure", "mixed_model": "mixed",
     "friedman_test": "ordinal", "ordinal_model": "ordinal", "wilcoxon_holm": "ordinal",
     "cronbach_alpha": "reliability", "Report": "report", "analyze": "report", "apa_p": "report",
     "PAPER_LIKE_EFFECTS": "simulate", "SimulationConfig": "simulate", "power_analysis": "simulate",

@@ -24,23 +24,30 @@ def significance_marker(p: float) -> str:
     return "*" if p < 0.05 else "+" if p < 0.1 else ""
 
 
-def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], out: str | Path, reference: str = "proposed",
-            title: str | None = None) -> list[Path]:
-    """Write Figure 6 as PNG and PDF (`out` without suffix, or with either); returns the paths.
+def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], reference: str = "proposed", title: str | None = None,
+            ax=None):
+    """Figure 6 on `ax`, or on a new `matplotlib.figure.Figure` (pyplot's state untouched, so a
+    notebook shows the returned figure inline); returns the figure. `save_figure(fig, out)`
+    writes it as PNG and PDF.
 
     scores: index scores (one row per rating and index); lsd: Fisher's LSD table per index.
+
+    >>> import analysis, tempfile
+    >>> scores = analysis.index_scores(analysis.simulate_ratings(participants=20, seed=1))
+    >>> lsd = {index: analysis.fisher_lsd(part) for index, part in scores.groupby("index")}
+    >>> [path.suffix for path in save_figure(figure6(scores, lsd), tempfile.mkdtemp() + "/figure6")]
+    ['.png', '.pdf']
     """
-    import matplotlib
+    if ax is None:
+        from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+        ax = Figure(figsize=(7.0, 3.6), dpi=150).add_subplot()
+    fig = ax.figure
     table = summary_table(scores)
     indexes = [i for i in ("anthropomorphism", "likeability", "correlation") if i in set(table["index"])]
     indexes += sorted(set(table["index"]) - set(indexes))
     methods = method_order(table["method"])
     width = 0.8 / len(methods)
-    fig, ax = plt.subplots(figsize=(7.0, 3.6), dpi=150)
     for j, method in enumerate(methods):
         rows = table[table["method"] == method].set_index("index").reindex(indexes)
         x = np.arange(len(indexes)) + (j - (len(methods) - 1) / 2) * width
@@ -63,10 +70,14 @@ def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], out: str | Path,
     ax.set_title(title or f"Ratings per method; against {METHOD_LABELS.get(reference, reference)}: + p < .1, * p < .05 "
                  "(Fisher's LSD)", fontsize=9)
     fig.tight_layout()
+    return fig
+
+
+def save_figure(fig, out: str | Path) -> list[Path]:
+    """Write a figure as PNG and PDF (`out` without suffix, or with either); returns the paths."""
     base = Path(out)
     base = base.with_suffix("") if base.suffix.lower() in (".png", ".pdf") else base
     paths = [base.with_suffix(".png"), base.with_suffix(".pdf")]
     for path in paths:
         fig.savefig(path)
-    plt.close(fig)
     return paths

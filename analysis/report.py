@@ -15,7 +15,7 @@ import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
 from analysis.data import METHOD_LABELS, AnalysisError, check_responses, index_scores, method_order
-from analysis.figure import figure6, summary_table
+from analysis.figure import figure6, save_figure, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
 from analysis.reliability import cronbach_alpha
@@ -46,6 +46,11 @@ class Report:
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
     blocks: list[tuple[str, object]] = field(default_factory=list)
+
+    def anova_lines(self) -> list[str]:
+        """One line per index: `anthropomorphism: F(4, 455) = 2.74, p = .03` (APA style)."""
+        return [f"{row['index']}: F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, {apa_p(row['p'])}"
+                for _, row in self.tables["anova"].iterrows()]
 
     def markdown(self) -> str:
         out = []
@@ -250,7 +255,7 @@ def _write(report: Report, scores, lsd, reference, out: Path):
     try:
         for name, table in report.tables.items():
             table.to_csv(staging / f"{name}.csv", index=False)
-        figure6(scores, lsd, staging / "figure6", reference=reference)
+        save_figure(figure6(scores, lsd, reference=reference), staging / "figure6")
         (staging / "report.md").write_text(report.markdown())
         (staging / "report.html").write_text(report.html())
         out.mkdir(exist_ok=True)

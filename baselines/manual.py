@@ -1,4 +1,4 @@
-"""Manual: hand-designed gestures (baselines/data/manual_gestures.toml, editable without code)
+"""Manual: hand-designed gestures (baselines/manual_gestures.toml, editable without code)
 fitted to any text by a rule-based scheduler, like the rule-based robots the paper compares with.
 
 Trigger words get their gesture, other content words a beat; strokes are timed to the words
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from model.errors import UserError
-from model.generate import FPS, spread_words
-from model.synthetic_motion import Speaker, body_poses, schedule
+from model.chunking import FPS, spread_words
+from model.synthetic.gestures import Speaker, body_poses, schedule
 from model.types import Motion, Transcript
 
 # A fixed, average performer: the library's positions are used as written.
@@ -28,9 +28,9 @@ PERFORMER = Speaker(name="manual", shoulder_width_m=0.37, upper_arm=0.8, forearm
 
 def load_library(path: str | Path | None = None) -> dict:
     """The gesture library: {"strokes": kind -> (hands, start, end), "triggers": word -> kind, "beats": {...}}."""
-    where = path or "baselines/data/manual_gestures.toml"
+    where = path or "baselines/manual_gestures.toml"
     try:
-        text = Path(path).read_text() if path else resources.files("baselines").joinpath("data/manual_gestures.toml").read_text()
+        text = Path(path).read_text() if path else resources.files("baselines").joinpath("manual_gestures.toml").read_text()
         data = tomllib.loads(text)
         strokes, triggers = {}, {}
         for name, g in data["gestures"].items():

@@ -8,9 +8,9 @@ import numpy as np
 
 from baselines.bleu import BleuIndex
 from model.errors import UserError
-from model.generate import FPS, plan_chunks
+from model.chunking import FPS, plan_chunks
 from model.types import Motion, Transcript, crossfade_arrays
-from model.windows import WindowConfig, make_samples
+from model.corpus.windows import WindowConfig, make_samples
 
 
 class NearestNeighbour:

@@ -9,7 +9,7 @@ class Proposed:
     name = "proposed"
 
     def __init__(self, checkpoint=None):
-        from model.generate import GestureGenerator
+        from model.seq2seq.generate import GestureGenerator
 
         self.generator = GestureGenerator(checkpoint)
 

@@ -12,7 +12,10 @@ import numpy as np
 
 from model.errors import UserError
 
-METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")
+METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")  # the paper's Fig. 6 order
+# Every method that makes motion for any text: all but ground truth, which needs a test sentence.
+GENERATIVE_METHODS = tuple(m for m in METHODS if m != "ground_truth")
+CORPUS_METHODS = ("ground_truth", "nearest_neighbour", "random")  # those that draw on a corpus
 
 
 def sentence_rng(seed: int, text: str) -> np.random.Generator:
@@ -23,7 +26,7 @@ def sentence_rng(seed: int, text: str) -> np.random.Generator:
 def get_method(name: str, **resources):
     """The method called `name`.
 
-    Resources: `corpus` (a loaded `model.ted.Corpus`) for ground_truth, nearest_neighbour and random, `sentence` (an id
+    Resources: `corpus` (a loaded `model.corpus.ted.Corpus`) for ground_truth, nearest_neighbour and random, `sentence` (an id
     from `sentence_ids(corpus)`) for ground_truth, `checkpoint` (a path; default: the shipped one)
     for proposed, `library` (a gesture library file; default the shipped one) for manual.
     """

@@ -17,10 +17,10 @@ import numpy as np
 from sacrebleu import sentence_bleu
 
 from baselines.bleu import BleuIndex
-from model.synthetic_corpus import default_corpus
-from model.synthetic_text import Lexicon, SentenceMaker
-from model.ted import load_corpus
-from model.windows import make_samples
+from model.synthetic.corpus import default_corpus
+from model.synthetic.text import Lexicon, SentenceMaker
+from model.corpus.ted import load_corpus
+from model.corpus.windows import make_samples
 
 
 def brute_force(query, texts):

@@ -10,9 +10,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from model.corpus_stats import corpus_stats
-from model.synthetic_corpus import SyntheticConfig, make_corpus
-from model.ted import load_corpus
+from model.corpus.stats import corpus_stats
+from model.synthetic.corpus import SyntheticConfig, make_corpus
+from model.corpus.ted import load_corpus
 
 
 def main():

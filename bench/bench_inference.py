@@ -17,7 +17,7 @@ import time
 import numpy as np
 import torch
 
-from model.generate import GestureGenerator
+from model.seq2seq.generate import GestureGenerator
 from model.types import Transcript
 from reference_network import ReferenceSeq2Seq
 

@@ -17,10 +17,10 @@ import time
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from model.network import NetworkConfig, Seq2SeqGesture, gesture_loss
-from model.synthetic_corpus import default_corpus
-from model.train import TrainConfig, prepare
-from model.ted import load_corpus
+from model.seq2seq.network import NetworkConfig, Seq2SeqGesture, gesture_loss
+from model.synthetic.corpus import default_corpus
+from model.seq2seq.train import TrainConfig, prepare
+from model.corpus.ted import load_corpus
 from reference_network import ReferenceSeq2Seq
 
 

@@ -66,6 +66,10 @@ class Coverage:
     def share(self) -> float:
         return self.tokens_found / self.tokens if self.tokens else float("nan")
 
+    def to_dict(self) -> dict:
+        return {"source": self.source, "share": self.share, "tokens": self.tokens, "tokens_found": self.tokens_found,
+                "types": self.types, "types_found": self.types_found, "top_unknown": self.top_unknown}
+
     def summary(self) -> str:
         unknown = ", ".join(f"{w} ({n})" for w, n in self.top_unknown) or "none"
         return (f"word vectors {self.source}: {100 * self.share:.2f}% of {self.tokens:,} tokens found "

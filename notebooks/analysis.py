@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.6
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -20,6 +22,7 @@
 # participants kept. To analyse a real study, set `RESPONSES` to its table (CSV or Parquet).
 
 # %%
+# %matplotlib inline
 import analysis
 
 RESPONSES = None  # e.g. "responses.parquet"
@@ -52,10 +55,8 @@ lsd["anthropomorphism"]
 # ## Figure 6
 
 # %%
-from IPython.display import Image
-
-paths = analysis.figure6(scores, lsd, "figure6")
-Image(filename=str(paths[0]))
+fig = analysis.figure6(scores, lsd)
+fig
 
 # %% [markdown]
 # ## Beyond the paper

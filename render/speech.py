@@ -140,7 +140,7 @@ def _synthesize_gtts(text: str, voice: str, path: Path):
 def synthesize(text: str, engine: str = "espeak", voice: str = "en-us", rate: int = 160,
                cache: str | Path | None = None) -> Speech:
     """Speak `text` to a WAV file; the transcript carries word timings when the engine gives them."""
-    from model.synthetic_corpus import cache_dir
+    from model.cache import cache_dir
 
     if engine not in ENGINES:
         raise UserError(f"unknown TTS engine {engine!r}; choose one of: {', '.join(ENGINES)}")

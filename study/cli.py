@@ -13,7 +13,9 @@ import sys
 from pathlib import Path
 
 from analysis.errors import AnalysisError
+from baselines.registry import METHODS
 from model.errors import UserError
+from render.speech import ENGINES
 
 
 def _positive_float(text: str) -> float:
@@ -105,15 +107,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     generate = commands.add_parser("generate", parents=[common], help="one sentence -> a motion file, any method")
     generate.add_argument("text", help="the sentence")
-    generate.add_argument("--method", default="proposed",
-                          choices=("ground_truth", "proposed", "nearest_neighbour", "random", "manual"))
+    generate.add_argument("--method", default="proposed", choices=METHODS)
     generate.add_argument("--out", type=Path, default=None, help="motion file: .npz, .json or .bvh")
     generate.add_argument("--video", type=Path, default=None, help="also (or only) a stick-figure mp4 with the speech")
     generate.add_argument("--seed", type=int, default=0)
     generate.add_argument("--sentence", default=None, help="ground_truth: a test sentence id (vid:clip)")
     generate.add_argument("--duration", type=_positive_float, default=None,
                           help="speech duration in seconds (default: that of the synthesised speech)")
-    generate.add_argument("--tts", default="espeak", choices=("espeak", "gtts", "piper"),
+    generate.add_argument("--tts", default="espeak", choices=ENGINES,
                           help="speech engine that sets the duration and word timings (default espeak, offline)")
     generate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     generate.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
@@ -124,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--video", type=Path, required=True, help="the mp4 to write")
     compare.add_argument("--sentence", default=None, help="a test sentence id (vid:clip), to include ground truth")
     compare.add_argument("--seed", type=int, default=0)
-    compare.add_argument("--tts", default="espeak", choices=("espeak", "gtts", "piper"))
+    compare.add_argument("--tts", default="espeak", choices=ENGINES)
     compare.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     compare.add_argument("--checkpoint", type=Path, default=None)
     compare.set_defaults(run=_run_compare)
@@ -165,57 +166,54 @@ def _run_demo(args) -> None:
 
 
 def _run_corpus_make(args) -> None:
-    from model.synthetic_corpus import SyntheticConfig, make_corpus
+    from model.synthetic.corpus import SyntheticConfig, make_corpus
 
     out = make_corpus(args.out, SyntheticConfig(hours=args.hours, seed=args.seed))
     print(f"wrote the synthetic corpus to {out}")
 
 
 def _run_corpus_stats(args) -> None:
-    from model.corpus_stats import corpus_stats
-    from model.ted import load_corpus
-    from model.wordvec import load_word_vectors
+    from model.corpus.stats import corpus_stats, word_vector_coverage
+    from model.corpus.ted import load_corpus
 
     corpus = load_corpus(args.path, source_fps=args.source_fps, word_times=args.word_times, progress=not args.json)
     stats = corpus_stats(corpus)
-    tokens = [t for clip in corpus.clips for t in clip.transcript.tokens()]
-    coverage = load_word_vectors(args.vectors, vocabulary=set(tokens)).coverage(tokens)
+    coverage = word_vector_coverage(corpus, args.vectors)
     if args.json:
-        out = stats.to_dict()
-        out["word_vector_coverage"] = {"source": coverage.source, "share": coverage.share,
-                                       "tokens": coverage.tokens, "top_unknown": coverage.top_unknown}
-        print(json.dumps(out, indent=1))
+        print(json.dumps(stats.to_dict() | {"word_vector_coverage": coverage.to_dict()}, indent=1))
     else:
         print(stats.table())
         print(coverage.summary())
 
 
 def _run_figure_pca(args) -> None:
-    from study.demo import fit_pca, load_default_or
+    from model.figures import save_figure
+    from model.figures.pca_poses import pca_figure
+    from model.pca import fit_training_poses
+    from study.stimuli import load_corpus_or_default
 
-    corpus = load_default_or(args.corpus, source_fps=args.source_fps, word_times=args.word_times)
-    pca = fit_pca(corpus, args.components)
-    from model.pca_figure import pca_figure
-
-    for path in pca_figure(pca, args.out):
+    corpus = load_corpus_or_default(args.corpus, source_fps=args.source_fps, word_times=args.word_times)
+    for path in save_figure(pca_figure(fit_training_poses(corpus, args.components)), args.out):
         print(f"wrote {path}")
 
 
 def _run_figure_attention(args) -> None:
-    from model.generate import GestureGenerator
-    from model.generation_figure import generation_figure
-    from model.synthetic_text import Lexicon
+    from model.seq2seq.generate import GestureGenerator
+    from model.figures.attention import generation_figure
+    from model.synthetic.text import Lexicon
 
     generation = GestureGenerator(args.checkpoint).generate_detailed(args.text, args.duration)
     marked = {w.strip() for w in args.mark.split(",") if w.strip()} or set(Lexicon.load().gestures)
-    for path in generation_figure(generation, args.out, marked, title=args.text):
+    from model.figures import save_figure
+
+    for path in save_figure(generation_figure(generation, marked, title=args.text), args.out, dpi=130):
         print(f"wrote {path}")
 
 
 def _run_train(args) -> None:
-    from model.network import LossWeights
-    from model.train import TrainConfig, train
-    from model.windows import WindowConfig
+    from model.seq2seq.network import LossWeights
+    from model.seq2seq.train import TrainConfig, train
+    from model.corpus.windows import WindowConfig
 
     if args.epochs < 1 or args.batch_size < 1 or args.stride < 1:
         raise UserError("--epochs, --batch-size and --stride must be at least 1")
@@ -227,68 +225,39 @@ def _run_train(args) -> None:
 
 
 def _run_evaluate(args) -> None:
-    from model.synthetic_corpus import default_corpus
-
-    from study.evaluation import evaluate_checkpoint
+    from baselines.evaluation import evaluate_methods
+    from model.synthetic.corpus import default_corpus
 
     if args.max_clips is not None and args.max_clips < 1:
         raise UserError("--max-clips must be at least 1")
     corpus = args.corpus if args.corpus is not None else default_corpus()
-    result = evaluate_checkpoint(args.checkpoint, corpus, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
+    result = evaluate_methods(corpus, args.checkpoint, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
 
 
 def _run_generate(args) -> None:
-    from baselines import get_method, sentence_rng
     from model.motion_io import write_motion
-    from model.types import Transcript
-    from render.speech import synthesize
+    from study.stimuli import Methods, make_stimulus, write_stimulus_video
 
-    transcript = Transcript.from_text(args.text)
-    if len(transcript) == 0:
-        raise UserError("nothing to gesture to: the text has no words")
     if args.out is None and args.video is None:
         raise UserError("say where to write: --out FILE.{npz,json,bvh} and/or --video FILE.mp4")
-    speech = None
-    if args.duration is None or args.video is not None:  # the speech the video has (or would have)
-        speech = synthesize(args.text, engine=args.tts)
-    if args.duration is None:
-        transcript, duration = speech.transcript, speech.duration
-    else:
-        duration = args.duration
-    resources = {"checkpoint": args.checkpoint, "sentence": args.sentence}
-    if args.method in ("ground_truth", "random", "nearest_neighbour"):
-        from model.synthetic_corpus import default_corpus
-        from model.ted import load_corpus
-
-        resources["corpus"] = load_corpus(args.corpus if args.corpus is not None else default_corpus())
-    method = get_method(args.method, **resources)
-    motion = method.generate(transcript, duration, sentence_rng(args.seed, args.text))
+    methods = Methods(corpus_dir=args.corpus, checkpoint=args.checkpoint, sentence=args.sentence)
+    stimulus = make_stimulus(args.text, args.method, methods, seed=args.seed, tts=args.tts, duration=args.duration,
+                             with_speech=args.video is not None)
+    motion = stimulus.motion
     if args.out is not None:
         path = write_motion(motion, args.out)
         print(f"wrote {path}: {len(motion)} frames at {motion.fps:g} fps ({args.method})")
     if args.video is not None:
-        from render.video import write_video
-
-        path = write_video(motion, speech, args.video)
-        print(f"wrote {path}: {speech.duration:.2f} s stick-figure video with speech ({args.method})")
+        path = write_stimulus_video(stimulus, args.video)
+        print(f"wrote {path}: {stimulus.speech.duration:.2f} s stick-figure video with speech ({args.method})")
 
 
 def _run_compare(args) -> None:
-    from baselines import METHODS, get_method, sentence_rng
-    from model.synthetic_corpus import default_corpus
-    from model.ted import load_corpus
-    from render.speech import synthesize
-    from render.video import write_comparison
+    from study.stimuli import Methods, make_comparison
 
-    speech = synthesize(args.text, engine=args.tts)
-    corpus = load_corpus(args.corpus if args.corpus is not None else default_corpus())
-    names = [m for m in METHODS if m != "ground_truth" or args.sentence is not None]
-    motions = {}
-    for name in names:
-        method = get_method(name, corpus=corpus, sentence=args.sentence, checkpoint=args.checkpoint)
-        motions[name] = method.generate(speech.transcript, speech.duration, sentence_rng(args.seed, args.text))
-    path = write_comparison(motions, speech, args.video)
+    methods = Methods(corpus_dir=args.corpus, checkpoint=args.checkpoint, sentence=args.sentence)
+    path, names = make_comparison(args.text, args.video, methods, seed=args.seed, tts=args.tts)
     left_out = "" if args.sentence else " (ground truth needs --sentence)"
     print(f"wrote {path}: {', '.join(names)}{left_out}")
 
@@ -305,8 +274,8 @@ def _run_analyze(args) -> None:
             raise AnalysisError(f"{args.participants}: no such file; give the participants table or leave --participants out")
         participants = pd.read_csv(args.participants)
     report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference)
-    for _, row in report.tables["anova"].iterrows():
-        print(f"{row['index']}: F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, p = {row['p']:.3g}")
+    for line in report.anova_lines():
+        print(line)
     print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, figure6.png/.pdf, tables)")
 
 

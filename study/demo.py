@@ -11,40 +11,19 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from model.errors import UserError
 
 DEMO_SENTENCE = "so today i want to show you how we can hold the whole world in our hands and never give up on big ideas"
 
 
-def load_default_or(path: Path | None, **load_options):
-    """The corpus at `path`, or the cached synthetic default corpus when `path` is None."""
-    from model.synthetic_corpus import default_corpus
-    from model.ted import load_corpus
-
-    return load_corpus(path if path is not None else default_corpus(), progress=True, **load_options)
-
-
-def fit_pca(corpus, n_components: int = 10):
-    """PosePCA fitted on the training split's poses."""
-    from model.pca import PosePCA
-
-    train = corpus.split("train")
-    if not train:
-        raise UserError("the corpus has no training clips; the PCA is fitted on the train split")
-    if not 1 <= n_components <= 16:
-        raise UserError(f"--components must be between 1 and 16 (8 joints x 2), got {n_components}")
-    return PosePCA(n_components=n_components).fit(np.concatenate([c.motion.poses for c in train]))
-
-
 def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     """Run every stage that exists on the embedded defaults; write results into `out`."""
-    from model.corpus_stats import corpus_stats
-    from model.pca_figure import pca_figure
-    from model.synthetic_corpus import SyntheticConfig, default_corpus
-    from model.ted import load_corpus
-    from model.wordvec import load_word_vectors
+    from model.corpus.stats import corpus_stats, word_vector_coverage
+    from model.corpus.ted import load_corpus
+    from model.figures import save_figure
+    from model.figures.pca_poses import pca_figure
+    from model.pca import fit_training_poses
+    from model.synthetic.corpus import SyntheticConfig, default_corpus
 
     out = Path(out)
     try:
@@ -60,46 +39,40 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     print("   " + stats.table().replace("\n", "\n   "))
 
     print("2. word vectors")
-    tokens = [t for clip in corpus.clips for t in clip.transcript.tokens()]
-    coverage = load_word_vectors(vocabulary=set(tokens)).coverage(tokens)
+    coverage = word_vector_coverage(corpus)
     print("   " + coverage.summary())
 
     print("3. pose representation: PCA on the training poses (the paper's Fig. 3)")
-    pca = fit_pca(corpus)
-    paths = pca_figure(pca, out / "fig3_pca")
+    pca = fit_training_poses(corpus)
+    paths = save_figure(pca_figure(pca), out / "fig3_pca")
     print(f"   10 components explain {100 * pca.explained_variance_ratio.sum():.2f}% of the variance")
     print(f"   wrote {paths[0]} and {paths[1]}")
 
     print("4. the proposed model (the shipped default checkpoint): gestures for a sentence, Fig. 5")
-    from model.generate import GestureGenerator
-    from model.generation_figure import generation_figure
-    from model.synthetic_text import Lexicon
+    from model.seq2seq.generate import GestureGenerator
+    from model.figures.attention import generation_figure
+    from model.synthetic.text import Lexicon
 
     generator = GestureGenerator()
     generation = generator.generate_detailed(DEMO_SENTENCE)
     motion_path = out / "demo_sentence_proposed.npz"
     generation.motion.save(motion_path)
-    fig5 = generation_figure(generation, out / "fig5_attention", set(Lexicon.load().gestures), title=DEMO_SENTENCE)
+    fig5 = save_figure(generation_figure(generation, set(Lexicon.load().gestures), title=DEMO_SENTENCE),
+                       out / "fig5_attention", dpi=130)
     print(f"   {len(generation.motion)} frames at 12 fps in {len(generation.chunks)} chunks -> {motion_path}")
     print(f"   wrote {fig5[0]} and {fig5[1]}")
 
     print("5. objective evaluation on the test split")
-    from study.evaluation import evaluate_checkpoint
+    from baselines.evaluation import evaluate_methods
 
-    evaluation = evaluate_checkpoint(None, corpus_dir, seed=seed, progress=True, corpus=corpus)
+    evaluation = evaluate_methods(corpus_dir, seed=seed, progress=True, corpus=corpus)
     print("   " + evaluation.table().replace("\n", "\n   "))
 
     print("6. stimuli: the demo sentence spoken (eSpeak NG), every method side by side in one video")
-    from baselines import METHODS, get_method, sentence_rng
-    from render.speech import synthesize
-    from render.video import write_comparison
+    from study.stimuli import Methods, make_comparison
 
-    speech = synthesize(DEMO_SENTENCE)
-    motions = {name: get_method(name, corpus=corpus).generate(speech.transcript, speech.duration,
-                                                              sentence_rng(seed, DEMO_SENTENCE))
-               for name in METHODS if name != "ground_truth"}
-    video = write_comparison(motions, speech, out / "compare_methods.mp4")
-    print(f"   {speech.duration:.1f} s of speech; wrote {video}")
+    video, shown = make_comparison(DEMO_SENTENCE, out / "compare_methods.mp4", Methods(corpus=corpus), seed=seed)
+    print(f"   {', '.join(shown)}; wrote {video}")
 
     print("7. analysis of a SIMULATED study shaped like the paper's (5 methods, 2 sentences each, 46 participants)")
     from analysis import analyze, simulate_ratings
@@ -108,8 +81,8 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     report = analyze(responses, out / "analysis", title="Analysis of a simulated study (not real participants)",
                      note="Simulated ratings (analysis.simulate_ratings, effects shaped like the paper's Fig. 6), "
                           "to show the analysis; no person rated these stimuli.")
-    for _, row in report.tables["anova"].iterrows():
-        print(f"   {row['index']}: F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, p = {row['p']:.3g}")
+    for line in report.anova_lines():
+        print(f"   {line}")
     print(f"   wrote {out / 'analysis' / 'report.html'} (and report.md, figure6.png/.pdf, the tables as CSV)")
 
     summary = {
@@ -117,7 +90,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
         "video": str(video),
         "evaluation": evaluation.to_dict(),
         "table_1": stats.to_dict(),
-        "word_vector_coverage": {"source": coverage.source, "share": coverage.share},
+        "word_vector_coverage": coverage.to_dict(),
         "pca_explained_variance_ratio": pca.explained_variance_ratio.tolist(),
         "figures": [str(p) for p in paths + fig5],
         "simulated_analysis": {"report": str(out / "analysis" / "report.html"),

@@ -60,7 +60,7 @@ def write_pickle(path, videos):
 @pytest.fixture(scope="session")
 def small_corpus(tmp_path_factory):
     """A small synthetic corpus (0.25 h), made once per test session."""
-    from model.synthetic_corpus import SyntheticConfig, make_corpus
+    from model.synthetic.corpus import SyntheticConfig, make_corpus
 
     out = tmp_path_factory.mktemp("corpus") / "synthetic"
     make_corpus(out, SyntheticConfig(hours=0.25, seed=7, bad_shot_share=0.3), progress=False)

@@ -6,7 +6,7 @@ import pytest
 from baselines import METHODS, get_method, sentence_rng
 from baselines.ground_truth import sentence_ids
 from model import Transcript, UserError
-from model.ted import load_corpus
+from model.corpus.ted import load_corpus
 
 AVAILABLE = METHODS
 
@@ -97,7 +97,7 @@ def test_manual_gestures_follow_their_trigger_words_and_vary_by_seed():
 def test_an_experimenter_adds_a_gesture_by_editing_the_library(tmp_path):
     from importlib import resources
 
-    text = resources.files("baselines").joinpath("data/manual_gestures.toml").read_text()
+    text = resources.files("baselines").joinpath("manual_gestures.toml").read_text()
     text += '\n[gestures.count]\nhands = "dominant"\nstart = [0.4, -0.6, 0.5]\nend = [0.45, 0.3, 0.6]\ntriggers = ["three"]\n'
     library = tmp_path / "gestures.toml"
     library.write_text(text)

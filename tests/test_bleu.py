@@ -5,8 +5,8 @@ from sacrebleu import sentence_bleu
 from baselines.bleu import BleuIndex
 from baselines.nearest_neighbour import NearestNeighbour
 from model import Transcript
-from model.synthetic_text import Lexicon, SentenceMaker
-from model.ted import load_corpus
+from model.synthetic.text import Lexicon, SentenceMaker
+from model.corpus.ted import load_corpus
 
 
 def random_texts(n, seed=0):

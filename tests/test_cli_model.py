@@ -58,7 +58,7 @@ def test_infinite_or_zero_numbers_are_refused(capsys):
 def test_generate_writes_each_format_for_each_method(small_corpus, tmp_path, capsys):
     from baselines.ground_truth import sentence_ids
     from model import Motion
-    from model.ted import load_corpus
+    from model.corpus.ted import load_corpus
 
     sentence = sentence_ids(load_corpus(small_corpus))[0]
     lengths = set()

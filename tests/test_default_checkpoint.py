@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from model.generate import DEFAULT_CHECKPOINT, GestureGenerator
+from model.seq2seq.generate import DEFAULT_CHECKPOINT, GestureGenerator
 
 
 @pytest.fixture(scope="module")
@@ -32,11 +32,11 @@ def test_shipped_checkpoint_generates_the_same_with_both_engines(generator):
 def test_shipped_model_beats_random_on_the_semantic_check(tmp_path):
     """On a corpus it never saw (another seed: new sentences and shots), the lexicon's gestures
     appear around their words far more often than in random training motion."""
-    from model.synthetic_corpus import SyntheticConfig, make_corpus
-    from study.evaluation import evaluate_checkpoint
+    from model.synthetic.corpus import SyntheticConfig, make_corpus
+    from baselines.evaluation import evaluate_methods
 
     corpus = make_corpus(tmp_path / "unseen", SyntheticConfig(hours=0.6, seed=12345), progress=False)
-    result = evaluate_checkpoint(None, corpus, progress=False)
+    result = evaluate_methods(corpus, progress=False)
     rows = result.rows
     assert rows["proposed"]["semantic_occurrences"] > 40
     assert rows["proposed"]["semantic"] > rows["random"]["semantic"] + 0.15

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import torch
 
-from model.fast_decoder import FastDecoder
-from model.fast_encoder import FastEncoder
-from model.network import NetworkConfig, Seq2SeqGesture
+from model.seq2seq.fast_decoder import FastDecoder
+from model.seq2seq.fast_encoder import FastEncoder
+from model.seq2seq.network import NetworkConfig, Seq2SeqGesture
 
 
 def random_model(n_seed=10, n_target=20, attention_scale=1.0, seed=0, encoder_layers=2):

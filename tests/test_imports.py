@@ -42,7 +42,7 @@ def test_package_imports_only_what_the_design_allows(package):
 
 def test_light_modules_do_not_import_torch():
     code = (
-        "import sys, model, model.ted, model.synthetic_corpus, model.pca, model.wordvec, analysis, study.cli, "
+        "import sys, model, model.corpus.ted, model.synthetic.corpus, model.pca, model.wordvec, analysis, study.cli, "
         "render.stick, render.speech, render.video, baselines.bleu; "
         "print('torch' in sys.modules, 'mujoco' in sys.modules)"
     )

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from model.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
+from model.seq2seq.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 from reference_network import ReferenceSeq2Seq  # noqa: E402

@@ -22,5 +22,7 @@ def test_the_notebook_runs_top_to_bottom(tmp_path):
     assert not [o for o in outputs if o.output_type == "error"]
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
     assert "SIMULATED responses" in text and "anthropomorphism: F(4, 455)" in text
-    assert any("image/png" in o.get("data", {}) for o in outputs)  # Figure 6 shown
-    assert (tmp_path / "figure6.png").exists()
+    figure_cell = next(c for c in notebook.cells if c.cell_type == "code" and "figure6(" in c.source)
+    # the returned Figure itself is shown inline: no file written and read back
+    assert any("image/png" in o.get("data", {}) for o in figure_cell.outputs)
+    assert not list(tmp_path.glob("*.png"))

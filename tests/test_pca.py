@@ -3,7 +3,8 @@ import pytest
 from PIL import Image
 
 from model.pca import PosePCA
-from model.pca_figure import pca_figure
+from model.figures import save_figure
+from model.figures.pca_poses import pca_figure
 
 
 def correlated_poses(n=400, seed=0):
@@ -71,7 +72,7 @@ def test_pca_figure_renders_sticks_in_both_side_colours(tmp_path):
     from tests_helpers import colour_share
 
     pca = PosePCA().fit(correlated_poses())
-    png, pdf = pca_figure(pca, tmp_path / "fig3")
+    png, pdf = save_figure(pca_figure(pca), tmp_path / "fig3")
     assert pdf.read_bytes().startswith(b"%PDF")
     image = np.asarray(Image.open(png).convert("RGB"))
     assert colour_share(image, (214, 39, 40)) > 0.001  # right side, red

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from model.skeleton import L_WRIST, R_WRIST
-from model.synthetic_corpus import BAD_SHOT_KINDS, SyntheticConfig, default_corpus, load_truth, make_corpus, split_of
-from model.synthetic_motion import GESTURE_KINDS, elbow_by_ik, minimum_jerk_path
-from model.synthetic_text import Lexicon
-from model.ted import SPLITS, load_corpus, read_pickle, reject_reason, skeleton_array, FilterConfig
+from model.synthetic.corpus import BAD_SHOT_KINDS, SyntheticConfig, default_corpus, load_truth, make_corpus, split_of
+from model.synthetic.gestures import GESTURE_KINDS, elbow_by_ik, minimum_jerk_path
+from model.synthetic.text import Lexicon
+from model.corpus.ted import SPLITS, load_corpus, read_pickle, reject_reason, skeleton_array, FilterConfig
 from model.wordvec import load_glove_package
 
 EXPECTED_FILTER = {"short": "too_short", "back": "back_facing", "sideways": "sideways", "still": "still_picture",
@@ -158,7 +158,7 @@ def test_minimum_jerk_path_and_inverse_kinematics():
 
 
 def test_gesture_classifier_ignores_classes_without_frames():
-    from model.evaluate import GestureClassifier
+    from model.evaluation.semantic import GestureClassifier
 
     rng = np.random.default_rng(0)
     poses = np.concatenate([rng.normal(0, 0.1, (50, 8, 2)), rng.normal(1, 0.1, (50, 8, 2))])

@@ -5,7 +5,7 @@ import pytest
 
 from conftest import gesturing_poses, make_clip, pixels_from_body, write_pickle
 from model import UserError
-from model.ted import FILTERS, FilterConfig, load_corpus, normalise, reject_reason, skeleton_array
+from model.corpus.ted import FILTERS, FilterConfig, load_corpus, normalise, reject_reason, skeleton_array
 
 
 def load_one(tmp_path, clips, **options):

@@ -3,11 +3,11 @@ import pytest
 import torch
 
 from model import Transcript, UserError
-from model.checkpoint import FORMAT, atomic_save, load_file
-from model.generate import GestureGenerator
-from model.network import LossWeights
-from model.train import TrainConfig, train
-from model.windows import WindowConfig
+from model.seq2seq.checkpoint import FORMAT, atomic_save, load_file
+from model.seq2seq.generate import GestureGenerator
+from model.seq2seq.network import LossWeights
+from model.seq2seq.train import TrainConfig, train
+from model.corpus.windows import WindowConfig
 
 TINY = dict(hidden=16, batch_size=16, lr=1e-3, loss=LossWeights(variance=0.1), window=WindowConfig(stride=20))
 
@@ -138,7 +138,7 @@ def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path):
 
 
 def test_resuming_on_another_corpus_is_refused(small_corpus, tiny_checkpoint, tmp_path):
-    from model.synthetic_corpus import SyntheticConfig, make_corpus
+    from model.synthetic.corpus import SyntheticConfig, make_corpus
 
     path, _ = tiny_checkpoint
     other = make_corpus(tmp_path / "other", SyntheticConfig(hours=0.1, seed=99), progress=False)

@@ -120,7 +120,7 @@ def test_generate_video_end_to_end(tmp_path, monkeypatch, capsys):
 
 def test_compare_shows_every_method_with_one_audio_track(tmp_path, monkeypatch, small_corpus, capsys):
     from baselines.ground_truth import sentence_ids
-    from model.ted import load_corpus
+    from model.corpus.ted import load_corpus
 
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
     sentence = sentence_ids(load_corpus(small_corpus))[0]

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from model import Motion, Transcript
-from model.ted import Clip
-from model.windows import WindowConfig, make_samples
+from model.corpus.ted import Clip
+from model.corpus.windows import WindowConfig, make_samples
 
 
 def clip_with(n_frames=70, words=()):

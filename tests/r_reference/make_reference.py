@@ -16,10 +16,11 @@ import subprocess
 import numpy as np
 import pandas as pd
 
+import analysis
 from analysis import index_scores, simulate_ratings
 
 HERE = Path(__file__).parent
-METHODS = ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]
+METHODS = list(analysis.METHODS)  # the order the seeded data were made in
 
 # Dobson (1983), an annual's dry weight of plants under a control and two treatments; the
 # textbook one-way ANOVA (R's PlantGrowth): F(2, 27) = 4.846, p = .0159.

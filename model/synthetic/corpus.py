@@ -20,9 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from model.cache import cache_dir
 from model.errors import UserError
-from model.synthetic_motion import GESTURE_KINDS, PHASES, Speaker, body_poses, rotate_yaw, schedule
-from model.synthetic_text import Lexicon, SentenceMaker, speak
+from model.synthetic.gestures import GESTURE_KINDS, PHASES, Speaker, body_poses, rotate_yaw, schedule
+from model.synthetic.text import Lexicon, SentenceMaker, speak
 from model.types import Word
 
 GENERATOR_VERSION = 1
@@ -250,11 +251,6 @@ def load_truth(corpus_dir: str | Path, split: str) -> dict[tuple[str, int], Clip
         out[(str(vid), int(idx))] = ClipTruth(str(vid), int(idx), str(bad), arrays["poses3d"][a:b],
                                                arrays["kinds"][a:b], arrays["phases"][a:b])
     return out
-
-
-def cache_dir() -> Path:
-    """Where generated defaults are kept: $GESTURE_STUDY_CACHE or ~/.cache/gesture-study."""
-    return Path(os.environ.get("GESTURE_STUDY_CACHE") or Path.home() / ".cache" / "gesture-study")
 
 
 def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool = True) -> Path:

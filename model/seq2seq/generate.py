@@ -11,18 +11,16 @@ crossfaded with them.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from model.chunking import FPS, plan_chunks
 from model.errors import UserError
-from model.types import Motion, Transcript, Word, crossfade_arrays
+from model.types import Motion, Transcript, crossfade_arrays
 
-FPS = 12.0
-WORDS_PER_SECOND = 2.5  # assumed speaking rate when neither timings nor a duration are known
-DEFAULT_CHECKPOINT = Path(__file__).parent / "data" / "default_checkpoint.pt"
+DEFAULT_CHECKPOINT = Path(__file__).parent / "default_checkpoint.pt"
 
 
 @dataclass
@@ -64,11 +62,11 @@ class GestureGenerator:
     def __init__(self, checkpoint: str | Path | None = None, engine: str = "fast"):
         import torch
 
-        from model.checkpoint import load_file, pca_from_tensors
-        from model.fast_decoder import FastDecoder
-        from model.fast_encoder import FastEncoder
-        from model.network import NetworkConfig, Seq2SeqGesture
-        from model.vocabulary import Vocabulary
+        from model.seq2seq.checkpoint import load_file, pca_from_tensors
+        from model.seq2seq.fast_decoder import FastDecoder
+        from model.seq2seq.fast_encoder import FastEncoder
+        from model.seq2seq.network import NetworkConfig, Seq2SeqGesture
+        from model.seq2seq.vocabulary import Vocabulary
 
         if engine not in ("fast", "torch"):
             raise ValueError("engine must be 'fast' or 'torch'")
@@ -141,33 +139,3 @@ class GestureGenerator:
             results.append((result[0].numpy(), attention[0].numpy()))
             seed = results[-1][0][-n:]
         return results
-
-
-def plan_chunks(transcript: Transcript | str, duration: float | None, n: int = 10, m: int = 20):
-    """Algorithm 1's chunks: (transcript, output frames, the word positions of each chunk).
-
-    Chunk k covers frames [k m, k m + n + m) at 12 fps and gets the words spoken in that time
-    (evenly spread over the duration when the transcript has no timings).
-    """
-    if isinstance(transcript, str):
-        transcript = Transcript.from_text(transcript)
-    if len(transcript) == 0:
-        raise UserError("nothing to gesture to: the text has no words")
-    if duration is None:
-        duration = transcript.duration if transcript.timed else len(transcript) / WORDS_PER_SECOND
-    if not duration > 0:
-        raise UserError(f"the duration must be positive, got {duration}")
-    n_frames = max(1, round(duration * FPS))
-    n_chunks = max(1, math.ceil((n_frames - n) / m))
-    timed = transcript if transcript.timed else spread_words(transcript, duration)
-    chunks = [[i for i, w in enumerate(timed.words) if w.end > k * m / FPS and w.start < (k * m + n + m) / FPS]
-              for k in range(n_chunks)]
-    return transcript, n_frames, chunks
-
-
-def spread_words(transcript: Transcript, duration: float) -> Transcript:
-    """Untimed words spread evenly over the duration (Algorithm 1's words-per-chunk rule)."""
-    step = duration / len(transcript)
-    return Transcript(tuple(Word(w.text, i * step, (i + 1) * step) for i, w in enumerate(transcript.words)))
-
-

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-from model.ted import Corpus
-from model.windows import WindowConfig, make_samples
+from model.corpus.ted import Corpus
+from model.corpus.windows import WindowConfig, make_samples
 
 
 @dataclass
@@ -65,3 +65,12 @@ def corpus_stats(corpus: Corpus, window: WindowConfig = WindowConfig()) -> Corpu
         fps=corpus.fps,
         window=asdict(window),
     )
+
+
+def word_vector_coverage(corpus: Corpus, vectors_path=None):
+    """How many of the corpus's word tokens the word vectors know (`model.wordvec.Coverage`);
+    the packaged GloVe 6B 50d unless `vectors_path` names a GloVe text file."""
+    from model.wordvec import load_word_vectors
+
+    tokens = [t for clip in corpus.clips for t in clip.transcript.tokens()]
+    return load_word_vectors(vectors_path, vocabulary=set(tokens)).coverage(tokens)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from model.chunking import FPS
 from model.errors import UserError
 from model.skeleton import L_SHOULDER, L_WRIST, NECK, NOSE, R_SHOULDER, R_WRIST
 from model.types import Motion, Transcript
@@ -188,7 +189,7 @@ def normalise(xy: np.ndarray) -> np.ndarray:
 
 def load_corpus(
     path: str | Path,
-    fps: float = 12.0,
+    fps: float = FPS,
     source_fps: float = 25.0,
     filters: FilterConfig = FilterConfig(),
     word_times: str = "frames",

@@ -1,7 +1,7 @@
 """The synthetic corpus's speech: sentences from a small grammar, spoken at a realistic rate.
 
 The grammar, its vocabulary (over 1,000 words, nearly all in GloVe) and the gesture lexicon live
-in `model/data/synthetic_lexicon.toml`, so an experimenter can change the language without code.
+in `model/synthetic/lexicon.toml`, so an experimenter can change the language without code.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ class Lexicon:
     @classmethod
     def load(cls, path: str | Path | None = None) -> "Lexicon":
         if path is None:
-            text = resources.files("model").joinpath("data/synthetic_lexicon.toml").read_text()
+            text = resources.files("model").joinpath("synthetic/lexicon.toml").read_text()
         else:
             text = Path(path).read_text()
         data = tomllib.loads(text)

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from model.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
+from model.seq2seq.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
 from model.errors import UserError
-from model.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
-from model.pca import PAPER_CLIP, PosePCA
-from model.vocabulary import Vocabulary
-from model.windows import Samples, WindowConfig, make_samples
+from model.seq2seq.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
+from model.pca import PAPER_CLIP, PosePCA, fit_training_poses
+from model.seq2seq.vocabulary import Vocabulary
+from model.corpus.windows import Samples, WindowConfig, make_samples
 
 
 @dataclass
@@ -88,8 +88,7 @@ def prepare(corpus, config: TrainConfig, vectors=None):
     if len(train) < config.batch_size:
         raise UserError(f"only {len(train)} training windows (need at least one batch of {config.batch_size}); "
                         "use a larger corpus or a smaller --batch-size")
-    pca = PosePCA(config.n_components, clip=dict(config.pca_clip)).fit(
-        np.concatenate([c.motion.poses for c in corpus.split("train")]))
+    pca = fit_training_poses(corpus, config.n_components, config.pca_clip)
     vocabulary = Vocabulary.build(train.words)
     vectors = vectors if vectors is not None else load_word_vectors(vocabulary=vocabulary.words)
     embeddings = torch.from_numpy(vectors.lookup(vocabulary.words))
@@ -119,8 +118,8 @@ def train(
     and the resumable training state to `out` + ".state". Returns the history."""
     from tqdm import tqdm
 
-    from model.synthetic_corpus import default_corpus
-    from model.ted import load_corpus
+    from model.synthetic.corpus import default_corpus
+    from model.corpus.ted import load_corpus
     from model.wordvec import load_word_vectors
 
     out = Path(out)

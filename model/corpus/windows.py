@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.ted import Clip
+from model.corpus.ted import Clip
 
 
 @dataclass(frozen=True)

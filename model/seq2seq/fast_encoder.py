@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from model.fast_decoder import gru_in_place, halve_gates, with_bias
+from model.seq2seq.gru import gru_in_place, halve_gates, with_bias
 
 
 class FastEncoder:

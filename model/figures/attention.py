@@ -3,26 +3,19 @@ and the attention map (words x output frames) of the network for it."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from model.pca_figure import draw_stick, save_figure
+from model.figures.stick import draw_stick, new_figure
 
 
-def generation_figure(generation, out_prefix: str | Path, marked_words: set[str] | None = None,
-                      n_frames_shown: int = 12, title: str = "") -> list[Path]:
-    """Write `<prefix>.png` and `<prefix>.pdf`: the stick-frame strip above the attention map."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def generation_figure(generation, marked_words: set[str] | None = None, n_frames_shown: int = 12, title: str = ""):
+    """The stick-frame strip above the attention map, as a new figure (two panels, so no `ax=`);
+    save it with `model.figures.save_figure(fig, prefix)`."""
     motion = generation.motion
     matrix, words = generation.attention_matrix(), generation.words
     marked = {w.lower() for w in (marked_words or set())}
-    fig, (strip, heat) = plt.subplots(2, 1, figsize=(12, 3 + 0.22 * len(words)),
-                                      gridspec_kw={"height_ratios": [1.2, max(1.0, 0.12 * len(words))]})
+    fig = new_figure(figsize=(12, 3 + 0.22 * len(words)))
+    strip, heat = fig.subplots(2, 1, gridspec_kw={"height_ratios": [1.2, max(1.0, 0.12 * len(words))]})
     frames = np.linspace(0, len(motion) - 1, n_frames_shown).round().astype(int)
     for i, f in enumerate(frames):
         draw_stick(strip, motion.poses[f], i * 3.0, 0.0, lw=1.8)
@@ -46,4 +39,4 @@ def generation_figure(generation, out_prefix: str | Path, marked_words: set[str]
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    return save_figure(fig, out_prefix, dpi=130)
+    return fig

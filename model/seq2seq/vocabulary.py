@@ -1,4 +1,5 @@
-"""Word <-> id table of the network, with the special tokens PAD 0, SOS 1, EOS 2, UNK 3."""
+"""Word <-> id table of the network, with the special tokens PAD 0, SOS 1, EOS 2, UNK 3 (plain
+Python and numpy: no torch)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,8 @@ from typing import Iterable
 
 import numpy as np
 
-from model.network import EOS, PAD, SOS, SPECIALS, UNK
+PAD, SOS, EOS, UNK = 0, 1, 2, 3
+SPECIALS = ("<pad>", "<sos>", "<eos>", "<unk>")
 
 
 class Vocabulary:

@@ -1,0 +1,33 @@
+"""The objective evaluation of every method on the test split (`gesture-study evaluate`).
+
+The methods come from the registry; ground truth is the reference row. The metrics and the
+harness are `model.evaluation`'s; this module only wires the five methods into it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from baselines.registry import GENERATIVE_METHODS, get_method
+
+
+def evaluate_methods(corpus_dir: str | Path, checkpoint: str | Path | None = None, methods=GENERATIVE_METHODS,
+                     seed: int = 0, max_clips: int | None = None, progress: bool = True, corpus=None):
+    """Every method (the proposed one from `checkpoint`, default the shipped one) against ground
+    truth on the test split of the corpus at `corpus_dir` (`corpus`: that corpus, when it is
+    already loaded). Returns a `model.evaluation.harness.EvaluationResult`."""
+    from model.corpus.ted import load_corpus
+    from model.evaluation.harness import evaluate_generators
+
+    corpus = corpus if corpus is not None else load_corpus(corpus_dir)
+    built = {name: get_method(name, checkpoint=checkpoint, corpus=corpus) for name in methods}
+    result = evaluate_generators(corpus_dir, {name: as_evaluated(m) for name, m in built.items()}, seed=seed,
+                                 max_clips=max_clips, progress=progress, corpus=corpus)
+    if "proposed" in built:
+        result.settings["checkpoint"] = built["proposed"].generator.path.name
+    return result
+
+
+def as_evaluated(method):
+    """A registry method as the evaluation calls it: (clip, rng) -> poses for the clip's words and length."""
+    return lambda clip, rng: method.generate(clip.transcript, clip.motion.duration, rng).poses

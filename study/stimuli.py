@@ -1,0 +1,112 @@
+"""One stimulus path: a sentence spoken and gestured by a method, and the methods side by side.
+
+`gesture-study generate`, `gesture-study compare` and the demo all come here, and so will the
+study's stimulus builder: which speech is made, which duration wins and which methods need a
+corpus are decided in this module only.
+
+- The speech comes first (eSpeak NG by default): its duration and word timings drive every
+  method, so gestures meet their words and every method gets the same length.
+- A duration given by hand (`duration=`) replaces the speech's for the motion; the words are
+  then spread evenly over it (Algorithm 1's rule), as there is no audio to time them.
+- The corpus is loaded only for the methods that draw on it (`baselines.CORPUS_METHODS`): the
+  default synthetic corpus unless a folder is named.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from baselines import CORPUS_METHODS, GENERATIVE_METHODS, METHODS, get_method, sentence_rng
+from model.errors import UserError
+from model.types import Motion, Speech, Transcript
+
+
+@dataclass
+class Stimulus:
+    """One method's motion for one sentence, with the speech it was timed to (None when the
+    duration was given by hand and no audio was asked for)."""
+
+    text: str
+    method: str
+    motion: Motion
+    speech: Speech | None
+
+
+def load_corpus_or_default(path: str | Path | None = None, progress: bool = True, **load_options):
+    """The corpus at `path`, or the cached synthetic default corpus when `path` is None."""
+    from model.corpus.ted import load_corpus
+    from model.synthetic.corpus import default_corpus
+
+    return load_corpus(path if path is not None else default_corpus(progress=progress), progress=progress,
+                       **load_options)
+
+
+class Methods:
+    """The registry's methods built once each, with the corpus loaded on first need (a stimulus set
+    of many sentences builds each method once)."""
+
+    def __init__(self, corpus=None, corpus_dir: str | Path | None = None, checkpoint: str | Path | None = None,
+                 sentence: str | None = None):
+        self._corpus, self.corpus_dir, self.checkpoint, self.sentence = corpus, corpus_dir, checkpoint, sentence
+        self._built = {}
+
+    @property
+    def corpus(self):
+        if self._corpus is None:
+            self._corpus = load_corpus_or_default(self.corpus_dir)
+        return self._corpus
+
+    def __getitem__(self, name: str):
+        if name not in METHODS:
+            raise UserError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}")
+        if name not in self._built:
+            corpus = self.corpus if name in CORPUS_METHODS else None
+            self._built[name] = get_method(name, corpus=corpus, checkpoint=self.checkpoint, sentence=self.sentence)
+        return self._built[name]
+
+
+def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: int = 0, tts: str = "espeak",
+                  duration: float | None = None, with_speech: bool = True) -> Stimulus:
+    """`method`'s motion for `text`, timed to its synthesised speech (or to `duration`).
+
+    `with_speech=False` with a `duration` makes no audio at all (a motion file only)."""
+    from render.speech import synthesize
+
+    transcript = Transcript.from_text(text)
+    if len(transcript) == 0:
+        raise UserError("nothing to gesture to: the text has no words")
+    methods = methods or Methods()
+    generator = methods[method]
+    speech = synthesize(text, engine=tts) if with_speech or duration is None else None
+    if duration is None:
+        transcript, duration = speech.transcript, speech.duration
+    motion = generator.generate(transcript, duration, sentence_rng(seed, text))
+    return Stimulus(text, method, motion, speech)
+
+
+def write_stimulus_video(stimulus: Stimulus, path: str | Path) -> Path:
+    """The stimulus as a stick-figure mp4 with its speech."""
+    from render.video import write_video
+
+    return write_video(stimulus.motion, stimulus.speech, path)
+
+
+def comparison_methods(sentence: str | None) -> tuple[str, ...]:
+    """The methods a comparison shows: all five when a test sentence is named, else all but ground truth."""
+    return METHODS if sentence is not None else GENERATIVE_METHODS
+
+
+def make_comparison(text: str, path: str | Path, methods: Methods | None = None, seed: int = 0,
+                    tts: str = "espeak") -> tuple[Path, list[str]]:
+    """Every method side by side over one audio track; ground truth too when `methods` names a
+    test sentence. Returns the video's path and the methods shown."""
+    from render.speech import synthesize
+    from render.video import write_comparison
+
+    methods = methods or Methods()
+    speech = synthesize(text, engine=tts)
+    names = list(comparison_methods(methods.sentence))
+    motions = {name: methods[name].generate(speech.transcript, speech.duration, sentence_rng(seed, text))
+               for name in names}
+    return write_comparison(motions, speech, path), names
