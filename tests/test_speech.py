@@ -55,3 +55,21 @@ def test_piper_neural_voice_with_word_timings(tmp_path):
     assert all(a.end <= b.start + 1e-9 for a, b in zip(words, words[1:]))
     assert all(0 <= w.start < w.end <= speech.duration for w in words)
     assert synthesize(text, engine="piper", rate=110, cache=tmp_path).duration > speech.duration * 1.2
+
+
+def test_espeak_from_several_threads_at_once(tmp_path):
+    """eSpeak NG's callback, voice and rate are process-wide: without taking turns, one thread's
+    audio and word events land in another's synthesis."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    texts = [f"sentence number {n} says {' '.join(['hello'] * n)} and stops" for n in range(1, 9)]
+    alone = {t: synthesize(t, cache=tmp_path / "alone") for t in texts}
+    with ThreadPoolExecutor(4) as pool:
+        together = dict(zip(texts, pool.map(lambda t: synthesize(t, cache=tmp_path / "together"), texts)))
+    for text in texts:
+        a, b = alone[text], together[text]
+        # eSpeak NG's waveform carries a little state from one synthesis to the next (the same
+        # text twice in a row differs by a few ms), so the check is the words and the length
+        assert [w.text for w in b.transcript] == [w.text for w in a.transcript] == text.split()
+        assert abs(b.duration - a.duration) < 0.03
+        assert all(0 <= w.start < w.end <= b.duration for w in b.transcript)
