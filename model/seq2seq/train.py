@@ -16,12 +16,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from model.seq2seq.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
-from model.errors import UserError
-from model.seq2seq.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
-from model.pca import PAPER_CLIP, PosePCA, fit_training_poses
-from model.seq2seq.vocabulary import Vocabulary
 from model.corpus.windows import Samples, WindowConfig, make_samples
+from model.errors import UserError
+from model.pca import PAPER_CLIP, PosePCA, fit_training_poses
+from model.seq2seq.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
+from model.seq2seq.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
+from model.seq2seq.vocabulary import SPECIALS, Vocabulary
+
+
+LOSS_TERMS = ("loss", "mse", "continuity", "variance")  # logged per epoch, and per validation pass
 
 
 @dataclass
@@ -79,7 +82,20 @@ def pick_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def prepare(corpus, config: TrainConfig, vectors=None):
+@dataclass
+class Prepared:
+    """What training needs from a corpus: the vocabulary, the PCA pose space, the embedding matrix
+    (from `vector_source`) and the encoded windows (`val` is None without a validation split)."""
+
+    vocabulary: Vocabulary
+    pca: PosePCA
+    embeddings: torch.Tensor
+    vector_source: str
+    train: Batches
+    val: Batches | None
+
+
+def prepare(corpus, config: TrainConfig, vectors=None) -> Prepared:
     """Vocabulary, PCA, embedding matrix and the encoded train/val windows of a corpus."""
     from model.wordvec import load_word_vectors
 
@@ -92,17 +108,47 @@ def prepare(corpus, config: TrainConfig, vectors=None):
     vocabulary = Vocabulary.build(train.words)
     vectors = vectors if vectors is not None else load_word_vectors(vocabulary=vocabulary.words)
     embeddings = torch.from_numpy(vectors.lookup(vocabulary.words))
-    embeddings[: 4] = 0.0  # special tokens start at zero and are learnt
-    return vocabulary, pca, embeddings, vectors.source, Batches.from_samples(train, vocabulary, pca), \
-        (Batches.from_samples(val, vocabulary, pca) if len(val) else None)
+    embeddings[: len(SPECIALS)] = 0.0  # special tokens start at zero and are learnt
+    return Prepared(vocabulary, pca, embeddings, vectors.source, Batches.from_samples(train, vocabulary, pca),
+                    Batches.from_samples(val, vocabulary, pca) if len(val) else None)
 
 
-def _distributed() -> tuple[int, int, int]:
-    """(rank, world size, local rank) under torchrun; (0, 1, 0) otherwise."""
+@dataclass
+class Processes:
+    """This process's place among the training processes (one, or several under torchrun)."""
+
+    rank: int = 0
+    world: int = 1
+    device: torch.device = torch.device("cpu")
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def start_processes(device_name: str) -> Processes:
+    """The device, and under torchrun the process group (NCCL on GPUs, Gloo on CPUs)."""
+    device = pick_device(device_name)
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world <= 1:
-        return 0, 1, 0
-    return int(os.environ["RANK"]), world, int(os.environ.get("LOCAL_RANK", "0"))
+        return Processes(0, 1, device)
+    import torch.distributed as dist
+
+    rank, local_rank = int(os.environ["RANK"]), int(os.environ.get("LOCAL_RANK", "0"))
+    if device.type == "cuda":
+        device = torch.device("cuda", local_rank)
+        torch.cuda.set_device(device)
+    dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    return Processes(rank, world, device)
+
+
+@dataclass
+class Progress:
+    """Where a run stands: the epochs done, the best validation loss so far and every epoch's record."""
+
+    epoch: int = 0
+    best_val: float = math.inf
+    history: list = field(default_factory=list)
 
 
 def train(
@@ -116,113 +162,126 @@ def train(
 ) -> dict:
     """Train on a corpus (the default synthetic one when None); write the best checkpoint to `out`
     and the resumable training state to `out` + ".state". Returns the history."""
-    from tqdm import tqdm
-
-    from model.synthetic.corpus import default_corpus
     from model.corpus.ted import load_corpus
+    from model.synthetic.corpus import default_corpus
     from model.wordvec import load_word_vectors
 
     out = Path(out)
     state_path = out.with_name(out.name + ".state")
     if resume and not state_path.exists():
         raise UserError(f"{state_path}: nothing to resume; train without --resume first")
-    rank, world, local_rank = _distributed()
-    device = pick_device(config.device)
-    if world > 1:
-        import torch.distributed as dist
-
-        if device.type == "cuda":
-            device = torch.device("cuda", local_rank)
-            torch.cuda.set_device(device)
-        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
-    main_process = rank == 0
-    log = log if main_process else (lambda *a, **k: None)
-
-    corpus = load_corpus(corpus_dir if corpus_dir is not None else default_corpus(progress=progress and main_process),
+    processes = start_processes(config.device)
+    log = log if processes.main else (lambda *a, **k: None)
+    corpus = load_corpus(corpus_dir if corpus_dir is not None else default_corpus(progress=progress and processes.main),
                          progress=False)
-    vectors = load_word_vectors(vectors_path) if vectors_path else None
-    vocabulary, pca, embeddings, vector_source, train_data, val_data = prepare(corpus, config, vectors)
-    if len(train_data) < config.batch_size * world:
-        raise UserError(f"only {len(train_data)} training windows for {world} processes x batch {config.batch_size}; "
-                        "use fewer processes, a smaller --batch-size or a larger corpus")
-    net_config = NetworkConfig(vocab_size=len(vocabulary), embed_dim=embeddings.shape[1], hidden=config.hidden,
-                               pose_dim=config.n_components, n_seed=config.window.n_seed,
+    data = prepare(corpus, config, load_word_vectors(vectors_path) if vectors_path else None)
+    if len(data.train) < config.batch_size * processes.world:
+        raise UserError(f"only {len(data.train)} training windows for {processes.world} processes x batch "
+                        f"{config.batch_size}; use fewer processes, a smaller --batch-size or a larger corpus")
+    net_config = NetworkConfig(vocab_size=len(data.vocabulary), embed_dim=data.embeddings.shape[1],
+                               hidden=config.hidden, pose_dim=config.n_components, n_seed=config.window.n_seed,
                                n_target=config.window.n_target, dropout=config.dropout)
     torch.manual_seed(config.seed)
-    model = Seq2SeqGesture(net_config, embeddings).to(device)
+    model = Seq2SeqGesture(net_config, data.embeddings).to(processes.device)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
-    start_epoch, best_val, history = 0, math.inf, []
-    if resume:
-        state = load_file(state_path, STATE_FORMAT)
-        if state.get("vocabulary") != vocabulary.words or state.get("network_config") != net_config.to_dict():
-            raise UserError(f"{state_path} was trained on another corpus, word vectors or network size; "
-                            "resume with the same --corpus and --vectors, or train afresh")
-        model.load_state_dict(state["model"])
-        optimizer.load_state_dict(state["optimizer"])
-        start_epoch, best_val, history = state["epoch"], state["best_val"], list(state["history"])
-        log(f"resuming after epoch {start_epoch} (best validation loss {best_val:.5f})")
-    if start_epoch >= config.epochs:
-        log(f"already trained for {start_epoch} epochs; nothing to do")
+    done = resume_state(state_path, model, optimizer, data.vocabulary, net_config, log) if resume else Progress()
+    if done.epoch >= config.epochs:
+        log(f"already trained for {done.epoch} epochs; nothing to do")
     wrapped = model
-    if world > 1:
+    if processes.world > 1:
         from torch.nn.parallel import DistributedDataParallel
 
+        device = processes.device
         wrapped = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
 
-    n_seed = config.window.n_seed
-    for epoch in range(start_epoch, config.epochs):
-        # Seeded per epoch, so a resumed run equals an uninterrupted one (and per process, so
-        # DDP ranks draw different dropout masks).
-        torch.manual_seed(config.seed * 100_003 + epoch * 101 + rank)
-        order = np.random.default_rng([config.seed, epoch]).permutation(len(train_data))
-        n_batches = len(order) // (config.batch_size * world)
-        order = order[: n_batches * config.batch_size * world].reshape(n_batches, world, config.batch_size)[:, rank]
-        wrapped.train()
-        sums = {"loss": 0.0, "mse": 0.0, "continuity": 0.0, "variance": 0.0}
-        started = time.perf_counter()
-        bar = tqdm(order, desc=f"epoch {epoch + 1}/{config.epochs}", unit="batch", disable=not (progress and main_process),
-                   leave=False)
-        for index in bar:
-            words, lengths, poses = train_data.take(torch.from_numpy(index), device)
-            predicted, _ = wrapped(words, lengths, poses)
-            loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_value_(model.parameters(), config.grad_clip)
-            optimizer.step()
-            sums["loss"] += loss.item()
-            for k, v in parts.items():
-                sums[k] += v.item()
-            bar.set_postfix(loss=f"{loss.item():.4f}", mse=f"{parts['mse'].item():.4f}",
-                            cont=f"{parts['continuity'].item():.3f}", var=f"{parts['variance'].item():.3f}")
-        seconds = time.perf_counter() - started
-        record = {k: v / max(n_batches, 1) for k, v in sums.items()}
-        record.update(epoch=epoch + 1, seconds=seconds, samples_per_s=n_batches * config.batch_size * world / seconds)
-        if val_data is not None:
-            record.update({f"val_{k}": v for k, v in evaluate_loss(model, val_data, config, device).items()})
-        history.append(record)
-        val_loss = record.get("val_loss", record["loss"])
-        improved = val_loss < best_val
+    for epoch in range(done.epoch, config.epochs):
+        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress)
+        if data.val is not None:
+            record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device).items()})
+        done.history.append(record)
+        improved = record.get("val_loss", record["loss"]) < done.best_val
         if improved:
-            best_val = val_loss
-        if main_process:
-            extra = {"vocabulary": vocabulary.words, "pca": pca_to_tensors(pca), "word_vectors": vector_source,
-                     "train_config": config.to_dict(), "history": history, "epoch": epoch + 1, "best_val": best_val}
-            if improved:
-                save_model(out, model, net_config, extra)
-            atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
-                         "vocabulary": vocabulary.words, "network_config": net_config.to_dict(),
-                         "optimizer": optimizer.state_dict(), "epoch": epoch + 1, "best_val": best_val,
-                         "history": history, "train_config": config.to_dict()}, state_path)
-        log(f"epoch {epoch + 1:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} cont {record['continuity']:.4f} "
-            f"var {record['variance']:.4f})  val {record.get('val_loss', float('nan')):.5f} "
-            f"val_mse {record.get('val_mse', float('nan')):.5f}  {record['samples_per_s']:.0f} samples/s"
-            + ("  * best" if improved else ""))
-    if world > 1:
+            done.best_val = record.get("val_loss", record["loss"])
+        done.epoch = epoch + 1
+        if processes.main:
+            save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved)
+        log(epoch_line(record) + ("  * best" if improved else ""))
+    if processes.world > 1:
         import torch.distributed as dist
 
         dist.destroy_process_group()
-    return {"history": history, "best_val": best_val, "checkpoint": str(out)}
+    return {"history": done.history, "best_val": done.best_val, "checkpoint": str(out)}
+
+
+def resume_state(state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig, log) -> Progress:
+    """Load the weights, optimizer and progress of an interrupted run into `model` and `optimizer`."""
+    state = load_file(state_path, STATE_FORMAT)
+    if state.get("vocabulary") != vocabulary.words or state.get("network_config") != net_config.to_dict():
+        raise UserError(f"{state_path} was trained on another corpus, word vectors or network size; "
+                        "resume with the same --corpus and --vectors, or train afresh")
+    model.load_state_dict(state["model"])
+    optimizer.load_state_dict(state["optimizer"])
+    log(f"resuming after epoch {state['epoch']} (best validation loss {state['best_val']:.5f})")
+    return Progress(state["epoch"], state["best_val"], list(state["history"]))
+
+
+def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: int, processes: Processes,
+                progress: bool) -> dict:
+    """One pass over this process's share of the training windows; returns the epoch's mean loss terms."""
+    from tqdm import tqdm
+
+    # Seeded per epoch, so a resumed run equals an uninterrupted one (and per process, so DDP
+    # ranks draw different dropout masks).
+    torch.manual_seed(config.seed * 100_003 + epoch * 101 + processes.rank)
+    per_step = config.batch_size * processes.world
+    order = np.random.default_rng([config.seed, epoch]).permutation(len(data))
+    n_batches = len(order) // per_step
+    order = order[: n_batches * per_step].reshape(n_batches, processes.world, config.batch_size)[:, processes.rank]
+    n_seed = config.window.n_seed
+    model = getattr(wrapped, "module", wrapped)
+    wrapped.train()
+    sums = dict.fromkeys(LOSS_TERMS, 0.0)
+    started = time.perf_counter()
+    bar = tqdm(order, desc=f"epoch {epoch + 1}/{config.epochs}", unit="batch", leave=False,
+               disable=not (progress and processes.main))
+    for index in bar:
+        words, lengths, poses = data.take(torch.from_numpy(index), processes.device)
+        predicted, _ = wrapped(words, lengths, poses)
+        loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_value_(model.parameters(), config.grad_clip)
+        optimizer.step()
+        sums["loss"] += loss.item()
+        for k, v in parts.items():
+            sums[k] += v.item()
+        bar.set_postfix(loss=f"{loss.item():.4f}", mse=f"{parts['mse'].item():.4f}",
+                        cont=f"{parts['continuity'].item():.3f}", var=f"{parts['variance'].item():.3f}")
+    seconds = time.perf_counter() - started
+    record = {k: v / max(n_batches, 1) for k, v in sums.items()}
+    record.update(epoch=epoch + 1, seconds=seconds, samples_per_s=n_batches * per_step / seconds)
+    return record
+
+
+def epoch_line(record: dict) -> str:
+    """The log line of one epoch."""
+    return (f"epoch {record['epoch']:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} "
+            f"cont {record['continuity']:.4f} var {record['variance']:.4f})  "
+            f"val {record.get('val_loss', float('nan')):.5f} val_mse {record.get('val_mse', float('nan')):.5f}  "
+            f"{record['samples_per_s']:.0f} samples/s")
+
+
+def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: NetworkConfig, data: Prepared,
+               config: TrainConfig, done: Progress, improved: bool) -> None:
+    """After an epoch: the checkpoint when it improved, the resumable state always (both atomically)."""
+    if improved:
+        save_model(out, model, net_config, {
+            "vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
+            "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch, "best_val": done.best_val})
+    atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
+                 "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
+                 "optimizer": optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
+                 "history": done.history, "train_config": config.to_dict()}, state_path)
 
 
 def save_model(path: Path, model: Seq2SeqGesture, net_config: NetworkConfig, extra: dict) -> None:
@@ -235,7 +294,7 @@ def evaluate_loss(model, data: Batches, config: TrainConfig, device, batch_size:
     """Mean loss terms over a data set, in eval mode."""
     model.eval()
     n_seed = config.window.n_seed
-    sums, count = {"loss": 0.0, "mse": 0.0, "continuity": 0.0, "variance": 0.0}, 0
+    sums, count = dict.fromkeys(LOSS_TERMS, 0.0), 0
     for start in range(0, len(data), batch_size):
         index = torch.arange(start, min(start + batch_size, len(data)))
         words, lengths, poses = data.take(index, device)
