@@ -1,4 +1,4 @@
-"""The proposed model (model/generate.py) through the methods' interface."""
+"""The proposed model (model/seq2seq/generate.py) through the methods' interface."""
 
 from __future__ import annotations
 

@@ -3,9 +3,9 @@
     ./dev run python bench/bench_inference.py [--checkpoint CKPT] [--rounds 20]
 
 The paper reports 0.14 s for its 7 inferences. Printed: the median of many calls for the fast
-path (the default engine: model/fast_encoder.py and the lock-step model/fast_decoder.py), the
+path (the default engine: model/seq2seq/fast_encoder.py and the lock-step fast_decoder.py), the
 same generator running the eager torch network, and the straightforward reference network
-(bench/reference_network.py) decoding the same 7 chunks step by step. The three are timed in
+(model/seq2seq/reference_network.py) decoding the same 7 chunks step by step. The three are timed in
 turns, round after round, so that a slow spell of this shared machine falls on all of them.
 Target (issue: proposed model): at most 15 ms for the whole call.
 """
@@ -19,7 +19,7 @@ import torch
 
 from model.seq2seq.generate import GestureGenerator
 from model.types import Transcript
-from reference_network import ReferenceSeq2Seq
+from model.seq2seq.reference_network import ReferenceSeq2Seq
 
 SENTENCE = ("so today i want to show you how we can hold the whole world in our hands "
             "and never give up on the big ideas")

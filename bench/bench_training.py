@@ -21,7 +21,7 @@ from model.seq2seq.network import NetworkConfig, Seq2SeqGesture, gesture_loss
 from model.synthetic.corpus import default_corpus
 from model.seq2seq.train import TrainConfig, prepare
 from model.corpus.ted import load_corpus
-from reference_network import ReferenceSeq2Seq
+from model.seq2seq.reference_network import ReferenceSeq2Seq
 
 
 def main():

@@ -1,14 +1,9 @@
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
 
 from model.seq2seq.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-from reference_network import ReferenceSeq2Seq  # noqa: E402
+from model.seq2seq.reference_network import ReferenceSeq2Seq
 
 
 def small_batch(vocab=50, batch=6, length=7, steps=30, dim=10, seed=0):

@@ -1,4 +1,4 @@
-"""A straightforward reference implementation of the same network, for the benchmarks only.
+"""A straightforward implementation of the same network, the reference of the tests and benchmarks.
 
 Written the way the authors' public code runs its decoder: one step at a time, the attention
 energy recomputed from the concatenation of the query with every encoder output at every step,
