@@ -1,5 +1,5 @@
 """Simulated rating studies, for planning (power by simulation) and for trying the analysis before
-real data exist. The output is the tidy responses table of DESIGN.md.
+real data exist. The output is the tidy responses table (`analysis.data.RESPONSE_COLUMNS`).
 
 Each answer is a latent value rounded to the 1-5 scale: base + method effect (per index) +
 participant offset + sentence offset + the rating's impression (shared by the items of one index in

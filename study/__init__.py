@@ -1,2 +1,3 @@
-"""Study configuration, stimulus sets, counterbalancing, questionnaire, crowd batches and results,
-simulated participants, and the `gesture-study` command line."""
+"""The study side of the toolkit: the `gesture-study` command line (`cli`), the demo (`demo`) and
+the one stimulus path (`stimuli`: a sentence spoken and gestured by a method, or every method
+side by side). The study file, counterbalancing, crowd batches and their results join here."""

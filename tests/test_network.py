@@ -84,16 +84,22 @@ def test_loss_terms_by_hand():
     assert total.item() == pytest.approx(parts["mse"].item() + 0.5 * 2.5 - 2.0 * np.mean(var))
 
 
-def test_the_papers_variance_weight_cannot_see_temporal_noise():
-    """With beta = 1, zero-mean noise added over time changes MSE and -variance by opposite
-    amounts: the paper's weights leave the loss blind to it (why training uses a smaller beta)."""
+def test_the_papers_variance_weight_rewards_temporal_noise():
+    """With beta = 1, zero-mean noise over time raises the MSE by its mean square and lowers the
+    variance term by T / (T - 1) times that (ddof = 1), so the paper's loss goes down: why
+    training uses a smaller beta."""
     g = torch.Generator().manual_seed(0)
-    target = torch.randn(256, 20, 10, generator=g)
-    noise = torch.randn(256, 20, 10, generator=g)
+    steps = 20
+    target = torch.randn(256, steps, 10, generator=g)
+    noise = torch.randn(256, steps, 10, generator=g)
     noise -= noise.mean(dim=1, keepdim=True)
+    power = noise.pow(2).mean().item()
     paper = LossWeights(continuity=0.0, variance=1.0)
-    clean, _ = gesture_loss(target, target, paper)
-    noisy, _ = gesture_loss(target + noise, target, paper)
-    assert abs(noisy.item() - clean.item()) < 0.1 * noise.pow(2).mean().item()
+    clean, clean_parts = gesture_loss(target, target, paper)
+    noisy, noisy_parts = gesture_loss(target + noise, target, paper)
+    assert (noisy_parts["mse"] - clean_parts["mse"]).item() == pytest.approx(power, rel=1e-5)
+    variance_fall = (noisy_parts["variance"] - clean_parts["variance"]).item()
+    assert -variance_fall == pytest.approx(steps / (steps - 1) * power, rel=0.03)
+    assert noisy.item() < clean.item()  # the noise lowers the paper's loss
     smaller = LossWeights(continuity=0.0, variance=0.1)
     assert gesture_loss(target + noise, target, smaller)[0] > gesture_loss(target, target, smaller)[0] + 0.5

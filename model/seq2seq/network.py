@@ -147,10 +147,12 @@ def gru_update(gi: torch.Tensor, gh: torch.Tensor, h: torch.Tensor) -> torch.Ten
 
 @dataclass
 class LossWeights:
-    """Weights of the loss terms. The paper used alpha = 0.01, beta = 1 (`PAPER_LOSS`). With MSE,
-    beta = 1 makes the loss blind to zero-mean noise over time (MSE rises exactly as much as the
-    variance term falls), and training drifts into ever larger motion; the toolkit's default
-    beta = 0.1 keeps the term's push toward dynamic motion without that degeneracy."""
+    """Weights of the loss terms. The paper used alpha = 0.01, beta = 1 (`PAPER_LOSS`). With MSE and
+    beta = 1, zero-mean noise added over a window of T poses raises the MSE by the noise's mean
+    square and lowers the variance term by T / (T - 1) times that (the variance has ddof = 1; for
+    m = 20, 1.05 times: measured +0.956 against -1.004), so noise lowers the paper's loss a little:
+    it rewards jitter rather than punishing it, and training drifts into ever larger motion. The
+    toolkit's default beta = 0.1 keeps the term's push toward dynamic motion without that."""
 
     continuity: float = 0.01  # alpha
     variance: float = 0.1  # beta
