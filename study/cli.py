@@ -46,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", parents=[common], help="the main job on the embedded defaults, end to end")
     demo.add_argument("--out", type=Path, default=Path("gesture-study-demo"), help="output folder (default ./gesture-study-demo)")
     demo.add_argument("--hours", type=_positive_float, default=8.0, help="size of the synthetic corpus in hours (default 8)")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=int, default=0, help="seed of the synthetic corpus and the simulated study (default 0)")
     demo.set_defaults(run=_run_demo)
 
     corpus = commands.add_parser("corpus", parents=[common], help="make or inspect a TED-format corpus")
@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     make = corpus_commands.add_parser("make", parents=[common], help="write the synthetic TED-format corpus")
     make.add_argument("--out", type=Path, required=True, help="folder to write (must not hold a corpus yet)")
     make.add_argument("--hours", type=_positive_float, default=8.0, help="total length of its shots in hours (default 8)")
-    make.add_argument("--seed", type=int, default=0)
+    make.add_argument("--seed", type=int, default=0, help="random seed; the same seed writes the same corpus (default 0)")
     make.set_defaults(run=_run_corpus_make)
     stats = corpus_commands.add_parser("stats", parents=[common], help="the paper's Table I for a corpus")
     stats.add_argument("path", type=Path, help="a corpus folder or one TED-format pickle")
@@ -68,8 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
     pca = figure_commands.add_parser("pca", parents=[common], help="Fig. 3: poses along each principal component")
     pca.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
-    pca.add_argument("--out", type=Path, default=Path("pca"), help="output prefix; writes PREFIX.png and PREFIX.pdf")
-    pca.add_argument("--components", type=int, default=10)
+    pca.add_argument("--out", type=Path, default=Path("pca"), help="output prefix; writes PREFIX.png and PREFIX.pdf (default pca)")
+    pca.add_argument("--components", type=int, default=10, help="principal components to show (default 10, as the paper)")
     _corpus_options(pca)
     pca.set_defaults(run=_run_figure_pca)
     attention = figure_commands.add_parser("attention", parents=[common],
@@ -79,19 +79,21 @@ def build_parser() -> argparse.ArgumentParser:
     attention.add_argument("--duration", type=_positive_float, default=None,
                            help="speech duration in seconds (default: 2.5 words per second)")
     attention.add_argument("--mark", default="", help="comma-separated words to mark (default: the gesture lexicon's)")
-    attention.add_argument("--out", type=Path, default=Path("fig5_attention"), help="output prefix")
+    attention.add_argument("--out", type=Path, default=Path("fig5_attention"),
+                           help="output prefix; writes PREFIX.png and PREFIX.pdf (default fig5_attention)")
     attention.set_defaults(run=_run_figure_attention)
 
     train = commands.add_parser("train", parents=[common], help="train the proposed model")
     train.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     train.add_argument("--out", type=Path, required=True, help="checkpoint to write (the best epoch); OUT.state resumes")
-    train.add_argument("--epochs", type=int, default=30)
-    train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--epochs", type=int, default=30, help="passes over the training windows (default 30)")
+    train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
+                       help="where to train; auto takes CUDA when present (default auto)")
+    train.add_argument("--seed", type=int, default=0, help="seed of the weights, batch order and dropout (default 0)")
     train.add_argument("--resume", action="store_true", help="continue from OUT.state")
     train.add_argument("--lr", type=_positive_float, default=1e-4, help="Adam learning rate (the paper: 1e-4)")
-    train.add_argument("--batch-size", type=int, default=64)
-    train.add_argument("--stride", type=int, default=10, help="frames between training windows")
+    train.add_argument("--batch-size", type=int, default=64, help="windows per step, per process (default 64, as the paper)")
+    train.add_argument("--stride", type=int, default=10, help="frames between training windows (default 10)")
     train.add_argument("--continuity-weight", type=float, default=0.01, help="alpha (the paper: 0.01)")
     train.add_argument("--variance-weight", type=float, default=0.1, help="beta (the paper: 1.0; see the README)")
     train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
@@ -101,16 +103,17 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("checkpoint", type=Path, nargs="?", default=None, help="default: the shipped checkpoint")
     evaluate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N test clips only")
-    evaluate.add_argument("--seed", type=int, default=0)
-    evaluate.add_argument("--json", action="store_true")
+    evaluate.add_argument("--seed", type=int, default=0, help="seed of the random methods and the feature model (default 0)")
+    evaluate.add_argument("--json", action="store_true", help="print JSON instead of the table")
     evaluate.set_defaults(run=_run_evaluate)
 
     generate = commands.add_parser("generate", parents=[common], help="one sentence -> a motion file, any method")
     generate.add_argument("text", help="the sentence")
-    generate.add_argument("--method", default="proposed", choices=METHODS)
+    generate.add_argument("--method", default="proposed", choices=METHODS, help="the method that gestures (default proposed)")
     generate.add_argument("--out", type=Path, default=None, help="motion file: .npz, .json or .bvh")
     generate.add_argument("--video", type=Path, default=None, help="also (or only) a stick-figure mp4 with the speech")
-    generate.add_argument("--seed", type=int, default=0)
+    generate.add_argument("--seed", type=int, default=0,
+                          help="seed of the random and manual methods; each sentence draws its own (default 0)")
     generate.add_argument("--sentence", default=None, help="ground_truth: a test sentence id (vid:clip)")
     generate.add_argument("--duration", type=_positive_float, default=None,
                           help="speech duration in seconds (default: that of the synthesised speech)")
@@ -124,10 +127,10 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("text", help="the sentence")
     compare.add_argument("--video", type=Path, required=True, help="the mp4 to write")
     compare.add_argument("--sentence", default=None, help="a test sentence id (vid:clip), to include ground truth")
-    compare.add_argument("--seed", type=int, default=0)
-    compare.add_argument("--tts", default="espeak", choices=ENGINES)
+    compare.add_argument("--seed", type=int, default=0, help="seed of the random and manual methods (default 0)")
+    compare.add_argument("--tts", default="espeak", choices=ENGINES, help="speech engine (default espeak, offline)")
     compare.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
-    compare.add_argument("--checkpoint", type=Path, default=None)
+    compare.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
     compare.set_defaults(run=_run_compare)
 
     analyze = commands.add_parser("analyze", parents=[common],
@@ -136,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--out", type=Path, required=True, help="folder for the tables, Figure 6 and report.md/.html")
     analyze.add_argument("--participants", type=Path, default=None,
                          help="participants table (participant, excluded, reason) for the exclusion summary")
-    analyze.add_argument("--title", default="Gesture rating study")
+    analyze.add_argument("--title", default="Gesture rating study", help="the report's title (default: Gesture rating study)")
     analyze.add_argument("--reference", default="proposed", help="the method the others are compared with (default proposed)")
     analyze.set_defaults(run=_run_analyze)
     return parser

@@ -125,7 +125,6 @@ def test_simulated_study_design(study):
     assert responses["score"].between(1, 5).all() and responses["score"].dtype.kind == "i"
     per_participant = scores.groupby("participant").apply(lambda d: d.groupby("method")["sentence_id"].nunique())
     assert (per_participant == 2).all().all()  # every participant: 2 sentences under every method
-    balance = scores.drop_duplicates(["participant", "sentence_id", "method"])
     balance = responses.drop_duplicates(["participant", "sentence_id", "method"]).pivot_table(
         index="method", columns="position", values="participant", aggfunc="count")
     assert balance.to_numpy().max() - balance.to_numpy().min() <= 1
@@ -177,7 +176,10 @@ def test_report_and_figure_files(tmp_path, study):
     text = (tmp_path / "out" / "report.md").read_text()
     row = report.tables["anova"].iloc[0]
     assert f"F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, {apa_p(row['p'])}" in text
-    assert "2 were excluded" not in text and "32 took part, 30 were kept." in text
+    assert "32 took part, 30 were kept." in text
+    exclusions = pd.read_csv(tmp_path / "out" / "exclusions.csv").set_index("reason")["participants"].to_dict()
+    assert exclusions == {"attention check": 1, "vague answers": 1, "kept": 30}
+    assert "| attention check | 1 |" in text and "| vague answers | 1 |" in text
     html = (tmp_path / "out" / "report.html").read_text()
     assert html.count("<table") >= 8 and 'src="figure6.png"' in html
     assert (tmp_path / "out" / "figure6.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -235,10 +237,15 @@ def test_analysis_needs_no_torch():
     import subprocess
     import sys
 
-    code = ("import sys, analysis; analysis.analyze; analysis.mixed_model; analysis.ordinal_model; "
-            "analysis.simulate_ratings; assert 'torch' not in sys.modules, 'torch imported'")
-    subprocess.run([sys.executable, "-c", code], check=True)
-    assert "analyze" in dir(analysis)
+    # every public name resolves to its module's object (the lazy table points at the right module)
+    code = ("import sys, importlib, analysis\n"
+            "for name in analysis.__all__:\n"
+            "    value = getattr(analysis, name)\n"
+            "    assert getattr(importlib.import_module(f'analysis.{analysis._WHERE[name]}'), name) is value, name\n"
+            "assert 'torch' not in sys.modules, 'torch imported'\n"
+            "print(len(analysis.__all__))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert int(out) == len(analysis.__all__) >= 25
 
 
 def test_awkward_inputs_a_review_found():

@@ -109,3 +109,18 @@ def test_an_experimenter_adds_a_gesture_by_editing_the_library(tmp_path):
     broken.write_text('[gestures.x]\nhands = "three"\nstart = [0, 0, 0]\nend = [0, 0, 0]\n[beats]\n')
     with pytest.raises(UserError, match="broken.toml: not a usable gesture library"):
         get_method("manual", library=broken)
+
+
+def test_one_method_list_across_packages():
+    """analysis may not import baselines, so it keeps its own copy of the method list: the same
+    names in the same (Fig. 6) order, each with a label and a colour; the command line offers them."""
+    import analysis
+    from baselines import CORPUS_METHODS, GENERATIVE_METHODS
+    from study.cli import build_parser
+
+    assert analysis.METHODS == METHODS
+    assert set(analysis.data.METHOD_LABELS) == set(analysis.METHOD_COLOURS) == set(METHODS)
+    assert GENERATIVE_METHODS == tuple(m for m in METHODS if m != "ground_truth")
+    assert set(CORPUS_METHODS) < set(METHODS)
+    generate = build_parser()._subparsers._group_actions[0].choices["generate"]
+    assert next(a for a in generate._actions if a.dest == "method").choices == METHODS

@@ -1,3 +1,4 @@
+import argparse
 import json
 import subprocess
 import sys
@@ -14,18 +15,38 @@ def run(capsys, *argv):
     return code, out, err
 
 
-@pytest.mark.parametrize("argv", [[], ["demo"], ["corpus"], ["corpus", "make"], ["corpus", "stats"], ["figure", "pca"]])
-def test_every_command_has_help(argv, capsys):
+# The command line of the design card; a command added or lost shows up here.
+COMMANDS = [["demo"], ["corpus", "make"], ["corpus", "stats"], ["figure", "pca"], ["figure", "attention"], ["train"],
+            ["evaluate"], ["generate"], ["compare"], ["analyze"]]
+
+
+def leaf_parsers(parser, path=()):
+    """(command path, parser) for every runnable command of the parser tree."""
+    actions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not actions:
+        yield list(path), parser
+    for action in actions:
+        for name, sub in action.choices.items():
+            yield from leaf_parsers(sub, path + (name,))
+
+
+def test_the_command_line_has_the_designed_commands():
+    assert sorted(path for path, _ in leaf_parsers(build_parser())) == sorted(COMMANDS)
+
+
+@pytest.mark.parametrize("argv", COMMANDS, ids=" ".join)
+def test_every_command_explains_every_option(argv, capsys):
+    parser = dict((tuple(p), sub) for p, sub in leaf_parsers(build_parser()))[tuple(argv)]
     with pytest.raises(SystemExit) as stop:
         main(argv + ["--help"])
     assert stop.value.code == 0
-    assert "usage: gesture-study" in capsys.readouterr().out
-
-
-def test_help_lists_the_commands():
-    text = build_parser().format_help()
-    for command in ("demo", "corpus", "figure"):
-        assert command in text
+    text = capsys.readouterr().out
+    assert text.startswith(f"usage: gesture-study {' '.join(argv)}")
+    options = [a for a in parser._actions if a.option_strings and a.dest != "help"]
+    assert options, "every command has options"
+    for action in options:
+        assert action.help and action.help != argparse.SUPPRESS, f"{action.option_strings[0]} has no help text"
+        assert action.option_strings[-1] in text
 
 
 def test_corpus_make_then_stats(tmp_path, capsys):

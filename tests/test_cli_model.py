@@ -42,6 +42,8 @@ def test_model_command_errors(tmp_path, capsys, small_corpus):
     assert main(["figure", "attention", "hello", "--checkpoint", str(bad)]) == 2
     assert "not a readable checkpoint" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "x.pt"), "--epochs", "0"]) == 2
+    assert "--epochs, --batch-size and --stride must be at least 1" in capsys.readouterr().err
+    assert not (tmp_path / "x.pt").exists()
 
 
 def test_infinite_or_zero_numbers_are_refused(capsys):

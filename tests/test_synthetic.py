@@ -141,6 +141,21 @@ def test_default_corpus_is_cached_and_leaves_no_temporary_folders(tmp_path, monk
     assert (first / "synthetic.json").stat().st_mtime_ns == stamp  # not regenerated
     assert [p.name for p in tmp_path.iterdir()] == [first.name]
     assert len(load_corpus(first).clips) > 0
+    # any other setting is another corpus, not the cached one (the key once held seed and hours only)
+    other = default_corpus(SyntheticConfig(hours=0.02, bad_shot_share=0.5), progress=False)
+    assert other != first and json.loads((other / "synthetic.json").read_text())["config"]["bad_shot_share"] == 0.5
+    assert (first / "synthetic.json").stat().st_mtime_ns == stamp
+
+
+def test_an_edited_lexicon_is_another_default_corpus(tmp_path, monkeypatch):
+    import model.synthetic.corpus as corpus_module
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path))
+    cfg = SyntheticConfig(hours=0.02)
+    first = default_corpus(cfg, progress=False)
+    edited = corpus_module.lexicon_text() + "\n# an experimenter's edit\n"
+    monkeypatch.setattr(corpus_module, "lexicon_text", lambda path=None: edited)
+    assert default_corpus(cfg, progress=False) != first
 
 
 def test_minimum_jerk_path_and_inverse_kinematics():

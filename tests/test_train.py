@@ -29,8 +29,18 @@ def test_training_writes_a_loadable_checkpoint_with_history(tiny_checkpoint):
     assert data["format"] == FORMAT and data["network_config"]["hidden"] == 16
     assert data["vocabulary"][:4] == ["<pad>", "<sos>", "<eos>", "<unk>"]
     assert len(data["history"]) == 2 and all(np.isfinite(h["val_loss"]) for h in data["history"])
-    for key in ("loss", "mse", "continuity", "variance", "val_mse", "samples_per_s"):
-        assert key in data["history"][-1]
+    weights = TINY["loss"]
+    for record in data["history"]:
+        # each epoch's loss is the mean of its steps' totals, so it is its terms' weighted sum
+        for prefix in ("", "val_"):
+            terms = {k: record[prefix + k] for k in ("loss", "mse", "continuity", "variance")}
+            assert terms["loss"] == pytest.approx(terms["mse"] + weights.continuity * terms["continuity"]
+                                                  + weights.variance * terms["variance"], rel=1e-5)
+            assert terms["mse"] > 0 and terms["continuity"] > 0 and terms["variance"] < 0
+        samples = record["samples_per_s"] * record["seconds"]  # whole batches of 16 went through
+        assert samples >= 16 and samples == pytest.approx(16 * round(samples / 16))
+    assert [r["epoch"] for r in data["history"]] == [1, 2]
+    assert data["history"][1]["mse"] < data["history"][0]["mse"]  # it learns
     assert data["best_val"] == min(h["val_loss"] for h in data["history"])
     assert path.with_name(path.name + ".state").exists()
 

@@ -114,6 +114,7 @@ def test_generate_video_end_to_end(tmp_path, monkeypatch, capsys):
     meta, frames, info = decode(video)
     assert len(frames) > 30 and "Audio: aac" in info
     assert main(["generate", "   ", "--video", str(video)]) == 2
+    assert "the text has no words" in capsys.readouterr().err
     assert main(["generate", "hello"]) == 2
     assert "say where to write" in capsys.readouterr().err
 

@@ -10,6 +10,7 @@ per-frame gesture labels, and `synthetic.json` with the settings and counts.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import pickle
@@ -23,7 +24,7 @@ import numpy as np
 from model.cache import cache_dir
 from model.errors import UserError
 from model.synthetic.gestures import GESTURE_KINDS, PHASES, Speaker, body_poses, rotate_yaw, schedule
-from model.synthetic.text import Lexicon, SentenceMaker, speak
+from model.synthetic.text import Lexicon, SentenceMaker, lexicon_text, speak
 from model.types import Word
 
 GENERATOR_VERSION = 1
@@ -254,8 +255,13 @@ def load_truth(corpus_dir: str | Path, split: str) -> dict[tuple[str, int], Clip
 
 
 def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool = True) -> Path:
-    """The default synthetic corpus, generated on first use and cached (never committed)."""
-    path = cache_dir() / f"corpus-v{GENERATOR_VERSION}-seed{config.seed}-{config.hours:g}h"
+    """The default synthetic corpus, generated on first use and cached (never committed).
+
+    The cache entry is keyed by everything that shapes the corpus: the generator's version, every
+    setting and the lexicon's text (an edited lexicon makes a new corpus)."""
+    shaped_by = json.dumps([GENERATOR_VERSION, asdict(config), lexicon_text()], sort_keys=True)
+    digest = hashlib.sha256(shaped_by.encode()).hexdigest()[:12]
+    path = cache_dir() / f"corpus-v{GENERATOR_VERSION}-seed{config.seed}-{config.hours:g}h-{digest}"
     if (path / "synthetic.json").exists():
         return path
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -30,11 +30,7 @@ class Lexicon:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> "Lexicon":
-        if path is None:
-            text = resources.files("model").joinpath("synthetic/lexicon.toml").read_text()
-        else:
-            text = Path(path).read_text()
-        data = tomllib.loads(text)
+        data = tomllib.loads(lexicon_text(path))
         words = {pos: tuple(dict.fromkeys(v.split())) for pos, v in data["words"].items()}
         gestures = {w: kind for kind, v in data["gestures"].items() for w in v.split()}
         patterns = tuple(data["templates"]["patterns"])
@@ -54,6 +50,13 @@ class Lexicon:
     def content_words(self) -> frozenset[str]:
         """Words that may carry a beat gesture when they have no lexical gesture."""
         return frozenset(w for pos in CONTENT_POS for w in self.words.get(pos, ()))
+
+
+def lexicon_text(path: str | Path | None = None) -> str:
+    """The lexicon file's text: the package's `lexicon.toml` unless `path` names another."""
+    if path is None:
+        return resources.files("model").joinpath("synthetic/lexicon.toml").read_text()
+    return Path(path).read_text()
 
 
 class SentenceMaker:
