@@ -1,0 +1,18 @@
+"""The examples in the docstrings run and show what they say (pingouin's rule: every procedure
+with a runnable example)."""
+
+import doctest
+import importlib
+
+import pytest
+
+MODULES = ["model.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
+           "analysis.figure", "analysis.reliability", "analysis.report", "analysis.simulate"]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0, f"{name} has no examples"
+    assert result.failed == 0
