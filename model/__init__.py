@@ -1,8 +1,11 @@
-"""Text to gesture: corpus loading, the synthetic corpus, pose normalisation and PCA, word vectors,
-the seq2seq network, training, generation and objective motion metrics.
+"""Text to gesture. At the top, the pieces every room and package shares: the types (`Word`,
+`Transcript`, `Motion`, `Speech`), the skeleton, motion files, the PCA pose space, word vectors,
+the error type, the cache folder and Algorithm 1's chunking at the model's 12 fps. In rooms:
+`corpus` (the TED-format loader, windows, Table I), `synthetic` (the synthetic corpus),
+`seq2seq` (the proposed network, its training and generation), `evaluation` (objective metrics)
+and `figures` (Fig. 3 and Fig. 5).
 
-The shared types (`Word`, `Transcript`, `Motion`) live here; this package imports nothing else of
-the toolkit, and importing it does not import torch.
+This package imports nothing else of the toolkit, and importing it does not import torch.
 """
 
 from model.errors import UserError

@@ -1,6 +1,8 @@
 """The analysis: edge cases, agreement with scipy/statsmodels/pingouin, the simulator, power, the
 report and the command line. (R's answers are checked in test_analysis_reference.py.)"""
 
+import sys
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -275,3 +277,25 @@ def test_awkward_inputs_a_review_found():
     assert "by 5 methods (1, 2, 3, 4, 5)" in report.markdown()
     with pytest.raises(AnalysisError, match="at least two"):
         mixed_model(scores[scores["sentence_id"] == "s1"])
+
+
+def test_figure6_returns_a_figure_and_leaves_pyplot_alone(study):
+    """A figure built with matplotlib.figure.Figure: no backend switch, nothing registered with
+    pyplot (so a notebook shows the returned figure inline), and it draws on a given axis."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    from analysis.figure import figure6
+
+    _, scores = study
+    backend = matplotlib.get_backend()
+    lsd = {index: fisher_lsd(part) for index, part in scores.groupby("index")}
+    alone = figure6(scores, lsd)
+    assert isinstance(alone, Figure) and len(alone.axes) == 1
+    assert len(alone.axes[0].patches) == 15  # 5 methods x 3 indexes
+    host = Figure()
+    left, right = host.subplots(1, 2)
+    assert figure6(scores, lsd, ax=right) is host
+    assert len(right.patches) == 15 and not left.patches
+    assert matplotlib.get_backend() == backend
+    assert "matplotlib.pyplot" not in sys.modules or not sys.modules["matplotlib.pyplot"].get_fignums()

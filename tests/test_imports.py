@@ -42,8 +42,9 @@ def test_package_imports_only_what_the_design_allows(package):
 
 def test_light_modules_do_not_import_torch():
     code = (
-        "import sys, model, model.corpus.ted, model.synthetic.corpus, model.pca, model.wordvec, analysis, study.cli, "
-        "render.stick, render.speech, render.video, baselines.bleu; "
+        "import sys, model, model.corpus.ted, model.corpus.stats, model.synthetic.corpus, model.pca, model.wordvec, "
+        "model.chunking, model.cache, model.seq2seq.vocabulary, model.figures.pca_poses, analysis, study.cli, "
+        "study.stimuli, render.stick, render.speech, render.video, baselines, baselines.bleu, baselines.evaluation; "
         "print('torch' in sys.modules, 'mujoco' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

@@ -77,3 +77,15 @@ def test_pca_figure_renders_sticks_in_both_side_colours(tmp_path):
     image = np.asarray(Image.open(png).convert("RGB"))
     assert colour_share(image, (214, 39, 40)) > 0.001  # right side, red
     assert colour_share(image, (31, 119, 180)) > 0.001  # left side, blue
+
+
+def test_pca_figure_draws_on_a_given_axis():
+    from matplotlib.figure import Figure
+
+    rng = np.random.default_rng(0)
+    pca = PosePCA(4).fit(rng.normal(size=(200, 8, 2)))
+    host = Figure()
+    left, right = host.subplots(1, 2)
+    assert pca_figure(pca, sigmas=(-1, 0, 1), ax=left) is host
+    # 7 bones and a head per stick: 4 components x 3 values + the mean pose
+    assert len(left.lines) == 8 * (4 * 3 + 1) and not right.lines

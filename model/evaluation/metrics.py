@@ -51,7 +51,8 @@ def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
         eye = np.eye(len(cov_a)) * 1e-6
         root = linalg.sqrtm((cov_a + eye) @ (cov_b + eye))
     root = root.real
-    return float(np.sum((mu_a - mu_b) ** 2) + np.trace(cov_a + cov_b - 2 * root))
+    distance = float(np.sum((mu_a - mu_b) ** 2) + np.trace(cov_a + cov_b - 2 * root))
+    return max(distance, 0.0)  # a distance; rounding leaves about -1e-12 for equal sets
 
 
 def motion_windows(poses_list: list[np.ndarray], length: int = 30, stride: int = 10) -> np.ndarray:
