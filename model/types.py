@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import re
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,7 +17,31 @@ import numpy as np
 from model.errors import UserError
 from model.skeleton import N_JOINTS
 
-_WORD_RE = re.compile(r"[A-Za-z0-9]+(?:'[A-Za-z]+)?")
+# A word of the text, in any script: an abbreviation (U.S.A., e.g.), a number (2019, 3.5%,
+# 1,000,000, 10:30) or letters and digits with inner apostrophes and hyphens (don't, we're,
+# well-known, naïve, 3rd). Everything else (punctuation, emoji, symbols) separates words.
+_TOKEN_RE = re.compile(
+    r"(?P<abbreviation>[^\W\d_](?:\.[^\W\d_])+\.?)"
+    r"|(?P<number>\d+(?:[.,:]\d+)*%?)(?![^\W_])"
+    r"|(?P<word>[^\W_]+(?:['\u2019-][^\W_]+)*)"
+)
+
+
+def tokenize(text: str) -> list[tuple[str, int, int]]:
+    """The words of a text as (word, start, end) character offsets into `unicodedata.normalize(
+    "NFC", text)`; an abbreviation loses its final full stop.
+
+    >>> [w for w, _, _ in tokenize("Café: don't panic, it's 3.5% of 2019 - U.S.A. 😀")]
+    ['Café', "don't", 'panic', "it's", '3.5%', 'of', '2019', 'U.S.A']
+    """
+    text = unicodedata.normalize("NFC", text)
+    out = []
+    for match in _TOKEN_RE.finditer(text):
+        word = match.group()
+        if match.lastgroup == "abbreviation":
+            word = word.rstrip(".")
+        out.append((word, match.start(), match.start() + len(word)))
+    return out
 
 
 @dataclass(frozen=True)
@@ -43,8 +68,9 @@ class Transcript:
 
     @classmethod
     def from_text(cls, text: str) -> "Transcript":
-        """Untimed words of a sentence; punctuation is dropped, case kept."""
-        return cls(tuple(Word(w) for w in _WORD_RE.findall(text)))
+        """Untimed words of a sentence (`tokenize`): punctuation and symbols dropped, case and
+        accents kept."""
+        return cls(tuple(Word(w) for w, _, _ in tokenize(text)))
 
     @classmethod
     def from_timed(cls, items) -> "Transcript":

@@ -18,15 +18,18 @@ import hashlib
 import json
 import os
 import threading
+import unicodedata
 import wave
 from pathlib import Path
 
 import numpy as np
 
 from model.errors import UserError
-from model.types import Speech, Transcript, Word
+from model.types import Speech, Transcript
+from render.word_timing import align_words
 
 ENGINES = ("espeak", "gtts", "piper")
+CACHE_VERSION = 2  # raised when what a cache entry holds changes (2: the text's own words)
 _AUDIO_OUTPUT_SYNCHRONOUS = 2
 _EVENT_WORD, _EVENT_END, _EVENT_LIST_TERMINATED = 1, 5, 0
 _CHARS_UTF8, _POS_CHARACTER, _RATE = 1, 1, 1
@@ -143,72 +146,120 @@ def _synthesize_gtts(text: str, voice: str, path: Path):
         from gtts.tts import gTTSError
     except ImportError:
         raise UserError("gTTS is not installed; use --tts espeak") from None
-    mp3 = path.with_suffix(".mp3")
+    mp3 = path.with_name(path.name + ".mp3.part")
     try:
         gTTS(text, lang=voice.split("-")[0] if voice else "en").save(str(mp3))
     except gTTSError as err:
-        raise UserError(f"Google TTS is not reachable ({str(err).splitlines()[0][:80]}); offline, use --tts espeak") from None
+        raise UserError(f"Google TTS is not reachable ({str(err).splitlines()[0]}); offline, use --tts espeak") from err
+    finally:
+        if mp3.exists() and mp3.stat().st_size == 0:  # gTTS opens the file before it fails
+            mp3.unlink()
     return mp3
 
 
 def synthesize(text: str, engine: str = "espeak", voice: str = "en-us", rate: int = 160,
                cache: str | Path | None = None) -> Speech:
-    """Speak `text` to a WAV file; the transcript carries word timings when the engine gives them."""
+    """Speak `text` to a WAV file. The transcript has exactly the text's words (`Transcript.from_text`),
+    with timings from eSpeak NG's word events or piper's phoneme alignments (`word_timing`); gTTS
+    reports none, so its words are untimed."""
     from model.cache import cache_dir
 
     if engine not in ENGINES:
         raise UserError(f"unknown TTS engine {engine!r}; choose one of: {', '.join(ENGINES)}")
+    text = unicodedata.normalize("NFC", text)  # the engines' character positions count code points
     words = Transcript.from_text(text)
     if len(words) == 0:
         raise UserError("nothing to say: the text has no words")
     folder = Path(cache) if cache is not None else cache_dir() / "speech"
     folder.mkdir(parents=True, exist_ok=True)
-    key = hashlib.sha256(json.dumps([engine, voice, rate, text]).encode()).hexdigest()[:24]
+    key = hashlib.sha256(json.dumps([CACHE_VERSION, engine, voice, rate, text]).encode()).hexdigest()[:24]
     wav_path, meta_path = folder / f"{key}.wav", folder / f"{key}.json"
-    if wav_path.exists() and meta_path.exists():
-        meta = json.loads(meta_path.read_text())
-        return Speech(wav_path, meta["duration"], meta["sample_rate"], Transcript.from_timed(meta["words"]) if meta["words"]
-                      else words, cached=True)
+    cached = _read_cache_entry(wav_path, meta_path, words)
+    if cached is not None:
+        return cached
     if engine == "espeak":
         pcm, sample_rate, events = _synthesize_espeak(text, voice, rate)
         duration = len(pcm) / sample_rate
-        timed = _word_timings(text, events, duration)
-        _write_wav(wav_path, pcm, sample_rate)
+        timed = align_words(text, _espeak_spoken(events, duration), duration)
     elif engine == "piper":
         pcm, sample_rate, spans = _synthesize_piper(text, rate)
         duration = len(pcm) / sample_rate
-        # Words in order onto the alignments' word spans; without a one-to-one match, no timings.
-        timed = [(w.text, a, b) for w, (a, b) in zip(words, spans)] if len(spans) == len(words) else []
-        _write_wav(wav_path, pcm, sample_rate)
+        timed = align_words(text, _piper_spoken(text, spans, rate), duration)
     else:
         mp3 = _synthesize_gtts(text, voice, wav_path)
-        pcm, sample_rate = _decode_to_pcm(mp3)
-        mp3.unlink(missing_ok=True)
+        try:
+            pcm, sample_rate = _decode_to_pcm(mp3)
+        finally:
+            mp3.unlink(missing_ok=True)
         duration, timed = len(pcm) / sample_rate, []
-        _write_wav(wav_path, pcm, sample_rate)
-    meta_path.write_text(json.dumps({"duration": duration, "sample_rate": sample_rate, "words": timed}))
+    _write_wav(wav_path, pcm, sample_rate)
+    _write_atomically(meta_path, json.dumps({"duration": duration, "sample_rate": sample_rate, "words": timed}))
     return Speech(wav_path, duration, sample_rate, Transcript.from_timed(timed) if timed else words)
 
 
-def _word_timings(text: str, events, duration: float) -> list:
-    """[(word, start, end)] from eSpeak's word events: a word lasts until the next one starts."""
-    data = text.encode("utf-8")
-    starts = [(data[p - 1 : p - 1 + n].decode("utf-8", "replace"), ms / 1000.0) for p, n, ms in events if n > 0]
-    timed = []
-    for i, (word, start) in enumerate(starts):
-        end = starts[i + 1][1] if i + 1 < len(starts) else duration
-        timed.append((word.strip(".,;:!?\"'()"), min(start, duration), min(max(end, start), duration)))
-    return [t for t in timed if t[0]]
+def _read_cache_entry(wav_path: Path, meta_path: Path, words: Transcript) -> Speech | None:
+    """A cached synthesis, or None when there is none or it is unreadable (then it is made again)."""
+    try:
+        meta = json.loads(meta_path.read_text())
+        duration, sample_rate, timed = float(meta["duration"]), int(meta["sample_rate"]), meta["words"]
+        with wave.open(str(wav_path)) as w:
+            if w.getnframes() != round(duration * sample_rate) or w.getframerate() != sample_rate:
+                return None
+        transcript = Transcript.from_timed(timed) if timed else words
+        if transcript.tokens() != words.tokens():
+            return None
+    except (OSError, ValueError, KeyError, TypeError, EOFError, wave.Error):
+        return None
+    return Speech(wav_path, duration, sample_rate, transcript, cached=True)
+
+
+def _espeak_spoken(events, duration: float) -> list[tuple[int, float, float]]:
+    """eSpeak's word events as (character offset, start, end): a word lasts until the next starts."""
+    starts = [ms / 1000.0 for _, _, ms in events]
+    return [(position - 1, start, starts[i + 1] if i + 1 < len(starts) else duration)
+            for i, ((position, _, _), start) in enumerate(zip(events, starts))]
+
+
+def _piper_spoken(text: str, spans: list[tuple[float, float]], rate: int) -> list[tuple[int, float, float]]:
+    """piper's spoken-word spans with the characters they came from. piper phonemizes with eSpeak
+    NG, so its spoken words are eSpeak's: eSpeak's word events for the same text give each span's
+    place in the text. Should the counts differ, eSpeak's word times are mapped onto piper's
+    speech linearly instead."""
+    pcm, sample_rate, events = _synthesize_espeak(text, "en-us", rate)
+    offsets = [position - 1 for position, _, _ in events]
+    if len(offsets) == len(spans):
+        return [(offset, a, b) for offset, (a, b) in zip(offsets, spans)]
+    if not spans or not events:
+        return []
+    first, last = events[0][2] / 1000.0, len(pcm) / sample_rate  # eSpeak's speech, first word to the end
+    begin, end = spans[0][0], spans[-1][1]
+    scaled = [begin + (ms / 1000.0 - first) / max(last - first, 1e-9) * (end - begin) for _, _, ms in events]
+    return [(offset, start, scaled[i + 1] if i + 1 < len(scaled) else end)
+            for i, (offset, start) in enumerate(zip(offsets, scaled))]
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".part")
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _write_wav(path: Path, pcm: np.ndarray, sample_rate: int) -> None:
     tmp = path.with_name(path.name + ".part")
-    with wave.open(str(tmp), "wb") as w:
-        w.setnchannels(1)
-        w.setsampwidth(2)
-        w.setframerate(sample_rate)
-        w.writeframes(pcm.astype("<i2").tobytes())
-    os.replace(tmp, path)
+    try:
+        with wave.open(str(tmp), "wb") as w:
+            w.setnchannels(1)
+            w.setsampwidth(2)
+            w.setframerate(sample_rate)
+            w.writeframes(pcm.astype("<i2").tobytes())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _decode_to_pcm(path: Path):

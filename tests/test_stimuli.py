@@ -45,3 +45,12 @@ def test_a_duration_by_hand_needs_no_speech(tmp_path, monkeypatch):
 
 def test_ground_truth_is_compared_only_with_a_sentence():
     assert comparison_methods(None) == GENERATIVE_METHODS and comparison_methods("talk:3") == METHODS
+
+
+def test_gestures_land_on_their_words_in_accented_text(tmp_path, monkeypatch):
+    """Word timings by character: "Café" once shifted every word after it by a byte, so "whole",
+    "world" and "big" lost their open arms to beats."""
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path))
+    plain = make_stimulus("the whole world is big", "manual", seed=1).motion.meta["gestures"]
+    accented = make_stimulus("Café: the whole world is big", "manual", seed=1).motion.meta["gestures"]
+    assert plain == ["open_arms", "open_arms"] and accented[-2:] == plain
