@@ -30,6 +30,7 @@ METHOD_LABELS = {"ground_truth": "GT", "proposed": "Proposed", "nearest_neighbou
                  "manual": "Manual"}
 METHOD_COLOURS = {"ground_truth": "#7f7f7f", "proposed": "#d62728", "nearest_neighbour": "#1f77b4",
                   "random": "#ff7f0e", "manual": "#2ca02c"}
+SCALE = (1, 5)  # the lowest and highest answer of the paper's 5-point semantic differentials
 RESPONSE_COLUMNS = ("participant", "sentence_id", "method", "position", "index", "item", "score", "flipped", "batch")
 REQUIRED_COLUMNS = ("participant", "sentence_id", "method", "index", "item", "score")
 RATING = ["participant", "sentence_id", "method"]  # the columns that identify one rating
@@ -61,8 +62,9 @@ def read_responses(path: str | Path) -> pd.DataFrame:
     return check_responses(data, str(path))
 
 
-def check_responses(data: pd.DataFrame, source: str = "responses") -> pd.DataFrame:
-    """The table with its required columns present, scores numeric and no empty keys."""
+def check_responses(data: pd.DataFrame, source: str = "responses", scale: tuple[float, float] | None = None) -> pd.DataFrame:
+    """The table with its required columns present, scores numeric (and inside `scale`, the
+    lowest and highest answer, when given) and no empty keys."""
     missing = [c for c in REQUIRED_COLUMNS if c not in data.columns]
     if missing:
         raise AnalysisError(f"{source}: missing column(s) {', '.join(missing)}; the tidy responses table needs "
@@ -73,6 +75,14 @@ def check_responses(data: pd.DataFrame, source: str = "responses") -> pd.DataFra
     bad = scores.isna() & data["score"].notna()
     if bad.any():
         raise AnalysisError(f"{source}: score {data['score'][bad].iloc[0]!r} (row {bad.idxmax()}) is not a number")
+    if scale is not None:
+        low, high = scale
+        outside = (scores < low) | (scores > high)
+        if outside.any():
+            rows = list(data.index[outside])
+            shown = ", ".join(f"row {r} ({float(scores[r]):g})" for r in rows[:5]) + (" ..." if len(rows) > 5 else "")
+            raise AnalysisError(f"{source}: {len(rows)} score(s) outside the scale {low:g}-{high:g}: {shown}; "
+                                f"fix them, or give the study's scale (--scale LOW HIGH)")
     empty = data[list(RATING) + ["index", "item"]].isna().any(axis=1)
     if empty.any():
         raise AnalysisError(f"{source}: row {empty.idxmax()} has an empty participant, sentence_id, method, "

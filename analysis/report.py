@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
-from analysis.data import METHOD_LABELS, AnalysisError, check_responses, index_scores, method_order
+from analysis.data import METHOD_LABELS, SCALE, AnalysisError, check_responses, index_scores, method_order
 from analysis.figure import figure6, save_figure, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
@@ -102,18 +102,24 @@ def _markdown_table(table: pd.DataFrame) -> str:
 
 
 def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants: pd.DataFrame | None = None,
-            title: str = "Gesture rating study", note: str | None = None, reference: str = "proposed") -> Report:
+            title: str = "Gesture rating study", note: str | None = None, reference: str = "proposed",
+            scale: tuple[float, float] = SCALE) -> Report:
     """Run every analysis on a tidy responses table; with `out`, write the tables, Figure 6 and
     report.md / report.html there (all written to a temporary folder first and moved in at the
     end, so an error leaves nothing half-written).
 
     participants: optional table with `participant`, `excluded` (bool) and `reason`, from the
-    study's ingestion: the report then summarises the exclusions.
+    study's ingestion: the report then summarises the exclusions. `scale`: the lowest and highest
+    answer (1-5, the paper's); a score outside it stops the analysis, naming its rows.
     """
-    responses = check_responses(responses)
+    if out is not None:
+        _check_out(Path(out))  # before the work
+    responses = check_responses(responses, scale=scale)
     scores = index_scores(responses)
     methods = method_order(scores["method"])
-    reference = reference if reference in methods else methods[0]
+    if reference not in methods:
+        raise AnalysisError(f"no method {reference!r} in the responses to compare with; choose one of "
+                            f"{', '.join(map(str, methods))}")
     report = Report()
     r = report.tables
     r["descriptives"] = summary_table(scores)
@@ -245,12 +251,25 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
         b.append(("table", r["skipped"]))
 
 
-def _write(report: Report, scores, lsd, reference, out: Path):
+def _check_out(out: Path) -> None:
+    """The output folder can be written: not a file, and its nearest existing folder takes a file
+    (a probe, since `os.access` says yes to root on read-only and pseudo file systems)."""
     if out.exists() and not out.is_dir():
         raise AnalysisError(f"{out} is a file; give a folder for the analysis (--out DIR)")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise AnalysisError(f"{out}: {parent} is a file, not a folder; choose another --out folder")
+    try:
+        tempfile.TemporaryFile(dir=parent).close()
+    except OSError as err:
+        raise AnalysisError(f"{out}: cannot write into {parent} ({err.strerror}); choose another --out folder") from err
+
+
+def _write(report: Report, scores, lsd, reference, out: Path):
+    _check_out(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if not os.access(out.parent, os.W_OK):
-        raise AnalysisError(f"cannot write into {out.parent}; choose another --out folder")
     staging = Path(tempfile.mkdtemp(prefix=".analysis-", dir=out.parent))
     try:
         for name, table in report.tables.items():

@@ -18,6 +18,7 @@ from model.errors import UserError
 from model.skeleton import JOINTS, L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
 from model.types import Motion
 
+MOTION_SUFFIXES = (".npz", ".json", ".bvh")
 CM_PER_SHOULDER_WIDTH = 38.0
 # The BVH skeleton, depth first: (name, parent, the bone its rotation turns, that bone's rest
 # direction). Head and collars sit at the neck, so that each bone from the neck turns on its own.
@@ -35,17 +36,21 @@ BVH_JOINTS = (
 
 
 def write_motion(motion: Motion, path: str | Path) -> Path:
-    """Write by the file's suffix: .npz, .json or .bvh. Written whole or not at all."""
+    """Write by the file's suffix: .npz, .json or .bvh. Written whole under a temporary name
+    (NAME.part, which no glob for the format picks up) and renamed, or not at all; missing parent
+    folders are made."""
     import os
 
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix not in (".npz", ".json", ".bvh"):
+    if suffix not in MOTION_SUFFIXES:
         raise UserError(f"{path}: unknown motion format {suffix or '(none)'}; use .npz, .json or .bvh")
-    tmp = path.with_name(path.name + ".part" + suffix)
+    tmp = path.with_name(path.name + ".part")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         if suffix == ".npz":
-            motion.save(tmp)
+            with open(tmp, "wb") as f:  # a file object: numpy appends no .npz to the name
+                motion.save(f)
         elif suffix == ".json":
             tmp.write_text(json.dumps({"fps": motion.fps, "joints": list(JOINTS),
                                        "coordinates": "neck at the origin, shoulder width 1, x right, y up",
@@ -55,7 +60,10 @@ def write_motion(motion: Motion, path: str | Path) -> Path:
         os.replace(tmp, path)
     except OSError as err:
         tmp.unlink(missing_ok=True)
-        raise UserError(f"{path}: cannot write ({err.strerror}); choose another --out") from None
+        raise UserError(f"{path}: cannot write ({err.strerror}); choose another --out") from err
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 

@@ -201,8 +201,8 @@ class Motion:
             raise ValueError("concatenate needs motions of the same fps")
         return Motion(np.concatenate([m.poses for m in motions]), fps, dict(motions[0].meta))
 
-    def save(self, path: str | Path) -> None:
-        """Write an `.npz` file with `poses` and `fps`."""
+    def save(self, path) -> None:
+        """Write an `.npz` file with `poses` and `fps` (a path, or a file opened for writing)."""
         np.savez_compressed(path, poses=self.poses, fps=np.float64(self.fps))
 
     @classmethod

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from model.errors import UserError
+from model.paths import check_output_file
 from model.types import Motion, Speech
 from render.stick import StickPainter, StickStyle, render_frames, rgb_to_ycbcr, to_pixels
 
@@ -98,26 +99,33 @@ def _encode(frames, size: tuple[int, int], fps: float, speech: Speech | None, pa
     import ffmpeg
 
     path = Path(path)
-    if not path.parent.exists() or not os.access(path.parent, os.W_OK):
-        raise UserError(f"{path}: cannot write into {path.parent}; choose another --video path")
+    check_output_file(path, "--video", (".mp4",))
+    path.parent.mkdir(parents=True, exist_ok=True)
     binary = ffmpeg_binary()
     width, height = size
     video = ffmpeg.input("pipe:", format="rawvideo", pix_fmt=pixel_format, s=f"{width}x{height}", framerate=fps)
-    tmp = path.with_name(path.name + ".part.mp4")
+    # NAME.mp4.part: no glob for *.mp4 takes an unfinished video for a stimulus (the format is
+    # named, so ffmpeg need not guess it from the suffix)
+    tmp = path.with_name(path.name + ".part")
     streams = [video]
     if speech is not None:
         streams.append(ffmpeg.input(str(speech.wav_path)).audio)
-    out = ffmpeg.output(*streams, str(tmp), vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p", threads=1,
+    out = ffmpeg.output(*streams, str(tmp), format="mp4", vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p", threads=1,
                         **({"acodec": "aac", "aac_coder": "fast", "shortest": None} if speech is not None else {}), movflags="+faststart")
     process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary, pipe_stdin=True,
                                pipe_stderr=True)
     try:
-        for frame in frames:
-            process.stdin.write(frame)
-        process.stdin.close()
-        error = process.stderr.read().decode(errors="replace")
-        if process.wait() != 0:
-            raise UserError(f"{path}: ffmpeg failed ({error.strip().splitlines()[-1] if error.strip() else 'no message'})")
+        try:
+            for frame in frames:
+                process.stdin.write(frame)
+            process.stdin.close()
+            stopped_early = False
+        except BrokenPipeError:  # ffmpeg quit while reading frames; its message says why
+            stopped_early = True
+        error = process.stderr.read().decode(errors="replace").strip()
+        if process.wait() != 0 or stopped_early:
+            message = error.splitlines()[-1] if error else f"exit code {process.returncode}, no message"
+            raise UserError(f"{path}: ffmpeg failed: {message}")
         os.replace(tmp, path)
     except BaseException:
         process.kill()

@@ -15,6 +15,8 @@ from pathlib import Path
 from analysis.errors import AnalysisError
 from baselines.registry import METHODS
 from model.errors import UserError
+from model.motion_io import MOTION_SUFFIXES
+from model.paths import check_output_file, check_output_folder, check_output_prefix
 from render.speech import ENGINES
 
 
@@ -77,7 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     attention.add_argument("text", help="the sentence")
     attention.add_argument("--checkpoint", type=Path, default=None, help="default: the shipped checkpoint")
     attention.add_argument("--duration", type=_positive_float, default=None,
-                           help="speech duration in seconds (default: 2.5 words per second)")
+                           help="speech duration in seconds, the words spread evenly (default: the synthesised "
+                                "speech's duration and word timings)")
+    attention.add_argument("--tts", default="espeak", choices=ENGINES, help="speech engine (default espeak, offline)")
     attention.add_argument("--mark", default="", help="comma-separated words to mark (default: the gesture lexicon's)")
     attention.add_argument("--out", type=Path, default=Path("fig5_attention"),
                            help="output prefix; writes PREFIX.png and PREFIX.pdf (default fig5_attention)")
@@ -141,6 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
                          help="participants table (participant, excluded, reason) for the exclusion summary")
     analyze.add_argument("--title", default="Gesture rating study", help="the report's title (default: Gesture rating study)")
     analyze.add_argument("--reference", default="proposed", help="the method the others are compared with (default proposed)")
+    analyze.add_argument("--scale", type=float, nargs=2, default=(1, 5), metavar=("LOW", "HIGH"),
+                         help="the lowest and highest answer of the questionnaire (default 1 5)")
     analyze.set_defaults(run=_run_analyze)
     return parser
 
@@ -165,12 +171,14 @@ def main(argv: list[str] | None = None) -> int:
 def _run_demo(args) -> None:
     from study.demo import run_demo
 
+    check_output_folder(args.out)
     run_demo(args.out, hours=args.hours, seed=args.seed)
 
 
 def _run_corpus_make(args) -> None:
     from model.synthetic.corpus import SyntheticConfig, make_corpus
 
+    check_output_folder(args.out, empty=True)
     out = make_corpus(args.out, SyntheticConfig(hours=args.hours, seed=args.seed))
     print(f"wrote the synthetic corpus to {out}")
 
@@ -195,20 +203,28 @@ def _run_figure_pca(args) -> None:
     from model.pca import fit_training_poses
     from study.stimuli import load_corpus_or_default
 
+    check_output_prefix(args.out)
     corpus = load_corpus_or_default(args.corpus, source_fps=args.source_fps, word_times=args.word_times)
     for path in save_figure(pca_figure(fit_training_poses(corpus, args.components)), args.out):
         print(f"wrote {path}")
 
 
 def _run_figure_attention(args) -> None:
-    from model.seq2seq.generate import GestureGenerator
-    from model.figures.attention import generation_figure
-    from model.synthetic.text import Lexicon
-
-    generation = GestureGenerator(args.checkpoint).generate_detailed(args.text, args.duration)
-    marked = {w.strip() for w in args.mark.split(",") if w.strip()} or set(Lexicon.load().gestures)
     from model.figures import save_figure
+    from model.figures.attention import generation_figure
+    from model.seq2seq.generate import GestureGenerator
+    from model.synthetic.text import Lexicon
+    from model.types import Transcript
+    from render.speech import synthesize
 
+    check_output_prefix(args.out)
+    generator = GestureGenerator(args.checkpoint)
+    if args.duration is None:  # timed like the videos: by the synthesised speech
+        speech = synthesize(args.text, engine=args.tts)
+        generation = generator.generate_detailed(speech.transcript, speech.duration)
+    else:
+        generation = generator.generate_detailed(Transcript.from_text(args.text), args.duration)
+    marked = {w.strip() for w in args.mark.split(",") if w.strip()} or set(Lexicon.load().gestures)
     for path in save_figure(generation_figure(generation, marked, title=args.text), args.out, dpi=130):
         print(f"wrote {path}")
 
@@ -220,6 +236,8 @@ def _run_train(args) -> None:
 
     if args.epochs < 1 or args.batch_size < 1 or args.stride < 1:
         raise UserError("--epochs, --batch-size and --stride must be at least 1")
+    check_output_file(args.out, "--out", (".pt",))
+    check_output_file(args.out.with_name(args.out.name + ".state"), "--out")
     config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
                          window=WindowConfig(stride=args.stride),
                          loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight))
@@ -244,6 +262,10 @@ def _run_generate(args) -> None:
 
     if args.out is None and args.video is None:
         raise UserError("say where to write: --out FILE.{npz,json,bvh} and/or --video FILE.mp4")
+    if args.out is not None:
+        check_output_file(args.out, "--out", MOTION_SUFFIXES)
+    if args.video is not None:
+        check_output_file(args.video, "--video", (".mp4",))
     methods = Methods(corpus_dir=args.corpus, checkpoint=args.checkpoint, sentence=args.sentence)
     stimulus = make_stimulus(args.text, args.method, methods, seed=args.seed, tts=args.tts, duration=args.duration,
                              with_speech=args.video is not None)
@@ -259,6 +281,7 @@ def _run_generate(args) -> None:
 def _run_compare(args) -> None:
     from study.stimuli import Methods, make_comparison
 
+    check_output_file(args.video, "--video", (".mp4",))
     methods = Methods(corpus_dir=args.corpus, checkpoint=args.checkpoint, sentence=args.sentence)
     path, names = make_comparison(args.text, args.video, methods, seed=args.seed, tts=args.tts)
     left_out = "" if args.sentence else " (ground truth needs --sentence)"
@@ -270,13 +293,17 @@ def _run_analyze(args) -> None:
 
     from analysis import analyze, read_responses
 
+    check_output_folder(args.out)
     responses = read_responses(args.responses)
     participants = None
     if args.participants is not None:
         if not args.participants.exists():
             raise AnalysisError(f"{args.participants}: no such file; give the participants table or leave --participants out")
         participants = pd.read_csv(args.participants)
-    report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference)
+    if not args.scale[0] < args.scale[1]:
+        raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
+    report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference,
+                     scale=tuple(args.scale))
     for line in report.anova_lines():
         print(line)
     print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, figure6.png/.pdf, tables)")

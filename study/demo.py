@@ -52,9 +52,11 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     from model.seq2seq.generate import GestureGenerator
     from model.figures.attention import generation_figure
     from model.synthetic.text import Lexicon
+    from render.speech import synthesize
 
     generator = GestureGenerator()
-    generation = generator.generate_detailed(DEMO_SENTENCE)
+    speech = synthesize(DEMO_SENTENCE)  # timed as the stimulus video below is: by its speech
+    generation = generator.generate_detailed(speech.transcript, speech.duration)
     motion_path = out / "demo_sentence_proposed.npz"
     generation.motion.save(motion_path)
     fig5 = save_figure(generation_figure(generation, set(Lexicon.load().gestures), title=DEMO_SENTENCE),

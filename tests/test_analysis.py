@@ -299,3 +299,32 @@ def test_figure6_returns_a_figure_and_leaves_pyplot_alone(study):
     assert len(right.patches) == 15 and not left.patches
     assert matplotlib.get_backend() == backend
     assert "matplotlib.pyplot" not in sys.modules or not sys.modules["matplotlib.pyplot"].get_fignums()
+
+
+@pytest.mark.parametrize("bad", [0, 7, -3.5, 12.7])
+def test_scores_outside_the_scale_are_refused(bad, tmp_path, capsys):
+    responses = simulate_ratings(participants=10, seed=2)
+    responses["score"] = responses["score"].astype(float)
+    responses.loc[[3, 40], "score"] = bad
+    path = tmp_path / "responses.csv"
+    responses.to_csv(path, index=False)
+    assert main(["analyze", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"2 score(s) outside the scale 1-5: row 3 ({bad!r}), row 40 ({bad!r})" in err
+    assert not (tmp_path / "out").exists()
+    # the study's own scale is taken when given
+    if bad in (0, 7):
+        assert main(["analyze", str(path), "--out", str(tmp_path / "out"), "--scale", "0", "7"]) == 0
+
+
+def test_an_unknown_reference_method_is_refused(tmp_path, capsys):
+    responses = simulate_ratings(participants=10, seed=2)
+    path = tmp_path / "responses.csv"
+    responses.to_csv(path, index=False)
+    assert main(["analyze", str(path), "--out", str(tmp_path / "out"), "--reference", "nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert "no method 'nosuch' in the responses to compare with; choose one of ground_truth, proposed, " \
+           "nearest_neighbour, random, manual" in err
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(AnalysisError, match="no method 'nosuch'"):
+        analyze(responses, reference="nosuch")

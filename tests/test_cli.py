@@ -65,7 +65,7 @@ def test_corpus_make_then_stats(tmp_path, capsys):
     # Writing over an existing corpus is refused, and nothing is changed.
     before = (out / "ted_gesture_dataset_train.pickle").read_bytes()
     code, _, err = run(capsys, "corpus", "make", "--out", str(out), "--hours", "0.1")
-    assert code == 2 and "already holds a corpus" in err
+    assert code == 2 and "already holds files" in err
     assert (out / "ted_gesture_dataset_train.pickle").read_bytes() == before
 
 

@@ -104,5 +104,9 @@ def test_bad_output_paths_are_user_errors(tmp_path):
     with pytest.raises(UserError, match="unknown motion format .mp3"):
         write_motion(rigid_motion(), tmp_path / "m.mp3")
     with pytest.raises(UserError, match="cannot write"):
-        write_motion(rigid_motion(), tmp_path / "missing" / "m.json")
+        write_motion(rigid_motion(), "/proc/m.json")
     assert list(tmp_path.iterdir()) == []
+    for suffix in (".npz", ".json", ".bvh"):  # missing folders are made; no temporary file is left
+        path = write_motion(rigid_motion(), tmp_path / "missing" / f"m{suffix}")
+        assert path.exists()
+    assert sorted(p.name for p in (tmp_path / "missing").iterdir()) == ["m.bvh", "m.json", "m.npz"]

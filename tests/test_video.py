@@ -98,8 +98,10 @@ def test_yuv420p_frames_are_the_rgb_frames_in_the_encoders_format():
 
 def test_video_errors(tmp_path, monkeypatch):
     motion = still_with_right_wrist_at(0, -1)
-    with pytest.raises(UserError, match="cannot write into"):
-        write_video(motion, None, tmp_path / "missing" / "v.mp4")
+    with pytest.raises(UserError, match="cannot write into /proc"):
+        write_video(motion, None, "/proc/v.mp4")
+    made = write_video(motion, None, tmp_path / "missing" / "v.mp4")  # missing folders are made
+    assert made.stat().st_size > 0 and [p.name for p in made.parent.iterdir()] == ["v.mp4"]
     import imageio_ffmpeg as module
 
     monkeypatch.setattr(module, "get_ffmpeg_exe", lambda: str(tmp_path / "no-ffmpeg"))

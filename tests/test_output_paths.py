@@ -1,0 +1,77 @@
+"""Every output path mistake is one line with exit 2, found before the work, with nothing written."""
+
+import os
+import time
+
+import pytest
+
+from study.cli import main
+
+
+@pytest.fixture
+def places(tmp_path):
+    a_file = tmp_path / "a_file.txt"
+    a_file.write_text("x")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    return {"file": a_file, "folder": folder, "root": tmp_path}
+
+
+def bad_outputs(places):
+    """(argv, what the message must say) for each kind of mistake and each command that writes."""
+    f, d = places["file"], places["folder"]
+    text = ["generate", "we can hold the whole world", "--method", "manual"]
+    return [
+        (text + ["--video", str(d)], "is a folder; give a file name"),
+        (text + ["--video", "/proc/v.mp4"], "cannot write into /proc"),
+        (text + ["--video", "/sys/v.mp4"], "cannot write into /sys"),
+        (text + ["--video", str(f / "v.mp4")], "a_file.txt is a file, not a folder"),
+        (text + ["--video", str(d / "v.avi")], "must be a .mp4 file (e.g. v.mp4)"),
+        (text + ["--out", str(d / "m.txt")], "must be a .npz, .json or .bvh file"),
+        (text + ["--out", str(d)], "is a folder; give a file name"),
+        (text + ["--out", "/proc/m.npz"], "cannot write into /proc"),
+        (["compare", "hello world", "--video", str(d)], "is a folder; give a file name"),
+        (["compare", "hello world", "--video", str(d / "grid.mov")], "must be a .mp4 file"),
+        (["train", "--out", "/proc/x.pt"], "cannot write into /proc"),
+        (["train", "--out", str(d)], "is a folder; give a file name"),
+        (["train", "--out", str(f / "x.pt")], "is a file, not a folder"),
+        (["figure", "pca", "--out", str(d)], "is a folder; give a prefix"),
+        (["figure", "pca", "--out", "/sys/fig3"], "cannot write into /sys"),
+        (["figure", "attention", "hello world", "--out", str(f / "fig5")], "is a file, not a folder"),
+        (["corpus", "make", "--out", str(f)], "is a file; give a folder"),
+        (["corpus", "make", "--out", "/proc/corpus"], "cannot write into /proc"),
+        (["demo", "--out", str(f)], "is a file; give a folder"),
+        (["demo", "--out", "/sys/demo"], "cannot write into /sys"),
+        (["analyze", "responses.csv", "--out", str(f)], "is a file; give a folder"),
+        (["analyze", "responses.csv", "--out", "/proc/missing/analysis"], "cannot write into /proc"),
+    ]
+
+
+def test_output_mistakes_are_one_line_before_the_work(places, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    monkeypatch.chdir(places["folder"])
+    before = sorted(os.listdir(places["root"]))
+    for argv, message in bad_outputs(places):
+        started = time.perf_counter()
+        code = main(argv)
+        err = capsys.readouterr().err
+        assert code == 2, argv
+        assert err.count("\n") == 1 and err.startswith("gesture-study: error: ") and message in err, (argv, err)
+        # before the work: no speech synthesised, no corpus made, no model loaded
+        assert not (tmp_path / "cache").exists(), argv
+        assert time.perf_counter() - started < 5, argv
+    assert sorted(os.listdir(places["root"])) == before and list(places["folder"].iterdir()) == []
+
+
+def test_missing_parent_folders_are_made_by_every_command(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    motion = tmp_path / "new" / "deeper" / "m.npz"
+    assert main(["generate", "never give up", "--method", "manual", "--duration", "2", "--out", str(motion)]) == 0
+    assert motion.exists()
+    import analysis
+
+    responses = tmp_path / "responses.csv"
+    analysis.simulate_ratings(participants=10, seed=1).to_csv(responses, index=False)
+    report = tmp_path / "new" / "other" / "analysis"
+    assert main(["analyze", str(responses), "--out", str(report)]) == 0
+    assert (report / "report.html").exists()
