@@ -7,3 +7,8 @@ keeps its traceback.
 
 class UserError(Exception):
     """A problem with the user's input; the message says what is wrong and how to fix it."""
+
+
+class UserNotice(UserWarning):
+    """Something a user should know that does not stop the work (a corpus without a test split);
+    the command line prints it as one line."""

@@ -9,12 +9,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import threading
+import warnings
 from pathlib import Path
 
 from analysis.errors import AnalysisError
 from baselines.registry import METHODS
-from model.errors import UserError
+from model.errors import UserError, UserNotice
 from model.motion_io import MOTION_SUFFIXES
 from model.paths import check_output_file, check_output_folder, check_output_prefix
 from render.speech import ENGINES
@@ -151,12 +154,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminated(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM unwinds like Ctrl-C, so every temporary file is removed
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     debug = getattr(args, "debug", False)
+    on_main_thread = threading.current_thread() is threading.main_thread()
+    previous_handler = signal.signal(signal.SIGTERM, _terminated) if on_main_thread else None
     try:
-        args.run(args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", UserNotice)
+            others = warnings.showwarning
+
+            def show(message, category, *where, **options):  # a notice for the user is one plain line
+                if issubclass(category, UserNotice):
+                    print(f"gesture-study: warning: {message}", file=sys.stderr)
+                else:
+                    others(message, category, *where, **options)
+
+            warnings.showwarning = show
+            args.run(args)
     except (UserError, AnalysisError) as err:
         if debug:
             raise
@@ -165,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("gesture-study: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous_handler is not None:
+            signal.signal(signal.SIGTERM, previous_handler)
     return 0
 
 

@@ -5,6 +5,7 @@ import pickle
 import numpy as np
 import pytest
 
+from model import UserError
 from model.skeleton import L_WRIST, R_WRIST
 from model.synthetic.corpus import BAD_SHOT_KINDS, SyntheticConfig, default_corpus, load_truth, make_corpus, split_of
 from model.synthetic.gestures import GESTURE_KINDS, elbow_by_ik, minimum_jerk_path
@@ -180,3 +181,44 @@ def test_gesture_classifier_ignores_classes_without_frames():
     labels = np.array([0] * 50 + [3] * 50)  # classes 1, 2, 4, 5, 6 have no frames
     predicted = GestureClassifier().fit(poses, labels).predict(poses)
     assert (predicted == labels).mean() == 1.0
+
+
+def test_an_interrupted_corpus_make_leaves_nothing_under_its_name(tmp_path):
+    """kill -9 halfway through `corpus make`: the corpus is built in a hidden folder beside the
+    final one, so the final name never holds a partial corpus."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "corpus"
+    process = subprocess.Popen([sys.executable, "-m", "study.cli", "corpus", "make", "--out", str(out), "--hours", "3"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob(".corpus.partial-*")) and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert not out.exists()
+    with pytest.raises(UserError, match="no such file or folder"):
+        load_corpus(out)
+
+
+def test_a_corpus_folder_without_its_completion_record_is_refused(small_corpus, tmp_path):
+    import shutil
+
+    partial = tmp_path / "partial"
+    shutil.copytree(small_corpus, partial)
+    (partial / "synthetic.json").unlink()
+    with pytest.raises(UserError, match="an incomplete synthetic corpus .* make it again"):
+        load_corpus(partial)
+
+
+def test_a_corpus_too_small_for_every_split_is_written_with_a_warning(tmp_path):
+    from model.errors import UserNotice
+
+    with pytest.warns(UserNotice, match="has no val and no test split"):
+        make_corpus(tmp_path / "tiny", SyntheticConfig(hours=0.01), progress=False)
+    assert (tmp_path / "tiny" / "synthetic.json").exists()
+    assert oct((tmp_path / "tiny").stat().st_mode & 0o777) != oct(0o700)

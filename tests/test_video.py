@@ -1,3 +1,4 @@
+import os
 import subprocess
 
 import imageio_ffmpeg
@@ -138,3 +139,29 @@ def test_compare_shows_every_method_with_one_audio_track(tmp_path, monkeypatch, 
     cells = [frame[r * 240 : (r + 1) * 240, c * 320 : (c + 1) * 320] for r in range(2) for c in range(3)]
     assert all(colour_share(cell, RED, tolerance=60) > 0.002 for cell in cells[:5])
     assert colour_share(cells[5], RED, tolerance=60) == 0
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
+def test_an_interrupted_video_never_looks_finished(how, tmp_path):
+    """Stopped while encoding: SIGTERM unwinds and removes the temporary file; kill -9 leaves
+    only NAME.mp4.part, which no glob for *.mp4 takes for a stimulus."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "GESTURE_STUDY_CACHE": str(tmp_path / "cache")}
+    text = " ".join(["we can hold the whole world in our hands and never give up on big ideas"] * 12)
+    video = tmp_path / "long.mp4"
+    process = subprocess.Popen([sys.executable, "-m", "study.cli", "generate", text, "--method", "manual", "--video",
+                                str(video)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    part = tmp_path / "long.mp4.part"
+    deadline = time.monotonic() + 60
+    while not part.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert process.poll() is None, "finished before it could be stopped"
+    process.send_signal(getattr(signal, how))
+    _, err = process.communicate(timeout=30)
+    assert not video.exists() and not list(tmp_path.glob("*.mp4"))
+    if how == "SIGTERM":
+        assert process.returncode == 130 and b"interrupted" in err and not part.exists()

@@ -88,6 +88,11 @@ def corpus_files(path: str | Path) -> dict[str, Path]:
         split = next((s for s in SPLITS if path.stem.endswith(s)), "train")
         return {split: path}
     if path.is_dir():
+        leftovers = list(path.glob("ted_gesture_dataset_*_synthetic.npz")) + list(path.glob("*.part"))
+        if leftovers and not (path / "synthetic.json").exists():
+            raise UserError(f"{path}: an incomplete synthetic corpus (it lacks synthetic.json, the record written "
+                            "when a corpus is complete): its writing was interrupted; make it again with "
+                            "`gesture-study corpus make`")
         found = {s: path / f"ted_gesture_dataset_{s}.pickle" for s in SPLITS}
         found = {s: p for s, p in found.items() if p.exists()}
         if found:

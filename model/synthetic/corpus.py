@@ -16,13 +16,14 @@ import os
 import pickle
 import shutil
 import tempfile
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from model.cache import cache_dir
-from model.errors import UserError
+from model.errors import UserError, UserNotice
 from model.synthetic.gestures import GESTURE_KINDS, PHASES, Speaker, body_poses, rotate_yaw, schedule
 from model.synthetic.text import Lexicon, SentenceMaker, lexicon_text, speak
 from model.types import Word
@@ -53,14 +54,20 @@ def split_of(clip_no: int) -> str:
 
 
 def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig(), progress: bool = True) -> Path:
-    """Write the synthetic corpus into `out_dir` (created; must not already hold a corpus)."""
+    """Write the synthetic corpus into `out_dir`, which must not exist yet or be empty.
+
+    It is built in a hidden folder beside `out_dir` and renamed when complete, so an interrupted
+    run (Ctrl-C, kill -9) never leaves a partial corpus under the final name; `synthetic.json`,
+    written last, is its completion record. A corpus too small for a validation and a test split
+    is written with a warning (`UserNotice`): training and evaluation need them."""
     from tqdm import tqdm
 
     out_dir = Path(out_dir)
-    if config.hours <= 0:
+    if not config.hours > 0:
         raise UserError(f"--hours must be positive, got {config.hours}")
-    if (out_dir / "synthetic.json").exists():
-        raise UserError(f"{out_dir} already holds a corpus; choose another --out or delete it")
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        what = "already holds a corpus" if (out_dir / "synthetic.json").exists() else "already holds files"
+        raise UserError(f"{out_dir} {what}; choose another --out or delete it")
     rng = np.random.default_rng(config.seed)
     lexicon = Lexicon.load()
     sentences = SentenceMaker(lexicon)
@@ -98,10 +105,6 @@ def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig()
                     videos[split].append({"vid": vid, "clips": clips[split]})
             video_no += 1
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for split in SPLITS:
-        _atomic_pickle(videos[split], out_dir / f"ted_gesture_dataset_{split}.pickle")
-        _write_truth(truth[split], out_dir / f"ted_gesture_dataset_{split}_synthetic.npz")
     meta = {
         "generator": "gesture-study synthetic corpus",
         "generator_version": GENERATOR_VERSION,
@@ -115,8 +118,29 @@ def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig()
         "clips": n_clips,
         "bad_shots": bad_counts,
         "seconds": round(total_s, 3),
+        "clips_per_split": {split: len(truth[split]) for split in SPLITS},
     }
-    (out_dir / "synthetic.json").write_text(json.dumps(meta, indent=1))
+    missing = [split for split in SPLITS if not truth[split]]
+    if missing:
+        warnings.warn(UserNotice(
+            f"the corpus ({n_clips} shots, {total_s / 3600:.2g} h) has no {' and no '.join(missing)} split (the TED rule "
+            "puts a video's 9th, 19th, ... shot in val and its 10th, 20th, ... in test); training needs a val split "
+            "and the evaluation a test split: use --hours 0.2 or more"), stacklevel=2)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # a folder as mkdir would make it, not mkdtemp's private one
+    try:
+        for split in SPLITS:
+            _write_pickle(videos[split], tmp / f"ted_gesture_dataset_{split}.pickle")
+            _write_truth(truth[split], tmp / f"ted_gesture_dataset_{split}_synthetic.npz")
+        (tmp / "synthetic.json").write_text(json.dumps(meta, indent=1))  # the completion record, last
+        if out_dir.is_dir():
+            out_dir.rmdir()  # empty (checked above): the finished folder takes its place
+        os.replace(tmp, out_dir)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return out_dir
 
 
@@ -205,11 +229,9 @@ def _openpose_noise(pixels: np.ndarray, config: SyntheticConfig, bad: str, rng) 
     return out
 
 
-def _atomic_pickle(obj, path: Path) -> None:
-    tmp = path.with_suffix(path.suffix + ".part")
-    with open(tmp, "wb") as f:
+def _write_pickle(obj, path: Path) -> None:
+    with open(path, "wb") as f:
         pickle.dump(obj, f, protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(tmp, path)
 
 
 def _write_truth(rows: list, path: Path) -> None:
@@ -264,15 +286,9 @@ def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool =
     path = cache_dir() / f"corpus-v{GENERATOR_VERSION}-seed{config.seed}-{config.hours:g}h-{digest}"
     if (path / "synthetic.json").exists():
         return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # Build beside the final place and rename when complete: an interrupted run leaves nothing.
-    tmp = Path(tempfile.mkdtemp(prefix=path.name + ".", dir=path.parent))
     try:
-        make_corpus(tmp, config, progress=progress)
-        os.replace(tmp, path)
-    except OSError:
-        if not (path / "synthetic.json").exists():  # not a lost race with another process
+        make_corpus(path, config, progress=progress)  # built aside and renamed: never half there
+    except (OSError, UserError):
+        if not (path / "synthetic.json").exists():  # not a race lost to another process
             raise
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return path
