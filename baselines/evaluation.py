@@ -11,17 +11,20 @@ from pathlib import Path
 from baselines.registry import GENERATIVE_METHODS, get_method
 
 
-def evaluate_methods(corpus_dir: str | Path, checkpoint: str | Path | None = None, methods=GENERATIVE_METHODS,
+def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=GENERATIVE_METHODS,
                      seed: int = 0, max_clips: int | None = None, progress: bool = True, corpus=None):
     """Every method (the proposed one from `checkpoint`, default the shipped one) against ground
-    truth on the test split of the corpus at `corpus_dir` (`corpus`: that corpus, when it is
-    already loaded). Returns a `model.evaluation.harness.EvaluationResult`."""
-    from model.corpus.ted import load_corpus
+    truth on the test split of a corpus: `source`, a `model.corpus.source.CorpusSource` or a path
+    (None: the default synthetic corpus); `corpus`: that corpus, when it is already loaded.
+    Returns a `model.evaluation.harness.EvaluationResult`."""
+    from model.corpus.source import CorpusSource
     from model.evaluation.harness import evaluate_generators
 
-    corpus = corpus if corpus is not None else load_corpus(corpus_dir)
+    source = CorpusSource.of(source)
+    location = source.location(progress)
+    corpus = corpus if corpus is not None else source.load(progress)
     built = {name: get_method(name, checkpoint=checkpoint, corpus=corpus) for name in methods}
-    result = evaluate_generators(corpus_dir, {name: as_evaluated(m) for name, m in built.items()}, seed=seed,
+    result = evaluate_generators(location, {name: as_evaluated(m) for name, m in built.items()}, seed=seed,
                                  max_clips=max_clips, progress=progress, corpus=corpus)
     if "proposed" in built:
         result.settings["checkpoint"] = built["proposed"].generator.path.name

@@ -30,11 +30,21 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _corpus_options(p: argparse.ArgumentParser) -> None:
+def _corpus_options(p: argparse.ArgumentParser, folder: bool = True) -> None:
+    """The corpus specification every command that loads a corpus takes (`CorpusSource`)."""
+    if folder:
+        p.add_argument("--corpus", type=Path, default=None,
+                       help="a TED-format corpus folder or pickle (default: the synthetic default corpus)")
     p.add_argument("--source-fps", type=_positive_float, default=25.0,
                    help="frame rate of the corpus videos; the pickles do not store it (default 25)")
     p.add_argument("--word-times", choices=("frames", "seconds"), default="frames",
                    help="how the pickles store word start/end (default: video frame numbers)")
+
+
+def _corpus_source(args):
+    from model.corpus.source import CorpusSource
+
+    return CorpusSource(getattr(args, "corpus", None), args.source_fps, args.word_times)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,13 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
     stats.add_argument("--json", action="store_true", help="print JSON instead of the table")
     stats.add_argument("--vectors", type=Path, default=None,
                        help="a GloVe text file for the coverage report (default: packaged GloVe 6B 50d)")
-    _corpus_options(stats)
+    _corpus_options(stats, folder=False)
     stats.set_defaults(run=_run_corpus_stats)
 
     figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
     pca = figure_commands.add_parser("pca", parents=[common], help="Fig. 3: poses along each principal component")
-    pca.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     pca.add_argument("--out", type=Path, default=Path("pca"), help="output prefix; writes PREFIX.png and PREFIX.pdf (default pca)")
     pca.add_argument("--components", type=int, default=10, help="principal components to show (default 10, as the paper)")
     _corpus_options(pca)
@@ -91,7 +100,6 @@ def build_parser() -> argparse.ArgumentParser:
     attention.set_defaults(run=_run_figure_attention)
 
     train = commands.add_parser("train", parents=[common], help="train the proposed model")
-    train.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     train.add_argument("--out", type=Path, required=True, help="checkpoint to write (the best epoch); OUT.state resumes")
     train.add_argument("--epochs", type=int, default=30, help="passes over the training windows (default 30)")
     train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
@@ -104,14 +112,15 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--continuity-weight", type=float, default=0.01, help="alpha (the paper: 0.01)")
     train.add_argument("--variance-weight", type=float, default=0.1, help="beta (the paper: 1.0; see the README)")
     train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
+    _corpus_options(train)
     train.set_defaults(run=_run_train)
 
     evaluate = commands.add_parser("evaluate", parents=[common], help="objective evaluation on the test split")
     evaluate.add_argument("checkpoint", type=Path, nargs="?", default=None, help="default: the shipped checkpoint")
-    evaluate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N test clips only")
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the random methods and the feature model (default 0)")
     evaluate.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    _corpus_options(evaluate)
     evaluate.set_defaults(run=_run_evaluate)
 
     generate = commands.add_parser("generate", parents=[common], help="one sentence -> a motion file, any method")
@@ -126,8 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="speech duration in seconds (default: that of the synthesised speech)")
     generate.add_argument("--tts", default="espeak", choices=ENGINES,
                           help="speech engine that sets the duration and word timings (default espeak, offline)")
-    generate.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     generate.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
+    _corpus_options(generate)
     generate.set_defaults(run=_run_generate)
 
     compare = commands.add_parser("compare", parents=[common], help="all methods side by side in one video")
@@ -136,8 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--sentence", default=None, help="a test sentence id (vid:clip), to include ground truth")
     compare.add_argument("--seed", type=int, default=0, help="seed of the random and manual methods (default 0)")
     compare.add_argument("--tts", default="espeak", choices=ENGINES, help="speech engine (default espeak, offline)")
-    compare.add_argument("--corpus", type=Path, default=None, help="corpus folder (default: the synthetic default corpus)")
     compare.add_argument("--checkpoint", type=Path, default=None, help="proposed: default the shipped checkpoint")
+    _corpus_options(compare)
     compare.set_defaults(run=_run_compare)
 
     analyze = commands.add_parser("analyze", parents=[common],
@@ -224,10 +233,8 @@ def _run_figure_pca(args) -> None:
     from model.figures import save_figure
     from model.figures.pca_poses import pca_figure
     from model.pca import fit_training_poses
-    from study.stimuli import load_corpus_or_default
-
     check_output_prefix(args.out)
-    corpus = load_corpus_or_default(args.corpus, source_fps=args.source_fps, word_times=args.word_times)
+    corpus = _corpus_source(args).load()
     for path in save_figure(pca_figure(fit_training_poses(corpus, args.components)), args.out):
         print(f"wrote {path}")
 
@@ -264,18 +271,16 @@ def _run_train(args) -> None:
     config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
                          window=WindowConfig(stride=args.stride),
                          loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight))
-    result = train(args.corpus, args.out, config, resume=args.resume, vectors_path=args.vectors)
-    print(f"best validation loss {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
+    result = train(_corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors)
+    print(f"best {result['best_by']} loss {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
 
 
 def _run_evaluate(args) -> None:
     from baselines.evaluation import evaluate_methods
-    from model.synthetic.corpus import default_corpus
 
     if args.max_clips is not None and args.max_clips < 1:
         raise UserError("--max-clips must be at least 1")
-    corpus = args.corpus if args.corpus is not None else default_corpus()
-    result = evaluate_methods(corpus, args.checkpoint, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
+    result = evaluate_methods(_corpus_source(args), args.checkpoint, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
 
 
@@ -289,7 +294,7 @@ def _run_generate(args) -> None:
         check_output_file(args.out, "--out", MOTION_SUFFIXES)
     if args.video is not None:
         check_output_file(args.video, "--video", (".mp4",))
-    methods = Methods(corpus_dir=args.corpus, checkpoint=args.checkpoint, sentence=args.sentence)
+    methods = Methods(source=_corpus_source(args), checkpoint=args.checkpoint, sentence=args.sentence)
     stimulus = make_stimulus(args.text, args.method, methods, seed=args.seed, tts=args.tts, duration=args.duration,
                              with_speech=args.video is not None)
     motion = stimulus.motion
@@ -305,7 +310,7 @@ def _run_compare(args) -> None:
     from study.stimuli import Methods, make_comparison
 
     check_output_file(args.video, "--video", (".mp4",))
-    methods = Methods(corpus_dir=args.corpus, checkpoint=args.checkpoint, sentence=args.sentence)
+    methods = Methods(source=_corpus_source(args), checkpoint=args.checkpoint, sentence=args.sentence)
     path, names = make_comparison(args.text, args.video, methods, seed=args.seed, tts=args.tts)
     left_out = "" if args.sentence else " (ground truth needs --sentence)"
     print(f"wrote {path}: {', '.join(names)}{left_out}")

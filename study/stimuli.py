@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from baselines import CORPUS_METHODS, GENERATIVE_METHODS, METHODS, get_method, sentence_rng
+from model.corpus.source import CorpusSource
 from model.errors import UserError
 from model.types import Motion, Speech, Transcript
 
@@ -33,28 +34,19 @@ class Stimulus:
     speech: Speech | None
 
 
-def load_corpus_or_default(path: str | Path | None = None, progress: bool = True, **load_options):
-    """The corpus at `path`, or the cached synthetic default corpus when `path` is None."""
-    from model.corpus.ted import load_corpus
-    from model.synthetic.corpus import default_corpus
-
-    return load_corpus(path if path is not None else default_corpus(progress=progress), progress=progress,
-                       **load_options)
-
-
 class Methods:
     """The registry's methods built once each, with the corpus loaded on first need (a stimulus set
     of many sentences builds each method once)."""
 
-    def __init__(self, corpus=None, corpus_dir: str | Path | None = None, checkpoint: str | Path | None = None,
+    def __init__(self, corpus=None, source: CorpusSource = CorpusSource(), checkpoint: str | Path | None = None,
                  sentence: str | None = None):
-        self._corpus, self.corpus_dir, self.checkpoint, self.sentence = corpus, corpus_dir, checkpoint, sentence
+        self._corpus, self.source, self.checkpoint, self.sentence = corpus, source, checkpoint, sentence
         self._built = {}
 
     @property
     def corpus(self):
         if self._corpus is None:
-            self._corpus = load_corpus_or_default(self.corpus_dir)
+            self._corpus = self.source.load()
         return self._corpus
 
     def __getitem__(self, name: str):

@@ -1,10 +1,13 @@
 """The model's commands: train, evaluate, figure attention."""
 
 import json
+from pathlib import Path
 
 import numpy as np
+import pytest
 from PIL import Image
 
+from model import Motion
 from study.cli import main
 from tests_helpers import colour_share
 
@@ -91,3 +94,45 @@ def test_generate_takes_the_duration_from_the_speech(tmp_path, monkeypatch, smal
         assert main(["generate", text, "--method", method, "--corpus", str(small_corpus),
                      "--out", str(tmp_path / f"{method}.npz")]) == 0
         assert len(Motion.load(tmp_path / f"{method}.npz")) == expected
+
+
+@pytest.mark.parametrize("argv", [["train", "--out", "x.pt"], ["evaluate"], ["generate", "hi", "--out", "m.npz"],
+                                  ["compare", "hi", "--video", "v.mp4"], ["figure", "pca"]], ids=lambda a: a[0])
+def test_every_corpus_command_takes_the_corpus_specification(argv):
+    from model.corpus.source import CorpusSource
+    from study.cli import _corpus_source, build_parser
+
+    args = build_parser().parse_args(argv + ["--corpus", "talks", "--source-fps", "30", "--word-times", "seconds"])
+    assert _corpus_source(args) == CorpusSource(Path("talks"), 30.0, "seconds")
+
+
+def test_a_corpus_with_word_times_in_seconds(small_corpus, tmp_path, capsys):
+    import pickle
+
+    seconds = tmp_path / "seconds"
+    seconds.mkdir()
+    for split in ("train", "val", "test"):
+        videos = pickle.loads((small_corpus / f"ted_gesture_dataset_{split}.pickle").read_bytes())
+        for video in videos:
+            for clip in video["clips"]:
+                clip["words"] = [[w, a / 25.0, b / 25.0] for w, a, b in clip["words"]]
+        (seconds / f"ted_gesture_dataset_{split}.pickle").write_bytes(pickle.dumps(videos))
+    assert main(["corpus", "stats", str(small_corpus), "--json"]) == 0
+    frames = json.loads(capsys.readouterr().out)
+    assert main(["corpus", "stats", str(seconds), "--json", "--word-times", "seconds"]) == 0
+    assert json.loads(capsys.readouterr().out)["samples"] == frames["samples"] > 0
+    out = tmp_path / "m.npz"
+    assert main(["generate", "hello world", "--method", "random", "--corpus", str(seconds), "--word-times", "seconds",
+                 "--duration", "2", "--out", str(out)]) == 0
+    assert len(Motion.load(out)) == 24
+
+
+def test_training_without_a_validation_split_says_so(tmp_path, capsys):
+    from model.synthetic.corpus import SyntheticConfig, make_corpus
+
+    corpus = make_corpus(tmp_path / "c", SyntheticConfig(hours=0.15, clips_per_video=(6, 8), seed=3), progress=False)
+    assert main(["train", "--corpus", str(corpus), "--out", str(tmp_path / "t.pt"), "--epochs", "1",
+                 "--batch-size", "16", "--stride", "20"]) == 0
+    out, err = capsys.readouterr()
+    assert "no validation windows" in out and "val nan" not in out
+    assert "best training loss" in out and "validation loss" not in out.split("no validation windows")[1]

@@ -81,6 +81,10 @@ class GestureGenerator:
         except (KeyError, TypeError, RuntimeError) as err:
             reason = str(err).splitlines()[0] if str(err) else type(err).__name__
             raise UserError(f"{path}: an incomplete or inconsistent checkpoint ({reason}); retrain it") from None
+        trained_fps = float(data.get("fps", FPS))  # files from before the rate was stored are 12 fps
+        if trained_fps != FPS:
+            raise UserError(f"{path}: trained on poses at {trained_fps:g} fps; this toolkit generates at {FPS:g} fps "
+                            "(Algorithm 1's chunks): retrain it")
         self.model.eval()
         self.pca = pca_from_tensors(pca)
         self.vocabulary = Vocabulary(vocabulary)

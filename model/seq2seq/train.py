@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from model.chunking import FPS
 from model.corpus.windows import Samples, WindowConfig, make_samples
 from model.errors import UserError
 from model.pca import PAPER_CLIP, PosePCA, fit_training_poses
@@ -152,7 +153,7 @@ class Progress:
 
 
 def train(
-    corpus_dir: str | Path | None,
+    corpus,
     out: str | Path,
     config: TrainConfig = TrainConfig(),
     resume: bool = False,
@@ -160,10 +161,10 @@ def train(
     vectors_path: str | Path | None = None,
     log=print,
 ) -> dict:
-    """Train on a corpus (the default synthetic one when None); write the best checkpoint to `out`
-    and the resumable training state to `out` + ".state". Returns the history."""
-    from model.corpus.ted import load_corpus
-    from model.synthetic.corpus import default_corpus
+    """Train on a corpus (a `CorpusSource`, a path, or None for the default synthetic one); write
+    the best checkpoint to `out` and the resumable training state to `out` + ".state". Returns the
+    history."""
+    from model.corpus.source import CorpusSource
     from model.wordvec import load_word_vectors
 
     out = Path(out)
@@ -172,8 +173,7 @@ def train(
         raise UserError(f"{state_path}: nothing to resume; train without --resume first")
     processes = start_processes(config.device)
     log = log if processes.main else (lambda *a, **k: None)
-    corpus = load_corpus(corpus_dir if corpus_dir is not None else default_corpus(progress=progress and processes.main),
-                         progress=False)
+    corpus = CorpusSource.of(corpus).load(progress=progress and processes.main)
     data = prepare(corpus, config, load_word_vectors(vectors_path) if vectors_path else None)
     if len(data.train) < config.batch_size * processes.world:
         raise UserError(f"only {len(data.train)} training windows for {processes.world} processes x batch "
@@ -187,6 +187,8 @@ def train(
     done = resume_state(state_path, model, optimizer, data.vocabulary, net_config, log) if resume else Progress()
     if done.epoch >= config.epochs:
         log(f"already trained for {done.epoch} epochs; nothing to do")
+    if data.val is None:
+        log("the corpus has no validation windows (no val split): the best epoch is chosen by the training loss")
     wrapped = model
     if processes.world > 1:
         from torch.nn.parallel import DistributedDataParallel
@@ -210,7 +212,8 @@ def train(
         import torch.distributed as dist
 
         dist.destroy_process_group()
-    return {"history": done.history, "best_val": done.best_val, "checkpoint": str(out)}
+    return {"history": done.history, "best_val": done.best_val, "best_by": "training" if data.val is None else "validation",
+            "checkpoint": str(out)}
 
 
 def resume_state(state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig, log) -> Progress:
@@ -264,10 +267,10 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
 
 
 def epoch_line(record: dict) -> str:
-    """The log line of one epoch."""
+    """The log line of one epoch (without validation figures when there is no val split)."""
+    validation = f"val {record['val_loss']:.5f} val_mse {record['val_mse']:.5f}  " if "val_loss" in record else ""
     return (f"epoch {record['epoch']:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} "
-            f"cont {record['continuity']:.4f} var {record['variance']:.4f})  "
-            f"val {record.get('val_loss', float('nan')):.5f} val_mse {record.get('val_mse', float('nan')):.5f}  "
+            f"cont {record['continuity']:.4f} var {record['variance']:.4f})  {validation}"
             f"{record['samples_per_s']:.0f} samples/s")
 
 
@@ -277,6 +280,7 @@ def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: Networ
     if improved:
         save_model(out, model, net_config, {
             "vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
+            "fps": FPS,
             "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch, "best_val": done.best_val})
     atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
                  "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
