@@ -22,6 +22,8 @@ from scipy import optimize, stats
 
 from analysis.data import AnalysisError, method_order, require_columns
 
+BOUNDARY = 1e-3  # relative standard deviations below this are tried at zero (lme4's singular fits)
+
 
 def _design(data, dv, between, participant, item, reference):
     require_columns(data, (dv, between, participant, item), "the mixed model")
@@ -108,8 +110,9 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
 
     Returns the fixed effects (treatment contrasts against `reference`, by default the first
     method in the paper's order): estimate, se, z, p, ci_low, ci_high. `.attrs["settings"]` holds
-    the variance components (participant, item, residual), the REML criterion, and the Wald
-    chi-square test that every method contrast is zero (chi2, df, p).
+    the variance components (participant, item, residual; exactly 0 at the boundary, with
+    `singular` True, as lme4's isSingular), the REML criterion, and the Wald chi-square test that
+    every method contrast is zero (chi2, df, p).
     """
     y, X, p_codes, n_p, s_codes, n_s, names, reference = _design(data, dv, between, participant, item, reference)
     profile = _Profile(y, X, p_codes, n_p, s_codes, n_s)
@@ -120,7 +123,15 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
     options = {"xatol": 1e-9, "fatol": 1e-11, "maxiter": 4000}
     fits = [optimize.minimize(profile.reml, x0, method="Nelder-Mead", options=options) for x0 in starts]
     best = min(fits, key=lambda f: f.fun)
-    theta = np.abs(best.x)
+    theta, criterion = np.abs(best.x), float(best.fun)
+    # At a boundary the search stops a hair above zero (the slope there is zero): a variance
+    # whose zero is as good is zero, and the fit singular, as lme4 reports it (isSingular)
+    for i in np.argsort(theta):
+        if theta[i] < BOUNDARY:
+            zeroed = theta.copy()
+            zeroed[i] = 0.0
+            if profile.reml(zeroed) <= criterion + 1e-9:
+                theta, criterion = zeroed, min(criterion, profile.reml(zeroed))
     b, _, C, r2, _ = profile.solve(theta)
     sigma2 = r2 / (profile.n - profile.k)
     beta = b[n_s:]
@@ -135,7 +146,8 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
     out.attrs["settings"] = {
         "procedure": "linear mixed model, REML", "formula": f"{dv} ~ {between} + (1 | {participant}) + (1 | {item})",
         "reference": reference, "var_participant": float(theta[0] ** 2 * sigma2), "var_item": float(theta[1] ** 2 * sigma2),
-        "var_residual": float(sigma2), "reml_criterion": float(best.fun), "converged": bool(best.success),
+        "var_residual": float(sigma2), "reml_criterion": criterion, "converged": bool(best.success),
+        "singular": bool((theta == 0).any()),
         "n_obs": profile.n, "n_participants": n_p, "n_items": n_s,
         "wald_chi2": chi2, "wald_df": len(contrasts), "wald_p": float(stats.chi2.sf(chi2, len(contrasts))),
         "inference": "Wald z for each contrast, Wald chi-square for the method effect"}

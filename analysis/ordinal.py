@@ -16,6 +16,9 @@ from scipy import stats
 
 from analysis.data import AnalysisError, method_order, require_columns
 
+GRADIENT_TOLERANCE = 1e-6  # of the mean log-likelihood, for the ordinal fit's convergence
+TIE_DECIMALS = 9  # per-participant means are compared rounded to this many decimals (1.2999999999999998 is 1.3)
+
 
 def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method", reference: str | None = None,
                   cluster: str | None = "participant", link: str = "logit") -> pd.DataFrame:
@@ -65,18 +68,25 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     counts = np.bincount(pd.Categorical(clean[dv], categories=categories).codes, minlength=len(categories))
     null_llf = float(np.sum(counts[counts > 0] * np.log(counts[counts > 0] / counts.sum())))  # thresholds only
     lr = 2 * (float(result.llf) - null_llf)
+    # BFGS stops with "precision loss" once the mean log-likelihood cannot improve in floating
+    # point, which at gtol 1e-10 is where R's clm stops too (equal to 1e-8): judged by the gradient
+    gradient = float(np.max(np.abs(result.mle_retvals.get("gopt", [np.nan]))))
+    converged = bool(result.mle_retvals.get("converged")) or gradient < GRADIENT_TOLERANCE
     out.attrs["settings"] = {
         "procedure": "cumulative-link model (OrderedModel)", "link": link, "reference": reference,
         "categories": [float(c) for c in categories], "thresholds": [float(t) for t in thresholds],
         "se": f"clustered by {cluster}" if cluster else "model-based", "llf": float(result.llf),
         "lr_chi2": lr, "lr_df": k, "lr_p": float(stats.chi2.sf(lr, k)), "n_obs": len(clean),
-        "converged": bool(result.mle_retvals.get("converged", True))}
+        "converged": converged, "gradient_max": gradient, "gradient_tolerance": GRADIENT_TOLERANCE}
     return out
 
 
 def _per_subject(data, dv, within, subject):
     require_columns(data, (dv, within, subject), "the nonparametric tests")
     means = data.dropna(subset=[dv]).groupby([subject, within], observed=True)[dv].mean().reset_index()
+    # A mean of a few answers is a ratio of small integers; floating point leaves noise (3.4 vs
+    # 3.4000000000000004) that would break exact ties and zero differences: compared on a grid.
+    means[dv] = means[dv].round(TIE_DECIMALS)
     levels = method_order(means[within])
     complete = means.groupby(subject)[within].transform("nunique") == len(levels)
     return means[complete], levels, int(means.loc[~complete, subject].nunique())
@@ -98,7 +108,8 @@ def friedman_test(data: pd.DataFrame, dv: str = "score", within: str = "method",
     out = pd.DataFrame([{"Q": float(row["Q"]), "df": int(row["ddof1"]), "p": float(row["p_unc"]), "kendall_w": float(row["W"]),
                          "n_participants": int(means[subject].nunique())}])
     out.attrs["settings"] = {"procedure": "Friedman test (chi-square)", "dv": f"mean {dv} per {subject} and {within}",
-                             "participants_left_out": left_out}
+                             "participants_left_out": left_out, "p_method": "chi-square approximation, tie-corrected",
+                             "tie_decimals": TIE_DECIMALS}
     return out
 
 
@@ -119,19 +130,26 @@ def wilcoxon_holm(data: pd.DataFrame, dv: str = "score", within: str = "method",
              else [(a, b) for i, a in enumerate(levels) for b in levels[i + 1 :]])
     rows = []
     for a, b in pairs:
-        diff = (wide[a] - wide[b]).to_numpy()
+        diff = (wide[a] - wide[b]).to_numpy().round(TIE_DECIMALS)
         nonzero = diff[diff != 0]
         if len(nonzero) == 0:
-            stat, p, rbc = math.nan, 1.0, 0.0
+            stat, p, rbc, how = math.nan, 1.0, 0.0, "none: every difference is zero"
         else:
-            test = stats.wilcoxon(wide[a], wide[b], zero_method="wilcox")
+            # exact when it can be: up to 50 differences and no tied magnitudes; else the normal
+            # approximation (tie-corrected, no continuity correction)
+            exact = len(nonzero) <= 50 and len(np.unique(np.abs(nonzero))) == len(nonzero)
+            test = stats.wilcoxon(nonzero, method="exact" if exact else "approx", correction=False)
             stat, p = float(test.statistic), float(test.pvalue)
+            how = "exact" if exact else "normal approximation, no continuity correction"
             ranks = stats.rankdata(np.abs(nonzero))
             rbc = float((ranks[nonzero > 0].sum() - ranks[nonzero < 0].sum()) / ranks.sum())
         rows.append({"A": a, "B": b, "median_diff": float(np.median(diff)), "W": stat, "p_unc": p, "rank_biserial": rbc,
-                     "n": len(diff)})
+                     "n": len(diff), "n_nonzero": len(nonzero), "p_method": how})
     out = pd.DataFrame(rows)
     out["p_holm"] = multipletests(out["p_unc"], method="holm")[1] if len(out) else []
-    out.attrs["settings"] = {"procedure": "Wilcoxon signed-rank, Holm", "zero_method": "wilcox",
+    out.attrs["settings"] = {"procedure": "Wilcoxon signed-rank, Holm", "zero_method": "wilcox (zeros dropped)",
+                             "p_method": "exact for up to 50 nonzero differences without tied magnitudes, else the "
+                                         "tie-corrected normal approximation without continuity correction (per row: "
+                                         "p_method)", "tie_decimals": TIE_DECIMALS,
                              "dv": f"mean {dv} per {subject} and {within}", "participants_left_out": left_out}
     return out

@@ -105,13 +105,17 @@ def test_mixed_model_equals_statsmodels_crossed_fit():
 def test_friedman_and_wilcoxon_equal_scipy(study):
     _, scores = study
     data = one_index(scores, "correlation")
-    means = data.groupby(["participant", "method"])["score"].mean().unstack()
+    means = data.groupby(["participant", "method"])["score"].mean().unstack().round(9)  # the stated tie tolerance
     result = friedman_test(data).iloc[0]
     expected = stats.friedmanchisquare(*[means[m] for m in means.columns])
     assert result["Q"] == pytest.approx(expected.statistic) and result["p"] == pytest.approx(expected.pvalue)
     pairs = wilcoxon_holm(data, reference="proposed")
-    raw = [stats.wilcoxon(means["proposed"], means[m]).pvalue for m in pairs["B"]]
-    assert np.allclose(pairs["p_unc"], raw)
+    # scipy's "auto" runs a random permutation test when magnitudes tie (not reproducible): the
+    # toolkit takes the normal approximation then, as its p_method says
+    methods = {"exact": "exact", "normal approximation, no continuity correction": "approx"}
+    raw = [stats.wilcoxon((means["proposed"] - means[m]).round(9), method=methods[how]).pvalue
+           for m, how in zip(pairs["B"], pairs["p_method"])]
+    assert np.allclose(pairs["p_unc"], raw, rtol=1e-12)
     order = np.argsort(raw)  # Holm by hand: step down, multiply by the remaining count, keep monotone
     holm, running = np.empty(len(raw)), 0.0
     for rank, i in enumerate(order):
@@ -328,3 +332,48 @@ def test_an_unknown_reference_method_is_refused(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
     with pytest.raises(AnalysisError, match="no method 'nosuch'"):
         analyze(responses, reference="nosuch")
+
+
+def test_cronbach_alpha_on_a_long_table_without_an_index_column():
+    import pingouin
+
+    data = pingouin.read_dataset("cronbach_alpha")
+    result = cronbach_alpha(data, items="Items", scores="Scores", subject="Subj")
+    alpha, (low, high) = pingouin.cronbach_alpha(data=data, items="Items", scores="Scores", subject="Subj")
+    assert len(result) == 1 and result["alpha"].iloc[0] == pytest.approx(alpha, rel=1e-12)
+    assert result["ci_low"].iloc[0] == pytest.approx(low, abs=5e-4) and result["ci_high"].iloc[0] == pytest.approx(high, abs=5e-4)
+    assert (result["n_items"].iloc[0], result["n_cases"].iloc[0]) == (10, 15)
+
+
+def test_nonparametric_tests_see_exact_ties_through_floating_point_noise():
+    """Each participant's mean over two sentences: (1.0 + 1.6) / 2 is 1.3 but (1.2 + 1.4) / 2 is
+    1.2999999999999998, so equal means differed by noise and zero differences were ranked."""
+    rows = []
+    for p in range(8):
+        for method, pair in (("proposed", (1.0, 1.6)), ("random", (1.2, 1.4)), ("manual", (1.2, 1.4))):
+            rows += [{"participant": f"p{p}", "method": method, "sentence_id": f"s{k}", "score": x}
+                     for k, x in enumerate(pair)]
+    scores = pd.DataFrame(rows)
+    raw = scores.groupby(["participant", "method"])["score"].mean().unstack()
+    assert (raw["proposed"] != raw["random"]).all()  # the noise is there...
+    wilcoxon = wilcoxon_holm(scores, reference="proposed")
+    assert (wilcoxon["p_unc"] == 1.0).all() and (wilcoxon["n_nonzero"] == 0).all()  # ...and is no difference
+    assert wilcoxon["p_method"].str.startswith("none").all()
+    friedman = friedman_test(scores)
+    assert friedman.attrs["settings"]["tie_decimals"] == 9
+    assert not friedman["p"].iloc[0] < 1.0  # all tied: no evidence at all (NaN or 1)
+
+
+def test_wilcoxon_says_how_its_p_was_computed():
+    rng = np.random.default_rng(4)
+    exact = pd.DataFrame({"participant": np.repeat(np.arange(12), 2), "method": ["proposed", "random"] * 12,
+                          "score": np.r_[[(3 + x, 3) for x in rng.normal(0, 1, 12)]].ravel()})
+    table = wilcoxon_holm(exact, reference="proposed")
+    assert table["p_method"].iloc[0] == "exact"
+    diffs = exact.pivot(index="participant", columns="method", values="score")
+    assert table["p_unc"].iloc[0] == pytest.approx(
+        stats.wilcoxon(diffs["proposed"] - diffs["random"], method="exact").pvalue)
+    tied = exact.assign(score=lambda d: np.where(d["method"] == "proposed", 3 + np.sign(d["score"] - 3), 3))
+    table = wilcoxon_holm(tied, reference="proposed")
+    assert table["p_method"].iloc[0] == "normal approximation, no continuity correction"
+    assert "exact for up to 50" in table.attrs["settings"]["p_method"]

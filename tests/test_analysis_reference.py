@@ -68,6 +68,11 @@ def test_cronbach_alpha_equals_psych(name):
     result = cronbach_alpha(long, subject="index", index=None)
     assert result["alpha"].iloc[0] == pytest.approx(r_value(name, "raw_alpha"), rel=1e-9)
     assert result["ci_low"].iloc[0] < result["alpha"].iloc[0] < result["ci_high"].iloc[0]
+    # Feldt's interval, unrounded, agrees with pingouin's (which rounds it to 3 decimals)
+    _, (low, high) = pingouin.cronbach_alpha(data=wide)
+    assert result["ci_low"].iloc[0] == pytest.approx(low, abs=5e-4) and result["ci_low"].iloc[0] != round(low, 3)
+    assert result["ci_high"].iloc[0] == pytest.approx(high, abs=5e-4)
+    assert long.drop(columns=[]).equals(long) and "index" in long.columns  # the one-scale case is below
 
 
 def r_term(term):
@@ -86,6 +91,9 @@ def test_mixed_model_equals_lme4(name):
     assert settings["var_participant"] == pytest.approx(r_value(name, "var:participant"), rel=1e-3, abs=1e-5)
     assert settings["var_item"] == pytest.approx(r_value(name, "var:sentence_id"), rel=1e-2, abs=1e-4)
     assert settings["var_residual"] == pytest.approx(r_value(name, "var:Residual"), rel=1e-4)
+    assert settings["singular"] == bool(r_value(name, "singular"))
+    if settings["singular"]:  # at the boundary the variance is zero, as lme4 reports it, not 1e-9
+        assert 0.0 in (settings["var_participant"], settings["var_item"])
 
 
 def test_ordinal_model_equals_clm():
@@ -98,6 +106,8 @@ def test_ordinal_model_equals_clm():
         assert row["se"] == pytest.approx(r_value("ordinal_1", f"se:{r_term(row['term'])}"), rel=1e-3)
     for j, threshold in enumerate(settings["thresholds"], 1):
         assert threshold == pytest.approx(r_value("ordinal_1", f"estimate:{j}|{j + 1}"), abs=1e-4)
+    # equal to clm's optimum, so converged (BFGS's "precision loss" stop is judged by the gradient)
+    assert settings["converged"] and settings["gradient_max"] < settings["gradient_tolerance"]
 
 
 def test_lsd_is_not_pingouins_separate_t_tests():

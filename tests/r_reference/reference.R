@@ -33,6 +33,7 @@ for (f in sort(list.files(folder, pattern = "^mixed_.*\\.csv$"))) {
   vc <- as.data.frame(VarCorr(m))
   for (i in seq_len(nrow(vc))) put(name, paste0("var:", vc$grp[i]), vc$vcov[i])
   put(name, "reml_criterion", REMLcrit(m))
+  put(name, "singular", as.numeric(isSingular(m)))
 }
 for (f in sort(list.files(folder, pattern = "^ordinal_.*\\.csv$"))) {
   name <- sub("\\.csv$", "", f)
