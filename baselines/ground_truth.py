@@ -3,7 +3,9 @@ paper adjusted playback speed to the synthesised audio)."""
 
 from __future__ import annotations
 
-from model.errors import UserError
+import warnings
+
+from model.errors import UserError, UserNotice
 from model.types import Motion, Transcript
 
 
@@ -14,6 +16,9 @@ def sentence_id(clip) -> str:
 def sentence_ids(corpus, split: str = "test") -> list[str]:
     """The ids ("vid:clip_index") of the sentences a study can use: the test split's clips."""
     return [sentence_id(c) for c in corpus.split(split)]
+
+
+MAX_STRETCH = 1.5  # beyond this speed-up or slow-down, generate warns
 
 
 class GroundTruth:
@@ -41,7 +46,14 @@ class GroundTruth:
                         "or the exact words of a test clip")
 
     def generate(self, transcript: Transcript, duration: float, rng=None) -> Motion:
+        """The clip played faster or slower to last `duration`; beyond 1.5x either way (`MAX_STRETCH`)
+        a `UserNotice` says so: people move at that speed only in the study's stimulus."""
         clip = self.clip_for(transcript)
+        speed = clip.motion.duration / duration
+        if not 1 / MAX_STRETCH <= speed <= MAX_STRETCH:
+            how = f"{speed:.1f}x faster" if speed > 1 else f"{1 / speed:.1f}x slower"
+            warnings.warn(UserNotice(f"ground truth {sentence_id(clip)} ({clip.motion.duration:.1f} s) is played {how} "
+                                     f"to last {duration:.1f} s; its own words keep it near its speed"), stacklevel=2)
         motion = clip.motion.time_stretch(duration)
         motion.meta.update(method=self.name, sentence=sentence_id(clip))
         return motion

@@ -22,8 +22,11 @@ from model.synthetic.gestures import Speaker, body_poses, schedule
 from model.types import Motion, Transcript
 
 # A fixed, average performer: the library's positions are used as written.
+# Wrists move at most 2.5 m/s at a move's peak (6.8 shoulder widths/s; at most about 0.56 of one between
+# frames at 12 fps, where people in the default corpus reach 0.76).
 PERFORMER = Speaker(name="manual", shoulder_width_m=0.37, upper_arm=0.8, forearm=0.67, neck_to_nose=0.48,
-                    amplitude=1.0, tempo=1.0, handedness="right", lexical_rate=1.0, beat_rate=0.4, sway=0.015)
+                    amplitude=1.0, tempo=1.0, handedness="right", lexical_rate=1.0, beat_rate=0.4, sway=0.015,
+                    max_wrist_speed=2.5 / 0.37)
 
 
 def load_library(path: str | Path | None = None) -> dict:

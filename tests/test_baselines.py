@@ -124,3 +124,53 @@ def test_one_method_list_across_packages():
     assert set(CORPUS_METHODS) < set(METHODS)
     generate = build_parser()._subparsers._group_actions[0].choices["generate"]
     assert next(a for a in generate._actions if a.dest == "method").choices == METHODS
+
+
+def test_no_method_moves_faster_than_the_corpus_people(small_corpus):
+    """Frame-to-frame joint steps of every method, over many sentences and seeds, stay within the
+    largest step of the people in the corpus (a manual gesture on the first word once snapped
+    from rest in one frame)."""
+    from model.synthetic.text import Lexicon, SentenceMaker
+
+    corpus = load_corpus(small_corpus)
+    people = max(float(np.linalg.norm(np.diff(c.motion.poses, axis=0), axis=-1).max()) for c in corpus.clips)
+    maker = SentenceMaker(Lexicon.load())
+    rng = np.random.default_rng(11)
+    texts = [" ".join(maker.sentence(rng)) for _ in range(60)]
+    texts.append("You can hold the whole world in your hand if you never give up on the big idea.")
+    for name in ("proposed", "nearest_neighbour", "random", "manual"):
+        method = get_method(name, corpus=corpus)
+        for seed in (0, 7):
+            for text in texts:
+                words = Transcript.from_text(text)
+                motion = method.generate(words, len(words) / 2.5, sentence_rng(seed, text))
+                step = float(np.linalg.norm(np.diff(motion.poses, axis=0), axis=-1).max())
+                assert step <= people, (name, seed, text, step, people)
+    truth = get_method("ground_truth", corpus=corpus)
+    for clip in corpus.split("test"):
+        motion = truth.generate(clip.transcript, clip.motion.duration)
+        assert float(np.linalg.norm(np.diff(motion.poses, axis=0), axis=-1).max()) <= people * 1.01
+
+
+def test_the_manual_first_gesture_has_its_preparation():
+    text = "You can hold the whole world in your hand if you never give up on the big idea."
+    words = Transcript.from_text(text)
+    motion = get_method("manual").generate(words, len(words) / 2.5, sentence_rng(7, text))
+    steps = np.linalg.norm(np.diff(motion.poses, axis=0), axis=-1)
+    assert steps[0].max() < 0.2 and steps.max() < 0.6  # was 1.03 between frames 0 and 1
+    assert motion.meta["gestures"][0] == "other"  # the pointing on "You" is kept, not dropped
+
+
+def test_ground_truth_warns_when_stretched_far(small_corpus):
+    from model.errors import UserNotice
+
+    corpus = load_corpus(small_corpus)
+    clip = corpus.split("test")[0]
+    truth = get_method("ground_truth", corpus=corpus, sentence=sentence_ids(corpus)[0])
+    with pytest.warns(UserNotice, match=r"played 4.0x faster"):
+        truth.generate(Transcript.from_text("hello there"), clip.motion.duration / 4)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        truth.generate(clip.transcript, clip.motion.duration * 1.2)  # within the stated range: no warning

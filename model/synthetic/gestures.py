@@ -49,6 +49,9 @@ class Speaker:
     lexical_rate: float  # chance that a lexicon word gets its gesture
     beat_rate: float  # chance that another content word gets a beat
     sway: float  # idle sway amplitude
+    # Peak wrist speed of a move, in shoulder widths per second (None: as scheduled; the
+    # synthetic corpus's shots open a second into the talk, where every gesture has had time).
+    max_wrist_speed: float | None = None
 
     @classmethod
     def random(cls, name: str, rng: np.random.Generator) -> "Speaker":
@@ -147,26 +150,49 @@ def _timed_event(kind: str, word: Word, speaker: Speaker, rng: np.random.Generat
     return event
 
 
-def wrist_keyframes(events: list[GestureEvent], hand: str, speaker: Speaker) -> tuple[np.ndarray, np.ndarray]:
-    """Keyframe times and outward wrist positions of one hand, starting at rest."""
-    times, positions = [0.0], [REST]
+MIN_JERK_PEAK = 1.875  # a minimum-jerk move over distance d in time T peaks at 1.875 d / T
 
-    def add(t: float, pos: np.ndarray) -> None:
-        times.append(max(t, times[-1] + 1e-3))  # keep times strictly increasing
-        positions.append(pos)
+
+def wrist_keyframes(events: list[GestureEvent], hand: str, speaker: Speaker) -> tuple[np.ndarray, np.ndarray]:
+    """Keyframe times and outward wrist positions of one hand, starting at rest.
+
+    With `speaker.max_wrist_speed`, every move gets the time its distance needs: a preparation
+    starts earlier, into the time the hand waits or holds before it; where there is no such time
+    (a gesture on the first word, from rest) it goes only part of the way, so that the stroke
+    still starts on its word, from nearer, and takes the longer time its longer path needs.
+    """
+    times, positions, waits = [0.0], [REST], set()  # waits: keyframes that end a wait or a hold
+
+    def need(a, b) -> float:
+        return MIN_JERK_PEAK * float(np.linalg.norm(np.subtract(a, b))) / speaker.max_wrist_speed
+
+    def add(t: float, pos: np.ndarray, wait: bool = False, preparation: bool = False) -> None:
+        t = max(t, times[-1] + 1e-3)  # keep times strictly increasing
+        if speaker.max_wrist_speed:
+            move = need(pos, positions[-1])
+            if t - times[-1] < move and len(times) - 1 in waits:  # start the move earlier: a shorter wait
+                times[-1] = max(times[-2] + need(positions[-1], positions[-2]) + 1e-3, t - move)
+            if t - times[-1] < move and preparation:  # no more time: prepare part of the way
+                pos = positions[-1] + (t - times[-1]) / move * (np.asarray(pos) - positions[-1])
+                move = need(pos, positions[-1])
+            t = max(t, times[-1] + move)
+        times.append(t)
+        positions.append(np.asarray(pos, dtype=float))
+        if wait:
+            waits.add(len(times) - 1)
 
     retract = 0.5 * speaker.tempo
     for event in events:
         if hand in event.hands:
-            add(event.prep_start, positions[-1])
-            add(event.stroke_start, event.start_pos[hand])
+            add(event.prep_start, positions[-1], wait=True)
+            add(event.stroke_start, event.start_pos[hand], preparation=True)
             add(event.stroke_end, event.end_pos[hand])
-            add(event.hold_end, event.end_pos[hand] + np.array([0.0, -0.03, 0.0]))
+            add(event.hold_end, event.end_pos[hand] + np.array([0.0, -0.03, 0.0]), wait=True)
             if event.retract_end is not None:
                 add(event.retract_end, REST)
         elif not np.array_equal(positions[-1], REST):
             # A one-handed gesture follows a two-handed one: the idle hand goes down.
-            add(event.prep_start, positions[-1])
+            add(event.prep_start, positions[-1], wait=True)
             add(event.prep_start + retract, REST)
     return np.array(times), np.array(positions)
 
