@@ -58,7 +58,7 @@ def read_responses(path: str | Path) -> pd.DataFrame:
         data = pd.read_parquet(path) if path.suffix.lower() in (".parquet", ".pq") else pd.read_csv(path)
     except Exception as err:  # noqa: BLE001 - any reader failure is the file's fault here
         raise AnalysisError(f"{path}: cannot read it as {'Parquet' if path.suffix == '.parquet' else 'CSV'} "
-                            f"({str(err).splitlines()[0] if str(err) else type(err).__name__})") from None
+                            f"({str(err).splitlines()[0] if str(err) else type(err).__name__})") from err
     return check_responses(data, str(path))
 
 

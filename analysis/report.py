@@ -143,7 +143,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
                 table = run()
             except AnalysisError as err:
                 if name in ("anova", "lsd"):  # the paper's own tests must run
-                    raise AnalysisError(f"index {index!r}: {err}") from None
+                    raise AnalysisError(f"index {index!r}: {err}") from err
                 skipped.append({"index": index, "analysis": name, "reason": str(err)})
                 continue
             if name in settings:

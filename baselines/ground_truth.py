@@ -31,7 +31,7 @@ class GroundTruth:
         if sentence is not None and sentence not in self.clips:
             shown = ", ".join(list(self.clips)[:5])
             raise UserError(f"no test sentence {sentence!r}; valid ids look like: {shown} "
-                            f"({len(self.clips)} in all; list them with baselines.ground_truth.sentence_ids)")
+                            f"({len(self.clips)} in all; list them with `gesture-study corpus sentences`)")
         self.sentence = sentence
 
     def clip_for(self, transcript: Transcript):
@@ -42,8 +42,8 @@ class GroundTruth:
         for clip in self.clips.values():
             if clip.transcript.tokens() == tokens:
                 return clip
-        raise UserError("ground truth needs a test sentence: pass sentence=ID (see sentence_ids), "
-                        "or the exact words of a test clip")
+        raise UserError("ground truth needs a test sentence: pass --sentence ID (`gesture-study corpus sentences` "
+                        "lists them), or the exact words of a test clip")
 
     def generate(self, transcript: Transcript, duration: float, rng=None) -> Motion:
         """The clip played faster or slower to last `duration`; beyond 1.5x either way (`MAX_STRETCH`)

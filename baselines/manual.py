@@ -46,7 +46,7 @@ def load_library(path: str | Path | None = None) -> dict:
         if "beat" not in strokes:
             raise ValueError("the library needs a gesture named 'beat'")
     except (OSError, KeyError, ValueError, TypeError, tomllib.TOMLDecodeError) as err:
-        raise UserError(f"{where}: not a usable gesture library ({err})") from None
+        raise UserError(f"{where}: not a usable gesture library ({err})") from err
     return {"strokes": strokes, "triggers": triggers, "beats": beats}
 
 

@@ -211,7 +211,7 @@ class Motion:
             with np.load(path) as data:
                 return cls(data["poses"], float(data["fps"]))
         except (OSError, KeyError, ValueError) as err:
-            raise UserError(f"{path}: not a motion file ({err}); write one with Motion.save") from None
+            raise UserError(f"{path}: not a motion file ({err}); write one with Motion.save") from err
 
 
 def crossfade_arrays(a: np.ndarray, b: np.ndarray, overlap: int) -> np.ndarray:

@@ -115,12 +115,12 @@ def load_glove_text(path: str | Path, vocabulary: Iterable[str] | None = None) -
                 if (wanted is None or word in wanted) and word not in kept:
                     try:
                         rows.append(np.array(parts[1:], dtype=np.float32))
-                    except ValueError:
-                        raise UserError(f"{path}:{line_no}: row has a value that is not a number") from None
+                    except ValueError as err:
+                        raise UserError(f"{path}:{line_no}: row has a value that is not a number") from err
                     words.append(word)
                     kept.add(word)
     except OSError as err:
-        raise UserError(f"{path}: cannot read word vectors ({err.strerror})") from None
+        raise UserError(f"{path}: cannot read word vectors ({err.strerror})") from err
     if dim is None:
         raise UserError(f"{path}: no word vectors in this file")
     vectors = np.stack(rows) if rows else np.zeros((0, dim), np.float32)

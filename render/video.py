@@ -33,7 +33,7 @@ def ffmpeg_binary() -> str:
 
         path = imageio_ffmpeg.get_ffmpeg_exe()
     except (ImportError, RuntimeError) as err:
-        raise UserError(f"no ffmpeg binary ({err}); reinstall imageio-ffmpeg") from None
+        raise UserError(f"no ffmpeg binary ({err}); reinstall imageio-ffmpeg") from err
     if not Path(path).exists():
         raise UserError(f"the ffmpeg binary {path} is missing; reinstall imageio-ffmpeg")
     return path

@@ -78,6 +78,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help="a GloVe text file for the coverage report (default: packaged GloVe 6B 50d)")
     _corpus_options(stats, folder=False)
     stats.set_defaults(run=_run_corpus_stats)
+    sentences = corpus_commands.add_parser("sentences", parents=[common],
+                                           help="the test sentences' ids (for --sentence), with their length and words")
+    sentences.add_argument("--split", default="test", choices=("train", "val", "test"),
+                           help="which split's clips (default test: ground truth and the study use those)")
+    sentences.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    _corpus_options(sentences)
+    sentences.set_defaults(run=_run_corpus_sentences)
 
     figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
@@ -229,6 +236,22 @@ def _run_corpus_stats(args) -> None:
         print(coverage.summary())
 
 
+def _run_corpus_sentences(args) -> None:
+    from baselines.ground_truth import sentence_id
+
+    clips = _corpus_source(args).load(progress=not args.json, splits=(args.split,)).split(args.split)
+    rows = [{"id": sentence_id(c), "seconds": round(c.motion.duration, 2), "words": c.transcript.text} for c in clips]
+    if args.json:
+        print(json.dumps(rows, indent=1, ensure_ascii=False))
+        return
+    if not rows:
+        raise UserError(f"the corpus has no {args.split} clips")
+    width = max(len(r["id"]) for r in rows)
+    for r in rows:
+        words = r["words"] if len(r["words"]) <= 70 else r["words"][: r["words"].rfind(" ", 0, 70)] + " ..."
+        print(f"{r['id']:<{width}}  {r['seconds']:6.2f} s  {words}")
+
+
 def _run_figure_pca(args) -> None:
     from model.figures import save_figure
     from model.figures.pca_poses import pca_figure
@@ -290,6 +313,9 @@ def _run_generate(args) -> None:
 
     if args.out is None and args.video is None:
         raise UserError("say where to write: --out FILE.{npz,json,bvh} and/or --video FILE.mp4")
+    if args.duration is not None and args.video is not None:
+        raise UserError("--duration sets a motion's length, but a video lasts as long as its speech: "
+                        "leave --duration out, or write the motion alone (--out)")
     if args.out is not None:
         check_output_file(args.out, "--out", MOTION_SUFFIXES)
     if args.video is not None:

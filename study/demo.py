@@ -29,7 +29,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise UserError(f"{out}: cannot create the output folder ({err.strerror}); choose another --out") from None
+        raise UserError(f"{out}: cannot create the output folder ({err.strerror}); choose another --out") from err
 
     print("1. corpus: the synthetic TED-format corpus (cached after the first run)")
     corpus_dir = default_corpus(SyntheticConfig(hours=hours, seed=seed))

@@ -43,7 +43,7 @@ def test_model_command_errors(tmp_path, capsys, small_corpus):
     bad = tmp_path / "bad.pt"
     bad.write_text("not a checkpoint")
     assert main(["figure", "attention", "hello", "--checkpoint", str(bad)]) == 2
-    assert "not a readable checkpoint" in capsys.readouterr().err
+    assert "bad.pt is not a PyTorch archive" in capsys.readouterr().err
     assert main(["train", "--out", str(tmp_path / "x.pt"), "--epochs", "0"]) == 2
     assert "--epochs, --batch-size and --stride must be at least 1" in capsys.readouterr().err
     assert not (tmp_path / "x.pt").exists()
@@ -136,3 +136,27 @@ def test_training_without_a_validation_split_says_so(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert "no validation windows" in out and "val nan" not in out
     assert "best training loss" in out and "validation loss" not in out.split("no validation windows")[1]
+
+
+def test_corpus_sentences_lists_the_ids_ground_truth_takes(small_corpus, tmp_path, capsys):
+    from baselines.ground_truth import sentence_ids
+    from model.corpus.ted import load_corpus
+
+    assert main(["corpus", "sentences", "--corpus", str(small_corpus), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    corpus = load_corpus(small_corpus)
+    assert [r["id"] for r in rows] == sentence_ids(corpus)
+    assert rows[0]["words"] == corpus.split("test")[0].transcript.text and rows[0]["seconds"] > 1
+    assert main(["corpus", "sentences", "--corpus", str(small_corpus)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert len(table) == len(rows) and table[0].startswith(rows[0]["id"])
+    out = tmp_path / "gt.npz"
+    assert main(["generate", "x", "--method", "ground_truth", "--corpus", str(small_corpus), "--sentence", "nope",
+                 "--duration", "3", "--out", str(out)]) == 2
+    assert "list them with `gesture-study corpus sentences`" in capsys.readouterr().err
+
+
+def test_a_duration_by_hand_and_a_video_are_refused_together(tmp_path, capsys):
+    assert main(["generate", "hello world", "--method", "manual", "--duration", "10", "--video",
+                 str(tmp_path / "v.mp4")]) == 2
+    assert "a video lasts as long as its speech" in capsys.readouterr().err and not list(tmp_path.iterdir())

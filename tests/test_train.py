@@ -67,15 +67,42 @@ def test_training_is_deterministic_and_resumes_exactly(small_corpus, tiny_checkp
 
 
 def test_damaged_and_foreign_files_are_one_line_errors(tmp_path, tiny_checkpoint):
+    """Each says what the file is and what was expected, in whole words."""
     path, _ = tiny_checkpoint
+    expected = "expected a gesture-study seq2seq checkpoint file, as `gesture-study train` writes"
     damaged = tmp_path / "damaged.pt"
     damaged.write_bytes(path.read_bytes()[:5000])
-    with pytest.raises(UserError, match="not a readable checkpoint"):
-        load_file(damaged)
-    foreign = tmp_path / "foreign.pt"
-    torch.save({"weights": torch.zeros(3)}, foreign)
-    with pytest.raises(UserError, match="not a gesture-study seq2seq checkpoint"):
-        GestureGenerator(foreign)
+    cases = {
+        "damaged.pt": "is not a PyTorch archive (it is no zip file: damaged, cut short or of another kind)",
+        "empty.pt": "is an empty file", "text.pt": "is not a PyTorch archive", "folder.pt": "is a folder",
+        "foreign.pt": "is a PyTorch file of another program", "list.pt": "is a PyTorch file holding a list",
+        "state.pt": "is a 'gesture-study training state' file", "zip.pt": "is a zip archive but not a readable PyTorch one",
+    }
+    (tmp_path / "empty.pt").write_bytes(b"")
+    (tmp_path / "text.pt").write_text("not a checkpoint")
+    (tmp_path / "folder.pt").mkdir()
+    torch.save({"weights": torch.zeros(3)}, tmp_path / "foreign.pt")
+    torch.save([1, 2], tmp_path / "list.pt")
+    torch.save({"format": "gesture-study training state", "version": 1}, tmp_path / "state.pt")
+    import zipfile
+
+    with zipfile.ZipFile(tmp_path / "zip.pt", "w") as archive:
+        archive.writestr("notes.txt", "hello")
+    for name, what in cases.items():
+        with pytest.raises(UserError) as caught:
+            GestureGenerator(tmp_path / name)
+        assert str(caught.value).startswith(f"{tmp_path / name}") and what in str(caught.value)
+        assert str(caught.value).endswith(expected) and "\n" not in str(caught.value)
+    data = load_file(path)
+    torch.save({k: v for k, v in data.items() if k != "pca"}, tmp_path / "no_pca.pt")
+    with pytest.raises(UserError, match="a checkpoint without its pca"):
+        GestureGenerator(tmp_path / "no_pca.pt")
+    torch.save({**data, "network_config": {**data["network_config"], "hidden": 8}}, tmp_path / "resized.pt")
+    with pytest.raises(UserError, match=r"its parts do not fit together \(.*size mismatch for .*\); retrain it"):
+        GestureGenerator(tmp_path / "resized.pt")
+    torch.save({**data, "fps": 25.0}, tmp_path / "rate.pt")
+    with pytest.raises(UserError, match="trained on poses at 25 fps; this toolkit generates at 12 fps"):
+        GestureGenerator(tmp_path / "rate.pt")
     old = tmp_path / "old.pt"
     atomic_save({"format": FORMAT, "version": 0}, old)
     with pytest.raises(UserError, match="version 0 is not supported"):

@@ -34,9 +34,9 @@ class CorpusSource:
 
         return default_corpus(progress=progress)
 
-    def load(self, progress: bool = True):
+    def load(self, progress: bool = True, splits: tuple[str, ...] = ("train", "val", "test")):
         """The loaded, filtered and resampled corpus (`model.corpus.ted.load_corpus`)."""
         from model.corpus.ted import load_corpus
 
         return load_corpus(self.location(progress), source_fps=self.source_fps, word_times=self.word_times,
-                           progress=progress)
+                           progress=progress, splits=splits)

@@ -107,9 +107,9 @@ def read_pickle(path: Path) -> list:
         with open(path, "rb") as f:
             videos = pickle.load(f)
     except OSError as err:
-        raise UserError(f"{path}: cannot read ({err.strerror})") from None
+        raise UserError(f"{path}: cannot read ({err.strerror})") from err
     except Exception as err:  # unpickling errors come in many types
-        raise UserError(f"{path}: not a readable pickle ({type(err).__name__}); the file may be damaged") from None
+        raise UserError(f"{path}: not a readable pickle ({type(err).__name__}); the file may be damaged") from err
     if not isinstance(videos, list) or not all(isinstance(v, dict) and "clips" in v for v in videos):
         raise UserError(f"{path}: not a TED Gesture Dataset pickle (expected a list of {{'vid', 'clips'}})")
     return videos
@@ -227,8 +227,8 @@ def load_corpus(
                 try:
                     start_frame = float(raw["start_frame_no"])
                     end_frame = float(raw.get("end_frame_no", start_frame + len(raw["skeletons"])))
-                except (KeyError, TypeError, ValueError):
-                    raise UserError(f"{where}: clip lacks a numeric 'start_frame_no'") from None
+                except (KeyError, TypeError, ValueError) as err:
+                    raise UserError(f"{where}: clip lacks a numeric 'start_frame_no'") from err
                 video_seconds[vid] = max(video_seconds.get(vid, 0.0), end_frame / source_fps)
                 skel = skeleton_array(raw, where)
                 reason, poses = reject_reason(skel, filters)
@@ -247,8 +247,8 @@ def _clip_words(words, start_frame, n_frames, source_fps, word_times, where) -> 
     """Word timings in seconds from the clip's start, keeping words that fall inside it."""
     try:
         items = [(str(w[0]), float(w[1]), float(w[2])) for w in words]
-    except (IndexError, TypeError, ValueError):
-        raise UserError(f"{where}: words must be [word, start, end] triples") from None
+    except (IndexError, TypeError, ValueError) as err:
+        raise UserError(f"{where}: words must be [word, start, end] triples") from err
     offset = start_frame / source_fps
     to_s = (lambda f: f / source_fps - offset) if word_times == "frames" else (lambda s: s - offset)
     duration = n_frames / source_fps

@@ -73,21 +73,23 @@ class GestureGenerator:
         path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
         data = load_file(path)
         self.path = path
+        missing = [k for k in ("network_config", "state_dict", "pca", "vocabulary") if k not in data]
+        if missing:
+            raise UserError(f"{path}: a checkpoint without its {', '.join(missing)} (one holds network_config, "
+                            "state_dict, pca and vocabulary); retrain it")
         try:
             self.config = NetworkConfig(**data["network_config"])
             self.model = Seq2SeqGesture(self.config)
             self.model.load_state_dict(data["state_dict"])
-            pca, vocabulary = data["pca"], data["vocabulary"]
-        except (KeyError, TypeError, RuntimeError) as err:
-            reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-            raise UserError(f"{path}: an incomplete or inconsistent checkpoint ({reason}); retrain it") from None
+            self.pca = pca_from_tensors(data["pca"])
+            self.vocabulary = Vocabulary(data["vocabulary"])
+        except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as err:
+            raise UserError(f"{path}: its parts do not fit together ({_reason(err)}); retrain it") from err
         trained_fps = float(data.get("fps", FPS))  # files from before the rate was stored are 12 fps
         if trained_fps != FPS:
             raise UserError(f"{path}: trained on poses at {trained_fps:g} fps; this toolkit generates at {FPS:g} fps "
                             "(Algorithm 1's chunks): retrain it")
         self.model.eval()
-        self.pca = pca_from_tensors(pca)
-        self.vocabulary = Vocabulary(vocabulary)
         self.info = {k: data.get(k) for k in ("word_vectors", "epoch", "best_val", "train_config")}
         self.engine = engine
         fast = engine == "fast"
@@ -143,3 +145,11 @@ class GestureGenerator:
             results.append((result[0].numpy(), attention[0].numpy()))
             seed = results[-1][0][-n:]
         return results
+
+
+def _reason(err: Exception, limit: int = 200) -> str:
+    """An exception's message on one line, cut at a word within `limit` characters."""
+    if isinstance(err, KeyError):
+        return f"no entry {err.args[0]!r}"
+    text = " ".join(line.strip() for line in str(err).splitlines() if line.strip()) or type(err).__name__
+    return text if len(text) <= limit else text[: text.rfind(" ", 0, limit)] + " ..."
