@@ -289,7 +289,7 @@ def _run_train(args) -> None:
 
     if args.epochs < 1 or args.batch_size < 1 or args.stride < 1:
         raise UserError("--epochs, --batch-size and --stride must be at least 1")
-    check_output_file(args.out, "--out", (".pt",))
+    check_output_file(args.out, "--out")
     check_output_file(args.out.with_name(args.out.name + ".state"), "--out")
     config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
                          window=WindowConfig(stride=args.stride),
