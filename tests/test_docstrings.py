@@ -6,7 +6,7 @@ import importlib
 
 import pytest
 
-MODULES = ["model.types", "model.paths", "model.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
+MODULES = ["model.types", "model.paths", "study.counterbalance", "model.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
            "analysis.figure", "analysis.reliability", "analysis.report", "analysis.simulate"]
 
 

@@ -1,0 +1,101 @@
+"""Counterbalanced presentation orders: Williams designs and the assignment of sentences.
+
+The paper counterbalanced the order of its five methods with Latin squares. A Williams design
+(Williams 1949) is a Latin square that also balances first-order carryover: every method follows
+every other equally often. For an even number of methods one square does it; for an odd number
+two (the square and its mirror), so five methods have 10 orders. Each participant rates k of the
+study's sentences, every method once for each; participant i rates sentences i, i + 1, ...,
+i + k - 1 (modulo their number), so each sentence comes equally often and equally often first,
+and each sentence block takes the Williams order after the previous block's. Over a full cycle of participants (`Design.cycle`) every (sentence, method) and
+every (method, position) is shown equally often. The tests check these properties on the orders
+this module makes, for 2 to 8 methods, rather than trusting a printed table.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+
+
+def williams_orders(n: int) -> list[tuple[int, ...]]:
+    """Orders of conditions 0..n-1: n for even n, 2n for odd n (the square and its mirror).
+
+    >>> williams_orders(4)
+    [(0, 1, 3, 2), (1, 2, 0, 3), (2, 3, 1, 0), (3, 0, 2, 1)]
+    """
+    if n < 1:
+        raise ValueError("a design needs at least one condition")
+    # the first row: 0, 1, n-1, 2, n-2, ...; the others add 1, 2, ... modulo n
+    first, low, high = [0], 1, n - 1
+    while len(first) < n:
+        first.append(low)
+        low += 1
+        if len(first) < n:
+            first.append(high)
+            high -= 1
+    square = [tuple((x + shift) % n for x in first) for shift in range(n)]
+    return square if n % 2 == 0 or n == 1 else square + [tuple(reversed(row)) for row in square]
+
+
+@dataclass(frozen=True)
+class Slot:
+    """What one participant sees: for each of their sentences in turn, the methods in order."""
+
+    index: int  # the participant's place in the design (0-based)
+    blocks: tuple[tuple[str, tuple[str, ...]], ...]  # (sentence id, methods in the order shown)
+
+    def trials(self) -> list[tuple[int, str, str]]:
+        """(position 1-based over the session, sentence id, method) for every video."""
+        out = []
+        for sentence, methods in self.blocks:
+            out += [(len(out) + j + 1, sentence, method) for j, method in enumerate(methods)]
+        return out
+
+
+@dataclass(frozen=True)
+class Design:
+    methods: tuple[str, ...]
+    sentences: tuple[str, ...]
+    per_participant: int
+    orders: tuple[tuple[int, ...], ...]  # the Williams orders, as indexes into `methods`
+    assignments: tuple[tuple[int, ...], ...]  # each participant's sentences in turn, as indexes
+
+    @property
+    def cycle(self) -> int:
+        """Participants in one full cycle: a multiple of it is balanced in every respect."""
+        return math.lcm(len(self.orders), len(self.assignments))
+
+    def slot(self, index: int) -> Slot:
+        sentences = self.assignments[index % len(self.assignments)]
+        blocks = tuple((self.sentences[s], tuple(self.methods[m] for m in self.orders[(index + b) % len(self.orders)]))
+                       for b, s in enumerate(sentences))
+        return Slot(index, blocks)
+
+    def slots(self, n: int) -> list[Slot]:
+        return [self.slot(i) for i in range(n)]
+
+    def balance(self, n: int) -> dict[str, Counter]:
+        """Counts over the first n participants: (method, position), (sentence, method) and
+        (method, the method shown just before it in the same sentence block)."""
+        position, shown, carryover = Counter(), Counter(), Counter()
+        for slot in self.slots(n):
+            for p, sentence, method in slot.trials():
+                position[method, p] += 1
+                shown[sentence, method] += 1
+            for _, methods in slot.blocks:
+                carryover.update(zip(methods[1:], methods[:-1]))
+        return {"position": position, "sentence": shown, "carryover": carryover}
+
+
+def make_design(methods, sentences, per_participant: int) -> Design:
+    """The Williams orders of the methods and the rotating assignment of `per_participant` of the
+    sentences (the paper: 5 methods, 2 of 5 sentences: a cycle of 10 participants)."""
+    methods, sentences = tuple(methods), tuple(sentences)
+    if len(set(methods)) != len(methods) or len(set(sentences)) != len(sentences):
+        raise ValueError("methods and sentences must each be distinct")
+    if not 1 <= per_participant <= len(sentences):
+        raise ValueError(f"each participant rates 1 to {len(sentences)} sentences, not {per_participant}")
+    n = len(sentences)
+    assignments = tuple(tuple((start + j) % n for j in range(per_participant)) for start in range(n))
+    return Design(methods, sentences, per_participant, tuple(williams_orders(len(methods))), assignments)

@@ -1,0 +1,61 @@
+"""Williams designs and the sentence assignment, checked by their properties (never by a table)."""
+
+from collections import Counter
+
+import pytest
+
+from study.counterbalance import make_design, williams_orders
+
+
+@pytest.mark.parametrize("n", range(2, 9))
+def test_williams_orders_are_latin_and_balance_first_order_carryover(n):
+    orders = williams_orders(n)
+    squares = [orders] if n % 2 == 0 else [orders[:n], orders[n:]]
+    assert len(orders) == (n if n % 2 == 0 else 2 * n)
+    for square in squares:
+        assert all(sorted(row) == list(range(n)) for row in square)  # each row a permutation
+        for position in range(n):
+            assert sorted(row[position] for row in square) == list(range(n))  # each column too: Latin
+    follows = Counter((a, b) for row in orders for a, b in zip(row, row[1:]))
+    # every ordered pair of different conditions is adjacent equally often (once, or twice for odd n)
+    assert set(follows) == {(a, b) for a in range(n) for b in range(n) if a != b}
+    assert set(follows.values()) == {1 if n % 2 == 0 else 2}
+
+
+def test_a_single_condition_and_bad_sizes():
+    assert williams_orders(1) == [(0,)]
+    with pytest.raises(ValueError):
+        williams_orders(0)
+    with pytest.raises(ValueError, match="rates 1 to 5 sentences, not 6"):
+        make_design("abcde", "vwxyz", 6)
+    with pytest.raises(ValueError, match="distinct"):
+        make_design("aab", "xy", 1)
+
+
+@pytest.mark.parametrize("n_methods, n_sentences, k", [(5, 5, 2), (2, 3, 1), (3, 4, 3), (4, 6, 2), (6, 2, 2),
+                                                        (7, 5, 5), (8, 3, 2)])
+def test_a_full_cycle_balances_everything(n_methods, n_sentences, k):
+    methods = [f"m{i}" for i in range(n_methods)]
+    sentences = [f"s{i}" for i in range(n_sentences)]
+    design = make_design(methods, sentences, k)
+    for cycles in (1, 3):
+        n = cycles * design.cycle
+        counts = design.balance(n)
+        assert set(counts["position"]) == {(m, p) for m in methods for p in range(1, k * n_methods + 1)}
+        assert len(set(counts["position"].values())) == 1  # each method equally often at each position
+        assert set(counts["sentence"]) == {(s, m) for s in sentences for m in methods}
+        assert len(set(counts["sentence"].values())) == 1  # each (sentence, method) equally often
+        if n_methods > 1:
+            assert len(set(counts["carryover"].values())) == 1 and len(counts["carryover"]) == n_methods * (n_methods - 1)
+    for slot in design.slots(design.cycle):
+        assert len({s for s, _ in slot.blocks}) == k  # k different sentences
+        assert all(sorted(ms) == sorted(methods) for _, ms in slot.blocks)  # every method once for each
+
+
+def test_the_papers_design():
+    design = make_design(["ground_truth", "proposed", "nearest_neighbour", "random", "manual"],
+                         ["a", "b", "c", "d", "e"], 2)
+    assert design.cycle == 10  # run participants in multiples of 10
+    first = design.slot(0)
+    assert [s for s, _ in first.blocks] == ["a", "b"] and first.trials()[0][0] == 1 and first.trials()[-1][0] == 10
+    assert first.blocks[0][1] != first.blocks[1][1]  # the second block takes the next order
