@@ -86,6 +86,15 @@ def build_parser() -> argparse.ArgumentParser:
     _corpus_options(sentences)
     sentences.set_defaults(run=_run_corpus_sentences)
 
+    study = commands.add_parser("study", parents=[common], help="the study file")
+    study_commands = study.add_subparsers(dest="study_command", metavar="ACTION", required=True)
+    init = study_commands.add_parser("init", parents=[common], help="write the paper's study file, with comments")
+    init.add_argument("--out", type=Path, default=Path("study.toml"), help="the file to write (default study.toml)")
+    init.set_defaults(run=_run_study_init)
+    check = study_commands.add_parser("check", parents=[common], help="read a study file and say what it holds")
+    check.add_argument("study", type=Path, help="the study file (TOML)")
+    check.set_defaults(run=_run_study_check)
+
     figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
     pca = figure_commands.add_parser("pca", parents=[common], help="Fig. 3: poses along each principal component")
@@ -234,6 +243,28 @@ def _run_corpus_stats(args) -> None:
     else:
         print(stats.table())
         print(coverage.summary())
+
+
+def _run_study_init(args) -> None:
+    from study.study_file import default_study_text
+
+    check_output_file(args.out, "--out", (".toml",))
+    if args.out.exists():
+        raise UserError(f"{args.out} exists; choose another --out or delete it")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(default_study_text())
+    print(f"wrote {args.out}: the paper's study; edit it, then `gesture-study stimuli build {args.out} --out DIR`")
+
+
+def _run_study_check(args) -> None:
+    from study.study_file import load_study
+
+    study = load_study(args.study)
+    sentences = (f"{study.draw} drawn from the test split" if study.draw else
+                 f"{len(study.sentence_ids)} test sentences" if study.sentence_ids else f"{len(study.texts)} texts")
+    print(f"{study.path}: study {study.name!r} (seed {study.seed}, design {study.design}): {sentences}, "
+          f"{study.sentences_per_participant} per participant; methods {', '.join(study.methods)}; "
+          f"renderer {study.renderer}, speech {study.tts} ({study.voice})")
 
 
 def _run_corpus_sentences(args) -> None:
