@@ -45,6 +45,8 @@ def _design(data, dv, between, participant, item, reference):
     if len(s_levels) < 2 or len(p_levels) < 2:
         raise AnalysisError(f"the mixed model needs at least two {participant}s and two {item}s "
                             f"(there are {len(p_levels)} and {len(s_levels)})")
+    if np.ptp(y) == 0:
+        raise AnalysisError(f"every {dv} is {y[0]:g}: there is no variance for the mixed model to divide")
     if len(p_levels) == len(clean):
         raise AnalysisError(f"every {participant} gave one rating: their variance cannot be told from the residual")
     return y, X, p_codes, len(p_levels), s_codes, len(s_levels), ["(Intercept)"] + [f"{between}[{m}]" for m in others], reference

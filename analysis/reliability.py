@@ -38,7 +38,7 @@ def cronbach_alpha(data: pd.DataFrame, items: str = "item", scores: str = "score
     subject = [subject] if isinstance(subject, str) else list(subject)
     if index is not None and index not in data.columns:
         index = None  # one scale
-    data = check_responses(data) if {"participant", "sentence_id", "method"} <= set(data.columns) else data
+    data = check_responses(data) if {"participant", "sentence_id", "method", "index"} <= set(data.columns) else data
     require_columns(data, [items, scores, *subject] + ([index] if index else []), "Cronbach's alpha")
     groups = data.groupby(index, sort=True) if index else [("all", data)]
     rows = []

@@ -15,6 +15,19 @@ from pathlib import Path
 from model.errors import UserError
 
 
+def _looked_at(function):
+    """A check that meets a folder it may not look into says so in one line."""
+    def checked(path, option="--out", *args, **kwargs):
+        try:
+            return function(path, option, *args, **kwargs)
+        except PermissionError as err:
+            raise UserError(f"{option} {path}: cannot look into {err.filename or 'a folder on the way'} "
+                            f"({err.strerror}); choose another place") from err
+    checked.__doc__, checked.__name__ = function.__doc__, function.__name__
+    return checked
+
+
+@_looked_at
 def check_output_file(path: str | Path, option: str = "--out", suffixes: tuple[str, ...] = ()) -> Path:
     """`path` as a file that can be written: not a folder, of one of `suffixes` (when given), in a
     folder that exists or can be made, and writable. Returns it as a Path.
@@ -35,16 +48,27 @@ def check_output_file(path: str | Path, option: str = "--out", suffixes: tuple[s
     return path
 
 
+@_looked_at
 def check_output_prefix(prefix: str | Path, option: str = "--out", suffixes: tuple[str, ...] = (".png", ".pdf")) -> Path:
     """A figure's output prefix: PREFIX.png and PREFIX.pdf must both be writable files."""
     prefix = Path(prefix)
     if prefix.is_dir():
         raise UserError(f"{option} {prefix} is a folder; give a prefix for the files (e.g. {prefix / 'figure'})")
     for suffix in suffixes:
-        check_output_file(prefix.with_suffix(suffix), option)
+        check_output_file(with_suffix(prefix, suffix), option)
     return prefix
 
 
+def with_suffix(prefix: str | Path, suffix: str) -> Path:
+    """PREFIX + suffix, keeping a dot in the prefix ("pca_0.5" -> "pca_0.5.png"); a prefix that
+    already ends in .png or .pdf has that replaced."""
+    prefix = Path(prefix)
+    if prefix.suffix.lower() in (".png", ".pdf"):
+        return prefix.with_suffix(suffix)
+    return prefix.with_name(prefix.name + suffix)
+
+
+@_looked_at
 def check_output_folder(path: str | Path, option: str = "--out", empty: bool = False) -> Path:
     """`path` as a folder that can be written (made when missing); `empty=True` also refuses a
     folder that already holds files."""

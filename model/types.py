@@ -19,12 +19,30 @@ from model.skeleton import N_JOINTS
 
 # A word of the text, in any script: an abbreviation (U.S.A., e.g.), a number (2019, 3.5%,
 # 1,000,000, 10:30) or letters and digits with inner apostrophes and hyphens (don't, we're,
-# well-known, naïve, 3rd). Everything else (punctuation, emoji, symbols) separates words.
-_TOKEN_RE = re.compile(
-    r"(?P<abbreviation>[^\W\d_](?:\.[^\W\d_])+\.?)"
-    r"|(?P<number>\d+(?:[.,:]\d+)*%?)(?![^\W_])"
-    r"|(?P<word>[^\W_]+(?:['\u2019-][^\W_]+)*)"
-)
+# well-known, naïve, 3rd). Combining marks belong to their letter (नमस्ते is one word). Everything
+# else (punctuation, emoji, symbols) separates words. Built on first use: the mark ranges are read
+# from the Unicode database.
+_TOKEN_RE = None
+
+
+def _token_re() -> re.Pattern:
+    global _TOKEN_RE
+    if _TOKEN_RE is None:
+        marks, start = [], None
+        for code in range(0x20000):  # the marks of the basic and supplementary planes
+            is_mark = unicodedata.category(chr(code)).startswith("M")
+            if is_mark and start is None:
+                start = code
+            elif not is_mark and start is not None:
+                marks.append(f"\\u{start:04x}-\\u{code - 1:04x}" if code - 1 <= 0xFFFF else
+                             f"\\U{start:08x}-\\U{code - 1:08x}")
+                start = None
+        letter = f"(?:[^\\W_]|[{''.join(marks)}])"
+        _TOKEN_RE = re.compile(
+            rf"(?P<abbreviation>[^\W\d_](?:\.[^\W\d_])+\.?)(?![^\W_])"
+            rf"|(?P<number>\d+(?:[.,:]\d+)*%?)(?![^\W_])"
+            rf"|(?P<word>{letter}+(?:['\u2019-]{letter}+)*)")
+    return _TOKEN_RE
 
 
 def tokenize(text: str) -> list[tuple[str, int, int]]:
@@ -36,7 +54,7 @@ def tokenize(text: str) -> list[tuple[str, int, int]]:
     """
     text = unicodedata.normalize("NFC", text)
     out = []
-    for match in _TOKEN_RE.finditer(text):
+    for match in _token_re().finditer(text):
         word = match.group()
         if match.lastgroup == "abbreviation":
             word = word.rstrip(".")

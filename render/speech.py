@@ -17,6 +17,7 @@ import ctypes
 import hashlib
 import json
 import os
+import tempfile
 import threading
 import unicodedata
 import wave
@@ -29,7 +30,7 @@ from model.types import Speech, Transcript
 from render.word_timing import align_words
 
 ENGINES = ("espeak", "gtts", "piper")
-CACHE_VERSION = 2  # raised when what a cache entry holds changes (2: the text's own words)
+CACHE_VERSION = 3  # raised when what a cache entry holds changes (2: the text's own words; 3: words at gaps)
 _AUDIO_OUTPUT_SYNCHRONOUS = 2
 _EVENT_WORD, _EVENT_END, _EVENT_LIST_TERMINATED = 1, 5, 0
 _CHARS_UTF8, _POS_CHARACTER, _RATE = 1, 1, 1
@@ -171,7 +172,12 @@ def synthesize(text: str, engine: str = "espeak", voice: str = "en-us", rate: in
     if len(words) == 0:
         raise UserError("nothing to say: the text has no words")
     folder = Path(cache) if cache is not None else cache_dir() / "speech"
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as err:
+        raise UserError(f"the speech cache {folder} cannot be written ({err.strerror}); set GESTURE_STUDY_CACHE "
+                        "to a folder that can") from err
     key = hashlib.sha256(json.dumps([CACHE_VERSION, engine, voice, rate, text]).encode()).hexdigest()[:24]
     wav_path, meta_path = folder / f"{key}.wav", folder / f"{key}.json"
     cached = _read_cache_entry(wav_path, meta_path, words)

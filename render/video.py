@@ -109,8 +109,9 @@ def _encode(frames, size: tuple[int, int], fps: float, speech: Speech | None, pa
     tmp = path.with_name(path.name + ".part")
     streams = [video]
     if speech is not None:
-        streams.append(ffmpeg.input(str(speech.wav_path)).audio)
-    out = ffmpeg.output(*streams, str(tmp), format="mp4", vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p", threads=1,
+        streams.append(ffmpeg.input(str(Path(speech.wav_path).resolve())).audio)
+    # absolute paths: ffmpeg would read a relative "take:1.mp4" as the protocol "take"
+    out = ffmpeg.output(*streams, str(tmp.resolve()), format="mp4", vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p", threads=1,
                         **({"acodec": "aac", "aac_coder": "fast", "shortest": None} if speech is not None else {}), movflags="+faststart")
     process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary, pipe_stdin=True,
                                pipe_stderr=True)

@@ -14,6 +14,7 @@ span of the word before it evenly.
 from __future__ import annotations
 
 import bisect
+import unicodedata
 
 from model.types import tokenize
 
@@ -25,6 +26,7 @@ def align_words(text: str, spoken: list[tuple[int, float, float]], duration: flo
     in the order spoken; times are clipped to [0, duration]. Starts strictly increase while the
     audio leaves room (each word gets at least a millisecond).
     """
+    text = unicodedata.normalize("NFC", text)  # the offsets count the NFC text's characters
     tokens = tokenize(text)
     if not tokens:
         return []
@@ -36,7 +38,14 @@ def align_words(text: str, spoken: list[tuple[int, float, float]], duration: flo
         end = min(max(end, start), duration)
         i = bisect.bisect_right(starts, offset) - 1
         if i < 0 or offset >= tokens[i][2]:
-            continue  # spoken outside the text's words (an emoji read aloud)
+            # eSpeak reports some words at the space or dash before them ("one. two", "said - yes"):
+            # an event in a gap of only spaces and punctuation is the next word's; one on a symbol
+            # (an emoji read aloud) belongs to no word
+            following = i + 1
+            gap = text[offset : tokens[following][1]] if following < len(tokens) else "x"
+            if not all(c.isspace() or unicodedata.category(c).startswith("P") for c in gap):
+                continue
+            i = following
         i = max(i, last)  # a position that goes back belongs to the word being spoken
         if spans[i] is None:
             spans[i] = [start, end]

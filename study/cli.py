@@ -95,6 +95,16 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("study", type=Path, help="the study file (TOML)")
     check.set_defaults(run=_run_study_check)
 
+    stimuli = commands.add_parser("stimuli", parents=[common], help="a study's stimulus set")
+    stimuli_commands = stimuli.add_subparsers(dest="stimuli_command", metavar="ACTION", required=True)
+    build = stimuli_commands.add_parser("build", parents=[common],
+                                        help="every sentence x method video with its speech, and manifest.json "
+                                             "(resumable)")
+    build.add_argument("study", type=Path, help="the study file (TOML)")
+    build.add_argument("--out", type=Path, required=True, help="the stimulus folder (made; a rerun finishes it)")
+    build.add_argument("--workers", type=int, default=1, help="processes encoding videos (default 1)")
+    build.set_defaults(run=_run_stimuli_build)
+
     figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
     pca = figure_commands.add_parser("pca", parents=[common], help="Fig. 3: poses along each principal component")
@@ -265,6 +275,18 @@ def _run_study_check(args) -> None:
     print(f"{study.path}: study {study.name!r} (seed {study.seed}, design {study.design}): {sentences}, "
           f"{study.sentences_per_participant} per participant; methods {', '.join(study.methods)}; "
           f"renderer {study.renderer}, speech {study.tts} ({study.voice})")
+
+
+def _run_stimuli_build(args) -> None:
+    from study.stimulus_set import build_stimuli
+    from study.study_file import load_study
+
+    study = load_study(args.study)
+    if not 1 <= args.workers <= 64:
+        raise UserError(f"--workers must be 1 to 64, not {args.workers}")
+    check_output_folder(args.out)
+    manifest = build_stimuli(study, args.out, workers=args.workers)
+    print(f"wrote {len(manifest['stimuli'])} stimuli and {args.out / 'manifest.json'}")
 
 
 def _run_corpus_sentences(args) -> None:

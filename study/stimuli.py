@@ -50,17 +50,25 @@ class Methods:
         return self._corpus
 
     def __getitem__(self, name: str):
+        return self.get(name)
+
+    def get(self, name: str, sentence: str | None = None):
+        """The method `name`; ground truth for test sentence `sentence` (default: the one given)."""
         if name not in METHODS:
             raise UserError(f"unknown method {name!r}; choose one of: {', '.join(METHODS)}")
-        if name not in self._built:
+        sentence = sentence if sentence is not None else self.sentence
+        key = (name, sentence if name == "ground_truth" else None)
+        if key not in self._built:
             corpus = self.corpus if name in CORPUS_METHODS else None
-            self._built[name] = get_method(name, corpus=corpus, checkpoint=self.checkpoint, sentence=self.sentence)
-        return self._built[name]
+            self._built[key] = get_method(name, corpus=corpus, checkpoint=self.checkpoint, sentence=key[1])
+        return self._built[key]
 
 
 def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: int = 0, tts: str = "espeak",
-                  duration: float | None = None, with_speech: bool = True) -> Stimulus:
-    """`method`'s motion for `text`, timed to its synthesised speech (or to `duration`).
+                  duration: float | None = None, with_speech: bool = True, voice: str = "en-us",
+                  sentence: str | None = None) -> Stimulus:
+    """`method`'s motion for `text`, timed to its synthesised speech (or to `duration`); ground
+    truth from test sentence `sentence` (default: the one `methods` was given).
 
     `with_speech=False` with a `duration` makes no audio at all (a motion file only)."""
     from render.speech import synthesize
@@ -69,8 +77,8 @@ def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: 
     if len(transcript) == 0:
         raise UserError("nothing to gesture to: the text has no words")
     methods = methods or Methods()
-    generator = methods[method]
-    speech = synthesize(text, engine=tts) if with_speech or duration is None else None
+    generator = methods.get(method, sentence)
+    speech = synthesize(text, engine=tts, voice=voice) if with_speech or duration is None else None
     if duration is None:
         transcript, duration = speech.transcript, speech.duration
     motion = generator.generate(transcript, duration, sentence_rng(seed, text))

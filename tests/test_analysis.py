@@ -377,3 +377,10 @@ def test_wilcoxon_says_how_its_p_was_computed():
     table = wilcoxon_holm(tied, reference="proposed")
     assert table["p_method"].iloc[0] == "normal approximation, no continuity correction"
     assert "exact for up to 50" in table.attrs["settings"]["p_method"]
+
+
+def test_the_mixed_model_refuses_constant_scores():
+    scores = index_scores(simulate_ratings(participants=10, seed=3))
+    part = one_index(scores).assign(score=3.0)
+    with pytest.raises(AnalysisError, match="every score is 3: there is no variance"):
+        mixed_model(part)

@@ -75,3 +75,28 @@ def test_missing_parent_folders_are_made_by_every_command(tmp_path, monkeypatch,
     report = tmp_path / "new" / "other" / "analysis"
     assert main(["analyze", str(responses), "--out", str(report)]) == 0
     assert (report / "report.html").exists()
+
+
+def test_odd_but_valid_names(tmp_path, monkeypatch, capsys):
+    """A colon in a relative video name (ffmpeg once read "take:1.mp4" as a protocol), a dot in a
+    figure prefix, an empty working folder as a corpus folder."""
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", "hello world", "--method", "manual", "--video", "take:1.mp4"]) == 0
+    assert (tmp_path / "take:1.mp4").stat().st_size > 1000
+    here = tmp_path / "corpus_here"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    assert main(["corpus", "make", "--out", ".", "--hours", "0.05"]) == 0
+    assert (here / "synthetic.json").exists() and not [p for p in here.iterdir() if p.name.startswith(".")]
+    from model.figures.stick import new_figure, save_figure
+
+    assert [p.name for p in save_figure(new_figure(), tmp_path / "pca_0.5")] == ["pca_0.5.png", "pca_0.5.pdf"]
+
+
+def test_an_unwritable_cache_is_one_line_before_the_work(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", "/proc/no-cache")
+    assert main(["generate", "hello world", "--method", "manual", "--out", str(tmp_path / "m.npz")]) == 2
+    assert "the speech cache /proc/no-cache/speech cannot be written" in capsys.readouterr().err
+    assert main(["corpus", "sentences"]) == 2
+    assert "the cache ($GESTURE_STUDY_CACHE) /proc/no-cache: cannot write into /proc" in capsys.readouterr().err

@@ -93,6 +93,9 @@ HARD_TEXTS = [
     "Привет мир and Ελληνικά too",  # other scripts
     "😀 we can 🎉 hold the world 👍",  # emoji, read aloud between the words
     "the the the big big world world",  # repeated words
+    "one. two. three. four.",  # words eSpeak reports at the space before them
+    "we said - yes, I - we - they go",
+    "नमस्ते दुनिया and Mr. Café",  # combining marks
 ]
 
 
@@ -107,6 +110,13 @@ def check_words(speech, text):
 def test_the_texts_own_words_come_back_timed(engine, tmp_path):
     for text in HARD_TEXTS:
         check_words(synthesize(text, engine=engine, cache=tmp_path), text)
+
+
+def test_words_after_full_stops_keep_their_own_time(tmp_path):
+    speech = synthesize("one. two. three. four.", cache=tmp_path)
+    starts = [w.start for w in speech.transcript]
+    assert starts[-1] > 0.5 * speech.duration  # "four" is spoken in the second half, not squeezed into "one"
+    assert min(b - a for a, b in zip(starts, starts[1:])) > 0.1
 
 
 def test_number_and_word_spans_follow_the_speech(tmp_path):

@@ -48,3 +48,19 @@ def test_times_stay_in_the_audio_and_increase():
     starts = [s for _, s, _ in words]
     assert all(a < b for a, b in zip(starts, starts[1:]))
     assert all(0.0 <= s < e <= 2.5 for _, s, e in words)
+
+
+def test_a_word_reported_at_the_space_or_dash_before_it():
+    """eSpeak reports "two" in "one. two" at the space after the full stop, and "yes" in
+    "said - yes" at the dash: such events are the next word's, while an emoji read aloud is no one's."""
+    words = align_words("one. two", [(0, 0.0, 0.3), (4, 0.3, 0.6)], 0.7)
+    assert words == [("one", 0.0, 0.3), ("two", 0.3, 0.6)]
+    words = align_words("said - yes", [(0, 0.0, 0.4), (5, 0.4, 0.9)], 1.0)
+    assert words[1] == ("yes", 0.4, 0.9)
+    words = align_words("ok 😀 fine", [(0, 0.0, 0.3), (3, 0.3, 0.7), (5, 0.7, 1.0)], 1.0)
+    assert words == [("ok", 0.0, 0.3), ("fine", 0.7, 1.0)]
+
+
+def test_marks_and_addresses():
+    assert [w for w, _, _ in tokenize("नमस्ते दुनिया x̃")] == ["नमस्ते", "दुनिया", "x̃"]
+    assert [w for w, _, _ in tokenize("mail a@b.com")] == ["mail", "a", "b", "com"]

@@ -33,9 +33,11 @@ def draw_stick(ax, pose: np.ndarray, x0: float = 0.0, y0: float = 0.0, lw: float
 
 def save_figure(fig, out_prefix: str | Path, dpi: int = 150) -> list[Path]:
     """Write `<prefix>.png` and `<prefix>.pdf`; returns the two paths."""
+    from model.paths import with_suffix
+
     out_prefix = Path(out_prefix)
     out_prefix.parent.mkdir(parents=True, exist_ok=True)
-    paths = [out_prefix.with_suffix(".png"), out_prefix.with_suffix(".pdf")]
+    paths = [with_suffix(out_prefix, ".png"), with_suffix(out_prefix, ".pdf")]
     for path in paths:
         fig.savefig(path, dpi=dpi)
     return paths

@@ -15,7 +15,8 @@ import json
 import os
 import pickle
 import shutil
-import tempfile
+import time
+import uuid
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -126,19 +127,20 @@ def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig()
             f"the corpus ({n_clips} shots, {total_s / 3600:.2g} h) has no {' and no '.join(missing)} split (the TED rule "
             "puts a video's 9th, 19th, ... shot in val and its 10th, 20th, ... in test); training needs a val split "
             "and the evaluation a test split: use --hours 0.2 or more"), stacklevel=2)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # a folder as mkdir would make it, not mkdtemp's private one
+    final = out_dir.resolve()  # "." has no name to build beside
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = final.parent / f".{final.name}.partial-{uuid.uuid4().hex[:12]}"
+    tmp.mkdir()  # with the umask's permissions, like any folder the user makes
     try:
         for split in SPLITS:
             _write_pickle(videos[split], tmp / f"ted_gesture_dataset_{split}.pickle")
             _write_truth(truth[split], tmp / f"ted_gesture_dataset_{split}_synthetic.npz")
-        (tmp / "synthetic.json").write_text(json.dumps(meta, indent=1))  # the completion record, last
-        if out_dir.is_dir():
-            out_dir.rmdir()  # empty (checked above): the finished folder takes its place
-        os.replace(tmp, out_dir)
+        (tmp / "synthetic.json").write_text(json.dumps(meta, indent=1))  # the completion record
+        if final.is_dir():  # an empty folder that was there (a working folder, say): filled, record last
+            for path in sorted(tmp.iterdir(), key=lambda p: p.name == "synthetic.json"):
+                os.replace(path, final / path.name)
+        else:
+            os.replace(tmp, final)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out_dir
@@ -286,6 +288,12 @@ def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool =
     path = cache_dir() / f"corpus-v{GENERATOR_VERSION}-seed{config.seed}-{config.hours:g}h-{digest}"
     if (path / "synthetic.json").exists():
         return path
+    from model.paths import check_output_folder
+
+    check_output_folder(path.parent, "the cache ($GESTURE_STUDY_CACHE)")  # before minutes of work
+    for stale in path.parent.glob(f".{path.name}.partial-*"):  # left by a build killed long ago
+        if time.time() - stale.stat().st_mtime > 3600:
+            shutil.rmtree(stale, ignore_errors=True)
     try:
         make_corpus(path, config, progress=progress)  # built aside and renamed: never half there
     except (OSError, UserError):

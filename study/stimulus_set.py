@@ -1,0 +1,174 @@
+"""A study's stimulus set: every sentence x method x renderer as a video with its speech, and
+`manifest.json` saying what each file is.
+
+Built on the one stimulus path (`study.stimuli`), so a stimulus in a set is the file
+`gesture-study generate --video` makes for the same sentence, method and seed. The motions are
+made in this process (the corpus is loaded once); the videos, most of the time, are encoded by
+`workers` processes. Resumable: each video is written under a temporary name and renamed, and
+the manifest, rewritten atomically after each one, names only finished files with their sha256;
+a rerun keeps every entry whose file still matches and makes the rest. Interrupted anywhere (Ctrl-C
+or kill -9), nothing half-written has a final name and nothing the manifest names is incomplete.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from model.errors import UserError
+
+MANIFEST = "manifest.json"
+
+
+@dataclass(frozen=True)
+class Sentence:
+    id: str  # a test sentence's "vid:clip", or "text1", "text2", ... for texts
+    text: str
+    test_clip: bool  # ground truth exists for it
+
+
+def study_sentences(study, corpus=None) -> list[Sentence]:
+    """The study's sentences: drawn at random (seeded) from the test split, named by id, or texts."""
+    if study.texts:
+        return [Sentence(f"text{i + 1}", text, False) for i, text in enumerate(study.texts)]
+    from baselines.ground_truth import sentence_id
+
+    clips = {sentence_id(c): c for c in corpus.split("test")}
+    if study.draw:
+        if study.draw > len(clips):
+            raise UserError(f"{study.path}: draw = {study.draw}, but the corpus has only {len(clips)} test sentences")
+        ids = sorted(clips)
+        chosen = np.random.default_rng([study.seed, 0x5E7]).choice(len(ids), study.draw, replace=False)
+        names = [ids[i] for i in sorted(chosen)]
+    else:
+        missing = [i for i in study.sentence_ids if i not in clips]
+        if missing:
+            raise UserError(f"{study.path}: [sentences] ids: {', '.join(map(repr, missing))} not in the corpus's test "
+                            "split; `gesture-study corpus sentences` lists them")
+        names = list(study.sentence_ids)
+    return [Sentence(name, clips[name].transcript.text, True) for name in names]
+
+
+def stimulus_name(sentence: Sentence, method: str, renderer: str) -> str:
+    """The video's file name: the sentence id made safe for file systems, the method, the renderer."""
+    safe = re.sub(r"[^A-Za-z0-9_-]+", "-", sentence.id).strip("-")
+    return f"{safe}__{method}__{renderer}.mp4"
+
+
+def sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def read_manifest(folder: Path) -> dict:
+    """The manifest of a stimulus folder, or an empty one when there is none yet."""
+    path = Path(folder) / MANIFEST
+    if not path.exists():
+        return {"stimuli": []}
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise UserError(f"{path}: not a readable manifest ({err}); delete it to rebuild the set") from err
+
+
+def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = True, log=print) -> dict:
+    """Every video of the study in `out`, with `manifest.json`; returns the manifest."""
+    from tqdm import tqdm
+
+    from model.corpus.source import CorpusSource
+    from study.stimuli import Methods, make_stimulus
+
+    out = Path(out)
+    if study.renderer != "stick":
+        raise UserError(f"{study.path}: renderer {study.renderer!r} is not built yet; use \"stick\"")
+    out.mkdir(parents=True, exist_ok=True)
+    for leftover in out.glob("*.part"):  # an interrupted video: never a stimulus
+        leftover.unlink()
+    source = CorpusSource(study.corpus, study.source_fps, study.word_times)
+    methods = Methods(source=source, checkpoint=study.checkpoint)  # the corpus is loaded when first needed
+    sentences = study_sentences(study, None if study.texts else methods.corpus)
+    header = {"study": study.name, "study_sha256": hashlib.sha256(study.text.encode()).hexdigest(),
+              "tool_version": _version(), "seed": study.seed, "renderer": study.renderer, "tts": study.tts,
+              "voice": study.voice, "sentences": [vars(s) for s in sentences]}
+    previous = read_manifest(out)
+    same_study = previous.get("study_sha256") == header["study_sha256"]  # another study file: all made anew
+    done = {(e["sentence_id"], e["method"], e["renderer"]): e for e in previous.get("stimuli", [])
+            if same_study and _intact(out, e)}
+    wanted = [(s, m) for s in sentences for m in study.methods]
+    todo = [(s, m) for s, m in wanted if (s.id, m, study.renderer) not in done]
+    log(f"{len(wanted)} stimuli ({len(sentences)} sentences x {len(study.methods)} methods): "
+        f"{len(wanted) - len(todo)} already complete, {len(todo)} to make")
+    entries = dict(done)
+    _write_manifest(out, header, entries, wanted, study.renderer)
+    bar = tqdm(total=len(todo), desc="stimuli", unit="video", disable=not progress)
+    pool = ProcessPoolExecutor(workers) if workers > 1 else None
+    try:
+        pending = {}
+        for sentence, method in todo:
+            stimulus = make_stimulus(sentence.text, method, methods, seed=study.seed, tts=study.tts, voice=study.voice,
+                                     sentence=sentence.id if method == "ground_truth" else None)
+            name = stimulus_name(sentence, method, study.renderer)
+            job = (stimulus.motion, stimulus.speech, str(out / name))
+            entry = {"sentence_id": sentence.id, "text": sentence.text, "method": method, "renderer": study.renderer,
+                     "seed": study.seed, "video": name, "duration": round(stimulus.speech.duration, 4),
+                     "tts": study.tts, "voice": study.voice}
+            if pool is None:
+                _encode_one(job)
+                _finish(out, entry, entries, header, wanted, study.renderer, bar)
+            else:
+                pending[pool.submit(_encode_one, job)] = entry
+        for future in as_completed(pending):
+            future.result()
+            _finish(out, pending[future], entries, header, wanted, study.renderer, bar)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return read_manifest(out)
+
+
+def _encode_one(job) -> str:
+    """One video (in a worker process or this one)."""
+    from render.video import write_video
+
+    motion, speech, path = job
+    return str(write_video(motion, speech, path))
+
+
+def _finish(out: Path, entry: dict, entries: dict, header: dict, wanted, renderer: str, bar) -> None:
+    entry["sha256"] = sha256(out / entry["video"])
+    entries[entry["sentence_id"], entry["method"], entry["renderer"]] = entry
+    _write_manifest(out, header, entries, wanted, renderer)
+    bar.update(1)
+
+
+def _write_manifest(out: Path, header: dict, entries: dict, wanted, renderer: str) -> None:
+    """The manifest in the study's order, written under a temporary name and renamed."""
+    ordered = [entries[s.id, m, renderer] for s, m in wanted if (s.id, m, renderer) in entries]
+    data = dict(header, complete=len(ordered) == len(wanted), stimuli=ordered)
+    tmp = out / (MANIFEST + ".part")
+    tmp.write_text(json.dumps(data, indent=1, ensure_ascii=False))
+    os.replace(tmp, out / MANIFEST)
+
+
+def _intact(out: Path, entry: dict) -> bool:
+    path = out / entry.get("video", "")
+    return path.is_file() and entry.get("video") and sha256(path) == entry.get("sha256")
+
+
+def _version() -> str:
+    try:
+        return metadata.version("gesture-study")
+    except metadata.PackageNotFoundError:
+        return "unknown"

@@ -1,0 +1,93 @@
+"""The stimulus set: every video of a study, its manifest, resuming after Ctrl-C or kill -9."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from model import UserError
+from study.cli import main
+from study.stimulus_set import build_stimuli, read_manifest, sha256
+from study.study_file import load_study
+
+
+def make_study(small_corpus, name, methods=("ground_truth", "proposed", "manual"), sentences="draw = 2", extra="",
+               per=2):
+    path = small_corpus.parent / f"{name}.toml"
+    names = ", ".join(f'"{m}"' for m in methods)
+    path.write_text(f'[study]\nseed = 3\nsentences_per_participant = {per}\n[sentences]\n{sentences}\n'
+                    f'corpus = "{small_corpus.name}"\n[methods]\nnames = [{names}]\n{extra}')
+    return load_study(path)
+
+
+def test_a_set_names_only_complete_files_and_each_is_what_generate_makes(small_corpus, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    study = make_study(small_corpus, "set_a")
+    manifest = build_stimuli(study, tmp_path / "set", progress=False, log=lambda *a: None)
+    assert manifest["complete"] and len(manifest["stimuli"]) == 2 * 3
+    assert manifest["study_sha256"] and manifest["tool_version"] and len(manifest["sentences"]) == 2
+    for entry in manifest["stimuli"]:
+        video = tmp_path / "set" / entry["video"]
+        assert sha256(video) == entry["sha256"] and entry["duration"] > 1 and entry["seed"] == 3
+    assert sorted(p.name for p in (tmp_path / "set").iterdir()) == sorted(
+        [e["video"] for e in manifest["stimuli"]] + ["manifest.json"])
+    # the same file `generate --video` makes for that sentence, method and seed
+    entry = next(e for e in manifest["stimuli"] if e["method"] == "ground_truth")
+    single = tmp_path / "single.mp4"
+    assert main(["generate", entry["text"], "--method", "ground_truth", "--sentence", entry["sentence_id"],
+                 "--corpus", str(small_corpus), "--seed", "3", "--video", str(single)]) == 0
+    assert sha256(single) == entry["sha256"]
+    # a rerun redoes nothing
+    stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "set").glob("*.mp4")}
+    lines = []
+    build_stimuli(study, tmp_path / "set", progress=False, log=lines.append)
+    assert "6 already complete, 0 to make" in lines[0]
+    assert stamps == {p.name: p.stat().st_mtime_ns for p in (tmp_path / "set").glob("*.mp4")}
+
+
+def test_killed_mid_build_a_rerun_finishes_the_rest(small_corpus, tmp_path):
+    study = make_study(small_corpus, "set_kill", methods=("proposed", "nearest_neighbour", "random", "manual"),
+                       sentences="draw = 2")
+    out = tmp_path / "set"
+    env = {**os.environ, "GESTURE_STUDY_CACHE": str(tmp_path / "cache")}
+    command = [sys.executable, "-m", "study.cli", "stimuli", "build", str(study.path), "--out", str(out)]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        entries = read_manifest(out)["stimuli"] if (out / "manifest.json").exists() else []
+        if len(entries) >= 3 and list(out.glob("*.part")):  # killed while a video is being written
+            break
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    before = read_manifest(out)
+    assert 3 <= len(before["stimuli"]) < 8 and not before["complete"]
+    for entry in before["stimuli"]:  # what the manifest names is complete
+        assert sha256(out / entry["video"]) == entry["sha256"]
+    stamps = {e["video"]: (out / e["video"]).stat().st_mtime_ns for e in before["stimuli"]}
+    assert subprocess.run(command, env=env, capture_output=True).returncode == 0
+    after = read_manifest(out)
+    assert after["complete"] and len(after["stimuli"]) == 8 and not list(out.glob("*.part"))
+    for entry in after["stimuli"]:
+        assert sha256(out / entry["video"]) == entry["sha256"]
+    assert all((out / name).stat().st_mtime_ns == stamp for name, stamp in stamps.items())  # not redone
+
+
+def test_texts_without_ground_truth_and_study_mistakes(small_corpus, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    study = make_study(small_corpus, "set_texts", methods=("proposed", "manual"),
+                       sentences='texts = ["Café: we can hold the whole world", "never give up on big ideas"]')
+    manifest = build_stimuli(study, tmp_path / "texts", progress=False, log=lambda *a: None)
+    assert [e["sentence_id"] for e in manifest["stimuli"]] == ["text1", "text1", "text2", "text2"]
+    assert manifest["stimuli"][0]["text"].startswith("Café")
+    nao = make_study(small_corpus, "set_nao", extra='[stimuli]\nrenderer = "nao"\n')
+    with pytest.raises(UserError, match="renderer 'nao' is not built yet"):
+        build_stimuli(nao, tmp_path / "nao", progress=False, log=lambda *a: None)
+    missing = make_study(small_corpus, "set_ids", sentences='ids = ["nosuch:1"]', per=1)
+    assert main(["stimuli", "build", str(missing.path), "--out", str(tmp_path / "ids")]) == 2
+    assert "'nosuch:1' not in the corpus's test split" in capsys.readouterr().err
+    assert main(["stimuli", "build", str(missing.path), "--out", str(tmp_path / "x"), "--workers", "0"]) == 2
