@@ -82,8 +82,9 @@ def read_manifest(folder: Path) -> dict:
         raise UserError(f"{path}: not a readable manifest ({err}); delete it to rebuild the set") from err
 
 
-def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = True, log=print) -> dict:
-    """Every video of the study in `out`, with `manifest.json`; returns the manifest."""
+def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = True, log=print, corpus=None) -> dict:
+    """Every video of the study in `out`, with `manifest.json`; returns the manifest. `corpus`:
+    the study's corpus when it is already loaded."""
     from tqdm import tqdm
 
     from model.corpus.source import CorpusSource
@@ -96,7 +97,7 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
     for leftover in out.glob("*.part"):  # an interrupted video: never a stimulus
         leftover.unlink()
     source = CorpusSource(study.corpus, study.source_fps, study.word_times)
-    methods = Methods(source=source, checkpoint=study.checkpoint)  # the corpus is loaded when first needed
+    methods = Methods(corpus, source=source, checkpoint=study.checkpoint)  # the corpus is loaded when first needed
     sentences = study_sentences(study, None if study.texts else methods.corpus)
     header = {"study": study.name, "study_sha256": hashlib.sha256(study.text.encode()).hexdigest(),
               "tool_version": _version(), "seed": study.seed, "renderer": study.renderer, "tts": study.tts,
