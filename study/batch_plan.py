@@ -114,10 +114,15 @@ def balance_table(plan: dict) -> str:
     lines += ["method (row) shown right after method (column), within a sentence:",
               " " * width + "".join(f"{m[:6]:>7}" for m in methods)]
     lines += [f"{a:<{width}}" + "".join(f"{after[b, a] if a != b else '-':>7}" for b in methods) for a in methods]
-    if plan["participants"] % plan["cycle"]:
-        lines.append(f"warning: {plan['participants']} participants is not a multiple of the design's cycle "
-                     f"({plan['cycle']}): the counts above are not all equal")
     return "\n".join(lines)
+
+
+def cycle_warning(plan: dict) -> str | None:
+    """A warning when the participant count breaks the balance, or None."""
+    if plan["participants"] % plan["cycle"]:
+        return (f"{plan['participants']} participants is not a multiple of the design's cycle ({plan['cycle']}): "
+                "the counts are not all equal; run a multiple of it")
+    return None
 
 
 def _blocks(slot: dict) -> list[list[str]]:

@@ -105,6 +105,19 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("--workers", type=int, default=1, help="processes encoding videos (default 1)")
     build.set_defaults(run=_run_stimuli_build)
 
+    batch = commands.add_parser("batch", parents=[common], help="a crowd batch")
+    batch_commands = batch.add_subparsers(dest="batch_command", metavar="ACTION", required=True)
+    batch_build = batch_commands.add_parser("build", parents=[common],
+                                            help="the counterbalanced batch: input CSV, HIT layout, HTMLQuestions, "
+                                                 "batch.json, the videos under opaque names")
+    batch_build.add_argument("study", type=Path, help="the study file (TOML)")
+    batch_build.add_argument("--stimuli", type=Path, required=True, help="the study's stimulus set (stimuli build)")
+    batch_build.add_argument("--participants", type=int, required=True,
+                             help="participant slots, one HIT each (a multiple of the design's cycle keeps the balance)")
+    batch_build.add_argument("--base-url", required=True, help="where the videos/ folder will be served from (https://...)")
+    batch_build.add_argument("--out", type=Path, required=True, help="the batch folder to write (new or empty)")
+    batch_build.set_defaults(run=_run_batch_build)
+
     figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
     pca = figure_commands.add_parser("pca", parents=[common], help="Fig. 3: poses along each principal component")
@@ -287,6 +300,24 @@ def _run_stimuli_build(args) -> None:
     check_output_folder(args.out)
     manifest = build_stimuli(study, args.out, workers=args.workers)
     print(f"wrote {len(manifest['stimuli'])} stimuli and {args.out / 'manifest.json'}")
+
+
+def _run_batch_build(args) -> None:
+    from study.batch_plan import balance_table, cycle_warning
+    from study.hit_page import build_batch
+    from study.study_file import load_study
+
+    study = load_study(args.study)
+    if not args.base_url.startswith(("https://", "http://")):
+        raise UserError(f"--base-url {args.base_url!r}: give the address the videos will be served from, "
+                        "e.g. https://example.org/study1")
+    check_output_folder(args.out, empty=True)
+    plan = build_batch(study, args.stimuli, args.participants, args.base_url, args.out)
+    print(balance_table(plan))
+    if cycle_warning(plan):
+        warnings.warn(UserNotice(cycle_warning(plan)))
+    print(f"wrote {args.out}/: batch.json, input.csv, layout.html, {len(plan['slots'])} questions/*.xml, "
+          f"{len(plan['videos'])} videos/ to upload to {plan['base_url']}/")
 
 
 def _run_corpus_sentences(args) -> None:

@@ -9,7 +9,7 @@ import json
 import pytest
 
 from model import UserError
-from study.batch_plan import balance_table, input_csv, page_data, plan_batch
+from study.batch_plan import balance_table, cycle_warning, input_csv, page_data, plan_batch
 from study.study_file import load_study
 
 METHODS = ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]
@@ -45,10 +45,10 @@ def test_a_plan_for_a_full_cycle(tmp_path):
         assert all(t["url"] == "https://example.org/videos/" + t["video"] for t in slot["trials"])
         assert not any(m in t["video"] for t in slot["trials"] for m in METHODS)  # opaque names
     table = balance_table(plan)
-    assert "warning" not in table
+    assert cycle_warning(plan) is None
     counts = [line.split()[1:] for line in table.splitlines()[2:7]]
     assert {c for row in counts for c in row} == {"4"}  # 20 participants: each method 4 times at each position
-    assert "not a multiple of the design's cycle (10)" in balance_table(plan_batch(study, manifest, 7, "https://x"))
+    assert "not a multiple of the design's cycle (10)" in cycle_warning(plan_batch(study, manifest, 7, "https://x"))
     assert plan_batch(study, manifest, 20, "https://example.org/videos") == plan  # reproducible
 
 

@@ -1,0 +1,84 @@
+"""The HIT page and the crowd batch's files.
+
+The page (`likert_page.html`, the paper's design: a sentence's transcript, then one video per
+page rated on Table II) is self-contained: its styles and script are inline, and it fetches
+nothing but its videos. A video's questions open only after it has played to its end; every
+question is answered before the next page; the time on each video and its plays are recorded; the
+form posts to MTurk's externalSubmit at the host MTurk names (`turkSubmitTo`), or to the pilot
+server. Texts from the study or the corpus reach the page only as base64 JSON and are set as text,
+never parsed as HTML, so a sentence with `<`, `"` or `&` shows as written.
+
+    batch/
+      batch.json        the plan: for each slot its trials (with methods), orders, flips, answers
+      input.csv         one row per HIT: slot, page (the layout's ${slot} and ${page})
+      layout.html       the page for the requester site, with ${page} where the data goes
+      questions/        one HTMLQuestion XML per slot, for the API (under MTurk's 64 KB)
+      videos/           the stimuli under their opaque names, to upload to --base-url
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import shutil
+from importlib import resources
+from pathlib import Path
+
+from model.errors import UserError
+from study.batch_plan import encode_page_data, input_csv, page_data, plan_batch
+from study.questionnaire import table_ii
+
+HTML_QUESTION_LIMIT = 65535  # bytes of an HTMLQuestion, MTurk's limit
+SCHEMA = "http://mechanicalturk.amazonaws.com/AWSMechanicalTurkDataSchemas/2011-11-11/HTMLQuestion.xsd"
+
+
+def page_html(encoded: str) -> str:
+    """The page with its data: a slot's base64 JSON, or the layout's `${page}`."""
+    template = resources.files("study").joinpath("likert_page.html").read_text()
+    anchors = json.dumps({item.field: [item.low, item.high] for item in table_ii()}).replace("</", "<\\/")
+    return template.replace("{{ANCHORS}}", anchors).replace("{{PAGE_DATA}}", html.escape(encoded))
+
+
+def html_question(page: str) -> str:
+    """The page as an HTMLQuestion for `create_hit`; refused when over MTurk's limit."""
+    if "]]>" in page:
+        raise UserError("the page holds ']]>', which cannot go inside the question's CDATA section")
+    xml = (f'<HTMLQuestion xmlns="{SCHEMA}"><HTMLContent><![CDATA[{page}]]></HTMLContent>'
+           "<FrameHeight>0</FrameHeight></HTMLQuestion>")
+    size = len(xml.encode("utf-8"))
+    if size > HTML_QUESTION_LIMIT:
+        raise UserError(f"a HIT's question is {size:,} bytes, over MTurk's {HTML_QUESTION_LIMIT:,}: "
+                        "fewer sentences per participant make it smaller")
+    return xml
+
+
+def build_batch(study, stimuli: str | Path, participants: int, base_url: str, out: str | Path) -> dict:
+    """Write the batch's files into `out` (made; must be empty or new); returns the plan."""
+    from study.stimulus_set import read_manifest
+
+    stimuli, out = Path(stimuli), Path(out)
+    manifest = read_manifest(stimuli)
+    if not manifest.get("stimuli"):
+        raise UserError(f"{stimuli}: no stimulus set here; build one with `gesture-study stimuli build`")
+    plan = plan_batch(study, manifest, participants, base_url)
+    tmp = out.with_name(f".{out.name}.partial")
+    shutil.rmtree(tmp, ignore_errors=True)
+    (tmp / "questions").mkdir(parents=True)
+    (tmp / "videos").mkdir()
+    try:
+        for opaque, name in plan["videos"].items():
+            shutil.copyfile(stimuli / name, tmp / "videos" / opaque)
+        for slot in plan["slots"]:
+            page = page_html(encode_page_data(page_data(slot, plan)))
+            (tmp / "questions" / f"slot{slot['slot']:04d}.xml").write_text(html_question(page))
+        (tmp / "layout.html").write_text(page_html("${page}"))
+        (tmp / "input.csv").write_text(input_csv(plan))
+        (tmp / "batch.json").write_text(json.dumps(plan, indent=1, ensure_ascii=False))  # the record, last
+        if out.exists():
+            out.rmdir()  # empty, checked by the command before the work
+        os.replace(tmp, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return plan
+
