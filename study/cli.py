@@ -118,6 +118,14 @@ def build_parser() -> argparse.ArgumentParser:
     batch_build.add_argument("--out", type=Path, required=True, help="the batch folder to write (new or empty)")
     batch_build.set_defaults(run=_run_batch_build)
 
+    pilot = commands.add_parser("pilot", parents=[common], help="a lab pilot of a batch")
+    pilot_commands = pilot.add_subparsers(dest="pilot_command", metavar="ACTION", required=True)
+    serve = pilot_commands.add_parser("serve", parents=[common],
+                                      help="the batch's page and videos on 127.0.0.1; submissions to BATCH/results.csv")
+    serve.add_argument("batch", type=Path, help="the batch folder (batch build)")
+    serve.add_argument("--port", type=int, default=8765, help="the port on 127.0.0.1 (default 8765; 0: any free one)")
+    serve.set_defaults(run=_run_pilot_serve)
+
     figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
     pca = figure_commands.add_parser("pca", parents=[common], help="Fig. 3: poses along each principal component")
@@ -318,6 +326,24 @@ def _run_batch_build(args) -> None:
         warnings.warn(UserNotice(cycle_warning(plan)))
     print(f"wrote {args.out}/: batch.json, input.csv, layout.html, {len(plan['slots'])} questions/*.xml, "
           f"{len(plan['videos'])} videos/ to upload to {plan['base_url']}/")
+
+
+def _run_pilot_serve(args) -> None:
+    from study.pilot import Pilot, make_server
+
+    pilot = Pilot(args.batch)
+    if not 0 <= args.port <= 65535:
+        raise UserError(f"--port must be 0 to 65535, not {args.port}")
+    try:
+        server = make_server(pilot, args.port)
+    except OSError as err:
+        raise UserError(f"cannot listen on 127.0.0.1:{args.port} ({err.strerror}); choose another --port") from err
+    print(f"pilot of {args.batch}: open http://127.0.0.1:{server.server_address[1]}/ (Ctrl-C stops); "
+          f"submissions go to {pilot.results}")
+    try:
+        server.serve_forever()
+    finally:
+        server.server_close()
 
 
 def _run_corpus_sentences(args) -> None:

@@ -1,0 +1,175 @@
+"""The pilot server: only the batch's own files, checked submissions in MTurk's results format, broken
+ones kept aside; and the whole page in a real browser (Chromium through Selenium)."""
+
+import csv
+import json
+import shutil
+import threading
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+
+import pytest
+
+from study.pilot import MAX_BODY, Pilot, answer_fields, make_server
+
+
+@pytest.fixture(scope="module")
+def batch(small_corpus, tmp_path_factory):
+    import os
+
+    from study.hit_page import build_batch
+    from study.stimulus_set import build_stimuli
+    from test_stimulus_set import make_study
+
+    folder = tmp_path_factory.mktemp("pilot")
+    old = os.environ.get("GESTURE_STUDY_CACHE")
+    os.environ["GESTURE_STUDY_CACHE"] = str(folder / "cache")
+    try:
+        study = make_study(small_corpus, "pilot_study", methods=("proposed", "manual"), per=1)
+        build_stimuli(study, folder / "stimuli", progress=False, log=lambda *a: None)
+        build_batch(study, folder / "stimuli", 4, "https://example.org/s1", folder / "batch")
+    finally:
+        os.environ.pop("GESTURE_STUDY_CACHE") if old is None else os.environ.update(GESTURE_STUDY_CACHE=old)
+    return folder / "batch"
+
+
+@pytest.fixture
+def server(batch, tmp_path):
+    copy = tmp_path / "batch"
+    shutil.copytree(batch, copy)
+    pilot = Pilot(copy)
+    httpd = make_server(pilot, 0)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    yield pilot, f"http://127.0.0.1:{httpd.server_address[1]}"
+    httpd.shutdown()
+    httpd.server_close()
+
+
+def get(url):
+    try:
+        with urllib.request.urlopen(url, timeout=10) as response:
+            return response.status, response.read()
+    except urllib.error.HTTPError as err:
+        return err.code, err.read()
+
+
+def post(url, fields=None, body=None):
+    data = body if body is not None else urllib.parse.urlencode(fields).encode()
+    request = urllib.request.Request(url + "/mturk/externalSubmit", data=data, method="POST")
+    return get(request)
+
+
+def full_answers(pilot, slot=0):
+    plan_slot = pilot.plan["slots"][slot]
+    answers = {}
+    for name, (kind, allowed) in answer_fields(pilot.plan, plan_slot).items():
+        answers[name] = {"choice": lambda: str(list(allowed)[-1]), "text": lambda: "smooth and human", "number": lambda: "9.5",
+                         "int": lambda: "1"}[kind]()
+    answers["slot"], answers["assignmentId"] = str(slot), "A-TEST-1"
+    return answers
+
+
+def test_only_the_batchs_own_files_are_served(server):
+    pilot, url = server
+    assert get(url + "/")[0] == 200 and get(url + "/slot/0")[0] == 200
+    video = next(iter(pilot.plan["videos"]))
+    status, body = get(url + "/videos/" + video)
+    assert status == 200 and body[4:8] == b"ftyp"
+    for path in ("/videos/../batch.json", "/videos/%2e%2e/batch.json", "/batch.json", "/slot/99", "/slot/-1",
+                 "/videos/" + pilot.plan["videos"][video], "/../../etc/passwd", "/questions/slot0000.xml"):
+        assert get(url + path)[0] == 404, path
+
+
+def test_submissions_are_checked_recorded_or_kept_aside(server):
+    pilot, url = server
+    status, body = post(url, full_answers(pilot))
+    assert status == 200 and b"recorded as A-TEST-1" in body
+    rows = list(csv.DictReader(open(pilot.results, newline="")))
+    assert len(rows) == 1 and rows[0]["AssignmentId"] == "A-TEST-1" and rows[0]["Input.slot"] == "0"
+    assert rows[0]["Answer.check_instructed"] == "5" and rows[0]["AssignmentStatus"] == "Submitted"
+    assert list(rows[0])[:3] == ["HITId", "HITTypeId", "Title"] and "Answer.v1_anthropomorphism_0" in rows[0]
+    broken = full_answers(pilot)
+    broken["v1_likeability_2"] = "7"
+    status, body = post(url, broken)
+    assert status == 400 and b"v1_likeability_2: '7' is not one of the choices" in body
+    missing = full_answers(pilot)
+    del missing["v2_correlation_1"]
+    assert post(url, missing)[0] == 400
+    assert post(url, body=b"x" * (MAX_BODY + 10))[0] == 413
+    reasons = sorted(json.loads(p.read_text())["reason"] for p in pilot.rejected.iterdir())
+    assert len(reasons) == 3 and any("is not one of the choices" in r for r in reasons)
+    assert any("missing answers: v2_correlation_1" in r for r in reasons) and any("over" in r for r in reasons)
+    assert len(list(csv.DictReader(open(pilot.results, newline="")))) == 1  # nothing broken in the results
+
+
+def chromium_missing():
+    if shutil.which("chromium") is None or shutil.which("chromedriver") is None:
+        return "Chromium and chromedriver are not installed (./dev test installs them where apt-get can)"
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        return "Selenium is not installed"
+    return None
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_a_participant_in_a_real_browser(server):
+    """Open the page, find the questions locked, play every video to its end, answer, submit, and
+    find the row in results.csv."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.by import By
+
+    pilot, url = server
+    options = webdriver.ChromeOptions()
+    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                     "--autoplay-policy=no-user-gesture-required"):
+        options.add_argument(argument)
+    options.binary_location = shutil.which("chromium")
+    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    try:
+        driver.get(url + "/slot/1?assignmentId=A-BROWSER&turkSubmitTo=/")
+        videos_seen = 0
+        for _ in range(60):
+            page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
+            kind = page.get_attribute("data-kind")
+            if kind == "video":
+                fieldset = page.find_element(By.TAG_NAME, "fieldset")
+                assert fieldset.get_attribute("disabled") is not None  # locked before the video has played
+                driver.find_element(By.ID, "next").click()
+                assert "play the video to its end" in driver.find_element(By.ID, "error").text
+                video = page.find_element(By.TAG_NAME, "video")
+                driver.execute_script("arguments[0].currentTime = arguments[0].duration - 0.5;", video)  # no skipping
+                driver.execute_script("arguments[0].muted = true; arguments[0].playbackRate = 4; arguments[0].play();",
+                                      video)
+                deadline = time.monotonic() + 60
+                while page.get_attribute("data-ended") != "1" and time.monotonic() < deadline:
+                    time.sleep(0.1)
+                assert page.get_attribute("data-ended") == "1" and fieldset.get_attribute("disabled") is None
+                videos_seen += 1
+                for row in page.find_elements(By.CSS_SELECTOR, "table.items tr"):
+                    row.find_elements(By.CSS_SELECTOR, "input[type=radio]")[videos_seen % 5].click()
+                page.find_element(By.TAG_NAME, "textarea").send_keys("natural, with the words")
+            elif kind == "check":
+                page.find_elements(By.CSS_SELECTOR, "input[type=radio]")[1].click()
+            next_button = driver.find_element(By.ID, "next")
+            last = next_button.text == "Submit"
+            next_button.click()
+            if last:
+                break
+        deadline = time.monotonic() + 20
+        while not pilot.results.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert "recorded as A-BROWSER" in driver.page_source
+    finally:
+        driver.quit()
+    rows = list(csv.DictReader(open(pilot.results, newline="")))
+    assert len(rows) == 1 and rows[0]["AssignmentId"] == "A-BROWSER" and rows[0]["Input.slot"] == "1"
+    slot = pilot.plan["slots"][1]
+    assert videos_seen == len(slot["trials"]) == 2
+    assert rows[0]["Answer.check_instructed"] == "2" and rows[0]["Answer.v1_impression"] == "natural, with the words"
+    assert all(float(rows[0][f"Answer.v{t['position']}_seconds"]) > 0 for t in slot["trials"])
+    assert all(rows[0][f"Answer.v{t['position']}_plays"] == "1" for t in slot["trials"])
