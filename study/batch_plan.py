@@ -68,7 +68,7 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str) -> dict:
     return {"plan_version": PLAN_VERSION, "study": study.name, "study_sha256": manifest["study_sha256"],
             "design": study.design, "methods": list(study.methods), "renderer": study.renderer,
             "sentences": sentences, "participants": participants, "cycle": design.cycle, "base_url": base_url,
-            "impressions": study.impressions, "seed": study.seed, "slots": slots,
+            "impressions": study.impressions, "seed": study.seed, "hit": dict(study.hit), "slots": slots,
             "videos": {opaque_name(e): e["video"] for e in videos.values()}}
 
 

@@ -117,6 +117,14 @@ def build_parser() -> argparse.ArgumentParser:
     batch_build.add_argument("--base-url", required=True, help="where the videos/ folder will be served from (https://...)")
     batch_build.add_argument("--out", type=Path, required=True, help="the batch folder to write (new or empty)")
     batch_build.set_defaults(run=_run_batch_build)
+    publish = batch_commands.add_parser("publish", parents=[common],
+                                        help="create the batch's HITs on Mechanical Turk (the sandbox unless --live)")
+    publish.add_argument("batch", type=Path, help="the batch folder (batch build)")
+    where = publish.add_mutually_exclusive_group()
+    where.add_argument("--sandbox", action="store_true", help="the requester sandbox, where nothing is paid (default)")
+    where.add_argument("--live", action="store_true", help="the live marketplace: workers are paid; asks to confirm")
+    publish.add_argument("--yes", action="store_true", help="with --live: confirmed beforehand (for scripts)")
+    publish.set_defaults(run=_run_batch_publish)
 
     pilot = commands.add_parser("pilot", parents=[common], help="a lab pilot of a batch")
     pilot_commands = pilot.add_subparsers(dest="pilot_command", metavar="ACTION", required=True)
@@ -326,6 +334,24 @@ def _run_batch_build(args) -> None:
         warnings.warn(UserNotice(cycle_warning(plan)))
     print(f"wrote {args.out}/: batch.json, input.csv, layout.html, {len(plan['slots'])} questions/*.xml, "
           f"{len(plan['videos'])} videos/ to upload to {plan['base_url']}/")
+
+
+def _run_batch_publish(args) -> None:
+    from study.publish import publish
+
+    if args.live and not args.yes:
+        plan = json.loads((args.batch / "batch.json").read_text()) if (args.batch / "batch.json").exists() else None
+        if plan is None:
+            raise UserError(f"{args.batch}: no batch.json here; build a batch with `gesture-study batch build`")
+        cost = len(plan["slots"]) * float(plan["hit"]["reward"])
+        if not sys.stdin.isatty():
+            raise UserError("--live spends money: confirm at a terminal, or add --yes")
+        answer = input(f"Create {len(plan['slots'])} live HITs at ${plan['hit']['reward']} each (${cost:.2f} before "
+                       "fees)? Type yes: ")
+        if answer.strip().lower() != "yes":
+            raise UserError("not confirmed; nothing was published")
+    record = publish(args.batch, live=args.live)
+    print(f"{len(record['hits'])} HITs in the {record['where']}; their ids are in {args.batch / 'published.json'}")
 
 
 def _run_pilot_serve(args) -> None:

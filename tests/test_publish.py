@@ -1,0 +1,74 @@
+"""Publishing with boto3, checked by botocore's Stubber against MTurk's API model: nothing is sent."""
+
+import json
+
+import pytest
+
+from model import UserError
+from study.batch_plan import encode_page_data, page_data, plan_batch
+from study.hit_page import html_question, page_html
+from study.publish import SANDBOX_ENDPOINT, hit_request, publish
+from test_batch_plan import study_and_manifest
+
+
+def a_batch(tmp_path, participants=3):
+    study, manifest = study_and_manifest(tmp_path)
+    plan = plan_batch(study, manifest, participants, "https://example.org/v")
+    batch = tmp_path / "batch"
+    (batch / "questions").mkdir(parents=True)
+    for slot in plan["slots"]:
+        page = page_html(encode_page_data(page_data(slot, plan)))
+        (batch / "questions" / f"slot{slot['slot']:04d}.xml").write_text(html_question(page))
+    (batch / "batch.json").write_text(json.dumps(plan))
+    return batch, plan
+
+
+def stubbed_client():
+    import boto3
+    from botocore.stub import Stubber
+
+    client = boto3.client("mturk", region_name="us-east-1", endpoint_url=SANDBOX_ENDPOINT,
+                          aws_access_key_id="testing", aws_secret_access_key="testing")
+    return client, Stubber(client)
+
+
+def test_every_slot_becomes_one_hit_with_the_studys_settings(tmp_path):
+    batch, plan = a_batch(tmp_path)
+    client, stubber = stubbed_client()
+    for slot in plan["slots"]:
+        question = (batch / "questions" / f"slot{slot['slot']:04d}.xml").read_text()
+        expected = hit_request(plan, slot, question)
+        assert expected["Reward"] == "1.00" and expected["MaxAssignments"] == 1
+        stubber.add_response("create_hit", {"HIT": {"HITId": f"HIT{slot['slot']}", "HITTypeId": "TYPE1"}}, expected)
+    with stubber:
+        record = publish(batch, client=client, log=lambda *a: None)
+    stubber.assert_no_pending_responses()
+    assert record["where"] == "sandbox" and record["hits"]["2"]["HITId"] == "HIT2"
+    assert json.loads((batch / "published.json").read_text()) == record
+    # again: nothing more is created (the stubber has no responses left and would fail a call)
+    with stubber:
+        assert publish(batch, client=client, log=lambda *a: None) == record
+    with pytest.raises(UserError, match="was published to the sandbox"):
+        publish(batch, live=True, client=client, log=lambda *a: None)
+
+
+def test_a_refusal_mid_way_keeps_what_was_made(tmp_path):
+    batch, plan = a_batch(tmp_path)
+    client, stubber = stubbed_client()
+    first = plan["slots"][0]
+    stubber.add_response("create_hit", {"HIT": {"HITId": "HIT0"}},
+                         hit_request(plan, first, (batch / "questions" / "slot0000.xml").read_text()))
+    stubber.add_client_error("create_hit", service_error_code="ServiceFault", service_message="try later")
+    with stubber, pytest.raises(UserError, match="MTurk refused HIT 1: .*try later"):
+        publish(batch, client=client, log=lambda *a: None)
+    assert list(json.loads((batch / "published.json").read_text())["hits"]) == ["0"]
+
+
+def test_live_needs_confirmation(tmp_path, capsys, monkeypatch):
+    from study.cli import main
+
+    batch, _ = a_batch(tmp_path)
+    monkeypatch.setattr("sys.stdin.isatty", lambda: False)
+    assert main(["batch", "publish", str(batch), "--live"]) == 2
+    assert "--live spends money: confirm at a terminal, or add --yes" in capsys.readouterr().err
+    assert not (batch / "published.json").exists()
