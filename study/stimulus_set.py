@@ -51,8 +51,10 @@ def study_sentences(study, corpus=None) -> list[Sentence]:
     else:
         missing = [i for i in study.sentence_ids if i not in clips]
         if missing:
-            raise UserError(f"{study.path}: [sentences] ids: {', '.join(map(repr, missing))} not in the corpus's test "
-                            "split; `gesture-study corpus sentences` lists them")
+            from study.study_file import _Where
+
+            raise UserError(f"{_Where(study.text, study.path)('sentences', 'ids')}: {', '.join(map(repr, missing))} not "
+                            "in the corpus's test split; `gesture-study corpus sentences` lists them")
         names = list(study.sentence_ids)
     return [Sentence(name, clips[name].transcript.text, True) for name in names]
 

@@ -127,7 +127,7 @@ def load_study(path: str | Path) -> Study:
                  tts=st["tts"], voice=st["voice"], **values["questionnaire"], hit=dict(values["hit"]))
 
 
-class _Where:
+class _Where:  # also used where a key is checked against the corpus (study.stimulus_set)
     """`file:line` of a key in the study file's text, for error messages."""
 
     def __init__(self, text: str, path: Path):

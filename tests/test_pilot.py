@@ -173,3 +173,14 @@ def test_a_participant_in_a_real_browser(server):
     assert rows[0]["Answer.check_instructed"] == "2" and rows[0]["Answer.v1_impression"] == "natural, with the words"
     assert all(float(rows[0][f"Answer.v{t['position']}_seconds"]) > 0 for t in slot["trials"])
     assert all(rows[0][f"Answer.v{t['position']}_plays"] == "1" for t in slot["trials"])
+
+
+def test_pilot_serve_refuses_a_port_in_use_and_a_folder_without_a_batch(server, tmp_path, capsys):
+    from study.cli import main
+
+    pilot, url = server
+    port = url.rsplit(":", 1)[1]
+    assert main(["pilot", "serve", str(pilot.batch), "--port", port]) == 2
+    assert f"cannot listen on 127.0.0.1:{port}" in capsys.readouterr().err
+    assert main(["pilot", "serve", str(tmp_path / "nothing")]) == 2
+    assert "no batch.json here" in capsys.readouterr().err

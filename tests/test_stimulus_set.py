@@ -89,5 +89,6 @@ def test_texts_without_ground_truth_and_study_mistakes(small_corpus, tmp_path, m
         build_stimuli(nao, tmp_path / "nao", progress=False, log=lambda *a: None)
     missing = make_study(small_corpus, "set_ids", sentences='ids = ["nosuch:1"]', per=1)
     assert main(["stimuli", "build", str(missing.path), "--out", str(tmp_path / "ids")]) == 2
-    assert "'nosuch:1' not in the corpus's test split" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "set_ids.toml:5: [sentences] ids: 'nosuch:1' not in the corpus's test split" in err
     assert main(["stimuli", "build", str(missing.path), "--out", str(tmp_path / "x"), "--workers", "0"]) == 2
