@@ -33,7 +33,7 @@ def main():
     device = torch.device(args.device)
     config = TrainConfig(batch_size=args.batch_size)
     prepared = prepare(load_corpus(default_corpus()), config)
-    vocabulary, pca, embeddings, data = prepared.vocabulary, prepared.pca, prepared.embeddings, prepared.train
+    vocabulary, embeddings, data = prepared.vocabulary, prepared.embeddings, prepared.train
     torch.manual_seed(0)
     ours = Seq2SeqGesture(NetworkConfig(vocab_size=len(vocabulary), embed_dim=embeddings.shape[1]), embeddings).to(device)
     reference = ReferenceSeq2Seq(ours.cpu()).to(device)

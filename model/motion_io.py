@@ -88,7 +88,7 @@ def bvh_text(motion: Motion) -> str:
     lines = ["HIERARCHY"]
 
     def emit(name, depth):
-        pad, (parent, bone, rest) = "  " * depth, info[name]
+        pad, (parent, _, rest) = "  " * depth, info[name]
         # A joint sits at the end of its parent's bone (head and collars at the neck itself).
         offset = np.zeros(3) if parent in (None, "Neck") else info[parent][2] * length[parent]
         lines.append(f"{pad}{'ROOT' if parent is None else 'JOINT'} {name}")

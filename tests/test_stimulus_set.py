@@ -1,6 +1,5 @@
 """The stimulus set: every video of a study, its manifest, resuming after Ctrl-C or kill -9."""
 
-import json
 import os
 import signal
 import subprocess

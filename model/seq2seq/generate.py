@@ -105,7 +105,6 @@ class GestureGenerator:
         c = self.config
         n, m = c.n_seed, c.n_target
         transcript, n_frames, chunk_index = plan_chunks(transcript, duration, n, m)
-        n_chunks = len(chunk_index)
         tokens = transcript.tokens()
         chunk_words = [[tokens[i] for i in index] for index in chunk_index]
 

@@ -1,0 +1,151 @@
+"""The study's commands of the command line: the study file, the stimulus set, the crowd batch
+and the lab pilot (`study init|check`, `stimuli build`, `batch build|publish`, `pilot serve`)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+
+from model.errors import UserError, UserNotice
+from model.paths import check_output_file, check_output_folder
+
+
+def add_study_commands(commands, common) -> None:
+    """The study's subcommands on the main parser's `commands`."""
+    study = commands.add_parser("study", parents=[common], help="the study file")
+    study_commands = study.add_subparsers(dest="study_command", metavar="ACTION", required=True)
+    init = study_commands.add_parser("init", parents=[common], help="write the paper's study file, with comments")
+    init.add_argument("--out", type=Path, default=Path("study.toml"), help="the file to write (default study.toml)")
+    init.set_defaults(run=_run_study_init)
+    check = study_commands.add_parser("check", parents=[common], help="read a study file and say what it holds")
+    check.add_argument("study", type=Path, help="the study file (TOML)")
+    check.set_defaults(run=_run_study_check)
+
+    stimuli = commands.add_parser("stimuli", parents=[common], help="a study's stimulus set")
+    stimuli_commands = stimuli.add_subparsers(dest="stimuli_command", metavar="ACTION", required=True)
+    build = stimuli_commands.add_parser("build", parents=[common],
+                                        help="every sentence x method video with its speech, and manifest.json "
+                                             "(resumable)")
+    build.add_argument("study", type=Path, help="the study file (TOML)")
+    build.add_argument("--out", type=Path, required=True, help="the stimulus folder (made; a rerun finishes it)")
+    build.add_argument("--workers", type=int, default=1, help="processes encoding videos (default 1)")
+    build.set_defaults(run=_run_stimuli_build)
+
+    batch = commands.add_parser("batch", parents=[common], help="a crowd batch")
+    batch_commands = batch.add_subparsers(dest="batch_command", metavar="ACTION", required=True)
+    batch_build = batch_commands.add_parser("build", parents=[common],
+                                            help="the counterbalanced batch: input CSV, HIT layout, HTMLQuestions, "
+                                                 "batch.json, the videos under opaque names")
+    batch_build.add_argument("study", type=Path, help="the study file (TOML)")
+    batch_build.add_argument("--stimuli", type=Path, required=True, help="the study's stimulus set (stimuli build)")
+    batch_build.add_argument("--participants", type=int, required=True,
+                             help="participant slots, one HIT each (a multiple of the design's cycle keeps the balance)")
+    batch_build.add_argument("--base-url", required=True, help="where the videos/ folder will be served from (https://...)")
+    batch_build.add_argument("--out", type=Path, required=True, help="the batch folder to write (new or empty)")
+    batch_build.set_defaults(run=_run_batch_build)
+    publish = batch_commands.add_parser("publish", parents=[common],
+                                        help="create the batch's HITs on Mechanical Turk (the sandbox unless --live)")
+    publish.add_argument("batch", type=Path, help="the batch folder (batch build)")
+    where = publish.add_mutually_exclusive_group()
+    where.add_argument("--sandbox", action="store_true", help="the requester sandbox, where nothing is paid (default)")
+    where.add_argument("--live", action="store_true", help="the live marketplace: workers are paid; asks to confirm")
+    publish.add_argument("--yes", action="store_true", help="with --live: confirmed beforehand (for scripts)")
+    publish.set_defaults(run=_run_batch_publish)
+
+    pilot = commands.add_parser("pilot", parents=[common], help="a lab pilot of a batch")
+    pilot_commands = pilot.add_subparsers(dest="pilot_command", metavar="ACTION", required=True)
+    serve = pilot_commands.add_parser("serve", parents=[common],
+                                      help="the batch's page and videos on 127.0.0.1; submissions to BATCH/results.csv")
+    serve.add_argument("batch", type=Path, help="the batch folder (batch build)")
+    serve.add_argument("--port", type=int, default=8765, help="the port on 127.0.0.1 (default 8765; 0: any free one)")
+    serve.set_defaults(run=_run_pilot_serve)
+
+
+def _run_study_init(args) -> None:
+    from study.study_file import default_study_text
+
+    check_output_file(args.out, "--out", (".toml",))
+    if args.out.exists():
+        raise UserError(f"{args.out} exists; choose another --out or delete it")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(default_study_text())
+    print(f"wrote {args.out}: the paper's study; edit it, then `gesture-study stimuli build {args.out} --out DIR`")
+
+
+def _run_study_check(args) -> None:
+    from study.study_file import load_study
+
+    study = load_study(args.study)
+    sentences = (f"{study.draw} drawn from the test split" if study.draw else
+                 f"{len(study.sentence_ids)} test sentences" if study.sentence_ids else f"{len(study.texts)} texts")
+    print(f"{study.path}: study {study.name!r} (seed {study.seed}, design {study.design}): {sentences}, "
+          f"{study.sentences_per_participant} per participant; methods {', '.join(study.methods)}; "
+          f"renderer {study.renderer}, speech {study.tts} ({study.voice})")
+
+
+def _run_stimuli_build(args) -> None:
+    from study.stimulus_set import build_stimuli
+    from study.study_file import load_study
+
+    study = load_study(args.study)
+    if not 1 <= args.workers <= 64:
+        raise UserError(f"--workers must be 1 to 64, not {args.workers}")
+    check_output_folder(args.out)
+    manifest = build_stimuli(study, args.out, workers=args.workers)
+    print(f"wrote {len(manifest['stimuli'])} stimuli and {args.out / 'manifest.json'}")
+
+
+def _run_batch_build(args) -> None:
+    from study.batch_plan import balance_table, cycle_warning
+    from study.hit_page import build_batch
+    from study.study_file import load_study
+
+    study = load_study(args.study)
+    if not args.base_url.startswith(("https://", "http://")):
+        raise UserError(f"--base-url {args.base_url!r}: give the address the videos will be served from, "
+                        "e.g. https://example.org/study1")
+    check_output_folder(args.out, empty=True)
+    plan = build_batch(study, args.stimuli, args.participants, args.base_url, args.out)
+    print(balance_table(plan))
+    if cycle_warning(plan):
+        warnings.warn(UserNotice(cycle_warning(plan)))
+    print(f"wrote {args.out}/: batch.json, input.csv, layout.html, {len(plan['slots'])} questions/*.xml, "
+          f"{len(plan['videos'])} videos/ to upload to {plan['base_url']}/")
+
+
+def _run_batch_publish(args) -> None:
+    from study.publish import publish
+
+    if args.live and not args.yes:
+        plan = json.loads((args.batch / "batch.json").read_text()) if (args.batch / "batch.json").exists() else None
+        if plan is None:
+            raise UserError(f"{args.batch}: no batch.json here; build a batch with `gesture-study batch build`")
+        cost = len(plan["slots"]) * float(plan["hit"]["reward"])
+        if not sys.stdin.isatty():
+            raise UserError("--live spends money: confirm at a terminal, or add --yes")
+        answer = input(f"Create {len(plan['slots'])} live HITs at ${plan['hit']['reward']} each (${cost:.2f} before "
+                       "fees)? Type yes: ")
+        if answer.strip().lower() != "yes":
+            raise UserError("not confirmed; nothing was published")
+    record = publish(args.batch, live=args.live)
+    print(f"{len(record['hits'])} HITs in the {record['where']}; their ids are in {args.batch / 'published.json'}")
+
+
+def _run_pilot_serve(args) -> None:
+    from study.pilot import Pilot, make_server
+
+    pilot = Pilot(args.batch)
+    if not 0 <= args.port <= 65535:
+        raise UserError(f"--port must be 0 to 65535, not {args.port}")
+    try:
+        server = make_server(pilot, args.port)
+    except OSError as err:
+        raise UserError(f"cannot listen on 127.0.0.1:{args.port} ({err.strerror}); choose another --port") from err
+    print(f"pilot of {args.batch}: open http://127.0.0.1:{server.server_address[1]}/ (Ctrl-C stops); "
+          f"submissions go to {pilot.results}")
+    try:
+        server.serve_forever()
+    finally:
+        server.server_close()
