@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import threading
 import time
 import uuid
@@ -52,22 +53,23 @@ def answer_fields(plan: dict, slot: dict) -> dict[str, tuple]:
 
 def check_submission(plan: dict, form: dict[str, str]) -> dict:
     """The slot's answers, checked; a ValueError says what is wrong."""
-    try:
-        slot = plan["slots"][int(form.get("slot", ""))]
-    except (ValueError, IndexError):
-        raise ValueError(f"no slot {form.get('slot')!r} in this batch") from None
+    text = form.get("slot", "")
+    if not (text.isascii() and text.isdigit()) or int(text) >= len(plan["slots"]):
+        raise ValueError(f"no slot {text!r} in this batch")
+    slot = plan["slots"][int(text)]
     fields = answer_fields(plan, slot)
     missing = [name for name in fields if name not in form]
     if missing:
         raise ValueError(f"missing answers: {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
     for name, (kind, allowed) in fields.items():
         value = form[name]
-        try:
-            number = float(value) if kind in ("number", "int", "choice") else None
-        except ValueError:
-            raise ValueError(f"{name}: {value!r} is not a number") from None
-        if kind == "choice" and (number is None or number != int(number) or int(number) not in allowed):
+        whole = value.isascii() and value.isdigit() and len(value) < 10  # 0, 1, 2, ...: no signs, no exponents
+        if kind == "choice" and not (whole and int(value) in allowed):
             raise ValueError(f"{name}: {value!r} is not one of the choices")
+        if kind == "int" and not whole:
+            raise ValueError(f"{name}: {value!r} is not a whole number")
+        if kind == "number" and not re.fullmatch(r"\d{1,7}(\.\d{1,3})?", value):  # seconds, e.g. 12.5
+            raise ValueError(f"{name}: {value!r} is not a number of seconds")
         if kind == "text" and not value.strip():
             raise ValueError(f"{name}: empty")
     unknown = [name for name in form if name not in fields and name != "assignmentId"]
@@ -165,10 +167,10 @@ def make_server(pilot: Pilot, port: int = 0) -> ThreadingHTTPServer:
         def do_POST(self):
             if urlsplit(self.path).path != "/mturk/externalSubmit":
                 return self.send(HTTPStatus.NOT_FOUND, b"not found")
-            try:
-                length = int(self.headers.get("Content-Length", ""))
-            except ValueError:
+            text = self.headers.get("Content-Length", "")
+            if not (text.isascii() and text.isdigit()):  # no sign: a negative length would read without end
                 return self.send(HTTPStatus.LENGTH_REQUIRED, b"a submission needs its length")
+            length = int(text)
             if length > MAX_BODY:
                 pilot.keep_aside(self.rfile.read(min(length, MAX_BODY)), f"body of {length} bytes, over {MAX_BODY}")
                 return self.send(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, b"too large; kept aside")

@@ -99,8 +99,12 @@ def test_submissions_are_checked_recorded_or_kept_aside(server):
     del missing["v2_correlation_1"]
     assert post(url, missing)[0] == 400
     assert post(url, body=b"x" * (MAX_BODY + 10))[0] == 413
+    odd = {"check_instructed": "inf", "v1_plays": "1.5", "v1_seconds": "nan", "slot": "-1", "v2_plays": "1e400"}
+    for name, value in odd.items():  # each answered with an error and kept, none recorded
+        assert post(url, {**full_answers(pilot), name: value})[0] == 400, name
     reasons = sorted(json.loads(p.read_text())["reason"] for p in pilot.rejected.iterdir())
-    assert len(reasons) == 3 and any("is not one of the choices" in r for r in reasons)
+    assert len(reasons) == 3 + len(odd) and any("is not one of the choices" in r for r in reasons)
+    assert any("no slot '-1'" in r for r in reasons)
     assert any("missing answers: v2_correlation_1" in r for r in reasons) and any("over" in r for r in reasons)
     assert len(list(csv.DictReader(open(pilot.results, newline="")))) == 1  # nothing broken in the results
 
@@ -160,10 +164,11 @@ def test_a_participant_in_a_real_browser(server):
             next_button.click()
             if last:
                 break
-        deadline = time.monotonic() + 20
-        while not pilot.results.exists() and time.monotonic() < deadline:
+        deadline = time.monotonic() + 20  # the form posts and the browser loads the answer: wait for it
+        while "recorded as" not in driver.page_source and time.monotonic() < deadline:
             time.sleep(0.1)
-        assert "recorded as A-BROWSER" in driver.page_source
+        kept = [json.loads(p.read_text())["reason"] for p in pilot.rejected.glob("*.json")]
+        assert "recorded as A-BROWSER" in driver.page_source, kept
     finally:
         driver.quit()
     rows = list(csv.DictReader(open(pilot.results, newline="")))
@@ -173,6 +178,17 @@ def test_a_participant_in_a_real_browser(server):
     assert rows[0]["Answer.check_instructed"] == "2" and rows[0]["Answer.v1_impression"] == "natural, with the words"
     assert all(float(rows[0][f"Answer.v{t['position']}_seconds"]) > 0 for t in slot["trials"])
     assert all(rows[0][f"Answer.v{t['position']}_plays"] == "1" for t in slot["trials"])
+
+
+def test_a_negative_length_is_refused_at_once(server):
+    import socket
+
+    pilot, url = server
+    host, port = url.rsplit("/", 1)[1].split(":")
+    with socket.create_connection((host, int(port)), timeout=5) as connection:
+        connection.sendall(b"POST /mturk/externalSubmit HTTP/1.0\r\nContent-Length: -1\r\n\r\nslot=0")
+        answer = connection.recv(200)  # no waiting for the client to close
+    assert b"411" in answer.split(b"\r\n")[0] and not pilot.results.exists()
 
 
 def test_pilot_serve_refuses_a_port_in_use_and_a_folder_without_a_batch(server, tmp_path, capsys):
