@@ -20,10 +20,16 @@ import json
 import numpy as np
 
 from model.errors import UserError
+from model.types import Transcript
 from study.counterbalance import make_design
 from study.questionnaire import INSTRUCTED_RESPONSE, presentation, word_question
 
 PLAN_VERSION = 1
+
+
+def words_of(text: str) -> list[str]:
+    """The words of a sentence as the toolkit splits them (no punctuation attached)."""
+    return [w.text for w in Transcript.from_text(text)]
 
 
 def opaque_name(entry: dict) -> str:
@@ -58,8 +64,11 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str) -> dict:
         if study.attention_checks:
             words = []
             for sentence, _ in slot.blocks:
-                others = [w for s in texts if s != sentence for w in texts[s].split()]
-                options, right = word_question(texts[sentence].split(), others, rng)
+                others = [w for s in texts if s != sentence for w in words_of(texts[s])]
+                try:
+                    options, right = word_question(words_of(texts[sentence]), others, rng)
+                except ValueError as err:
+                    raise UserError(f"{study.path}: {err} (or set [questionnaire] attention_checks = false)") from err
                 words.append({"sentence_id": sentence, "options": options, "answer": right})
             checks["words"] = words
         slots.append({"slot": slot.index, "sentences": [{"id": s, "text": texts[s]} for s, _ in slot.blocks],
@@ -67,7 +76,8 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str) -> dict:
                       "checks": checks})
     return {"plan_version": PLAN_VERSION, "study": study.name, "study_sha256": manifest["study_sha256"],
             "design": study.design, "methods": list(study.methods), "renderer": study.renderer,
-            "sentences": sentences, "participants": participants, "cycle": design.cycle, "base_url": base_url,
+            "sentences": sentences, "participants": participants, "cycle": design.cycle,
+            "full_cycle": design.full_cycle, "base_url": base_url,
             "impressions": study.impressions, "seed": study.seed, "hit": dict(study.hit), "slots": slots,
             "videos": {opaque_name(e): e["video"] for e in videos.values()}}
 
@@ -121,7 +131,8 @@ def cycle_warning(plan: dict) -> str | None:
     """A warning when the participant count breaks the balance, or None."""
     if plan["participants"] % plan["cycle"]:
         return (f"{plan['participants']} participants is not a multiple of the design's cycle ({plan['cycle']}): "
-                "the counts are not all equal; run a multiple of it")
+                f"the counts are not all equal; run a multiple of it (of {plan['full_cycle']} for every sentence "
+                "to meet every order equally often too)")
     return None
 
 

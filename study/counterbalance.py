@@ -4,10 +4,13 @@ The paper counterbalanced the order of its five methods with Latin squares. A Wi
 (Williams 1949) is a Latin square that also balances first-order carryover: every method follows
 every other equally often. For an even number of methods one square does it; for an odd number
 two (the square and its mirror), so five methods have 10 orders. Each participant rates k of the
-study's sentences, every method once for each; participant i rates sentences i, i + 1, ...,
-i + k - 1 (modulo their number), so each sentence comes equally often and equally often first,
-and each sentence block takes the Williams order after the previous block's. Over a full cycle of participants (`Design.cycle`) every (sentence, method) and
-every (method, position) is shown equally often. The tests check these properties on the orders
+study's sentences, every method once for each; participant i rates sentences s, s + 1, ...,
+s + k - 1 (modulo their number), and their sentence blocks take the Williams orders i, i + 1, ...
+Over a cycle of participants (`Design.cycle`, the least common multiple of the two counts) every
+(sentence, method) and every (method, position) is shown equally often. So that no sentence keeps
+a few of the orders (with 5 sentences and 10 orders, s = i would give each sentence only 2), the
+sentences shift by one after each cycle, s = i + i // cycle; over `Design.full_cycle`
+participants every sentence has met every order equally often too. The tests check these properties on the orders
 this module makes, for 2 to 8 methods, rather than trusting a printed table.
 """
 
@@ -63,11 +66,17 @@ class Design:
 
     @property
     def cycle(self) -> int:
-        """Participants in one full cycle: a multiple of it is balanced in every respect."""
+        """Participants in one cycle: a multiple of it balances (sentence, method), (method,
+        position) and carryover."""
         return math.lcm(len(self.orders), len(self.assignments))
 
+    @property
+    def full_cycle(self) -> int:
+        """Participants after which every sentence has also had every order equally often."""
+        return self.cycle * math.gcd(len(self.orders), len(self.assignments))
+
     def slot(self, index: int) -> Slot:
-        sentences = self.assignments[index % len(self.assignments)]
+        sentences = self.assignments[(index + index // self.cycle) % len(self.assignments)]
         blocks = tuple((self.sentences[s], tuple(self.methods[m] for m in self.orders[(index + b) % len(self.orders)]))
                        for b, s in enumerate(sentences))
         return Slot(index, blocks)

@@ -114,6 +114,8 @@ def load_study(path: str | Path) -> Study:
     per = values["study"]["sentences_per_participant"]
     if not 1 <= per <= n_sentences:
         raise UserError(f"{where('study', 'sentences_per_participant')}: must be 1 to {n_sentences} (the study's sentences)")
+    if values["study"]["seed"] < 0:
+        raise UserError(f"{where('study', 'seed')}: must be 0 or more")
     if s["draw"] < 0 or not s["source_fps"] > 0:
         raise UserError(f"{where('sentences', 'draw' if s['draw'] < 0 else 'source_fps')}: must be positive")
     if not re.fullmatch(r"\d+(\.\d\d)?", values["hit"]["reward"]):

@@ -9,7 +9,7 @@ import json
 import pytest
 
 from model import UserError
-from study.batch_plan import balance_table, cycle_warning, input_csv, page_data, plan_batch
+from study.batch_plan import balance_table, cycle_warning, input_csv, page_data, plan_batch, words_of
 from study.study_file import load_study
 
 METHODS = ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]
@@ -41,7 +41,7 @@ def test_a_plan_for_a_full_cycle(tmp_path):
         assert len(slot["items"]) == len(set(slot["items"])) == 13 and len(slot["flipped"]) == 13
         for check in slot["checks"]["words"]:
             text = next(s["text"] for s in slot["sentences"] if s["id"] == check["sentence_id"])
-            assert check["options"][check["answer"]] in text.split()
+            assert check["options"][check["answer"]] in words_of(text)
         assert all(t["url"] == "https://example.org/videos/" + t["video"] for t in slot["trials"])
         assert not any(m in t["video"] for t in slot["trials"] for m in METHODS)  # opaque names
     table = balance_table(plan)
@@ -73,3 +73,22 @@ def test_a_stimulus_set_of_another_study_or_unfinished_is_refused(tmp_path):
         plan_batch(study, {**manifest, "complete": False}, 10, "https://x")
     with pytest.raises(UserError, match="at least 1"):
         plan_batch(study, manifest, 0, "https://x")
+
+
+def test_word_questions_have_one_right_answer_and_small_studies_say_why(tmp_path):
+    study, manifest = study_and_manifest(tmp_path)
+    manifest["sentences"][1]["text"] = "we hold the world, in our hands."
+    manifest["sentences"][2]["text"] = "the world is big and full of hands today"
+    plan = plan_batch(study, manifest, 10, "https://x")
+    for slot in plan["slots"]:
+        for check in slot["checks"]["words"]:
+            assert all(o.isalnum() for o in check["options"])  # no "hands." beside "hands"
+            assert len({o.lower() for o in check["options"]}) == 4
+    single = tmp_path / "one"
+    single.mkdir()
+    (single / "study.toml").write_text('[study]\nsentences_per_participant = 1\n[sentences]\ndraw = 1\n')
+    one = load_study(single / "study.toml")
+    lone = {**manifest, "study_sha256": hashlib.sha256(one.text.encode()).hexdigest(),
+            "sentences": manifest["sentences"][:1]}
+    with pytest.raises(UserError, match="too few words for an attention question.*attention_checks = false"):
+        plan_batch(one, lone, 2, "https://x")

@@ -52,10 +52,27 @@ def test_a_full_cycle_balances_everything(n_methods, n_sentences, k):
         assert all(sorted(ms) == sorted(methods) for _, ms in slot.blocks)  # every method once for each
 
 
+@pytest.mark.parametrize("n_methods, n_sentences, k", [(5, 5, 2), (4, 6, 2), (3, 4, 3), (6, 4, 1), (7, 5, 5)])
+def test_over_a_full_cycle_every_sentence_meets_every_order(n_methods, n_sentences, k):
+    """The order must not ride on the sentence: each (sentence, method, place in its block) is
+    equally frequent (with s = i, five sentences and ten orders, a sentence kept two orders)."""
+    methods = [f"m{i}" for i in range(n_methods)]
+    design = make_design(methods, [f"s{i}" for i in range(n_sentences)], k)
+    for cycles in (1, 2):
+        seen = Counter()
+        for slot in design.slots(cycles * design.full_cycle):
+            for sentence, order in slot.blocks:
+                seen.update((sentence, method, place) for place, method in enumerate(order))
+        assert len(seen) == n_sentences * n_methods * n_methods and len(set(seen.values())) == 1
+    # and each single cycle keeps the marginal balance
+    counts = design.balance(design.cycle * 3)
+    assert len(set(counts["position"].values())) == 1 and len(set(counts["sentence"].values())) == 1
+
+
 def test_the_papers_design():
     design = make_design(["ground_truth", "proposed", "nearest_neighbour", "random", "manual"],
                          ["a", "b", "c", "d", "e"], 2)
-    assert design.cycle == 10  # run participants in multiples of 10
+    assert design.cycle == 10 and design.full_cycle == 50  # run participants in multiples of 10
     first = design.slot(0)
     assert [s for s, _ in first.blocks] == ["a", "b"] and first.trials()[0][0] == 1 and first.trials()[-1][0] == 10
     assert first.blocks[0][1] != first.blocks[1][1]  # the second block takes the next order

@@ -63,3 +63,8 @@ def test_paths_inside_the_folder_and_missing_files(tmp_path):
         load_study(tmp_path / "none.toml")
     with pytest.raises(UserError, match="is a folder"):
         load_study(tmp_path)
+
+
+def test_a_negative_seed_is_refused(tmp_path):
+    with pytest.raises(UserError, match=r"study.toml:2: \[study\] seed: must be 0 or more"):
+        load_study(write(tmp_path, "[study]\nseed = -1\n[sentences]\ndraw = 5\n"))
