@@ -22,6 +22,7 @@ import html
 import json
 import os
 import shutil
+import uuid
 from importlib import resources
 from pathlib import Path
 
@@ -62,6 +63,7 @@ def build_batch(study, stimuli: str | Path, participants: int, base_url: str, ou
     if not manifest.get("stimuli"):
         raise UserError(f"{stimuli}: no stimulus set here; build one with `gesture-study stimuli build`")
     plan = plan_batch(study, manifest, participants, base_url)
+    plan["batch_id"] = uuid.uuid4().hex[:20]  # this batch's own: its HITs' request tokens carry it
     tmp = out.with_name(f".{out.name}.partial")
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / "questions").mkdir(parents=True)

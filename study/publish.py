@@ -5,14 +5,17 @@ The sandbox is the default; the live marketplace costs money and is only reached
 (the command asks again). Credentials come from boto3's own sources (its environment variables,
 ~/.aws, a profile) and are never written anywhere. Each created HIT is recorded in
 `published.json` (rewritten atomically after each), so an interrupted publish, run again, creates
-only the HITs still missing; MTurk's `UniqueRequestToken` makes a retried call return the HIT it
-already made instead of a second one.
+only the HITs still missing. Should it die between MTurk making a HIT and the record, the rerun's
+call carries the same `UniqueRequestToken` (the batch's id and the slot), which MTurk answers with
+a HitAlreadyExists error naming the HIT: that HIT is recorded, not made twice. Another batch of
+the same study has another id, so its tokens are its own.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 from model.errors import UserError
@@ -36,8 +39,13 @@ def hit_request(plan: dict, slot: dict, question: str) -> dict:
             "Reward": hit["reward"], "MaxAssignments": 1, "LifetimeInSeconds": hit["lifetime_s"],
             "AssignmentDurationInSeconds": hit["assignment_duration_s"],
             "AutoApprovalDelayInSeconds": hit["auto_approval_delay_s"], "Question": question,
-            "RequesterAnnotation": f"{plan['study']} slot {slot['slot']}"[:255],
-            "UniqueRequestToken": f"{plan['study_sha256'][:20]}-{slot['slot']}"}
+            "RequesterAnnotation": f"{plan['study']} batch {batch_id(plan)} slot {slot['slot']}"[:255],
+            "UniqueRequestToken": f"{batch_id(plan)}-{slot['slot']}"}
+
+
+def batch_id(plan: dict) -> str:
+    """The batch's own id (made when it was built), or its study's hash for older plans."""
+    return plan.get("batch_id") or plan["study_sha256"][:20]
 
 
 def publish(batch: str | Path, live: bool = False, client=None, log=print) -> dict:
@@ -63,13 +71,17 @@ def publish(batch: str | Path, live: bool = False, client=None, log=print) -> di
     for slot in todo:
         question = (batch / "questions" / f"slot{slot['slot']:04d}.xml").read_text()
         try:
-            response = client.create_hit(**hit_request(plan, slot, question))
+            hit = client.create_hit(**hit_request(plan, slot, question))["HIT"]
         except NoCredentialsError as err:
             raise UserError("no AWS credentials: give them as boto3 reads them (AWS_ACCESS_KEY_ID and "
                             "AWS_SECRET_ACCESS_KEY, ~/.aws/credentials or AWS_PROFILE)") from err
-        except (ClientError, BotoCoreError) as err:
+        except ClientError as err:
+            made = re.search(r"\b[A-Z0-9]{30}\b", str(err)) if "AlreadyExists" in str(err) else None
+            if made is None:
+                raise UserError(f"MTurk refused HIT {slot['slot']}: {err}") from err
+            hit = {"HITId": made.group()}  # made by a run that died before recording it
+        except BotoCoreError as err:
             raise UserError(f"MTurk refused HIT {slot['slot']}: {err}") from err
-        hit = response["HIT"]
         record["hits"][str(slot["slot"])] = {"HITId": hit["HITId"], "HITTypeId": hit.get("HITTypeId", ""),
                                              "HITGroupId": hit.get("HITGroupId", "")}
         tmp = record_path.with_name(record_path.name + ".part")

@@ -72,3 +72,19 @@ def test_live_needs_confirmation(tmp_path, capsys, monkeypatch):
     assert main(["batch", "publish", str(batch), "--live"]) == 2
     assert "--live spends money: confirm at a terminal, or add --yes" in capsys.readouterr().err
     assert not (batch / "published.json").exists()
+
+
+def test_a_hit_made_by_a_run_that_died_is_recorded_not_made_twice(tmp_path):
+    batch, plan = a_batch(tmp_path, participants=1)
+    plan["batch_id"] = "b123"
+    (batch / "batch.json").write_text(json.dumps(plan))
+    client, stubber = stubbed_client()
+    request = hit_request(plan, plan["slots"][0], (batch / "questions" / "slot0000.xml").read_text())
+    assert request["UniqueRequestToken"] == "b123-0" and "batch b123 slot 0" in request["RequesterAnnotation"]
+    stubber.add_client_error("create_hit", service_error_code="ParameterValidationError",
+                             service_message="AWS.MechanicalTurk.HitAlreadyExists: The HIT with ID "
+                                             "3ABCDEFGHIJKLMNOPQRSTUVWXYZ012 already exists.",
+                             expected_params=request)
+    with stubber:
+        record = publish(batch, client=client, log=lambda *a: None)
+    assert record["hits"]["0"]["HITId"] == "3ABCDEFGHIJKLMNOPQRSTUVWXYZ012"
