@@ -102,12 +102,14 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
     methods = Methods(corpus, source=source, checkpoint=study.checkpoint)  # the corpus is loaded when first needed
     sentences = study_sentences(study, None if study.texts else methods.corpus)
     header = {"study": study.name, "study_sha256": hashlib.sha256(study.text.encode()).hexdigest(),
-              "tool_version": _version(), "seed": study.seed, "renderer": study.renderer, "tts": study.tts,
-              "voice": study.voice, "sentences": [vars(s) for s in sentences]}
+              "inputs_sha256": _inputs_fingerprint(study, source), "tool_version": _version(), "seed": study.seed,
+              "renderer": study.renderer, "tts": study.tts, "voice": study.voice,
+              "sentences": [vars(s) for s in sentences]}
     previous = read_manifest(out)
-    same_study = previous.get("study_sha256") == header["study_sha256"]  # another study file: all made anew
+    # another study file, corpus, checkpoint or tool version: every video is made anew
+    same = all(previous.get(k) == header[k] for k in ("study_sha256", "inputs_sha256"))
     done = {(e["sentence_id"], e["method"], e["renderer"]): e for e in previous.get("stimuli", [])
-            if same_study and _intact(out, e)}
+            if same and _intact(out, e)}
     wanted = [(s, m) for s in sentences for m in study.methods]
     todo = [(s, m) for s, m in wanted if (s.id, m, study.renderer) not in done]
     log(f"{len(wanted)} stimuli ({len(sentences)} sentences x {len(study.methods)} methods): "
@@ -116,8 +118,13 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
     _write_manifest(out, header, entries, wanted, study.renderer)
     bar = tqdm(total=len(todo), desc="stimuli", unit="video", disable=not progress)
     pool = ProcessPoolExecutor(workers) if workers > 1 else None
+    pending = {}
+
+    def collect(future) -> None:  # a finished video into the manifest
+        future.result()
+        _finish(out, pending.pop(future), entries, header, wanted, study.renderer, bar)
+
     try:
-        pending = {}
         for sentence, method in todo:
             stimulus = make_stimulus(sentence.text, method, methods, seed=study.seed, tts=study.tts, voice=study.voice,
                                      sentence=sentence.id if method == "ground_truth" else None)
@@ -131,9 +138,15 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
                 _finish(out, entry, entries, header, wanted, study.renderer, bar)
             else:
                 pending[pool.submit(_encode_one, job)] = entry
-        for future in as_completed(pending):
-            future.result()
-            _finish(out, pending[future], entries, header, wanted, study.renderer, bar)
+                for future in [f for f in pending if f.done()]:  # recorded as they finish, not at the end
+                    collect(future)
+        for future in as_completed(list(pending)):
+            collect(future)
+    except BaseException:
+        # interrupted, or one video failed: what did finish is recorded before leaving
+        for future in [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]:
+            collect(future)
+        raise
     finally:
         bar.close()
         if pool is not None:
@@ -163,6 +176,21 @@ def _write_manifest(out: Path, header: dict, entries: dict, wanted, renderer: st
     tmp = out / (MANIFEST + ".part")
     tmp.write_text(json.dumps(data, indent=1, ensure_ascii=False))
     os.replace(tmp, out / MANIFEST)
+
+
+def _inputs_fingerprint(study, source) -> str:
+    """What besides the study file shapes the videos: the tool's version, the proposed model's
+    checkpoint (its content) and the corpus (its files' names, sizes and times)."""
+    from model.seq2seq.generate import DEFAULT_CHECKPOINT
+
+    parts = [_version()]
+    if "proposed" in study.methods:
+        parts.append(sha256(Path(study.checkpoint or DEFAULT_CHECKPOINT)))
+    if not study.texts or set(study.methods) & {"ground_truth", "nearest_neighbour", "random"}:
+        location = source.location(progress=False)
+        files = sorted(location.glob("ted_gesture_dataset_*")) if location.is_dir() else [location]
+        parts.append([(f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files])
+    return hashlib.sha256(json.dumps(parts).encode()).hexdigest()
 
 
 def _intact(out: Path, entry: dict) -> bool:

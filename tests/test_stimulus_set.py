@@ -91,3 +91,49 @@ def test_texts_without_ground_truth_and_study_mistakes(small_corpus, tmp_path, m
     err = capsys.readouterr().err
     assert "set_ids.toml:5: [sentences] ids: 'nosuch:1' not in the corpus's test split" in err
     assert main(["stimuli", "build", str(missing.path), "--out", str(tmp_path / "x"), "--workers", "0"]) == 2
+
+
+def test_interrupted_with_workers_what_finished_is_recorded(small_corpus, tmp_path, monkeypatch):
+    """Ctrl-C while two workers encode: the videos already made are in the manifest."""
+    import study.stimulus_set as stimulus_set
+    import study.stimuli as stimuli
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    study = make_study(small_corpus, "set_workers", methods=("proposed", "manual", "random", "nearest_neighbour"))
+    made = []
+    original = stimuli.make_stimulus
+
+    def slow_then_stop(*args, **kwargs):
+        if len(made) == 5:
+            time.sleep(3)  # the workers finish what they have
+            raise KeyboardInterrupt
+        made.append(args[1])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(stimulus_set, "make_stimulus", slow_then_stop, raising=False)
+    monkeypatch.setattr(stimuli, "make_stimulus", slow_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        build_stimuli(study, tmp_path / "set", workers=2, progress=False, log=lambda *a: None)
+    manifest = read_manifest(tmp_path / "set")
+    assert len(manifest["stimuli"]) == 5 and not manifest["complete"]
+    for entry in manifest["stimuli"]:
+        assert sha256(tmp_path / "set" / entry["video"]) == entry["sha256"]
+
+
+def test_another_checkpoint_remakes_the_set(small_corpus, tmp_path, monkeypatch):
+    import shutil
+
+    from model.seq2seq.generate import DEFAULT_CHECKPOINT
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    shutil.copyfile(DEFAULT_CHECKPOINT, small_corpus.parent / "model.pt")
+    study = make_study(small_corpus, "set_model", methods=("proposed",), extra='checkpoint = "model.pt"\n')
+    build_stimuli(study, tmp_path / "set", progress=False, log=lambda *a: None)
+    lines = []
+    build_stimuli(study, tmp_path / "set", progress=False, log=lines.append)
+    assert "2 already complete" in lines[0]
+    with open(small_corpus.parent / "model.pt", "ab") as f:
+        f.write(b"\0")  # another file (still a loadable zip: appended bytes are ignored)
+    lines = []
+    build_stimuli(study, tmp_path / "set", progress=False, log=lines.append)
+    assert "0 already complete, 2 to make" in lines[0]
