@@ -195,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
                     others(message, category, *where, **options)
 
             warnings.showwarning = show
-            args.run(args)
+            code = args.run(args)
     except (UserError, AnalysisError) as err:
         if debug:
             raise
@@ -207,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous_handler is not None:
             signal.signal(signal.SIGTERM, previous_handler)
-    return 0
+    return code or 0
 
 
 def _run_demo(args) -> None:

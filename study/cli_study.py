@@ -14,6 +14,16 @@ from model.paths import check_output_file, check_output_folder
 
 def add_study_commands(commands, common) -> None:
     """The study's subcommands on the main parser's `commands`."""
+    responses = commands.add_parser("responses", parents=[common], help="results from the crowd or a pilot")
+    responses_commands = responses.add_subparsers(dest="responses_command", metavar="ACTION", required=True)
+    ingest = responses_commands.add_parser("ingest", parents=[common],
+                                           help="MTurk (or pilot) results -> the tidy responses table analyze reads")
+    ingest.add_argument("results", type=Path, nargs="+", help="batch-results CSV files (MTurk's or the pilot's)")
+    ingest.add_argument("--batch", type=Path, required=True, help="the batch the results came from")
+    ingest.add_argument("--out", type=Path, required=True,
+                        help="folder of responses.csv/.parquet, participants.csv, problems.csv (added to)")
+    ingest.set_defaults(run=_run_responses_ingest)
+
     study = commands.add_parser("study", parents=[common], help="the study file")
     study_commands = study.add_subparsers(dest="study_command", metavar="ACTION", required=True)
     init = study_commands.add_parser("init", parents=[common], help="write the paper's study file, with comments")
@@ -61,6 +71,16 @@ def add_study_commands(commands, common) -> None:
     serve.add_argument("batch", type=Path, help="the batch folder (batch build)")
     serve.add_argument("--port", type=int, default=8765, help="the port on 127.0.0.1 (default 8765; 0: any free one)")
     serve.set_defaults(run=_run_pilot_serve)
+
+
+def _run_responses_ingest(args) -> int:
+    from study.ingest import ingest
+
+    check_output_folder(args.out)
+    done = ingest(args.results, args.batch, args.out)
+    print(f"{len(done.added)} assignments added, {len(done.already)} already there; "
+          f"{len(done.problems)} rows with problems" + (f" (see {args.out / 'problems.csv'})" if done.problems else ""))
+    return 3 if done.problems else 0  # 3: done, but some rows could not be used
 
 
 def _run_study_init(args) -> None:

@@ -200,3 +200,35 @@ def test_pilot_serve_refuses_a_port_in_use_and_a_folder_without_a_batch(server, 
     assert f"cannot listen on 127.0.0.1:{port}" in capsys.readouterr().err
     assert main(["pilot", "serve", str(tmp_path / "nothing")]) == 2
     assert "no batch.json here" in capsys.readouterr().err
+
+
+def test_the_pilots_results_go_through_ingest_unflipped(server, tmp_path, capsys):
+    """Every answer 5 (the rightmost circle): the score is 5 where the item was shown as in Table
+    II and 1 where it was flipped; WorkerIds appear nowhere; a second ingest adds nothing."""
+    from study.cli import main
+
+    pilot, url = server
+    assert post(url, full_answers(pilot, slot=2))[0] == 200
+    out = tmp_path / "responses"
+    assert main(["responses", "ingest", str(pilot.results), "--batch", str(pilot.batch), "--out", str(out)]) == 0
+    assert "1 assignments added, 0 already there; 0 rows with problems" in capsys.readouterr().out
+    rows = list(csv.DictReader(open(out / "responses.csv", newline="")))
+    slot = pilot.plan["slots"][2]
+    assert len(rows) == len(slot["trials"]) * 13
+    flips = dict(zip(slot["items"], slot["flipped"]))
+    from study.questionnaire import table_ii
+
+    field_of = {item.name: item.field for item in table_ii()}
+    for row in rows:
+        assert row["score"] == ("1" if flips[field_of[row["item"]]] else "5")
+        assert row["flipped"] == str(flips[field_of[row["item"]]])
+    worker = list(csv.DictReader(open(pilot.results, newline="")))[0]["WorkerId"]
+    for name in ("responses.csv", "participants.csv", "assignments.csv", "problems.csv"):
+        assert worker not in (out / name).read_text()
+    assert main(["responses", "ingest", str(pilot.results), "--batch", str(pilot.batch), "--out", str(out)]) == 0
+    assert "0 assignments added, 1 already there" in capsys.readouterr().out
+    assert len(list(csv.DictReader(open(out / "responses.csv", newline="")))) == len(rows)
+    import analysis
+
+    responses = analysis.read_responses(out / "responses.parquet")
+    assert set(responses["method"]) == set(pilot.plan["methods"]) and responses["score"].between(1, 5).all()

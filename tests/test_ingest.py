@@ -1,0 +1,108 @@
+"""Ingestion: results matched to their slots, unflipped, pseudonymised, idempotent, every bad row reported."""
+
+import csv
+import json
+
+from study.batch_plan import plan_batch
+from study.cli import main
+from study.ingest import ingest
+from study.pilot import RESULT_COLUMNS
+from test_batch_plan import study_and_manifest
+
+
+def a_batch(tmp_path):
+    study, manifest = study_and_manifest(tmp_path)
+    plan = plan_batch(study, manifest, 4, "https://x")
+    batch = tmp_path / "batch"
+    batch.mkdir()
+    (batch / "batch.json").write_text(json.dumps(plan))
+    return batch, plan
+
+
+def answers(plan, slot, value="2"):
+    s = plan["slots"][slot]
+    out = {"slot": str(slot), "check_instructed": "2"}
+    for trial in s["trials"]:
+        out.update({f"v{trial['position']}_{f}": value for f in s["items"]})
+        out.update({f"v{trial['position']}_impression": "fine", f"v{trial['position']}_seconds": "6.0",
+                    f"v{trial['position']}_plays": "1"})
+    return out
+
+
+def results_file(path, rows, task_answers=False):
+    names = sorted({k for r in rows for k in r["answers"]})
+    columns = RESULT_COLUMNS + (["Answer.taskAnswers"] if task_answers else [f"Answer.{n}" for n in names])
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        for r in rows:
+            row = {"AssignmentId": r["assignment"], "WorkerId": r["worker"], "WorkTimeInSeconds": "600"}
+            if task_answers:
+                row["Answer.taskAnswers"] = r.get("raw") or json.dumps([r["answers"]])
+            else:
+                row.update({f"Answer.{k}": v for k, v in r["answers"].items()})
+            writer.writerow(row)
+    return path
+
+
+def test_rows_are_unflipped_and_pseudonymised_the_same_every_time(tmp_path):
+    batch, plan = a_batch(tmp_path)
+    first = results_file(tmp_path / "a.csv", [{"assignment": "A1", "worker": "WORKER1", "answers": answers(plan, 0)}])
+    done = ingest([first], batch, tmp_path / "out")
+    assert done.added == ["A1"] and not done.problems
+    rows = list(csv.DictReader(open(tmp_path / "out" / "responses.csv")))
+    assert len(rows) == 10 * 13
+    flips = dict(zip(plan["slots"][0]["items"], plan["slots"][0]["flipped"]))
+    assert {r["score"] for r in rows if r["flipped"] == "True"} == {"4"} and {r["score"] for r in rows if r["flipped"] == "False"} == {"2"}
+    assert sum(flips.values()) * 10 == sum(r["flipped"] == "True" for r in rows)
+    pseudonym = rows[0]["participant"]
+    assert pseudonym.startswith("P") and "WORKER1" not in pseudonym
+    # a later download holding the first assignment and a new one from the same worker
+    later = results_file(tmp_path / "b.csv", [{"assignment": "A1", "worker": "WORKER1", "answers": answers(plan, 0)},
+                                             {"assignment": "A2", "worker": "WORKER1", "answers": answers(plan, 1)}])
+    done = ingest([later], batch, tmp_path / "out")
+    assert done.added == ["A2"] and done.already == ["A1"]
+    people = list(csv.DictReader(open(tmp_path / "out" / "participants.csv")))
+    assert len(people) == 1 and people[0]["participant"] == pseudonym and people[0]["assignments"] == "A1 A2"
+    for name in ("responses.csv", "participants.csv", "assignments.csv", "problems.csv"):
+        assert "WORKER1" not in (tmp_path / "out" / name).read_text()
+
+
+def test_crowd_form_answers_in_task_answers_json(tmp_path):
+    batch, plan = a_batch(tmp_path)
+    radio = {k: ({str(v): v == 3 for v in range(1, 6)} if k.startswith("v") and k[-1].isdigit() else v)
+             for k, v in answers(plan, 2).items()}
+    path = results_file(tmp_path / "c.csv", [{"assignment": "A3", "worker": "W3", "answers": radio}], task_answers=True)
+    done = ingest([path], batch, tmp_path / "out")
+    assert done.added == ["A3"]
+    assert {r["score"] for r in csv.DictReader(open(tmp_path / "out" / "responses.csv"))} == {"3"}
+
+
+def test_every_bad_row_is_reported_never_dropped(tmp_path, capsys):
+    batch, plan = a_batch(tmp_path)
+    good = answers(plan, 0)
+    off_scale = {**good, "v1_likeability_0": "7"}
+    empty = {**good, "v2_correlation_1": ""}
+    unknown = {**good, "slot": "99"}
+    rows = [{"assignment": "G", "worker": "W1", "answers": good},
+            {"assignment": "S", "worker": "W2", "answers": off_scale},
+            {"assignment": "E", "worker": "W3", "answers": empty},
+            {"assignment": "U", "worker": "W4", "answers": unknown},
+            {"assignment": "", "worker": "W5", "answers": good},
+            {"assignment": "G", "worker": "W1", "answers": {**good, "v1_likeability_0": "1"}}]
+    path = results_file(tmp_path / "d.csv", rows)
+    assert main(["responses", "ingest", str(path), "--batch", str(batch), "--out", str(tmp_path / "out")]) == 3
+    assert "1 assignments added, 0 already there; 5 rows with problems" in capsys.readouterr().out
+    problems = list(csv.DictReader(open(tmp_path / "out" / "problems.csv")))
+    reasons = {p["row"]: p["reason"] for p in problems}
+    assert "not an answer on the 1-5 scale" in reasons["3"] and "no answer" in reasons["4"]
+    assert "no slot of this batch" in reasons["5"] and reasons["6"] == "empty"
+    assert "a second copy of this assignment with other answers" in reasons["7"]
+    assert not any(f"W{i}" in (tmp_path / "out" / "problems.csv").read_text() for i in range(1, 6))
+    broken = results_file(tmp_path / "e.csv", [{"assignment": "B", "worker": "W6", "answers": {}, "raw": "{not json"}],
+                          task_answers=True)
+    assert ingest([broken], batch, tmp_path / "out").problems[0]["reason"].startswith("Answer.taskAnswers is not")
+    not_results = tmp_path / "x.csv"
+    not_results.write_text("a,b\n1,2\n")
+    assert main(["responses", "ingest", str(not_results), "--batch", str(batch), "--out", str(tmp_path / "out")]) == 2
+    assert "not an MTurk results file (no AssignmentId, WorkerId column)" in capsys.readouterr().err
