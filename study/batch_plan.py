@@ -78,7 +78,8 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str) -> dict:
             "design": study.design, "methods": list(study.methods), "renderer": study.renderer,
             "sentences": sentences, "participants": participants, "cycle": design.cycle,
             "full_cycle": design.full_cycle, "base_url": base_url,
-            "impressions": study.impressions, "seed": study.seed, "hit": dict(study.hit), "slots": slots,
+            "impressions": study.impressions, "seed": study.seed, "hit": dict(study.hit),
+            "exclusions": dict(study.exclusions), "slots": slots,
             "videos": {opaque_name(e): e["video"] for e in videos.values()}}
 
 

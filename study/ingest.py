@@ -158,7 +158,7 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
                                 "work_seconds": row.get("WorkTimeInSeconds", ""), "answers_sha256": digest,
                                 "answers": json.dumps(_kept_answers(answers), ensure_ascii=False)})
         done.added.append(assignment)
-    _write(out, responses + new_rows, new_assignments, done.problems)
+    _write(out, plan, responses + new_rows, new_assignments, done.problems)
     return done
 
 
@@ -175,9 +175,13 @@ def _read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _write(out: Path, responses: list[dict], new_assignments: list[dict], problems: list[dict]) -> None:
-    """Every output under a temporary name, renamed when complete; problems.csv is this ingest's."""
+def _write(out: Path, plan: dict, responses: list[dict], new_assignments: list[dict], problems: list[dict]) -> None:
+    """Every output under a temporary name, renamed when complete; problems.csv is this ingest's.
+    The participants table says who is excluded and why (`study.exclusions`)."""
+    from study.exclusions import exclusion_reasons
+
     assignments = _read_csv(out / "assignments.csv") + new_assignments
+    reasons = exclusion_reasons(plan, assignments, responses)
     participants = {}
     for record in assignments:
         entry = participants.setdefault(record["participant"], {"participant": record["participant"], "excluded": False,
@@ -188,6 +192,8 @@ def _write(out: Path, responses: list[dict], new_assignments: list[dict], proble
         entry["work_seconds"] += float(record["work_seconds"] or 0)
     for entry in participants.values():
         entry["assignments"], entry["slots"] = " ".join(entry["assignments"]), " ".join(entry["slots"])
+        entry["reason"] = "; ".join(reasons.get(entry["participant"], []))
+        entry["excluded"] = bool(entry["reason"])
     tables = {"responses.csv": (RESPONSE_COLUMNS, responses),
               "assignments.csv": (["assignment", "participant", "slot", "work_seconds", "answers_sha256", "answers"],
                                   assignments),

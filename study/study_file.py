@@ -27,6 +27,10 @@ SCHEMA = {
                 "checkpoint": (str, "")},
     "stimuli": {"renderer": (str, "stick"), "tts": (str, "espeak"), "voice": (str, "en-us")},
     "questionnaire": {"attention_checks": (bool, True), "impressions": (bool, True)},
+    "exclusions": {"instructed_response": (bool, True), "word_questions": (bool, True),
+                   "opposed_spread": (int, 4), "opposed_share": (float, 0.2), "min_impression_words": (int, 3),
+                   "repeated_impressions": (float, 0.5), "one_hit_per_worker": (bool, True),
+                   "min_watch_share": (float, 0.9)},
     "hit": {"title": (str, "Rate the gestures of an animated speaker"),
             "description": (str, "Watch short videos and answer questions about each."), "keywords": (str, "gesture"),
             "reward": (str, "1.00"), "assignment_duration_s": (int, 3600), "lifetime_s": (int, 604800),
@@ -58,6 +62,7 @@ class Study:
     attention_checks: bool
     impressions: bool
     hit: dict
+    exclusions: dict
 
     @property
     def folder(self) -> Path:
@@ -126,7 +131,8 @@ def load_study(path: str | Path) -> Study:
                  corpus=_inside(path, s["corpus"], where("sentences", "corpus")), source_fps=s["source_fps"],
                  word_times=s["word_times"], methods=tuple(m["names"]),
                  checkpoint=_inside(path, m["checkpoint"], where("methods", "checkpoint")), renderer=st["renderer"],
-                 tts=st["tts"], voice=st["voice"], **values["questionnaire"], hit=dict(values["hit"]))
+                 tts=st["tts"], voice=st["voice"], **values["questionnaire"], hit=dict(values["hit"]),
+                 exclusions=dict(values["exclusions"]))
 
 
 class _Where:  # also used where a key is checked against the corpus (study.stimulus_set)

@@ -106,3 +106,41 @@ def test_every_bad_row_is_reported_never_dropped(tmp_path, capsys):
     not_results.write_text("a,b\n1,2\n")
     assert main(["responses", "ingest", str(not_results), "--batch", str(batch), "--out", str(tmp_path / "out")]) == 2
     assert "not an MTurk results file (no AssignmentId, WorkerId column)" in capsys.readouterr().err
+
+
+def test_the_exclusion_rules(tmp_path):
+    batch, plan = a_batch(tmp_path)
+
+    def attentive(slot):
+        s = plan["slots"][slot]
+        return {**answers(plan, slot), **{f"check_word_{k}": str(q["answer"]) for k, q in enumerate(s["checks"]["words"])},
+                **{f"v{t['position']}_impression": f"gestures fitted the words number {t['position']}" for t in s["trials"]}}
+
+    slot0 = plan["slots"][0]
+    keep = attentive(0)
+    careless = {**keep, "check_instructed": "4"}
+    wrong_word = {**keep, "check_word_0": str((slot0["checks"]["words"][0]["answer"] + 1) % 4)}
+    vague = {**keep, "v1_impression": "ok"}
+    same = {**keep, **{f"v{t['position']}_impression": "it was fine i guess" for t in slot0["trials"]}}
+    fast = {**keep, "v3_seconds": "0.5"}
+    opposed = dict(keep)
+    flipped = dict(zip(slot0["items"], slot0["flipped"]))
+    raw = lambda field, score: str(6 - score if flipped[field] else score)  # noqa: E731 - the answer that scores so
+    for trial in slot0["trials"][:4]:  # 4 of 10 ratings with a 1 and a 5 in one index
+        first, second = [f for f in slot0["items"] if f.startswith("likeability")][:2]
+        opposed[f"v{trial['position']}_{first}"] = raw(first, 1)
+        opposed[f"v{trial['position']}_{second}"] = raw(second, 5)
+    cases = {"keep": keep, "careless": careless, "wrong_word": wrong_word, "vague": vague, "same": same, "fast": fast,
+             "opposed": opposed}
+    rows = [{"assignment": name, "worker": f"W-{name}", "answers": a} for name, a in cases.items()]
+    rows.append({"assignment": "twice", "worker": "W-keep", "answers": attentive(1)})
+    ingest([results_file(tmp_path / "r.csv", rows)], batch, tmp_path / "out")
+    people = {p["assignments"].split()[0]: p for p in csv.DictReader(open(tmp_path / "out" / "participants.csv"))}
+    assert people["careless"]["reason"] == "failed the instructed-response item"
+    assert people["wrong_word"]["reason"] == "wrong answer about what a video said"
+    assert people["vague"]["reason"].startswith("vague impressions (1 of 10)")
+    assert people["same"]["reason"] == "the same impression for 10 of 10 videos"
+    assert people["fast"]["reason"] == "too fast on 1 video(s)"
+    assert people["opposed"]["reason"] == "inconsistent answers in 40% of ratings"
+    assert people["keep"]["reason"] == "did 2 HITs" and people["keep"]["assignments"] == "keep twice"
+    assert all(p["excluded"] == "True" for p in people.values())
