@@ -23,6 +23,15 @@ def add_study_commands(commands, common) -> None:
     ingest.add_argument("--out", type=Path, required=True,
                         help="folder of responses.csv/.parquet, participants.csv, problems.csv (added to)")
     ingest.set_defaults(run=_run_responses_ingest)
+    simulate = commands.add_parser("simulate", parents=[common],
+                                   help="simulated workers for a batch, written as MTurk batch results (a dry run)")
+    simulate.add_argument("batch", type=Path, help="the batch folder (batch build)")
+    simulate.add_argument("--participants", type=int, required=True, help="simulated assignments, slots 0, 1, ...")
+    simulate.add_argument("--out", type=Path, required=True, help="the results CSV to write")
+    simulate.add_argument("--inattentive", type=float, default=0.0,
+                          help="share of careless workers: random answers, missed checks, rushed videos (default 0)")
+    simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    simulate.set_defaults(run=_run_simulate)
 
     study = commands.add_parser("study", parents=[common], help="the study file")
     study_commands = study.add_subparsers(dest="study_command", metavar="ACTION", required=True)
@@ -81,6 +90,17 @@ def _run_responses_ingest(args) -> int:
     print(f"{len(done.added)} assignments added, {len(done.already)} already there; "
           f"{len(done.problems)} rows with problems" + (f" (see {args.out / 'problems.csv'})" if done.problems else ""))
     return 3 if done.problems else 0  # 3: done, but some rows could not be used
+
+
+def _run_simulate(args) -> None:
+    from study.simulate_workers import simulate_results
+
+    check_output_file(args.out, "--out", (".csv",))
+    if not (args.batch / "batch.json").exists():
+        raise UserError(f"{args.batch}: no batch.json here; build a batch with `gesture-study batch build`")
+    plan = json.loads((args.batch / "batch.json").read_text())
+    path = simulate_results(plan, args.participants, args.out, inattentive=args.inattentive, seed=args.seed)
+    print(f"wrote {path}: {args.participants} simulated assignments (SIMULATED, no person answered them)")
 
 
 def _run_study_init(args) -> None:

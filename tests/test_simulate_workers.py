@@ -1,0 +1,45 @@
+"""The dry-run loop: batch -> simulated workers -> ingest -> analyze recovers what was simulated."""
+
+import json
+
+import numpy as np
+import pandas as pd
+
+import analysis
+from analysis.simulate import PAPER_LIKE_EFFECTS
+from study.batch_plan import plan_batch
+from study.cli import main
+from test_batch_plan import study_and_manifest
+
+
+def test_the_loop_recovers_the_effects_and_catches_the_careless(tmp_path, capsys):
+    study, manifest = study_and_manifest(tmp_path)
+    plan = plan_batch(study, manifest, 200, "https://x")
+    batch = tmp_path / "batch"
+    batch.mkdir()
+    (batch / "batch.json").write_text(json.dumps(plan))
+    results = tmp_path / "results.csv"
+    assert main(["simulate", str(batch), "--participants", "200", "--inattentive", "0.2", "--out", str(results),
+                 "--seed", "3"]) == 0
+    assert "SIMULATED" in capsys.readouterr().out
+    assert main(["responses", "ingest", str(results), "--batch", str(batch), "--out", str(tmp_path / "r")]) == 0
+    people = pd.read_csv(tmp_path / "r" / "participants.csv")
+    rows = pd.read_csv(results)
+    careless = set(rows.loc[rows["Answer.v1_impression"] == "ok", "AssignmentId"])
+    assert 25 <= len(careless) <= 55
+    excluded = set(people.loc[people["excluded"], "assignments"])
+    caught = len(careless & excluded) / len(careless)
+    wrongly = len(excluded - careless) / (len(people) - len(careless))
+    assert caught == 1.0 and wrongly < 0.05  # every careless worker, few attentive ones
+    responses = analysis.read_responses(tmp_path / "r" / "responses.parquet")
+    kept = responses[responses["participant"].isin(people.loc[~people["excluded"], "participant"])]
+    scores = analysis.index_scores(kept)
+    for index, effects in PAPER_LIKE_EFFECTS.items():
+        part = scores[scores["index"] == index]
+        means = part.groupby("method")["score"].mean()
+        se = part.groupby("method")["score"].sem()
+        for a, b in (("ground_truth", "random"), ("proposed", "random"), ("proposed", "manual")):
+            simulated = effects[a] - effects[b]
+            measured = means[a] - means[b]
+            # rounding to 1-5 shrinks differences a little; within 3 standard errors of the simulated one
+            assert abs(measured - simulated) < 3 * np.hypot(se[a], se[b]) + 0.1, (index, a, b, measured, simulated)
