@@ -83,6 +83,18 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str) -> dict:
             "videos": {opaque_name(e): e["video"] for e in videos.values()}}
 
 
+def whole_number(text: str) -> bool:
+    """A plain whole number as a form sends it: digits only, no sign, no exponent, not huge."""
+    return text.isascii() and text.isdigit() and len(text) < 10
+
+
+def slot_of(plan: dict, text: str) -> dict:
+    """The plan's slot named by a submission's `slot` answer; a ValueError when there is none."""
+    if not whole_number(text) or int(text) >= len(plan["slots"]):
+        raise ValueError(f"slot: {text!r} is no slot of this batch")
+    return plan["slots"][int(text)]
+
+
 def page_data(slot: dict, plan: dict) -> dict:
     """What a slot's page needs, and no more: no method names, no right answers."""
     return {"slot": slot["slot"], "sentences": slot["sentences"], "impressions": plan["impressions"],

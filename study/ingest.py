@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from model.errors import UserError
+from study.batch_plan import slot_of, whole_number
 from study.questionnaire import table_ii
 
 KEY_FILE = ".pseudonym_key"  # in the batch folder; outputs never hold it
@@ -76,10 +77,7 @@ def answers_of(row: dict) -> dict[str, str]:
 
 def assignment_rows(plan: dict, answers: dict[str, str], participant: str, assignment: str) -> list[dict]:
     """The tidy rows of one assignment; a ValueError names the field at fault."""
-    text = answers.get("slot", "")
-    if not (text.isascii() and text.isdigit()) or int(text) >= len(plan["slots"]):
-        raise ValueError(f"slot: {text!r} is no slot of this batch")
-    slot = plan["slots"][int(text)]
+    slot = slot_of(plan, answers.get("slot", ""))
     items = {item.field: item for item in table_ii()}
     rows = []
     for trial in slot["trials"]:
@@ -88,7 +86,7 @@ def assignment_rows(plan: dict, answers: dict[str, str], participant: str, assig
             value = answers.get(name, "")
             if value == "":
                 raise ValueError(f"{name}: no answer")
-            if not (value.isascii() and value.isdigit() and 1 <= int(value) <= 5):
+            if not (whole_number(value) and 1 <= int(value) <= 5):
                 raise ValueError(f"{name}: {value!r} is not an answer on the 1-5 scale")
             item = items[field_name]
             rows.append({"participant": participant, "sentence_id": trial["sentence_id"], "method": trial["method"],
@@ -127,9 +125,8 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
     out.mkdir(parents=True, exist_ok=True)
     pseudonym = pseudonymiser(batch)
     responses = _read_csv(out / "responses.csv")
-    seen = {}  # assignment -> the answers it was ingested with (their hash)
-    for record in _read_csv(out / "assignments.csv"):
-        seen[record["assignment"]] = record["answers_sha256"]
+    known = _read_csv(out / "assignments.csv")
+    seen = {r["assignment"]: r["answers_sha256"] for r in known}  # assignment -> the hash of its answers
     done = Ingested()
     new_rows, new_assignments = [], []
     for file, number, row in rows:
@@ -158,7 +155,7 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
                                 "work_seconds": row.get("WorkTimeInSeconds", ""), "answers_sha256": digest,
                                 "answers": json.dumps(_kept_answers(answers), ensure_ascii=False)})
         done.added.append(assignment)
-    _write(out, plan, responses + new_rows, new_assignments, done.problems)
+    _write(out, plan, responses + new_rows, known + new_assignments, done.problems)
     return done
 
 
@@ -175,12 +172,11 @@ def _read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _write(out: Path, plan: dict, responses: list[dict], new_assignments: list[dict], problems: list[dict]) -> None:
+def _write(out: Path, plan: dict, responses: list[dict], assignments: list[dict], problems: list[dict]) -> None:
     """Every output under a temporary name, renamed when complete; problems.csv is this ingest's.
     The participants table says who is excluded and why (`study.exclusions`)."""
     from study.exclusions import exclusion_reasons
 
-    assignments = _read_csv(out / "assignments.csv") + new_assignments
     reasons = exclusion_reasons(plan, assignments, responses)
     participants = {}
     for record in assignments:

@@ -24,7 +24,7 @@ from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
 from model.errors import UserError
-from study.batch_plan import encode_page_data, page_data
+from study.batch_plan import encode_page_data, page_data, slot_of, whole_number
 from study.hit_page import page_html
 
 MAX_BODY = 512 * 1024  # bytes: a full session's answers are a few kilobytes
@@ -53,17 +53,14 @@ def answer_fields(plan: dict, slot: dict) -> dict[str, tuple]:
 
 def check_submission(plan: dict, form: dict[str, str]) -> dict:
     """The slot's answers, checked; a ValueError says what is wrong."""
-    text = form.get("slot", "")
-    if not (text.isascii() and text.isdigit()) or int(text) >= len(plan["slots"]):
-        raise ValueError(f"no slot {text!r} in this batch")
-    slot = plan["slots"][int(text)]
+    slot = slot_of(plan, form.get("slot", ""))
     fields = answer_fields(plan, slot)
     missing = [name for name in fields if name not in form]
     if missing:
         raise ValueError(f"missing answers: {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
     for name, (kind, allowed) in fields.items():
         value = form[name]
-        whole = value.isascii() and value.isdigit() and len(value) < 10  # 0, 1, 2, ...: no signs, no exponents
+        whole = whole_number(value)
         if kind == "choice" and not (whole and int(value) in allowed):
             raise ValueError(f"{name}: {value!r} is not one of the choices")
         if kind == "int" and not whole:
