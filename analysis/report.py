@@ -103,18 +103,24 @@ def _markdown_table(table: pd.DataFrame) -> str:
 
 def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants: pd.DataFrame | None = None,
             title: str = "Gesture rating study", note: str | None = None, reference: str = "proposed",
-            scale: tuple[float, float] = SCALE) -> Report:
+            scale: tuple[float, float] = SCALE, keep_excluded: bool = False) -> Report:
     """Run every analysis on a tidy responses table; with `out`, write the tables, Figure 6 and
     report.md / report.html there (all written to a temporary folder first and moved in at the
     end, so an error leaves nothing half-written).
 
     participants: optional table with `participant`, `excluded` (bool) and `reason`, from the
-    study's ingestion: the report then summarises the exclusions. `scale`: the lowest and highest
-    answer (1-5, the paper's); a score outside it stops the analysis, naming its rows.
+    study's ingestion: the analysis then uses the kept participants only (as the paper did; with
+    `keep_excluded` everyone, for a sensitivity check) and the report summarises the exclusions.
+    `scale`: the lowest and highest answer (1-5, the paper's); a score outside it stops the
+    analysis, naming its rows.
     """
     if out is not None:
         _check_out(Path(out))  # before the work
     responses = check_responses(responses, scale=scale)
+    if participants is not None:
+        responses = _kept(responses, participants, keep_excluded)
+        note = " ".join(filter(None, [note, "Excluded participants are analysed too (keep_excluded)."
+                                      if keep_excluded else "Only the kept participants are analysed."]))
     scores = index_scores(responses)
     methods = method_order(scores["method"])
     if reference not in methods:
@@ -169,9 +175,31 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     return report
 
 
-def _exclusions(participants: pd.DataFrame) -> pd.DataFrame:
+def _kept(responses: pd.DataFrame, participants: pd.DataFrame, keep_excluded: bool) -> pd.DataFrame:
+    """The responses of the kept participants (all of them with `keep_excluded`); every participant
+    in the responses must be in the table, or the two files do not belong together."""
+    _check_participants(participants)
+    unknown = sorted(set(responses["participant"].astype(str)) - set(participants["participant"].astype(str)))
+    if unknown:
+        raise AnalysisError(f"{len(unknown)} participant(s) of the responses are not in the participants table "
+                            f"(first: {unknown[0]}); give the table written with these responses")
+    excluded = set(participants.loc[participants["excluded"].astype(bool), "participant"].astype(str))
+    kept = responses if keep_excluded else responses[~responses["participant"].astype(str).isin(excluded)]
+    if kept.empty:
+        raise AnalysisError("every participant is excluded: nothing is left to analyse (see the reasons in the "
+                            "participants table)")
+    return kept.reset_index(drop=True)
+
+
+def _check_participants(participants: pd.DataFrame) -> None:
     if "participant" not in participants.columns or "excluded" not in participants.columns:
         raise AnalysisError("the participants table needs the columns participant and excluded (and reason)")
+    if participants["excluded"].dtype != bool:
+        raise AnalysisError("the participants table's excluded column must be True or False in every row")
+
+
+def _exclusions(participants: pd.DataFrame) -> pd.DataFrame:
+    _check_participants(participants)
     excluded = participants[participants["excluded"].astype(bool)]
     reasons = excluded["reason"].fillna("unspecified") if "reason" in excluded.columns else pd.Series("unspecified",
                                                                                                     index=excluded.index)

@@ -88,10 +88,21 @@ def whole_number(text: str) -> bool:
     return text.isascii() and text.isdigit() and len(text) < 10
 
 
+def published_slots(plan: dict) -> list[dict]:
+    """The slots this batch publishes: all of them, or a top-up's `open_slots` (its plan keeps
+    every slot of the design, so slot N is always `plan["slots"][N]`)."""
+    if "open_slots" not in plan:
+        return plan["slots"]
+    return [plan["slots"][n] for n in plan["open_slots"]]
+
+
 def slot_of(plan: dict, text: str) -> dict:
-    """The plan's slot named by a submission's `slot` answer; a ValueError when there is none."""
+    """The plan's slot named by a submission's `slot` answer; a ValueError when this batch did not
+    publish it."""
     if not whole_number(text) or int(text) >= len(plan["slots"]):
         raise ValueError(f"slot: {text!r} is no slot of this batch")
+    if "open_slots" in plan and int(text) not in plan["open_slots"]:
+        raise ValueError(f"slot: {text} is not one this top-up batch published")
     return plan["slots"][int(text)]
 
 
@@ -114,18 +125,20 @@ def input_csv(plan: dict) -> str:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["slot", "page"])
-    for slot in plan["slots"]:
+    for slot in published_slots(plan):
         writer.writerow([slot["slot"], encode_page_data(page_data(slot, plan))])
     return out.getvalue()
 
 
-def balance_table(plan: dict) -> str:
-    """Method x position counts and method-after-method counts of the planned slots, as text."""
+def balance_table(plan: dict, slots: list[dict] | None = None) -> str:
+    """Method x position counts and method-after-method counts of `slots` (default: the planned
+    ones; a slot listed twice counts twice), as text."""
     methods = plan["methods"]
+    slots = plan["slots"] if slots is None else slots
     positions = sorted({t["position"] for s in plan["slots"] for t in s["trials"]})
     count = {(m, p): 0 for m in methods for p in positions}
     after = {(a, b): 0 for a in methods for b in methods if a != b}
-    for slot in plan["slots"]:
+    for slot in slots:
         for trial in slot["trials"]:
             count[trial["method"], trial["position"]] += 1
         for block in _blocks(slot):

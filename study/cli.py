@@ -164,7 +164,10 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("responses", type=Path, help="the tidy responses table (CSV or Parquet)")
     analyze.add_argument("--out", type=Path, required=True, help="folder for the tables, Figure 6 and report.md/.html")
     analyze.add_argument("--participants", type=Path, default=None,
-                         help="participants table (participant, excluded, reason) for the exclusion summary")
+                         help="participants table (participant, excluded, reason): only the kept participants are "
+                              "analysed, and the report summarises the exclusions")
+    analyze.add_argument("--keep-excluded", action="store_true",
+                         help="with --participants: analyse the excluded participants too (a sensitivity check)")
     analyze.add_argument("--title", default="Gesture rating study", help="the report's title (default: Gesture rating study)")
     analyze.add_argument("--reference", default="proposed", help="the method the others are compared with (default proposed)")
     analyze.add_argument("--scale", type=float, nargs=2, default=(1, 5), metavar=("LOW", "HIGH"),
@@ -360,7 +363,7 @@ def _run_analyze(args) -> None:
     if not args.scale[0] < args.scale[1]:
         raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
     report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference,
-                     scale=tuple(args.scale))
+                     scale=tuple(args.scale), keep_excluded=args.keep_excluded)
     for line in report.anova_lines():
         print(line)
     print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, figure6.png/.pdf, tables)")

@@ -1,5 +1,6 @@
-"""The study's commands of the command line: the study file, the stimulus set, the crowd batch
-and the lab pilot (`study init|check`, `stimuli build`, `batch build|publish`, `pilot serve`)."""
+"""The study's commands of the command line: the study file, the stimulus set, the crowd batch,
+the lab pilot, results in and simulated workers (`study init|check`, `stimuli build`,
+`batch build|top-up|publish`, `pilot serve`, `responses ingest`, `simulate`)."""
 
 from __future__ import annotations
 
@@ -30,6 +31,11 @@ def add_study_commands(commands, common) -> None:
     simulate.add_argument("--out", type=Path, required=True, help="the results CSV to write")
     simulate.add_argument("--inattentive", type=float, default=0.0,
                           help="share of careless workers: random answers, missed checks, rushed videos (default 0)")
+    simulate.add_argument("--effects", nargs="+", metavar="[INDEX:]METHOD=POINTS", default=None,
+                          help="method effects in scale points, for every index or one (e.g. proposed=0.4 "
+                               "likeability:random=-0.3); unnamed methods 0 (default: shaped like the paper's Fig. 6)")
+    simulate.add_argument("--noise", type=float, default=None,
+                          help="standard deviation of each answer's own noise, in scale points (default 0.5)")
     simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     simulate.set_defaults(run=_run_simulate)
 
@@ -64,6 +70,13 @@ def add_study_commands(commands, common) -> None:
     batch_build.add_argument("--base-url", required=True, help="where the videos/ folder will be served from (https://...)")
     batch_build.add_argument("--out", type=Path, required=True, help="the batch folder to write (new or empty)")
     batch_build.set_defaults(run=_run_batch_build)
+    topup = batch_commands.add_parser("top-up", parents=[common],
+                                      help="the batch that restores the balance: the slots left without a kept "
+                                           "participant, past workers kept out")
+    topup.add_argument("batch", type=Path, help="the batch the responses came from (or its last top-up)")
+    topup.add_argument("--responses", type=Path, required=True, help="the folder responses ingest wrote")
+    topup.add_argument("--out", type=Path, required=True, help="the top-up batch folder to write (new or empty)")
+    topup.set_defaults(run=_run_batch_top_up)
     publish = batch_commands.add_parser("publish", parents=[common],
                                         help="create the batch's HITs on Mechanical Turk (the sandbox unless --live)")
     publish.add_argument("batch", type=Path, help="the batch folder (batch build)")
@@ -93,13 +106,22 @@ def _run_responses_ingest(args) -> int:
 
 
 def _run_simulate(args) -> None:
-    from study.simulate_workers import simulate_results
+    from analysis.simulate import SimulationConfig
+    from study.simulate_workers import parse_effects, simulate_results
 
     check_output_file(args.out, "--out", (".csv",))
     if not (args.batch / "batch.json").exists():
         raise UserError(f"{args.batch}: no batch.json here; build a batch with `gesture-study batch build`")
     plan = json.loads((args.batch / "batch.json").read_text())
-    path = simulate_results(plan, args.participants, args.out, inattentive=args.inattentive, seed=args.seed)
+    config = SimulationConfig()
+    if args.effects is not None:
+        config.effects = parse_effects(args.effects, plan["methods"])
+    if args.noise is not None:
+        if not 0 <= args.noise <= 10:
+            raise UserError(f"--noise is a standard deviation in scale points, 0 to 10, not {args.noise}")
+        config.noise_sd = args.noise
+    path = simulate_results(plan, args.participants, args.out, config=config, inattentive=args.inattentive,
+                            seed=args.seed)
     print(f"wrote {path}: {args.participants} simulated assignments (SIMULATED, no person answered them)")
 
 
@@ -155,17 +177,43 @@ def _run_batch_build(args) -> None:
           f"{len(plan['videos'])} videos/ to upload to {plan['base_url']}/")
 
 
+def _run_batch_top_up(args) -> None:
+    from study.batch_plan import balance_table, published_slots
+    from study.ingest import past_workers
+    from study.topup import shortfall, top_up
+
+    check_output_folder(args.out, empty=True)
+    plan, kept = top_up(args.batch, args.responses, args.out)
+    before = [s for s in plan["slots"] for _ in range(kept[s["slot"]])]
+    print(f"{sum(kept.values())} kept assignments for the {len(plan['slots'])} planned slots")
+    print("before the top-up:\n" + balance_table(plan, before))
+    for line in shortfall(plan, kept):
+        print(line)
+    over = [f"slot {n} ({k} kept)" for n, k in sorted(kept.items()) if k > 1]
+    if over:
+        warnings.warn(UserNotice(f"slots answered by more than one kept participant: {', '.join(over)}; "
+                                 "they count more than once, so the balance cannot come back exactly"))
+    if not plan["open_slots"]:
+        print(f"every planned slot has a kept participant: nothing to top up, nothing written to {args.out}")
+        return
+    print("after the top-up (once its HITs are answered):\n" + balance_table(plan, before + published_slots(plan)))
+    print(f"wrote {args.out}/: {len(plan['open_slots'])} HITs (slots {', '.join(map(str, plan['open_slots']))}); "
+          f"{len(past_workers(args.out))} past workers kept out when it is published")
+
+
 def _run_batch_publish(args) -> None:
+    from study.batch_plan import published_slots
     from study.publish import publish
 
     if args.live and not args.yes:
         plan = json.loads((args.batch / "batch.json").read_text()) if (args.batch / "batch.json").exists() else None
         if plan is None:
             raise UserError(f"{args.batch}: no batch.json here; build a batch with `gesture-study batch build`")
-        cost = len(plan["slots"]) * float(plan["hit"]["reward"])
+        hits = len(published_slots(plan))
+        cost = hits * float(plan["hit"]["reward"])
         if not sys.stdin.isatty():
             raise UserError("--live spends money: confirm at a terminal, or add --yes")
-        answer = input(f"Create {len(plan['slots'])} live HITs at ${plan['hit']['reward']} each (${cost:.2f} before "
+        answer = input(f"Create {hits} live HITs at ${plan['hit']['reward']} each (${cost:.2f} before "
                        "fees)? Type yes: ")
         if answer.strip().lower() != "yes":
             raise UserError("not confirmed; nothing was published")

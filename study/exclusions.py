@@ -27,9 +27,9 @@ DEFAULTS = {"instructed_response": True, "word_questions": True, "opposed_spread
             "min_impression_words": 3, "repeated_impressions": 0.5, "one_hit_per_worker": True, "min_watch_share": 0.9}
 
 
-def exclusion_reasons(plan: dict, assignments: list[dict], responses: list[dict]) -> dict[str, list[str]]:
+def exclusion_reasons(plan: dict, assignments: list[dict], responses) -> dict[str, list[str]]:
     """participant -> the reasons they are excluded (empty: kept). `assignments`: rows of
-    assignments.csv; `responses`: rows of responses.csv."""
+    assignments.csv; `responses`: the tidy responses table (a DataFrame)."""
     rules = {**DEFAULTS, **plan.get("exclusions", {})}
     anchors = {phrase.lower() for item in table_ii() for phrase in (item.low, item.high)}
     reasons: dict[str, list[str]] = {}
@@ -72,18 +72,10 @@ def exclusion_reasons(plan: dict, assignments: list[dict], responses: list[dict]
     return reasons
 
 
-def _inconsistent_shares(responses: list[dict], spread: int) -> dict[str, float]:
-    """participant -> the share of their ratings with two items of one index `spread` apart."""
-    groups: dict[tuple, list[int]] = {}
-    for row in responses:
-        groups.setdefault((row["participant"], row["assignment"], row["position"], row["index"]), []).append(
-            int(row["score"]))
-    ratings: dict[tuple, bool] = {}
-    for (participant, assignment, position, _), scores in groups.items():
-        key = (participant, assignment, position)
-        ratings[key] = ratings.get(key, False) or (max(scores) - min(scores) >= spread)
-    totals, bad = Counter(), Counter()
-    for (participant, _, _), inconsistent in ratings.items():
-        totals[participant] += 1
-        bad[participant] += inconsistent
-    return {p: bad[p] / totals[p] for p in totals}
+def _inconsistent_shares(responses, spread: int) -> dict[str, float]:
+    """participant -> the share of their ratings (one video each) with two items of one index
+    `spread` or more apart. `responses`: the tidy table (a DataFrame)."""
+    scores = responses.groupby(["participant", "assignment", "position", "index"], sort=False)["score"]
+    opposed = (scores.max() - scores.min()) >= spread
+    per_rating = opposed.groupby(level=[0, 1, 2], sort=False).any()
+    return per_rating.groupby(level=0, sort=False).mean().to_dict()

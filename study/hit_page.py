@@ -27,7 +27,7 @@ from importlib import resources
 from pathlib import Path
 
 from model.errors import UserError
-from study.batch_plan import encode_page_data, input_csv, page_data, plan_batch
+from study.batch_plan import encode_page_data, input_csv, page_data, plan_batch, published_slots
 from study.questionnaire import table_ii
 
 HTML_QUESTION_LIMIT = 65535  # bytes of an HTMLQuestion, MTurk's limit
@@ -58,22 +58,40 @@ def build_batch(study, stimuli: str | Path, participants: int, base_url: str, ou
     """Write the batch's files into `out` (made; must be empty or new); returns the plan."""
     from study.stimulus_set import read_manifest
 
-    stimuli, out = Path(stimuli), Path(out)
+    stimuli = Path(stimuli)
     manifest = read_manifest(stimuli)
     if not manifest.get("stimuli"):
         raise UserError(f"{stimuli}: no stimulus set here; build one with `gesture-study stimuli build`")
     plan = plan_batch(study, manifest, participants, base_url)
-    plan["batch_id"] = uuid.uuid4().hex[:20]  # this batch's own: its HITs' request tokens carry it
+    plan["batch_id"] = new_batch_id()
+    write_batch(plan, {opaque: stimuli / name for opaque, name in plan["videos"].items()}, out)
+    return plan
+
+
+def new_batch_id() -> str:
+    """A batch's own id: its HITs' request tokens carry it."""
+    return uuid.uuid4().hex[:20]
+
+
+def write_batch(plan: dict, videos: dict[str, Path], out: str | Path, private: dict[str, str] | None = None) -> None:
+    """The batch folder of `plan`: its published slots' questions, the input CSV, the layout, the
+    videos (opaque name -> source file) and `private` files (mode 0600: the pseudonym key, past
+    workers), built in a hidden sibling and renamed into place (`out` must be empty or new)."""
+    out = Path(out)
     tmp = out.with_name(f".{out.name}.partial")
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / "questions").mkdir(parents=True)
     (tmp / "videos").mkdir()
     try:
-        for opaque, name in plan["videos"].items():
-            shutil.copyfile(stimuli / name, tmp / "videos" / opaque)
-        for slot in plan["slots"]:
+        for opaque, source in videos.items():
+            shutil.copyfile(source, tmp / "videos" / opaque)
+        for slot in published_slots(plan):
             page = page_html(encode_page_data(page_data(slot, plan)))
             (tmp / "questions" / f"slot{slot['slot']:04d}.xml").write_text(html_question(page))
+        for name, text in (private or {}).items():
+            fd = os.open(tmp / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
         (tmp / "layout.html").write_text(page_html("${page}"))
         (tmp / "input.csv").write_text(input_csv(plan))
         (tmp / "batch.json").write_text(json.dumps(plan, indent=1, ensure_ascii=False))  # the record, last
@@ -82,5 +100,3 @@ def build_batch(study, stimuli: str | Path, participants: int, base_url: str, ou
         os.replace(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return plan
-

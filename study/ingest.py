@@ -24,14 +24,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from model.errors import UserError
-from study.batch_plan import slot_of, whole_number
+from study.batch_plan import slot_of
 from study.questionnaire import table_ii
 
 KEY_FILE = ".pseudonym_key"  # in the batch folder; outputs never hold it
+WORKERS_FILE = ".past_workers"  # in the batch folder: the WorkerIds that took part (this batch and before)
+KEEP_OUT_FILE = ".keep_out"  # in a top-up's folder: the WorkerIds it keeps out, fixed when it is made
 RESPONSE_COLUMNS = ["participant", "sentence_id", "method", "position", "index", "item", "score", "flipped", "batch",
                     "assignment"]
 PARTICIPANT_COLUMNS = ["participant", "excluded", "reason", "assignments", "slots", "work_seconds"]
 PROBLEM_COLUMNS = ["file", "row", "column", "reason"]
+ASSIGNMENT_COLUMNS = ["assignment", "participant", "slot", "work_seconds", "answers_sha256", "answers"]
 
 
 @dataclass
@@ -52,6 +55,24 @@ def pseudonymiser(batch: Path):
             f.write(secrets.token_hex(32))
     key = bytes.fromhex(key_path.read_text().strip())
     return lambda worker: "P" + hmac.new(key, worker.encode(), hashlib.sha256).hexdigest()[:12]
+
+
+def past_workers(batch: Path) -> set[str]:
+    """The WorkerIds that took part in this batch (and, for a top-up, in the batches before it)."""
+    path = batch / WORKERS_FILE
+    return set(path.read_text().split()) if path.exists() else set()
+
+
+def record_workers(batch: Path, workers: set[str]) -> None:
+    """Add `workers` to the batch's private list (mode 0600, rewritten atomically)."""
+    known = past_workers(batch)
+    if workers <= known:
+        return
+    tmp = batch / (WORKERS_FILE + ".part")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write("".join(w + "\n" for w in sorted(known | workers)))
+    os.replace(tmp, batch / WORKERS_FILE)
 
 
 def answers_of(row: dict) -> dict[str, str]:
@@ -75,25 +96,45 @@ def answers_of(row: dict) -> dict[str, str]:
     return answers
 
 
-def assignment_rows(plan: dict, answers: dict[str, str], participant: str, assignment: str) -> list[dict]:
-    """The tidy rows of one assignment; a ValueError names the field at fault."""
+SCALE_ANSWERS = {"1": 1, "2": 2, "3": 3, "4": 4, "5": 5}  # a form's answer on the 1-5 scale, exactly
+
+
+def slot_columns(plan: dict, slot: dict) -> tuple[list[str], dict[str, list]]:
+    """A slot's answer fields in order (video by video, item by item), and the columns its tidy
+    rows share whatever was answered."""
+    trials, fields, k = slot["trials"], slot["items"], len(slot["items"])
+    items = [_ITEMS[f] for f in fields]
+    names = [f"v{t['position']}_{f}" for t in trials for f in fields]
+    columns = {"sentence_id": [t["sentence_id"] for t in trials for _ in range(k)],
+               "method": [t["method"] for t in trials for _ in range(k)],
+               "position": [t["position"] for t in trials for _ in range(k)],
+               "index": [item.index for item in items] * len(trials), "item": [item.name for item in items] * len(trials),
+               "flipped": [bool(f) for f in slot["flipped"]] * len(trials)}
+    return names, columns
+
+
+_ITEMS = {item.field: item for item in table_ii()}
+
+
+def assignment_scores(plan: dict, answers: dict[str, str], layouts: dict) -> tuple[int, list[int]]:
+    """(slot number, the unflipped scores in the slot's field order) of one assignment; a
+    ValueError names the field at fault. `layouts` caches `slot_columns` by slot number."""
     slot = slot_of(plan, answers.get("slot", ""))
-    items = {item.field: item for item in table_ii()}
-    rows = []
-    for trial in slot["trials"]:
-        for field_name, flipped in zip(slot["items"], slot["flipped"]):
-            name = f"v{trial['position']}_{field_name}"
-            value = answers.get(name, "")
-            if value == "":
-                raise ValueError(f"{name}: no answer")
-            if not (whole_number(value) and 1 <= int(value) <= 5):
-                raise ValueError(f"{name}: {value!r} is not an answer on the 1-5 scale")
-            item = items[field_name]
-            rows.append({"participant": participant, "sentence_id": trial["sentence_id"], "method": trial["method"],
-                         "position": trial["position"], "index": item.index, "item": item.name,
-                         "score": 6 - int(value) if flipped else int(value), "flipped": bool(flipped),
-                         "batch": plan.get("batch_id") or plan["study"], "assignment": assignment})
-    return rows
+    if slot["slot"] not in layouts:
+        layouts[slot["slot"]] = slot_columns(plan, slot)
+    names, columns = layouts[slot["slot"]]
+    scores = []
+    for name, flipped in zip(names, columns["flipped"]):
+        value = answers.get(name, "")
+        if value not in SCALE_ANSWERS:
+            raise ValueError(f"{name}: no answer" if value == "" else f"{name}: {value!r} is not an answer on the 1-5 scale")
+        scores.append(6 - SCALE_ANSWERS[value] if flipped else SCALE_ANSWERS[value])
+    return slot["slot"], scores
+
+
+def answers_digest(answers: dict[str, str]) -> str:
+    """A hash of an assignment's answers, whatever the order of the file's columns."""
+    return hashlib.sha256("\x1e".join(sorted(f"{k}\x1f{v}" for k, v in answers.items())).encode()).hexdigest()
 
 
 def read_results(paths: list[Path]) -> list[tuple[str, int, dict]]:
@@ -124,39 +165,80 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
     rows = read_results([Path(p) for p in results])
     out.mkdir(parents=True, exist_ok=True)
     pseudonym = pseudonymiser(batch)
-    responses = _read_csv(out / "responses.csv")
     known = _read_csv(out / "assignments.csv")
     seen = {r["assignment"]: r["answers_sha256"] for r in known}  # assignment -> the hash of its answers
     done = Ingested()
-    new_rows, new_assignments = [], []
+    new = {c: [] for c in RESPONSE_COLUMNS}  # the new tidy rows, column by column
+    new_assignments, workers, layouts = [], set(), {}
     for file, number, row in rows:
         assignment, worker = row.get("AssignmentId", ""), row.get("WorkerId", "")
         where = {"file": file, "row": number}
         if not assignment or not worker:
             done.problems.append({**where, "column": "AssignmentId" if not assignment else "WorkerId", "reason": "empty"})
             continue
+        if worker.isascii() and worker.isalnum():  # took part, even if their answers are unusable
+            workers.add(worker)
         try:
             answers = answers_of(row)
-            digest = hashlib.sha256(json.dumps(answers, sort_keys=True).encode()).hexdigest()
+            digest = answers_digest(answers)
             if assignment in seen:
                 if seen[assignment] != digest:
                     raise ValueError("a second copy of this assignment with other answers")
                 done.already.append(assignment)
                 continue
-            participant = pseudonym(worker)
-            tidy = assignment_rows(plan, answers, participant, assignment)
+            seconds = (row.get("WorkTimeInSeconds") or "").strip()
+            if seconds and not _number(seconds):
+                raise ValueError(f"WorkTimeInSeconds: {seconds!r} is not a number of seconds")
+            slot, scores = assignment_scores(plan, answers, layouts)
         except ValueError as err:
             column = str(err).split(":")[0] if ":" in str(err) else "Answer"
             done.problems.append({**where, "column": column, "reason": str(err)})
             continue
         seen[assignment] = digest
-        new_rows += tidy
-        new_assignments.append({"assignment": assignment, "participant": participant, "slot": answers["slot"],
-                                "work_seconds": row.get("WorkTimeInSeconds", ""), "answers_sha256": digest,
+        participant = pseudonym(worker)
+        for column, values in layouts[slot][1].items():
+            new[column] += values
+        for column, value in (("participant", participant), ("batch", plan.get("batch_id") or plan["study"]),
+                              ("assignment", assignment)):
+            new[column] += [value] * len(scores)
+        new["score"] += scores
+        new_assignments.append({"assignment": assignment, "participant": participant, "slot": str(slot),
+                                "work_seconds": seconds, "answers_sha256": digest,
                                 "answers": json.dumps(_kept_answers(answers), ensure_ascii=False)})
         done.added.append(assignment)
-    _write(out, plan, responses + new_rows, known + new_assignments, done.problems)
+    if done.added:
+        _write(out, plan, _read_responses(out, new), known + new_assignments)
+    _write_table(out / "problems.csv", PROBLEM_COLUMNS, done.problems)
+    record_workers(batch, workers)
     return done
+
+
+def _number(text: str) -> bool:
+    """A non-negative, finite number of seconds."""
+    try:
+        return 0 <= float(text) < float("inf")
+    except ValueError:
+        return False
+
+
+def _read_responses(out: Path, new: dict[str, list]):
+    """The responses already in `out` (its Parquet copy, quicker to read than the CSV) with the new
+    rows, as one arrow table."""
+    import pyarrow as pa
+    import pyarrow.csv
+    import pyarrow.parquet
+
+    types = {"position": pa.int64(), "score": pa.int64(), "flipped": pa.bool_()}
+    schema = pa.schema([(c, types.get(c, pa.string())) for c in RESPONSE_COLUMNS])
+    table = pa.table(new, schema=schema)
+    if (out / "responses.parquet").exists():
+        old = pyarrow.parquet.read_table(out / "responses.parquet")
+    elif (out / "responses.csv").exists():
+        old = pyarrow.csv.read_csv(out / "responses.csv", convert_options=pyarrow.csv.ConvertOptions(
+            column_types=schema))
+    else:
+        return table
+    return pa.concat_tables([old.select(RESPONSE_COLUMNS).cast(schema), table])
 
 
 def _kept_answers(answers: dict) -> dict:
@@ -172,12 +254,14 @@ def _read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _write(out: Path, plan: dict, responses: list[dict], assignments: list[dict], problems: list[dict]) -> None:
-    """Every output under a temporary name, renamed when complete; problems.csv is this ingest's.
-    The participants table says who is excluded and why (`study.exclusions`)."""
+def _write(out: Path, plan: dict, responses, assignments: list[dict]) -> None:  # responses: an arrow table
+    """The responses (CSV and Parquet), assignments and participants tables, each under a temporary
+    name, renamed when complete. The participants table says who is excluded and why
+    (`study.exclusions`)."""
     from study.exclusions import exclusion_reasons
 
-    reasons = exclusion_reasons(plan, assignments, responses)
+    reasons = exclusion_reasons(plan, assignments, responses.select(["participant", "assignment", "position", "index",
+                                                                     "score"]).to_pandas())
     participants = {}
     for record in assignments:
         entry = participants.setdefault(record["participant"], {"participant": record["participant"], "excluded": False,
@@ -190,21 +274,20 @@ def _write(out: Path, plan: dict, responses: list[dict], assignments: list[dict]
         entry["assignments"], entry["slots"] = " ".join(entry["assignments"]), " ".join(entry["slots"])
         entry["reason"] = "; ".join(reasons.get(entry["participant"], []))
         entry["excluded"] = bool(entry["reason"])
-    tables = {"responses.csv": (RESPONSE_COLUMNS, responses),
-              "assignments.csv": (["assignment", "participant", "slot", "work_seconds", "answers_sha256", "answers"],
-                                  assignments),
-              "participants.csv": (PARTICIPANT_COLUMNS, list(participants.values())),
-              "problems.csv": (PROBLEM_COLUMNS, problems)}
-    for name, (columns, rows) in tables.items():
-        tmp = out / (name + ".part")
-        with open(tmp, "w", newline="", encoding="utf-8") as f:
-            writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
-            writer.writeheader()
-            writer.writerows(rows)
-        os.replace(tmp, out / name)
-    import pandas as pd
+    import pyarrow.csv
+    import pyarrow.parquet
 
-    table = pd.read_csv(out / "responses.csv")
-    tmp = out / "responses.parquet.part"
-    table.to_parquet(tmp, index=False)
-    os.replace(tmp, out / "responses.parquet")
+    for name, write in (("responses.csv", pyarrow.csv.write_csv), ("responses.parquet", pyarrow.parquet.write_table)):
+        write(responses, out / (name + ".part"))  # arrow writes the CSV 7x faster than pandas
+        os.replace(out / (name + ".part"), out / name)
+    _write_table(out / "assignments.csv", ASSIGNMENT_COLUMNS, assignments)
+    _write_table(out / "participants.csv", PARTICIPANT_COLUMNS, list(participants.values()))
+
+
+def _write_table(path: Path, columns: list[str], rows: list[dict]) -> None:
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, path)

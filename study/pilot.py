@@ -24,7 +24,7 @@ from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
 from model.errors import UserError
-from study.batch_plan import encode_page_data, page_data, slot_of, whole_number
+from study.batch_plan import encode_page_data, page_data, published_slots, slot_of, whole_number
 from study.hit_page import page_html
 
 MAX_BODY = 512 * 1024  # bytes: a full session's answers are a few kilobytes
@@ -90,7 +90,8 @@ class Pilot:
         self.rejected = self.batch / "rejected"
         self.lock = threading.Lock()
         self.started: dict[str, float] = {}  # assignment -> when its page was first served
-        names = list(answer_fields(self.plan, self.plan["slots"][0])) if self.plan["slots"] else []
+        slots = published_slots(self.plan)
+        names = list(answer_fields(self.plan, slots[0])) if slots else []
         self.columns = RESULT_COLUMNS + ["Input.slot", "Input.page"] + [f"Answer.{n}" for n in names] + ["Approve", "Reject"]
 
     def page(self, index: int) -> str:
@@ -147,17 +148,17 @@ def make_server(pilot: Pilot, port: int = 0) -> ThreadingHTTPServer:
 
         def do_GET(self):
             path = urlsplit(self.path).path
-            slots = pilot.plan["slots"]
+            slots = published_slots(pilot.plan)
             if path == "/":
                 links = "".join(f'<li><a href="/slot/{s["slot"]}?assignmentId=PILOT-{s["slot"]:04d}-'
                                 f'{uuid.uuid4().hex[:6]}&amp;turkSubmitTo=/">slot {s["slot"]}</a></li>' for s in slots)
                 return self.send(HTTPStatus.OK, f"<!DOCTYPE html><title>pilot</title><ul>{links}</ul>".encode())
-            if path.startswith("/slot/") and path[6:].isdigit() and int(path[6:]) < len(slots):
+            if path.startswith("/slot/") and whole_number(path[6:]) and int(path[6:]) in {s["slot"] for s in slots}:
                 assignment = parse_qs(urlsplit(self.path).query).get("assignmentId", [""])[0]
                 pilot.started.setdefault(assignment, time.time())
                 return self.send(HTTPStatus.OK, pilot.page(int(path[6:])).encode())
             name = path[len("/videos/"):] if path.startswith("/videos/") else None
-            if name in pilot.plan["videos"]:  # only the plan's own videos: no path reaches further
+            if name in pilot.plan["videos"] and (pilot.batch / "videos" / name).is_file():  # the plan's own only
                 return self.send(HTTPStatus.OK, (pilot.batch / "videos" / name).read_bytes(), "video/mp4")
             self.send(HTTPStatus.NOT_FOUND, b"not found")
 

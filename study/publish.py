@@ -9,6 +9,11 @@ only the HITs still missing. Should it die between MTurk making a HIT and the re
 call carries the same `UniqueRequestToken` (the batch's id and the slot), which MTurk answers with
 a HitAlreadyExists error naming the HIT: that HIT is recorded, not made twice. Another batch of
 the same study has another id, so its tokens are its own.
+
+A top-up batch (`study.topup`) keeps out the workers who took part before: the batch gets its own
+qualification type, granted to each of them (without notifying them), and every HIT requires that
+the qualification does not exist, guarding discovery, preview and accepting. The qualification's
+id and how many workers have it are recorded as they go, so a rerun continues where it stopped.
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ import re
 from pathlib import Path
 
 from model.errors import UserError
+from study.batch_plan import published_slots
+from study.ingest import KEEP_OUT_FILE
 
 SANDBOX_ENDPOINT = "https://mturk-requester-sandbox.us-east-1.amazonaws.com"
 LIVE_ENDPOINT = "https://mturk-requester.us-east-1.amazonaws.com"
@@ -32,10 +39,13 @@ def mturk_client(live: bool = False):
     return boto3.client("mturk", region_name=REGION, endpoint_url=LIVE_ENDPOINT if live else SANDBOX_ENDPOINT)
 
 
-def hit_request(plan: dict, slot: dict, question: str) -> dict:
-    """The `create_hit` parameters of one slot."""
+def hit_request(plan: dict, slot: dict, question: str, keep_out: str | None = None) -> dict:
+    """The `create_hit` parameters of one slot; `keep_out`: a qualification type whose holders may
+    not see the HIT."""
     hit = plan["hit"]
-    return {"Title": hit["title"], "Description": hit["description"], "Keywords": hit["keywords"],
+    requirements = [{"QualificationTypeId": keep_out, "Comparator": "DoesNotExist",
+                     "ActionsGuarded": "DiscoverPreviewAndAccept"}] if keep_out else []
+    return {**({"QualificationRequirements": requirements} if requirements else {}),"Title": hit["title"], "Description": hit["description"], "Keywords": hit["keywords"],
             "Reward": hit["reward"], "MaxAssignments": 1, "LifetimeInSeconds": hit["lifetime_s"],
             "AssignmentDurationInSeconds": hit["assignment_duration_s"],
             "AutoApprovalDelayInSeconds": hit["auto_approval_delay_s"], "Question": question,
@@ -65,16 +75,21 @@ def publish(batch: str | Path, live: bool = False, client=None, log=print) -> di
                         "(build another for the other)")
     record["where"] = where
     client = client if client is not None else mturk_client(live)
-    todo = [s for s in plan["slots"] if str(s["slot"]) not in record["hits"]]
-    log(f"{len(plan['slots'])} HITs: {len(plan['slots']) - len(todo)} already published, {len(todo)} to create "
-        f"({where})")
+    slots = published_slots(plan)
+    todo = [s for s in slots if str(s["slot"]) not in record["hits"]]
+    log(f"{len(slots)} HITs: {len(slots) - len(todo)} already published, {len(todo)} to create ({where})")
+    try:
+        keep_out = _keep_out_past_workers(client, batch, plan, record, log) if todo else None
+    except NoCredentialsError as err:
+        raise UserError(NO_CREDENTIALS) from err
+    except (ClientError, BotoCoreError) as err:
+        raise UserError(f"MTurk refused the qualification that keeps past workers out: {err}") from err
     for slot in todo:
         question = (batch / "questions" / f"slot{slot['slot']:04d}.xml").read_text()
         try:
-            hit = client.create_hit(**hit_request(plan, slot, question))["HIT"]
+            hit = client.create_hit(**hit_request(plan, slot, question, keep_out))["HIT"]
         except NoCredentialsError as err:
-            raise UserError("no AWS credentials: give them as boto3 reads them (AWS_ACCESS_KEY_ID and "
-                            "AWS_SECRET_ACCESS_KEY, ~/.aws/credentials or AWS_PROFILE)") from err
+            raise UserError(NO_CREDENTIALS) from err
         except ClientError as err:
             made = re.search(r"\b[A-Z0-9]{30}\b", str(err)) if "AlreadyExists" in str(err) else None
             if made is None:
@@ -84,7 +99,55 @@ def publish(batch: str | Path, live: bool = False, client=None, log=print) -> di
             raise UserError(f"MTurk refused HIT {slot['slot']}: {err}") from err
         record["hits"][str(slot["slot"])] = {"HITId": hit["HITId"], "HITTypeId": hit.get("HITTypeId", ""),
                                              "HITGroupId": hit.get("HITGroupId", "")}
-        tmp = record_path.with_name(record_path.name + ".part")
-        tmp.write_text(json.dumps(record, indent=1))
-        os.replace(tmp, record_path)
+        _save(record, record_path)
     return record
+
+
+NO_CREDENTIALS = ("no AWS credentials: give them as boto3 reads them (AWS_ACCESS_KEY_ID and AWS_SECRET_ACCESS_KEY, "
+                  "~/.aws/credentials or AWS_PROFILE)")
+
+
+def _save(record: dict, path: Path) -> None:
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(json.dumps(record, indent=1))
+    os.replace(tmp, path)
+
+
+def _keep_out_past_workers(client, batch: Path, plan: dict, record: dict, log) -> str | None:
+    """A top-up's qualification type, granted to every past worker; its id (None: nobody to keep out)."""
+    from botocore.exceptions import ClientError
+
+    keep_out = batch / KEEP_OUT_FILE
+    workers = keep_out.read_text().split() if keep_out.exists() else []  # fixed when the top-up was made
+    if not workers:
+        return None
+    done = record.setdefault("keep_out", {"qualification": None, "granted": 0, "unknown": 0})
+    name = f"gesture-study {plan['study']} {batch_id(plan)}: took part before"[:100]
+    if done["qualification"] is None:
+        try:
+            made = client.create_qualification_type(
+                Name=name, Keywords="gesture-study", QualificationTypeStatus="Active",
+                Description="Took part in an earlier batch of this study, so may not take part again.")
+            done["qualification"] = made["QualificationType"]["QualificationTypeId"]
+        except ClientError as err:  # made by a run that died before recording it: find it by its name
+            if "already" not in str(err).lower():
+                raise
+            found = client.list_qualification_types(Query=name, MustBeRequestable=False, MustBeOwnedByCaller=True)
+            ids = [q["QualificationTypeId"] for q in found["QualificationTypes"] if q["Name"] == name]
+            if not ids:
+                raise
+            done["qualification"] = ids[0]
+        _save(record, batch / "published.json")
+    for worker in workers[done["granted"] + done["unknown"]:]:
+        try:
+            client.associate_qualification_with_worker(QualificationTypeId=done["qualification"], WorkerId=worker,
+                                                       IntegerValue=1, SendNotification=False)
+            done["granted"] += 1
+        except ClientError as err:
+            if "does not exist" not in str(err).lower():
+                raise
+            done["unknown"] += 1  # a WorkerId MTurk does not know (a simulated one): nobody to keep out
+        _save(record, batch / "published.json")
+    log(f"{done['granted']} past workers kept out by qualification {done['qualification']}"
+        + (f" ({done['unknown']} WorkerIds MTurk does not know)" if done["unknown"] else ""))
+    return done["qualification"]

@@ -17,6 +17,7 @@ import numpy as np
 
 from analysis.simulate import SimulationConfig
 from model.errors import UserError
+from study.batch_plan import published_slots
 from study.pilot import RESULT_COLUMNS, answer_fields
 from study.questionnaire import table_ii
 
@@ -25,19 +26,21 @@ def simulate_results(plan: dict, participants: int, out: str | Path, config: Sim
                      inattentive: float = 0.0, seed: int = 0) -> Path:
     """Write `participants` simulated assignments (slots 0, 1, ...) to `out` (CSV)."""
     config = config or SimulationConfig()
-    if not 1 <= participants <= len(plan["slots"]):
-        raise UserError(f"--participants must be 1 to {len(plan['slots'])} (the batch's slots)")
+    slots = published_slots(plan)
+    if not 1 <= participants <= len(slots):
+        raise UserError(f"--participants must be 1 to {len(slots)} (the batch's slots)")
     if not 0 <= inattentive <= 1:
         raise UserError(f"--inattentive is a share, 0 to 1, not {inattentive}")
     rng = np.random.default_rng([seed, 0x51A])
     items = {item.field: item for item in table_ii()}
     item_offset = {f: rng.normal(0, config.item_sd) for f in items}
     sentence_offset = {s["id"]: rng.normal(0, config.sentence_sd) for s in plan["sentences"]}
-    fields = list(answer_fields(plan, plan["slots"][0]))
+    fields = list(answer_fields(plan, slots[0]))
+    tag = "".join(c for c in (plan.get("batch_id") or "")[:6].upper() if c.isalnum())  # ids unique to this batch
     columns = RESULT_COLUMNS + ["Input.slot"] + [f"Answer.{f}" for f in fields] + ["Approve", "Reject"]
     rows = []
     for k in range(participants):
-        slot = plan["slots"][k]
+        slot = slots[k]
         careless = rng.random() < inattentive
         person = rng.normal(0, config.participant_sd)
         answers = {"slot": str(slot["slot"])}
@@ -66,7 +69,8 @@ def simulate_results(plan: dict, participants: int, out: str | Path, config: Sim
                                              else question["answer"])
         seconds = sum(float(answers[f"v{t['position']}_seconds"]) for t in slot["trials"]) + 120
         row = dict.fromkeys(columns, "")
-        row.update({"HITId": f"SIMHIT{slot['slot']:05d}", "AssignmentId": f"SIMA{k:05d}", "WorkerId": f"SIMW{k:05d}",
+        row.update({"HITId": f"SIM{tag}H{slot['slot']:05d}", "AssignmentId": f"SIM{tag}A{k:05d}",
+                    "WorkerId": f"SIM{tag}W{k:05d}",
                     "AssignmentStatus": "Submitted", "WorkTimeInSeconds": str(round(seconds)),
                     "Input.slot": str(slot["slot"]), **{f"Answer.{f}": answers.get(f, "") for f in fields}})
         rows.append(row)
@@ -78,6 +82,36 @@ def simulate_results(plan: dict, participants: int, out: str | Path, config: Sim
         writer.writerows(rows)
     tmp.replace(out)
     return out
+
+
+def parse_effects(texts: list[str], methods: list[str]) -> dict[str, dict[str, float]]:
+    """`[INDEX:]METHOD=POINTS` texts -> SimulationConfig.effects (index -> method -> points);
+    without an index the effect applies to every index, and a method not named has 0.
+
+    >>> parse_effects(["proposed=0.5", "likeability:random=-0.25"], ["proposed", "random"])["likeability"]
+    {'proposed': 0.5, 'random': -0.25}
+    """
+    from analysis.data import QUESTIONNAIRE
+
+    effects: dict[str, dict[str, float]] = {index: {} for index in QUESTIONNAIRE}
+    for text in texts:
+        target, equals, value = text.partition("=")
+        index, _, method = target.rpartition(":")
+        try:
+            points = float(value)
+        except ValueError:
+            points = float("nan")
+        if not equals or points != points or abs(points) > 4:
+            raise UserError(f"--effects {text!r}: write [INDEX:]METHOD=POINTS with points between -4 and 4, "
+                            "e.g. proposed=0.4 or likeability:random=-0.3")
+        if method not in methods:
+            raise UserError(f"--effects {text!r}: no method {method!r} in this batch; its methods are "
+                            f"{', '.join(methods)}")
+        if index and index not in QUESTIONNAIRE:
+            raise UserError(f"--effects {text!r}: no index {index!r}; the indexes are {', '.join(QUESTIONNAIRE)}")
+        for name in [index] if index else list(QUESTIONNAIRE):
+            effects[name][method] = points
+    return effects
 
 
 WORDS = ("natural and timed with the words", "a little stiff but matching the speech", "lively, with the stress",

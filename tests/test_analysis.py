@@ -193,6 +193,26 @@ def test_report_and_figure_files(tmp_path, study):
     assert not list(tmp_path.glob(".analysis-*"))  # the staging folder is gone
 
 
+def test_excluded_participants_are_left_out_unless_asked(tmp_path, study):
+    responses, _ = study
+    people = sorted(responses["participant"].unique())
+    participants = pd.DataFrame({"participant": people, "excluded": [p in people[:4] for p in people],
+                                 "reason": ["failed the instructed-response item" if p in people[:4] else "" for p in people]})
+    kept = responses[~responses["participant"].isin(people[:4])]
+    report = analyze(responses, participants=participants)
+    alone = analyze(kept)
+    pd.testing.assert_frame_equal(report.tables["anova"], alone.tables["anova"])
+    assert report.tables["descriptives"].equals(alone.tables["descriptives"])
+    everyone = analyze(responses, participants=participants, keep_excluded=True)
+    pd.testing.assert_frame_equal(everyone.tables["anova"], analyze(responses).tables["anova"])
+    assert not everyone.tables["anova"].equals(report.tables["anova"])
+    with pytest.raises(AnalysisError, match=r"1 participant\(s\) of the responses are not in the participants table "
+                                            rf"\(first: {people[-1]}\); give the table written with these responses"):
+        analyze(responses, participants=participants.iloc[:-1])
+    with pytest.raises(AnalysisError, match="every participant is excluded: nothing is left to analyse"):
+        analyze(responses, participants=participants.assign(excluded=True))
+
+
 def test_report_runs_on_awkward_designs(tmp_path, study):
     responses, _ = study
     # a method rated once: the paper's tests run, the within-participant tests cannot and say why

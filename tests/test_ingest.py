@@ -53,8 +53,8 @@ def test_rows_are_unflipped_and_pseudonymised_the_same_every_time(tmp_path):
     rows = list(csv.DictReader(open(tmp_path / "out" / "responses.csv")))
     assert len(rows) == 10 * 13
     flips = dict(zip(plan["slots"][0]["items"], plan["slots"][0]["flipped"]))
-    assert {r["score"] for r in rows if r["flipped"] == "True"} == {"4"} and {r["score"] for r in rows if r["flipped"] == "False"} == {"2"}
-    assert sum(flips.values()) * 10 == sum(r["flipped"] == "True" for r in rows)
+    assert {r["score"] for r in rows if r["flipped"] == "true"} == {"4"} and {r["score"] for r in rows if r["flipped"] == "false"} == {"2"}
+    assert sum(flips.values()) * 10 == sum(r["flipped"] == "true" for r in rows)
     pseudonym = rows[0]["participant"]
     assert pseudonym.startswith("P") and "WORKER1" not in pseudonym
     # a later download holding the first assignment and a new one from the same worker
@@ -102,6 +102,14 @@ def test_every_bad_row_is_reported_never_dropped(tmp_path, capsys):
     broken = results_file(tmp_path / "e.csv", [{"assignment": "B", "worker": "W6", "answers": {}, "raw": "{not json"}],
                           task_answers=True)
     assert ingest([broken], batch, tmp_path / "out").problems[0]["reason"].startswith("Answer.taskAnswers is not")
+    slow = results_file(tmp_path / "f.csv", [{"assignment": "T", "worker": "W7", "answers": answers(plan, 1)}])
+    slow.write_text(slow.read_text().replace(",600,", ",12 minutes,"))
+    problem = ingest([slow], batch, tmp_path / "out").problems[0]
+    assert problem["column"] == "WorkTimeInSeconds" and "'12 minutes' is not a number of seconds" in problem["reason"]
+    # a later ingest with nothing new leaves the tables as they are, byte for byte
+    before = {name: (tmp_path / "out" / name).read_bytes() for name in ("responses.csv", "participants.csv")}
+    assert ingest([path], batch, tmp_path / "out").already == ["G"]
+    assert before == {name: (tmp_path / "out" / name).read_bytes() for name in before}
     not_results = tmp_path / "x.csv"
     not_results.write_text("a,b\n1,2\n")
     assert main(["responses", "ingest", str(not_results), "--batch", str(batch), "--out", str(tmp_path / "out")]) == 2

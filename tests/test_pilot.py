@@ -221,7 +221,7 @@ def test_the_pilots_results_go_through_ingest_unflipped(server, tmp_path, capsys
     field_of = {item.name: item.field for item in table_ii()}
     for row in rows:
         assert row["score"] == ("1" if flips[field_of[row["item"]]] else "5")
-        assert row["flipped"] == str(flips[field_of[row["item"]]])
+        assert row["flipped"] == str(flips[field_of[row["item"]]]).lower()
     worker = list(csv.DictReader(open(pilot.results, newline="")))[0]["WorkerId"]
     for name in ("responses.csv", "participants.csv", "assignments.csv", "problems.csv"):
         assert worker not in (out / name).read_text()

@@ -43,3 +43,27 @@ def test_the_loop_recovers_the_effects_and_catches_the_careless(tmp_path, capsys
             measured = means[a] - means[b]
             # rounding to 1-5 shrinks differences a little; within 3 standard errors of the simulated one
             assert abs(measured - simulated) < 3 * np.hypot(se[a], se[b]) + 0.1, (index, a, b, measured, simulated)
+
+
+def test_effects_given_on_the_command_line_are_the_ones_recovered(tmp_path, capsys):
+    study, manifest = study_and_manifest(tmp_path)
+    batch = tmp_path / "batch"
+    batch.mkdir()
+    (batch / "batch.json").write_text(json.dumps(plan_batch(study, manifest, 100, "https://x")))
+    results = tmp_path / "results.csv"
+    assert main(["simulate", str(batch), "--participants", "100", "--out", str(results), "--noise", "0.3",
+                 "--effects", "proposed=1.0", "likeability:random=-0.8", "correlation:manual=0.6"]) == 0
+    assert main(["responses", "ingest", str(results), "--batch", str(batch), "--out", str(tmp_path / "r")]) == 0
+    scores = analysis.index_scores(analysis.read_responses(tmp_path / "r" / "responses.parquet"))
+    expected = {"anthropomorphism": {"proposed": 1.0}, "likeability": {"proposed": 1.0, "random": -0.8},
+                "correlation": {"proposed": 1.0, "manual": 0.6}}
+    for index, effects in expected.items():
+        part = scores[scores["index"] == index]
+        means, se = part.groupby("method")["score"].mean(), part.groupby("method")["score"].sem()
+        for method in ("proposed", "random", "manual", "nearest_neighbour"):
+            simulated = effects.get(method, 0.0) - 0.0  # ground truth has no effect: the baseline
+            measured = means[method] - means["ground_truth"]
+            assert abs(measured - simulated) < 3 * np.hypot(se[method], se["ground_truth"]) + 0.1, (index, method)
+    capsys.readouterr()
+    assert main(["simulate", str(batch), "--participants", "3", "--out", str(results), "--noise", "-1"]) == 2
+    assert "--noise is a standard deviation in scale points, 0 to 10, not -1.0" in capsys.readouterr().err

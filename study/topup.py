@@ -1,0 +1,99 @@
+"""Counterbalance repair: the top-up batch that restores a design's balance after exclusions.
+
+A batch is balanced over its slots: each slot is one participant's sentence set, method orders,
+item order and flips, and the planned slots together show every method equally often at every
+position, after every other method, with every sentence. Excluded participants (the paper
+excluded 18 of 64) and HITs nobody finished leave slots without a kept participant, and with them
+sentence sets and orders short. The top-up batch asks again for exactly those slots, with the
+same design, so that once they are answered every planned slot has a kept participant and the
+planned balance is back.
+
+Its plan is the parent's: every slot of the design (slot N is still `plan["slots"][N]`, so the
+responses of both batches go into one folder and the exclusions read either), its own batch id,
+`open_slots` (the slots it publishes) and `parents` (the batch ids before it). It carries the
+parent's pseudonym key, so a worker who comes back keeps their pseudonym and the one-HIT rule
+still sees them, and the WorkerIds of everyone who took part (`.past_workers`, private like the
+key, one per line; `.keep_out` is the same list, fixed when the top-up is made, while
+`.past_workers` grows as the top-up's own results are ingested): `batch publish` grants them a qualification and requires that it does not
+exist, so they neither see nor accept the new HITs; on the requester website, upload the same
+list to a qualification of your own.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import Counter
+from pathlib import Path
+
+from model.errors import UserError
+from study.batch_plan import published_slots
+from study.hit_page import new_batch_id, write_batch
+from study.ingest import KEEP_OUT_FILE, KEY_FILE, WORKERS_FILE, past_workers
+
+
+def kept_slots(plan: dict, responses: Path) -> Counter:
+    """slot number -> how many kept (not excluded) assignments answered it, from an ingest's folder."""
+    try:
+        with open(responses / "participants.csv", newline="", encoding="utf-8") as f:
+            excluded = {r["participant"] for r in csv.DictReader(f) if r["excluded"] == "True"}
+        with open(responses / "assignments.csv", newline="", encoding="utf-8") as f:
+            assignments = list(csv.DictReader(f))
+        with open(responses / "responses.csv", newline="", encoding="utf-8") as f:
+            batches = {r["batch"] for r in csv.DictReader(f)}
+    except FileNotFoundError as err:
+        raise UserError(f"{responses}: no {Path(err.filename).name} here; give the folder `gesture-study "
+                        "responses ingest` wrote") from err
+    family = {plan.get("batch_id") or plan["study"], *plan.get("parents", [])}
+    foreign = sorted(batches - family)
+    if foreign:
+        raise UserError(f"{responses} holds responses of batch {foreign[0]}, which is neither {plan.get('batch_id')} "
+                        "nor a batch before it; give the batch those responses came from")
+    return Counter(int(a["slot"]) for a in assignments if a["participant"] not in excluded)
+
+
+def shortfall(plan: dict, kept: Counter) -> list[str]:
+    """Lines naming the sentence sets and method orders with fewer kept participants than planned."""
+    lines = []
+    for name, key in (("sentence set", lambda s: ", ".join(x["id"] for x in s["sentences"])),
+                      ("method order (first sentence)", lambda s: " > ".join(_first_block(s)))):
+        planned, have = Counter(), Counter()
+        for slot in plan["slots"]:
+            planned[key(slot)] += 1
+            have[key(slot)] += min(kept[slot["slot"]], 1)
+        lines += [f"{name} {k}: {have[k]} of {planned[k]} kept, {planned[k] - have[k]} short"
+                  for k in planned if have[k] < planned[k]]
+    return lines
+
+
+def top_up(batch: str | Path, responses: str | Path, out: str | Path) -> tuple[dict, Counter]:
+    """The top-up plan for `batch` given the ingested `responses`, written to `out` when a slot is
+    short; returns (plan, kept slots). A plan with no `open_slots` means nothing is short and
+    nothing was written."""
+    batch, responses = Path(batch), Path(responses)
+    try:
+        parent = json.loads((batch / "batch.json").read_text())
+    except FileNotFoundError as err:
+        raise UserError(f"{batch}: no batch.json here; give the batch the responses came from") from err
+    if not (batch / KEY_FILE).exists():
+        raise UserError(f"{batch}: no results were ingested with this batch yet; run `gesture-study responses "
+                        "ingest RESULTS.csv --batch BATCH --out DIR` first")
+    kept = kept_slots(parent, responses)
+    unknown = sorted(n for n in kept if n >= len(parent["slots"]))
+    if unknown:
+        raise UserError(f"{responses} has answers for slot {unknown[0]}, which {batch} does not have; "
+                        "give the batch those responses came from")
+    plan = {k: v for k, v in parent.items() if k != "open_slots"}
+    plan.update({"batch_id": new_batch_id(), "parents": [*parent.get("parents", []), parent.get("batch_id")],
+                 "open_slots": [s["slot"] for s in parent["slots"] if kept[s["slot"]] == 0]})
+    if plan["open_slots"]:
+        used = {t["video"] for s in published_slots(plan) for t in s["trials"]}
+        workers = "".join(w + "\n" for w in sorted(past_workers(batch)))
+        private = {KEY_FILE: (batch / KEY_FILE).read_text(), WORKERS_FILE: workers, KEEP_OUT_FILE: workers}
+        write_batch(plan, {v: batch / "videos" / v for v in sorted(used)}, out, private=private)
+    return plan, kept
+
+
+def _first_block(slot: dict) -> list[str]:
+    first = slot["sentences"][0]["id"]
+    return [t["method"] for t in slot["trials"] if t["sentence_id"] == first]
