@@ -115,13 +115,18 @@ def test_a_top_up_refuses_what_does_not_belong_together(tmp_path, capsys):
     assert not (tmp_path / "topup").exists()
 
 
-def test_publishing_a_top_up_keeps_past_workers_out(tmp_path):
+def a_top_up(tmp_path, answered):
+    """A batch of 10 slots, `answered` of them by attentive simulated workers, and its top-up."""
     batch, plan = a_batch(tmp_path, participants=10)
     responses, topup = tmp_path / "responses", tmp_path / "topup"
-    run(["simulate", batch, "--participants", 8, "--out", tmp_path / "a.csv"])
+    run(["simulate", batch, "--participants", answered, "--out", tmp_path / "a.csv"])
     run(["responses", "ingest", tmp_path / "a.csv", "--batch", batch, "--out", responses])
     run(["batch", "top-up", batch, "--responses", responses, "--out", topup])
-    top = json.loads((topup / "batch.json").read_text())
+    return plan, topup, json.loads((topup / "batch.json").read_text())
+
+
+def test_publishing_a_top_up_keeps_past_workers_out(tmp_path):
+    plan, topup, top = a_top_up(tmp_path, answered=8)
     assert top["open_slots"] == [8, 9]
     workers = (topup / ".keep_out").read_text().split()
     client, stubber = stubbed_client()
@@ -162,12 +167,7 @@ def test_publishing_a_top_up_keeps_past_workers_out(tmp_path):
 
 
 def test_a_qualification_made_by_a_run_that_died_is_found_by_its_name(tmp_path):
-    batch, _ = a_batch(tmp_path, participants=10)
-    responses, topup = tmp_path / "responses", tmp_path / "topup"
-    run(["simulate", batch, "--participants", 9, "--out", tmp_path / "a.csv"])
-    run(["responses", "ingest", tmp_path / "a.csv", "--batch", batch, "--out", responses])
-    run(["batch", "top-up", batch, "--responses", responses, "--out", topup])
-    top = json.loads((topup / "batch.json").read_text())
+    _, topup, top = a_top_up(tmp_path, answered=9)
     name = f"gesture-study {top['study']} {top['batch_id']}: took part before"
     client, stubber = stubbed_client()
     stubber.add_client_error("create_qualification_type", service_error_code="ParameterValidationError",
