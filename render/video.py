@@ -42,8 +42,8 @@ def ffmpeg_binary() -> str:
 def write_video(motion: Motion, speech: Speech | None, path: str | Path, fps: float = 30, style: StickStyle = StickStyle(),
                 text: str = "") -> Path:
     """Write an mp4 of the stick figure moving as `motion`, with `speech`'s audio when given."""
-    poses, _ = _fit(motion, speech, fps)
-    return _encode(render_frames(poses, style, text, "yuv420p"), style.size, fps, speech, path, "yuv420p")
+    poses, _ = fit_to_speech(motion, speech, fps)
+    return encode_frames(render_frames(poses, style, text, "yuv420p"), style.size, fps, speech, path, "yuv420p")
 
 
 def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Path, fps: float = 30,
@@ -54,7 +54,7 @@ def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Pat
     from PIL import Image, ImageDraw
 
     style = StickStyle(size=panel)
-    fitted = {name: to_pixels(_fit(m, speech, fps)[0], style) for name, m in motions.items()}
+    fitted = {name: to_pixels(fit_to_speech(m, speech, fps)[0], style) for name, m in motions.items()}
     rows = -(-len(motions) // columns)
     width, height = panel[0] * columns, panel[1] * rows
     painters = {name: StickPainter(style, "yuv420p") for name in motions}
@@ -82,10 +82,10 @@ def write_comparison(motions: dict[str, Motion], speech: Speech, path: str | Pat
                 chroma[:, y // 2 : (y + ph) // 2, x // 2 : (x + pw) // 2] = tile[pw * ph :].reshape(2, ph // 2, pw // 2)
             yield luma.tobytes() + chroma.tobytes()
 
-    return _encode(frames(), (width, height), fps, speech, path, "yuv420p")
+    return encode_frames(frames(), (width, height), fps, speech, path, "yuv420p")
 
 
-def _fit(motion: Motion, speech: Speech | None, fps: float):
+def fit_to_speech(motion: Motion, speech: Speech | None, fps: float):
     """The motion fitted to the speech (when given) at the video's rate: (poses, frames)."""
     duration = speech.duration if speech is not None else motion.duration
     fitted = motion.time_stretch(duration).resample(fps) if speech is not None else motion.resample(fps)
@@ -93,7 +93,7 @@ def _fit(motion: Motion, speech: Speech | None, fps: float):
     return fitted.poses[:n_frames], n_frames
 
 
-def _encode(frames, size: tuple[int, int], fps: float, speech: Speech | None, path: str | Path,
+def encode_frames(frames, size: tuple[int, int], fps: float, speech: Speech | None, path: str | Path,
             pixel_format: str = "rgb24") -> Path:
     """Raw frames (bytes) through ffmpeg's stdin into an H.264 (+ AAC) mp4, renamed when complete."""
     import ffmpeg

@@ -1,0 +1,117 @@
+"""The simulated NAO's MuJoCo model (MJCF), built from NAO H25's documented dimensions.
+
+Torso fixed in the world, head and both arms jointed as in `robot_sim.nao` (the same offsets, axes
+and ranges, so the simulator's angles mean what the retargeting's mean), legs static. Position
+actuators hold each joint's commanded angle, their control range the joint's range. The shapes
+are simple (boxes, capsules, spheres) in NAO's white and grey, with eyes so the head's turn shows.
+
+Lighting shows depth, since arms move toward and away from the camera: a key light above, to the
+front and side casts shadows on the torso and the floor; a dim headlight fills the rest. The
+camera frames the upper body as the stick-figure videos do: the neck at 38% of the height from
+the top and the shoulders a third of the height apart.
+"""
+
+from __future__ import annotations
+
+from robot_sim.nao import (ELBOW_OFFSET_Y, HAND_OFFSET_X, HAND_OFFSET_Z, LIMITS, LOWER_ARM, NECK_OFFSET_Z,
+                           SHOULDER_OFFSET_Y, SHOULDER_OFFSET_Z, UPPER_ARM)
+
+TIMESTEP = 1 / 600  # s: 20 steps a frame at 30 fps
+CAMERA_DISTANCE = 1.0  # m
+CAMERA_FOVY = 32.8  # degrees: 0.588 m visible at 1 m, so the 0.196 m shoulders are a third of the height
+CAMERA_HEIGHT = NECK_OFFSET_Z - 0.0706  # the neck 12% of the height above the image centre
+SHADOW_MAP = 512  # texels: bench/bench_robot.py measures the render time at this size and others
+HIP_Z, THIGH, TIBIA, FOOT = -0.085, 0.100, 0.1029, 0.04519  # NAO's legs (m), static here
+LINK = '<inertial pos="0 0 0" mass="0.02" diaginertia="2e-6 2e-6 2e-6"/>'  # a joint's housing between two joints
+STIFFNESS, DAMPING, ARMATURE = 8.0, 0.2, 0.005  # N m / rad, N m s / rad, kg m^2: stiff, well damped
+
+
+def _range(joint: str) -> str:
+    low, high = LIMITS[joint]
+    return f"{low:.4f} {high:.4f}"
+
+
+def _arm(side: str) -> str:
+    y = 1.0 if side == "L" else -1.0
+    hinge = 'joint name="{0}" type="hinge" axis="{1}" range="{2}" limited="true"'
+    return f"""
+    <body name="{side}_shoulder" pos="0 {y * SHOULDER_OFFSET_Y:.4f} {SHOULDER_OFFSET_Z:.4f}">
+      <{hinge.format(side + "ShoulderPitch", "0 1 0", _range(side + "ShoulderPitch"))}/>
+      {LINK}
+      <body name="{side}_upper_arm">
+        <{hinge.format(side + "ShoulderRoll", "0 0 1", _range(side + "ShoulderRoll"))}/>
+        <geom type="sphere" size="0.032" material="joint"/>
+        <geom type="capsule" fromto="0 0 0 {UPPER_ARM:.4f} {y * ELBOW_OFFSET_Y:.4f} 0" size="0.024" material="shell"/>
+        <body name="{side}_elbow" pos="{UPPER_ARM:.4f} {y * ELBOW_OFFSET_Y:.4f} 0">
+          <{hinge.format(side + "ElbowYaw", "1 0 0", _range(side + "ElbowYaw"))}/>
+          {LINK}
+          <body name="{side}_forearm">
+            <{hinge.format(side + "ElbowRoll", "0 0 1", _range(side + "ElbowRoll"))}/>
+            <geom type="sphere" size="0.028" material="joint"/>
+            <geom type="capsule" fromto="0 0 0 {LOWER_ARM:.4f} 0 0" size="0.021" material="shell"/>
+            <body name="{side}_hand" pos="{LOWER_ARM:.4f} 0 0">
+              <{hinge.format(side + "WristYaw", "1 0 0", _range(side + "WristYaw"))}/>
+              <geom type="capsule" fromto="0.008 0 {-HAND_OFFSET_Z / 2:.4f} {HAND_OFFSET_X - 0.012:.4f} 0 {-HAND_OFFSET_Z:.4f}"
+                    size="0.016" material="joint"/>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>"""
+
+
+def _leg(y: float) -> str:
+    knee, ankle = HIP_Z - THIGH, HIP_Z - THIGH - TIBIA
+    return f"""
+    <geom type="capsule" fromto="0 {y} {HIP_Z} 0 {y} {knee:.4f}" size="0.03" material="shell"/>
+    <geom type="capsule" fromto="0 {y} {knee:.4f} 0 {y} {ankle:.4f}" size="0.028" material="shell"/>
+    <geom type="box" pos="0.02 {y} {ankle - FOOT / 2:.4f}" size="0.07 0.04 {FOOT / 2:.4f}" material="joint"/>"""
+
+
+def nao_mjcf(width: int = 640, height: int = 480, shadow_map: int = SHADOW_MAP, samples: int = 0) -> str:
+    """The model's XML, with an offscreen buffer of `width` x `height`."""
+    actuators = "\n".join(f'    <position name="{j}" joint="{j}" kp="{STIFFNESS}" kv="{DAMPING}" ctrlrange="{_range(j)}"/>'
+                          for j in LIMITS)
+    return f"""<mujoco model="nao_upper_body">
+  <compiler angle="radian"/>
+  <option timestep="{TIMESTEP:.6f}" gravity="0 0 -9.81" integrator="implicitfast"/>
+  <visual>
+    <global offwidth="{width}" offheight="{height}"/>
+    <quality shadowsize="{shadow_map}" offsamples="{samples}"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.25 0.25 0.25" specular="0 0 0"/>
+  </visual>
+  <default>
+    <joint damping="0.02" armature="{ARMATURE}"/>
+    <geom density="600" contype="0" conaffinity="0"/>
+  </default>
+  <asset>
+    <material name="shell" rgba="0.93 0.93 0.91 1" specular="0.3" shininess="0.4"/>
+    <material name="joint" rgba="0.42 0.44 0.47 1" specular="0.2"/>
+    <material name="eye" rgba="0.15 0.45 0.95 1" emission="0.4"/>
+    <texture name="backdrop" type="skybox" builtin="flat" rgb1="1 1 1" rgb2="1 1 1" width="8" height="8"/>
+  </asset>
+  <worldbody>
+    <light name="key" pos="0.9 0.6 1.4" dir="-0.55 -0.35 -0.76" directional="false" castshadow="true"
+           diffuse="0.75 0.75 0.75" specular="0.2 0.2 0.2" cutoff="24" exponent="2"/>
+    <camera name="front" pos="{CAMERA_DISTANCE} 0 {CAMERA_HEIGHT:.4f}" xyaxes="0 1 0 0 0 1" fovy="{CAMERA_FOVY}"/>
+    <body name="torso">
+      <geom type="box" pos="-0.005 0 0.0025" size="0.048 0.072 0.1125" material="shell"/>
+      <geom type="cylinder" pos="0.043 0 0.045" euler="0 1.5708 0" size="0.022 0.006" material="joint"/>
+      <body name="head" pos="0 0 {NECK_OFFSET_Z:.4f}">
+        <joint name="HeadYaw" type="hinge" axis="0 0 1" range="{_range("HeadYaw")}" limited="true"/>
+        {LINK}
+        <body name="head_pitch">
+          <joint name="HeadPitch" type="hinge" axis="0 1 0" range="{_range("HeadPitch")}" limited="true"/>
+          <geom type="cylinder" pos="0 0 0.012" size="0.02 0.015" material="joint"/>
+          <geom type="sphere" pos="0 0 0.065" size="0.058" material="shell"/>
+          <geom type="sphere" pos="0.05 0.022 0.072" size="0.011" material="eye"/>
+          <geom type="sphere" pos="0.05 -0.022 0.072" size="0.011" material="eye"/>
+        </body>
+      </body>{_arm("L")}{_arm("R")}{_leg(0.05)}{_leg(-0.05)}
+    </body>
+  </worldbody>
+  <actuator>
+{actuators}
+  </actuator>
+</mujoco>
+"""
