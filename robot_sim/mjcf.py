@@ -20,6 +20,7 @@ TIMESTEP = 1 / 600  # s: 20 steps a frame at 30 fps
 CAMERA_DISTANCE = 1.0  # m
 CAMERA_FOVY = 32.8  # degrees: 0.588 m visible at 1 m, so the 0.196 m shoulders are a third of the height
 CAMERA_HEIGHT = NECK_OFFSET_Z - 0.0706  # the neck 12% of the height above the image centre
+SLICES, STACKS = 12, 8  # facets of the round shapes: MuJoCo's 28 x 16 took 60% more render time for no visible gain
 SHADOW_MAP = 512  # texels: bench/bench_robot.py measures the render time at this size and others
 HIP_Z, THIGH, TIBIA, FOOT = -0.085, 0.100, 0.1029, 0.04519  # NAO's legs (m), static here
 LINK = '<inertial pos="0 0 0" mass="0.02" diaginertia="2e-6 2e-6 2e-6"/>'  # a joint's housing between two joints
@@ -77,8 +78,8 @@ def nao_mjcf(width: int = 640, height: int = 480, shadow_map: int = SHADOW_MAP, 
   <option timestep="{TIMESTEP:.6f}" gravity="0 0 -9.81" integrator="implicitfast"/>
   <visual>
     <global offwidth="{width}" offheight="{height}"/>
-    <quality shadowsize="{shadow_map}" offsamples="{samples}"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.25 0.25 0.25" specular="0 0 0"/>
+    <quality shadowsize="{shadow_map}" offsamples="{samples}" numslices="{SLICES}" numstacks="{STACKS}"/>
+    <headlight ambient="0.4 0.4 0.4" diffuse="0.3 0.3 0.3" specular="0 0 0"/>
   </visual>
   <default>
     <joint damping="0.02" armature="{ARMATURE}"/>
@@ -88,11 +89,11 @@ def nao_mjcf(width: int = 640, height: int = 480, shadow_map: int = SHADOW_MAP, 
     <material name="shell" rgba="0.93 0.93 0.91 1" specular="0.3" shininess="0.4"/>
     <material name="joint" rgba="0.42 0.44 0.47 1" specular="0.2"/>
     <material name="eye" rgba="0.15 0.45 0.95 1" emission="0.4"/>
-    <texture name="backdrop" type="skybox" builtin="flat" rgb1="1 1 1" rgb2="1 1 1" width="8" height="8"/>
+    <texture name="backdrop" type="skybox" builtin="flat" rgb1="0.88 0.89 0.9" rgb2="0.88 0.89 0.9" width="8" height="8"/>
   </asset>
   <worldbody>
-    <light name="key" pos="0.9 0.6 1.4" dir="-0.55 -0.35 -0.76" directional="false" castshadow="true"
-           diffuse="0.75 0.75 0.75" specular="0.2 0.2 0.2" cutoff="24" exponent="2"/>
+    <light name="key" pos="1.0 0.55 1.35" dir="-0.578 -0.318 -0.751" directional="false" castshadow="true"
+           diffuse="0.6 0.6 0.6" specular="0.15 0.15 0.15" cutoff="24" exponent="2"/>
     <camera name="front" pos="{CAMERA_DISTANCE} 0 {CAMERA_HEIGHT:.4f}" xyaxes="0 1 0 0 0 1" fovy="{CAMERA_FOVY}"/>
     <body name="torso">
       <geom type="box" pos="-0.005 0 0.0025" size="0.048 0.072 0.1125" material="shell"/>

@@ -1,0 +1,99 @@
+"""Benchmark: the simulated NAO's video rate and Algorithm 1's planning time.
+
+1. Render + encode: a 19 s timeline at 640x480, 30 fps, written as an mp4 with its speech, against
+   real time (target: at least 1.5x), and the render alone at several shadow-map sizes and with 4x
+   multisampling (the toolkit uses 512 texels, no multisampling).
+2. Planning a 25-word sentence (`robot speak`'s plan): text to the first joint command (TTS, one
+   inference per chunk, lifting, retargeting; everything is planned before the first command),
+   cold (the model loaded, the speech not cached) and warm; the paper: 0.14 s for its inferences.
+
+    ./dev run python bench/bench_robot.py
+"""
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from model.seq2seq.generate import GestureGenerator
+from render.speech import synthesize
+from render.video import encode_frames
+from robot_sim import mjcf
+from robot_sim.nao import HIGH, LOW
+from robot_sim.simulator import NaoSimulator
+from robot_sim.speak import plan_speech
+
+SENTENCE = ("so today I want to show you something that will change the way you think about the whole world "
+            "and every big idea in it")
+
+
+def timeline(seconds: float, fps: int = 30) -> np.ndarray:
+    """Smooth random joint angles inside the ranges."""
+    t = np.arange(int(seconds * fps)) / fps
+    rng = np.random.default_rng(0)
+    phase, speed = rng.uniform(0, 6.3, 12), rng.uniform(0.5, 2.0, 12)
+    return LOW + (HIGH - LOW) * (0.5 + 0.35 * np.sin(speed * t[:, None] + phase))
+
+
+def render_only(angles, **model):
+    simulator = NaoSimulator(**model)
+    simulator.render()
+    started = time.perf_counter()
+    for a in angles:
+        simulator.step(a, 1 / 30)
+        simulator.render()
+    simulator.close()
+    return (time.perf_counter() - started) / len(angles)
+
+
+def main():
+    with tempfile.TemporaryDirectory() as folder:
+        speech = synthesize(" ".join([SENTENCE] * 3))  # about 19 s
+        angles = timeline(speech.duration)
+        seconds = len(angles) / 30
+        runs = []
+        for _ in range(2):
+            simulator = NaoSimulator()
+
+            def frames():
+                for a in angles:
+                    simulator.step(a, 1 / 30)
+                    yield simulator.render().tobytes()
+
+            started = time.perf_counter()
+            encode_frames(frames(), (640, 480), 30, speech, Path(folder) / "nao.mp4", "rgb24")
+            runs.append(time.perf_counter() - started)
+            simulator.close()
+        print(f"render + encode, {seconds:.0f} s at 640x480, 30 fps, with speech: {min(runs):.1f} s (best of 2: "
+              f"{', '.join(f'{r:.1f}' for r in runs)}), {seconds / min(runs):.2f}x real time (target 1.5x)")
+    short = angles[:150]
+    for label, model in ((f"shadow map {mjcf.SHADOW_MAP} (the toolkit's)", {}),
+                         ("shadow map 1024", {"shadow_map": 1024}), ("shadow map 2048", {"shadow_map": 2048})):
+        print(f"render alone, {label}: {1000 * render_only(short, **model):.1f} ms a frame")
+    original = mjcf.nao_mjcf
+    for label, change in (("4x multisampling", lambda x: x.replace('offsamples="0"', 'offsamples="4"')),
+                          ("no shadows", lambda x: x.replace('castshadow="true"', 'castshadow="false"'))):
+        mjcf_module = __import__("robot_sim.simulator", fromlist=["nao_mjcf"])
+        mjcf_module.nao_mjcf = lambda *a, change=change, **k: change(original(*a, **k))
+        print(f"render alone, {label}: {1000 * render_only(short):.1f} ms a frame")
+        mjcf_module.nao_mjcf = original
+
+    started = time.perf_counter()
+    generator = GestureGenerator()
+    load = time.perf_counter() - started
+    cold = plan_speech(SENTENCE + " now", generator)  # a sentence the speech cache has not seen
+    warm = [plan_speech(SENTENCE, generator).timings for _ in range(5)]
+    words = len(SENTENCE.split())
+    print(f"plan, {words} words, cold (speech synthesised): first command after "
+          f"{1000 * cold.timings['first_command']:.0f} ms (TTS {1000 * cold.timings['tts']:.0f}, inference "
+          f"{1000 * cold.timings['inference']:.0f}, lifting + retargeting {1000 * cold.timings['retargeting']:.0f}); "
+          f"model load {load:.1f} s once")
+    best = min(warm, key=lambda t: t["first_command"])
+    print(f"plan, warm (speech cached), best of 5: first command after {1000 * best['first_command']:.0f} ms "
+          f"(inference {1000 * best['inference']:.0f} ms for {len(cold.times)} keys; the paper: 140 ms for its "
+          "inferences)")
+
+
+if __name__ == "__main__":
+    main()
