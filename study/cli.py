@@ -21,6 +21,7 @@ from model.errors import UserError, UserNotice
 from model.motion_io import MOTION_SUFFIXES
 from model.paths import check_output_file, check_output_folder, check_output_prefix
 from render.speech import ENGINES
+from study.cli_robot import add_robot_commands
 from study.cli_study import add_study_commands
 
 
@@ -88,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     sentences.set_defaults(run=_run_corpus_sentences)
 
     add_study_commands(commands, common)
+    add_robot_commands(commands, common, _corpus_options, ENGINES)
 
     figure = commands.add_parser("figure", parents=[common], help="the paper's figures")
     figure_commands = figure.add_subparsers(dest="figure_command", metavar="FIGURE", required=True)
@@ -138,6 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--method", default="proposed", choices=METHODS, help="the method that gestures (default proposed)")
     generate.add_argument("--out", type=Path, default=None, help="motion file: .npz, .json or .bvh")
     generate.add_argument("--video", type=Path, default=None, help="also (or only) a stick-figure mp4 with the speech")
+    generate.add_argument("--robot", action="store_true",
+                          help="with --video: the simulated NAO gestures instead of the stick figure")
     generate.add_argument("--seed", type=int, default=0,
                           help="seed of the random and manual methods; each sentence draws its own (default 0)")
     generate.add_argument("--sentence", default=None, help="ground_truth: a test sentence id (vid:clip)")
@@ -319,6 +323,8 @@ def _run_generate(args) -> None:
 
     if args.out is None and args.video is None:
         raise UserError("say where to write: --out FILE.{npz,json,bvh} and/or --video FILE.mp4")
+    if args.robot and args.video is None:
+        raise UserError("--robot films the simulated NAO: give --video FILE.mp4 too")
     if args.duration is not None and args.video is not None:
         raise UserError("--duration sets a motion's length, but a video lasts as long as its speech: "
                         "leave --duration out, or write the motion alone (--out)")
@@ -333,7 +339,13 @@ def _run_generate(args) -> None:
     if args.out is not None:
         path = write_motion(motion, args.out)
         print(f"wrote {path}: {len(motion)} frames at {motion.fps:g} fps ({args.method})")
-    if args.video is not None:
+    if args.video is not None and args.robot:
+        video = write_stimulus_video(stimulus, args.video, "nao")
+        t = video.tracking
+        print(f"wrote {video.path}: {stimulus.speech.duration:.2f} s simulated-NAO video with speech ({args.method}); "
+              f"tracking error mean {t['mean']:.3f} rad, 95th percentile {t['p95']:.3f}, largest {t['max']:.3f} "
+              f"({t['worst_joint']}); {video.retargeted.summary()}")
+    elif args.video is not None:
         path = write_stimulus_video(stimulus, args.video)
         print(f"wrote {path}: {stimulus.speech.duration:.2f} s stick-figure video with speech ({args.method})")
 

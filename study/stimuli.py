@@ -21,6 +21,7 @@ from baselines import CORPUS_METHODS, GENERATIVE_METHODS, METHODS, get_method, s
 from model.corpus.source import CorpusSource
 from model.errors import UserError
 from model.types import Motion, Speech, Transcript
+from study.study_file import RENDERERS
 
 
 @dataclass
@@ -85,8 +86,15 @@ def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: 
     return Stimulus(text, method, motion, speech)
 
 
-def write_stimulus_video(stimulus: Stimulus, path: str | Path) -> Path:
-    """The stimulus as a stick-figure mp4 with its speech."""
+def write_stimulus_video(stimulus: Stimulus, path: str | Path, renderer: str = "stick"):
+    """The stimulus as an mp4 with its speech: the stick figure (returns the path), or the
+    simulated NAO (returns `robot_sim.video.RobotVideo`, with the tracking error)."""
+    if renderer == "nao":
+        from robot_sim.video import write_robot_video
+
+        return write_robot_video(stimulus.motion, stimulus.speech, path)
+    if renderer != "stick":
+        raise UserError(f"unknown renderer {renderer!r}; choose one of: {', '.join(RENDERERS)}")
     from render.video import write_video
 
     return write_video(stimulus.motion, stimulus.speech, path)

@@ -18,7 +18,7 @@ import os
 import re
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from importlib import metadata
+from importlib import metadata, resources
 from pathlib import Path
 
 import numpy as np
@@ -93,8 +93,6 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
     from study.stimuli import Methods, make_stimulus
 
     out = Path(out)
-    if study.renderer != "stick":
-        raise UserError(f"{study.path}: renderer {study.renderer!r} is not built yet; use \"stick\"")
     out.mkdir(parents=True, exist_ok=True)
     for leftover in out.glob("*.part"):  # an interrupted video: never a stimulus
         leftover.unlink()
@@ -129,7 +127,7 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
             stimulus = make_stimulus(sentence.text, method, methods, seed=study.seed, tts=study.tts, voice=study.voice,
                                      sentence=sentence.id if method == "ground_truth" else None)
             name = stimulus_name(sentence, method, study.renderer)
-            job = (stimulus.motion, stimulus.speech, str(out / name))
+            job = (stimulus, str(out / name), study.renderer)
             entry = {"sentence_id": sentence.id, "text": sentence.text, "method": method, "renderer": study.renderer,
                      "seed": study.seed, "video": name, "duration": round(stimulus.speech.duration, 4),
                      "tts": study.tts, "voice": study.voice}
@@ -156,10 +154,11 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
 
 def _encode_one(job) -> str:
     """One video (in a worker process or this one)."""
-    from render.video import write_video
+    from study.stimuli import write_stimulus_video
 
-    motion, speech, path = job
-    return str(write_video(motion, speech, path))
+    stimulus, path, renderer = job
+    write_stimulus_video(stimulus, path, renderer)
+    return path
 
 
 def _finish(out: Path, entry: dict, entries: dict, header: dict, wanted, renderer: str, bar) -> None:
@@ -184,6 +183,12 @@ def _inputs_fingerprint(study, source) -> str:
     from model.seq2seq.generate import DEFAULT_CHECKPOINT
 
     parts = [_version()]
+    if study.renderer == "nao":  # the robot's look and the lifting weights shape its videos
+        from robot_sim.lifting import DEFAULT_WEIGHTS
+        from robot_sim.mjcf import nao_mjcf
+
+        parts += [hashlib.sha256(nao_mjcf().encode()).hexdigest(),
+                  hashlib.sha256(resources.files("robot_sim").joinpath(DEFAULT_WEIGHTS).read_bytes()).hexdigest()]
     if "proposed" in study.methods:
         parts.append(sha256(Path(study.checkpoint or DEFAULT_CHECKPOINT)))
     if not study.texts or set(study.methods) & {"ground_truth", "nearest_neighbour", "random"}:

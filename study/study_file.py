@@ -15,7 +15,7 @@ from pathlib import Path
 
 from model.errors import UserError
 
-RENDERERS = ("stick", "nao")  # "nao": the simulated robot, once it lands
+RENDERERS = ("stick", "nao")  # the stick figure (the paper's stimuli), the simulated NAO (its Section VI)
 DESIGNS = ("likert",)  # one video per page rated on Table II; further designs join as new values
 ENGINES = ("espeak", "gtts", "piper")
 # table -> key -> (type, default); a type (int, float, str, bool) or a list of one

@@ -83,14 +83,31 @@ def test_texts_without_ground_truth_and_study_mistakes(small_corpus, tmp_path, m
     manifest = build_stimuli(study, tmp_path / "texts", progress=False, log=lambda *a: None)
     assert [e["sentence_id"] for e in manifest["stimuli"]] == ["text1", "text1", "text2", "text2"]
     assert manifest["stimuli"][0]["text"].startswith("Café")
-    nao = make_study(small_corpus, "set_nao", extra='[stimuli]\nrenderer = "nao"\n')
-    with pytest.raises(UserError, match="renderer 'nao' is not built yet"):
-        build_stimuli(nao, tmp_path / "nao", progress=False, log=lambda *a: None)
     missing = make_study(small_corpus, "set_ids", sentences='ids = ["nosuch:1"]', per=1)
     assert main(["stimuli", "build", str(missing.path), "--out", str(tmp_path / "ids")]) == 2
     err = capsys.readouterr().err
     assert "set_ids.toml:5: [sentences] ids: 'nosuch:1' not in the corpus's test split" in err
     assert main(["stimuli", "build", str(missing.path), "--out", str(tmp_path / "x"), "--workers", "0"]) == 2
+
+
+def test_a_robot_set_is_filmed_on_the_simulated_nao(small_corpus, tmp_path, monkeypatch):
+    from robot_sim.video import write_robot_video
+    from study.stimuli import make_stimulus
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    study = make_study(small_corpus, "set_nao", methods=("manual",), sentences='texts = ["we can hold the whole world"]',
+                       extra='[stimuli]\nrenderer = "nao"\n', per=1)
+    manifest = build_stimuli(study, tmp_path / "nao", progress=False, log=lambda *a: None)
+    [entry] = manifest["stimuli"]
+    assert entry["renderer"] == "nao" and entry["video"].endswith("__manual__nao.mp4")
+    # the file is the robot video of that stimulus, byte for byte
+    stimulus = make_stimulus(entry["text"], "manual", seed=3)
+    single = write_robot_video(stimulus.motion, stimulus.speech, tmp_path / "single.mp4")
+    assert sha256(single.path) == entry["sha256"]
+    stick = make_study(small_corpus, "set_stick", methods=("manual",), sentences='texts = ["we can hold the whole world"]',
+                       per=1)
+    other = build_stimuli(stick, tmp_path / "stick", progress=False, log=lambda *a: None)
+    assert other["inputs_sha256"] != manifest["inputs_sha256"]  # the robot's model and weights shape a nao set
 
 
 def test_interrupted_with_workers_what_finished_is_recorded(small_corpus, tmp_path, monkeypatch):
