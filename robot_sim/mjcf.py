@@ -32,33 +32,32 @@ def _range(joint: str) -> str:
     return f"{low:.4f} {high:.4f}"
 
 
+def _chain(links: list[tuple[str, str, str, str, list[str]]]) -> str:
+    """Nested bodies, each (name, position, joint, joint axis, geoms) inside the one before."""
+    if not links:
+        return ""
+    name, pos, joint, axis, geoms = links[0]
+    inner = "\n".join(geoms or [LINK]) + _chain(links[1:])
+    return (f'\n<body name="{name}" pos="{pos}">\n<joint name="{joint}" type="hinge" axis="{axis}" '
+            f'range="{_range(joint)}" limited="true"/>\n{inner}\n</body>')
+
+
 def _arm(side: str) -> str:
     y = 1.0 if side == "L" else -1.0
-    hinge = 'joint name="{0}" type="hinge" axis="{1}" range="{2}" limited="true"'
-    return f"""
-    <body name="{side}_shoulder" pos="0 {y * SHOULDER_OFFSET_Y:.4f} {SHOULDER_OFFSET_Z:.4f}">
-      <{hinge.format(side + "ShoulderPitch", "0 1 0", _range(side + "ShoulderPitch"))}/>
-      {LINK}
-      <body name="{side}_upper_arm">
-        <{hinge.format(side + "ShoulderRoll", "0 0 1", _range(side + "ShoulderRoll"))}/>
-        <geom type="sphere" size="0.032" material="joint"/>
-        <geom type="capsule" fromto="0 0 0 {UPPER_ARM:.4f} {y * ELBOW_OFFSET_Y:.4f} 0" size="0.024" material="shell"/>
-        <body name="{side}_elbow" pos="{UPPER_ARM:.4f} {y * ELBOW_OFFSET_Y:.4f} 0">
-          <{hinge.format(side + "ElbowYaw", "1 0 0", _range(side + "ElbowYaw"))}/>
-          {LINK}
-          <body name="{side}_forearm">
-            <{hinge.format(side + "ElbowRoll", "0 0 1", _range(side + "ElbowRoll"))}/>
-            <geom type="sphere" size="0.028" material="joint"/>
-            <geom type="capsule" fromto="0 0 0 {LOWER_ARM:.4f} 0 0" size="0.021" material="shell"/>
-            <body name="{side}_hand" pos="{LOWER_ARM:.4f} 0 0">
-              <{hinge.format(side + "WristYaw", "1 0 0", _range(side + "WristYaw"))}/>
-              <geom type="capsule" fromto="0.008 0 {-HAND_OFFSET_Z / 2:.4f} {HAND_OFFSET_X - 0.012:.4f} 0 {-HAND_OFFSET_Z:.4f}"
-                    size="0.016" material="joint"/>
-            </body>
-          </body>
-        </body>
-      </body>
-    </body>"""
+    elbow = f"{UPPER_ARM:.4f} {y * ELBOW_OFFSET_Y:.4f} 0"
+    hand = (f'<geom type="capsule" fromto="0.008 0 {-HAND_OFFSET_Z / 2:.4f} {HAND_OFFSET_X - 0.012:.4f} 0 '
+            f'{-HAND_OFFSET_Z:.4f}" size="0.016" material="joint"/>')
+    return _chain([
+        (f"{side}_shoulder", f"0 {y * SHOULDER_OFFSET_Y:.4f} {SHOULDER_OFFSET_Z:.4f}", side + "ShoulderPitch", "0 1 0", []),
+        (f"{side}_upper_arm", "0 0 0", side + "ShoulderRoll", "0 0 1",
+         ['<geom type="sphere" size="0.032" material="joint"/>',
+          f'<geom type="capsule" fromto="0 0 0 {elbow}" size="0.024" material="shell"/>']),
+        (f"{side}_elbow", elbow, side + "ElbowYaw", "1 0 0", []),
+        (f"{side}_forearm", "0 0 0", side + "ElbowRoll", "0 0 1",
+         ['<geom type="sphere" size="0.028" material="joint"/>',
+          f'<geom type="capsule" fromto="0 0 0 {LOWER_ARM:.4f} 0 0" size="0.021" material="shell"/>']),
+        (f"{side}_hand", f"{LOWER_ARM:.4f} 0 0", side + "WristYaw", "1 0 0", [hand]),
+    ])
 
 
 def _leg(y: float) -> str:

@@ -7,7 +7,8 @@ import importlib
 import pytest
 
 MODULES = ["model.types", "model.paths", "study.counterbalance", "model.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
-           "analysis.figure", "analysis.reliability", "analysis.report", "analysis.simulate"]
+           "analysis.figure", "analysis.reliability", "analysis.report", "analysis.simulate", "robot_sim.nao", "robot_sim.lifting",
+           "study.simulate_workers"]
 
 
 @pytest.mark.parametrize("name", MODULES)
