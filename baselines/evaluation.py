@@ -9,14 +9,18 @@ from __future__ import annotations
 from pathlib import Path
 
 from baselines.registry import GENERATIVE_METHODS, get_method
+from model.errors import UserError
 
 
 def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=GENERATIVE_METHODS,
-                     seed: int = 0, max_clips: int | None = None, progress: bool = True, corpus=None):
+                     seed: int = 0, max_clips: int | None = None, progress: bool = True, corpus=None,
+                     also: dict[str, str | Path] | None = None):
     """Every method (the proposed one from `checkpoint`, default the shipped one) against ground
     truth on the test split of a corpus: `source`, a `model.corpus.source.CorpusSource` or a path
-    (None: the default synthetic corpus); `corpus`: that corpus, when it is already loaded.
-    Returns a `model.evaluation.harness.EvaluationResult`."""
+    (None: the default synthetic corpus); `corpus`: that corpus, when it is already loaded;
+    `also`: more checkpoints of the proposed model, by row name, in the same table (the same
+    feature model and classifier judge them all). Returns a
+    `model.evaluation.harness.EvaluationResult`."""
     from model.corpus.source import CorpusSource
     from model.evaluation.harness import evaluate_generators
 
@@ -24,10 +28,16 @@ def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=
     location = source.location(progress)
     corpus = corpus if corpus is not None else source.load(progress)
     built = {name: get_method(name, checkpoint=checkpoint, corpus=corpus) for name in methods}
+    for name, path in (also or {}).items():
+        if name in built or name == "ground_truth":
+            raise UserError(f"--also {name}=...: that row name is taken; name the checkpoint's row otherwise")
+        built[name] = get_method("proposed", checkpoint=path)
     result = evaluate_generators(location, {name: as_evaluated(m) for name, m in built.items()}, seed=seed,
                                  max_clips=max_clips, progress=progress, corpus=corpus)
     if "proposed" in built:
         result.settings["checkpoint"] = built["proposed"].generator.path.name
+    if also:
+        result.settings["also"] = {name: Path(path).name for name, path in also.items()}
     return result
 
 

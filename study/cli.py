@@ -123,6 +123,17 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--stride", type=int, default=10, help="frames between training windows (default 10)")
     train.add_argument("--continuity-weight", type=float, default=0.01, help="alpha (the paper: 0.01)")
     train.add_argument("--variance-weight", type=float, default=0.1, help="beta (the paper: 1.0; see the README)")
+    train.add_argument("--variance-mode", default="reward", choices=("reward", "match"),
+                       help="reward: the paper's -variance (default); match: the motion's spread against the truth's")
+    train.add_argument("--velocity-weight", type=float, default=0.0,
+                       help="gamma: the steps' and their changes' spread against the truth's (default 0, as the paper)")
+    train.add_argument("--word-dropout", type=float, default=0.0, help="share of training words replaced by <unk>")
+    train.add_argument("--seed-noise", type=float, default=0.0,
+                       help="noise on the seed poses, in PCA standard deviations (default 0)")
+    train.add_argument("--lr-schedule", default="constant", choices=("constant", "cosine"),
+                       help="learning rate over the epochs (default constant)")
+    train.add_argument("--select", default="val_loss", choices=("val_loss", "val_fgd"),
+                       help="the epoch kept: lowest validation loss (default) or lowest validation FGD")
     train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
     _corpus_options(train)
     train.set_defaults(run=_run_train)
@@ -132,6 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N test clips only")
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the random methods and the feature model (default 0)")
     evaluate.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    evaluate.add_argument("--also", nargs="+", default=[], metavar="NAME=CKPT",
+                          help="more checkpoints of the proposed model, each a row NAME in the same table")
     _corpus_options(evaluate)
     evaluate.set_defaults(run=_run_evaluate)
 
@@ -301,9 +314,13 @@ def _run_train(args) -> None:
         raise UserError("--epochs, --batch-size and --stride must be at least 1")
     check_output_file(args.out, "--out")
     check_output_file(args.out.with_name(args.out.name + ".state"), "--out")
+    if not (0 <= args.word_dropout < 1 and 0 <= args.seed_noise <= 10):
+        raise UserError("--word-dropout is a share below 1 and --seed-noise 0 to 10 standard deviations")
     config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
-                         window=WindowConfig(stride=args.stride),
-                         loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight))
+                         window=WindowConfig(stride=args.stride), word_dropout=args.word_dropout,
+                         seed_noise=args.seed_noise, lr_schedule=args.lr_schedule, select=args.select,
+                         loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight,
+                                          variance_mode=args.variance_mode, velocity=args.velocity_weight))
     result = train(_corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors)
     print(f"best {result['best_by']} loss {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
 
@@ -313,7 +330,16 @@ def _run_evaluate(args) -> None:
 
     if args.max_clips is not None and args.max_clips < 1:
         raise UserError("--max-clips must be at least 1")
-    result = evaluate_methods(_corpus_source(args), args.checkpoint, seed=args.seed, max_clips=args.max_clips, progress=not args.json)
+    also = {}
+    for text in args.also:
+        name, equals, path = text.partition("=")
+        if not (name and equals and path):
+            raise UserError(f"--also {text!r}: write NAME=CHECKPOINT, e.g. paper_recipe=paper.pt")
+        if not Path(path).is_file():
+            raise UserError(f"--also {text!r}: no checkpoint file {path}")
+        also[name] = Path(path)
+    result = evaluate_methods(_corpus_source(args), args.checkpoint, seed=args.seed, max_clips=args.max_clips,
+                              progress=not args.json, also=also)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
 
 

@@ -26,6 +26,15 @@ def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
     assert gt["mae"] == 0 and abs(gt["fgd"]) < 1e-6 and gt["acceleration_ratio"] == 1.0
     assert result["rows"]["proposed"]["mae"] > 0 and result["settings"]["clips"] == 1
     assert result["settings"]["checkpoint"] == "m.pt"
+    # another checkpoint as a row of the same table: the same model twice gives the same figures
+    code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "1", "--json",
+                 "--also", f"again={ckpt}"])
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert code == 0 and rows["again"] == rows["proposed"]
+    assert main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--also", f"manual={ckpt}"]) == 2
+    assert "--also manual=...: that row name is taken" in capsys.readouterr().err
+    assert main(["evaluate", "--also", "x.pt"]) == 2
+    assert "--also 'x.pt': write NAME=CHECKPOINT" in capsys.readouterr().err
 
     prefix = tmp_path / "fig5"
     code = main(["figure", "attention", "we hold the whole world", "--checkpoint", str(ckpt), "--out", str(prefix)])

@@ -76,12 +76,31 @@ def test_gradients_agree_with_the_reference():
 def test_loss_terms_by_hand():
     p = torch.tensor([[[0.0, 0.0], [3.0, 4.0], [3.0, 4.0]]])  # (B=1, m=3, D=2)
     y = torch.zeros_like(p)
-    total, parts = gesture_loss(p, y, LossWeights(continuity=0.5, variance=2.0))
+    total, parts = gesture_loss(p, y, LossWeights(continuity=0.5, variance=2.0, variance_mode="reward", velocity=0.0))
     assert parts["mse"].item() == pytest.approx((9 + 16) * 2 / 6)
     assert parts["continuity"].item() == pytest.approx((5 + 0) / 2)  # mean step length
     var = np.var([0, 3, 3], ddof=1), np.var([0, 4, 4], ddof=1)
     assert parts["variance"].item() == pytest.approx(-np.mean(var))
     assert total.item() == pytest.approx(parts["mse"].item() + 0.5 * 2.5 - 2.0 * np.mean(var))
+    # the toolkit's terms: each window's spread over time (and its steps' spread) against the truth's,
+    # relative to the truth's mean spread over the batch
+    rng = np.random.default_rng(0)
+    p2, y2 = rng.normal(size=(4, 5, 3)), rng.normal(size=(4, 5, 3)) * 2
+
+    def mismatch(a, b):
+        sa, sb = a.std(axis=1, ddof=1), b.std(axis=1, ddof=1)
+        return np.mean(((sa - sb) / sb.mean(axis=0)) ** 2)
+
+    total, parts = gesture_loss(torch.tensor(p2), torch.tensor(y2),
+                                LossWeights(continuity=0.5, variance=2.0, variance_mode="match", velocity=3.0))
+    assert parts["variance"].item() == pytest.approx(mismatch(p2, y2), rel=1e-4)
+    assert parts["velocity"].item() == pytest.approx(mismatch(np.diff(p2, axis=1), np.diff(y2, axis=1))
+                                                     + mismatch(np.diff(p2, 2, axis=1), np.diff(y2, 2, axis=1)), rel=1e-4)
+    assert total.item() == pytest.approx(parts["mse"].item() + 0.5 * parts["continuity"].item()
+                                         + 2.0 * parts["variance"].item() + 3.0 * parts["velocity"].item(), rel=1e-6)
+    assert gesture_loss(torch.tensor(y2), torch.tensor(y2))[1]["variance"].item() < 1e-6  # 0 when they match
+    with pytest.raises(ValueError, match="variance_mode must be 'match' or 'reward'"):
+        gesture_loss(p, y, LossWeights(variance_mode="more"))
 
 
 def test_the_papers_variance_weight_rewards_temporal_noise():
@@ -94,12 +113,15 @@ def test_the_papers_variance_weight_rewards_temporal_noise():
     noise = torch.randn(256, steps, 10, generator=g)
     noise -= noise.mean(dim=1, keepdim=True)
     power = noise.pow(2).mean().item()
-    paper = LossWeights(continuity=0.0, variance=1.0)
+    paper = LossWeights(continuity=0.0, variance=1.0, variance_mode="reward", velocity=0.0)
     clean, clean_parts = gesture_loss(target, target, paper)
     noisy, noisy_parts = gesture_loss(target + noise, target, paper)
     assert (noisy_parts["mse"] - clean_parts["mse"]).item() == pytest.approx(power, rel=1e-5)
     variance_fall = (noisy_parts["variance"] - clean_parts["variance"]).item()
     assert -variance_fall == pytest.approx(steps / (steps - 1) * power, rel=0.03)
     assert noisy.item() < clean.item()  # the noise lowers the paper's loss
-    smaller = LossWeights(continuity=0.0, variance=0.1)
+    smaller = LossWeights(continuity=0.0, variance=0.1, variance_mode="reward", velocity=0.0)
     assert gesture_loss(target + noise, target, smaller)[0] > gesture_loss(target, target, smaller)[0] + 0.5
+    # matching the truth's spread: the noise is punished (MSE, a wider spread, jerky steps), however large beta
+    matched = LossWeights(continuity=0.0, variance=5.0, variance_mode="match", velocity=1.0)
+    assert gesture_loss(target + noise, target, matched)[0] > gesture_loss(target, target, matched)[0] + power

@@ -6,10 +6,11 @@ from model import Transcript, UserError
 from model.seq2seq.checkpoint import FORMAT, atomic_save, load_file
 from model.seq2seq.generate import GestureGenerator
 from model.seq2seq.network import LossWeights
-from model.seq2seq.train import TrainConfig, train
+from model.seq2seq.train import TrainConfig, augment_batch, epoch_lr, train
 from model.corpus.windows import WindowConfig
 
-TINY = dict(hidden=16, batch_size=16, lr=1e-3, loss=LossWeights(variance=0.1), window=WindowConfig(stride=20))
+TINY = dict(hidden=16, batch_size=16, lr=1e-3, loss=LossWeights(variance=1.0, variance_mode="match", velocity=1.0),
+            window=WindowConfig(stride=20))
 
 
 @pytest.fixture(scope="module")
@@ -33,10 +34,11 @@ def test_training_writes_a_loadable_checkpoint_with_history(tiny_checkpoint):
     for record in data["history"]:
         # each epoch's loss is the mean of its steps' totals, so it is its terms' weighted sum
         for prefix in ("", "val_"):
-            terms = {k: record[prefix + k] for k in ("loss", "mse", "continuity", "variance")}
+            terms = {k: record[prefix + k] for k in ("loss", "mse", "continuity", "variance", "velocity")}
             assert terms["loss"] == pytest.approx(terms["mse"] + weights.continuity * terms["continuity"]
-                                                  + weights.variance * terms["variance"], rel=1e-5)
-            assert terms["mse"] > 0 and terms["continuity"] > 0 and terms["variance"] < 0
+                                                  + weights.variance * terms["variance"]
+                                                  + weights.velocity * terms["velocity"], rel=1e-5)
+            assert min(terms.values()) > 0
         samples = record["samples_per_s"] * record["seconds"]  # whole batches of 16 went through
         assert samples >= 16 and samples == pytest.approx(16 * round(samples / 16))
     assert [r["epoch"] for r in data["history"]] == [1, 2]
@@ -183,3 +185,38 @@ def test_resuming_on_another_corpus_is_refused(small_corpus, tiny_checkpoint, tm
     copy.with_name("copy.pt.state").write_bytes(path.with_name(path.name + ".state").read_bytes())
     with pytest.raises(UserError, match="trained on another corpus"):
         train(other, copy, TrainConfig(epochs=3, seed=1, **TINY), resume=True, progress=False, log=lambda *a: None)
+
+
+def test_word_dropout_and_seed_noise_touch_only_the_inputs():
+    from model.seq2seq.vocabulary import EOS, PAD, SOS, UNK
+
+    torch.manual_seed(0)
+    words = torch.randint(4, 500, (400, 12))
+    words[:, 0], words[:, -2], words[:, -1] = SOS, EOS, PAD
+    poses = torch.randn(400, 30, 10)
+    spread = torch.linspace(0.1, 1.0, 10)
+    config = TrainConfig(word_dropout=0.25, seed_noise=0.5)
+    dropped, noisy = augment_batch(words, poses, config, spread)
+    assert (dropped[:, [0, -2, -1]] == words[:, [0, -2, -1]]).all()  # the special tokens stay
+    changed = dropped[:, 1:-2] != words[:, 1:-2]
+    assert (dropped[:, 1:-2][changed] == UNK).all() and changed.float().mean().item() == pytest.approx(0.25, abs=0.02)
+    assert torch.equal(noisy[:, 10:], poses[:, 10:])  # the targets are the truth
+    ratio = (noisy[:, :10] - poses[:, :10]).std(dim=(0, 1)) / spread
+    assert ratio.numpy() == pytest.approx(np.full(10, 0.5), abs=0.03)  # noise in each component's own scale
+    same_words, same_poses = augment_batch(words, poses, TrainConfig(), spread)
+    assert same_words is words and same_poses is poses
+
+
+def test_cosine_schedule_and_selection_by_validation_motion(small_corpus, tmp_path):
+    config = TrainConfig(epochs=4, lr=1e-3, lr_schedule="cosine")
+    assert [epoch_lr(config, e) for e in range(4)] == pytest.approx([1e-3, 8.536e-4, 5e-4, 1.464e-4], rel=1e-3)
+    result = train(small_corpus, tmp_path / "m.pt", TrainConfig(epochs=2, seed=2, word_dropout=0.2, seed_noise=0.5,
+                                                               select="val_fgd", **TINY),
+                   progress=False, log=lambda *a: None)
+    history = result["history"]
+    assert all(h["val_fgd"] > 0 and h["val_acceleration_ratio"] > 0 for h in history)
+    assert result["best_val"] == min(h["val_fgd"] for h in history)
+    assert load_file(tmp_path / "m.pt")["train_config"]["select"] == "val_fgd"
+    with pytest.raises(UserError, match="--select must be val_loss or val_fgd"):
+        train(small_corpus, tmp_path / "x.pt", TrainConfig(epochs=1, select="val_mse", **TINY), progress=False,
+              log=lambda *a: None)

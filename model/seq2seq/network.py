@@ -152,23 +152,59 @@ class LossWeights:
     square and lowers the variance term by T / (T - 1) times that (the variance has ddof = 1; for
     m = 20, 1.05 times: measured +0.956 against -1.004), so noise lowers the paper's loss a little:
     it rewards jitter rather than punishing it, and training drifts into ever larger motion. The
-    toolkit's default beta = 0.1 keeps the term's push toward dynamic motion without that."""
+    default keeps the paper's terms with beta = 0.1.
+
+    `variance_mode="match"` replaces the reward with a target: the squared
+    difference between each component's spread over the window and the ground truth's (relative to
+    the truth's, `spread_mismatch`), so the network is pushed toward as much motion as people make,
+    and no further; noise beyond that raises the loss. `velocity` (gamma) does the same for the
+    frame-to-frame differences and their changes: how quickly things move and turn, which MSE,
+    averaging over what it cannot predict, damps most."""
 
     continuity: float = 0.01  # alpha
-    variance: float = 0.1  # beta
+    variance: float = 0.1  # beta: a tenth of the paper's, so noise is no longer rewarded
+    variance_mode: str = "reward"  # the paper's -variance; "match": the spread against the truth's
+    velocity: float = 0.0  # gamma: the steps' (and their changes') spread against the truth's; the paper has none
 
 
-PAPER_LOSS = LossWeights(continuity=0.01, variance=1.0)
+PAPER_LOSS = LossWeights(continuity=0.01, variance=1.0, variance_mode="reward", velocity=0.0)
+LOSS_TERMS = ("loss", "mse", "continuity", "variance", "velocity")  # logged per epoch and per validation pass
+
+
+def spread_mismatch(predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """How far each window's spread over time (standard deviation, per component) is from the
+    target's, relative to the target's mean spread over the batch: scale-free, 0 when they match.
+    It judges how much things move, not when, so it does not regress to the mean as MSE does
+    (0 for windows of fewer than two frames, which have no spread)."""
+    if predicted.shape[1] < 2:
+        return predicted.new_zeros(())
+    spread = (predicted.var(dim=1) + 1e-8).sqrt()
+    target_spread = (target.var(dim=1) + 1e-8).sqrt()
+    return torch.mean(((spread - target_spread) / (target_spread.mean(dim=0) + 1e-6)) ** 2)
 
 
 def gesture_loss(predicted: torch.Tensor, target: torch.Tensor, weights: LossWeights = LossWeights()):
-    """The paper's loss on the m generated poses (B, m, D): MSE + alpha continuity + beta variance.
+    """The loss on the m generated poses (B, m, D): MSE + alpha continuity + beta variance + gamma
+    velocity.
 
-    continuity = mean over t of ||p_t - p_{t-1}||; variance = minus the variance of p_t over time.
-    Returns (total, {"mse", "continuity", "variance"}) with detached parts for logging.
+    continuity = mean over t of ||p_t - p_{t-1}||; variance = minus the variance of p_t over time
+    ("reward", the paper's) or the mean squared difference of its standard deviation from the
+    target's ("match", `spread_mismatch`); velocity = `spread_mismatch` of the steps p_t - p_{t-1}
+    plus that of the steps' changes (acceleration).
+    Returns (total, {"mse", "continuity", "variance", "velocity"}) with detached parts for logging.
     """
     mse = torch.mean((predicted - target) ** 2)
-    continuity = torch.linalg.vector_norm(predicted[:, 1:] - predicted[:, :-1], dim=-1).mean()
-    variance = -predicted.var(dim=1).mean()
-    total = mse + weights.continuity * continuity + weights.variance * variance
-    return total, {"mse": mse.detach(), "continuity": continuity.detach(), "variance": variance.detach()}
+    moves, target_moves = predicted[:, 1:] - predicted[:, :-1], target[:, 1:] - target[:, :-1]
+    continuity = torch.linalg.vector_norm(moves, dim=-1).mean()
+    if weights.variance_mode == "reward":
+        variance = -predicted.var(dim=1).mean()
+    elif weights.variance_mode == "match":
+        variance = spread_mismatch(predicted, target)
+    else:
+        raise ValueError(f"variance_mode must be 'match' or 'reward', not {weights.variance_mode!r}")
+    # how quickly things move and change direction: the steps' spread and the steps' changes' spread
+    velocity = spread_mismatch(moves, target_moves) + spread_mismatch(moves[:, 1:] - moves[:, :-1],
+                                                                      target_moves[:, 1:] - target_moves[:, :-1])
+    total = mse + weights.continuity * continuity + weights.variance * variance + weights.velocity * velocity
+    return total, {"mse": mse.detach(), "continuity": continuity.detach(), "variance": variance.detach(),
+                   "velocity": velocity.detach()}

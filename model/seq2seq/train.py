@@ -21,11 +21,8 @@ from model.corpus.windows import Samples, WindowConfig, make_samples
 from model.errors import UserError
 from model.pca import PAPER_CLIP, PosePCA, fit_training_poses
 from model.seq2seq.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
-from model.seq2seq.network import LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
-from model.seq2seq.vocabulary import SPECIALS, Vocabulary
-
-
-LOSS_TERMS = ("loss", "mse", "continuity", "variance")  # logged per epoch, and per validation pass
+from model.seq2seq.network import LOSS_TERMS, LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
+from model.seq2seq.vocabulary import SPECIALS, UNK, Vocabulary
 
 
 @dataclass
@@ -43,6 +40,10 @@ class TrainConfig:
     pca_clip: dict = field(default_factory=lambda: dict(PAPER_CLIP))
     hidden: int = 200
     dropout: float = 0.1
+    word_dropout: float = 0.0  # share of training words replaced by <unk> (against memorising sentences)
+    seed_noise: float = 0.0  # noise on the seed poses, in each PCA component's standard deviations
+    lr_schedule: str = "constant"  # or "cosine": lr * (1 + cos(pi * epoch / epochs)) / 2, epoch by epoch
+    select: str = "val_loss"  # the epoch kept: lowest "val_loss", or lowest "val_fgd" (motion like people's)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -196,14 +197,22 @@ def train(
         device = processes.device
         wrapped = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
 
+    if config.select not in ("val_loss", "val_fgd"):
+        raise UserError(f"--select must be val_loss or val_fgd, not {config.select!r}")
+    judge = ValidationMotion(data, config) if data.val is not None and config.select == "val_fgd" else None
     for epoch in range(done.epoch, config.epochs):
+        for group in optimizer.param_groups:
+            group["lr"] = epoch_lr(config, epoch)
         record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress)
         if data.val is not None:
             record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device).items()})
+        if judge is not None:
+            record.update(judge(model, processes.device))
         done.history.append(record)
-        improved = record.get("val_loss", record["loss"]) < done.best_val
+        score = record.get(config.select, record.get("val_loss", record["loss"]))
+        improved = score < done.best_val
         if improved:
-            done.best_val = record.get("val_loss", record["loss"])
+            done.best_val = score
         done.epoch = epoch + 1
         if processes.main:
             save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved)
@@ -214,6 +223,51 @@ def train(
         dist.destroy_process_group()
     return {"history": done.history, "best_val": done.best_val, "best_by": "training" if data.val is None else "validation",
             "checkpoint": str(out)}
+
+
+def epoch_lr(config: TrainConfig, epoch: int) -> float:
+    """The learning rate of an epoch (a function of the epoch alone, so a resumed run keeps it)."""
+    if config.lr_schedule == "constant":
+        return config.lr
+    if config.lr_schedule == "cosine":
+        return config.lr * (1 + math.cos(math.pi * epoch / config.epochs)) / 2
+    raise UserError(f"--lr-schedule must be constant or cosine, not {config.lr_schedule!r}")
+
+
+class ValidationMotion:
+    """FGD and mean acceleration of the validation windows the network generates, against their
+    ground truth: an epoch chosen by these prefers motion like people's, where the validation MSE
+    prefers damped motion. The FGD features come from `model.evaluation.metrics.MotionAutoencoder`
+    fitted once on training windows (the m generated frames of each)."""
+
+    def __init__(self, data: Prepared, config: TrainConfig, fit_windows: int = 8000):
+        from model.evaluation.metrics import MotionAutoencoder
+
+        self.data, self.config, n = data, config, config.window.n_seed
+        rng = np.random.default_rng(config.seed)
+        train = data.train.poses[rng.permutation(len(data.train))[:fit_windows], n:].numpy()
+        self.autoencoder = MotionAutoencoder(seed=config.seed).fit(self._poses(train))
+        self.truth = self._poses(data.val.poses[:, n:].numpy())
+        self.truth_features = self.autoencoder.features(self.truth)
+        self.truth_acceleration = float(np.abs(np.diff(self.truth, 2, axis=1)).mean())
+
+    def _poses(self, pca_windows: np.ndarray) -> np.ndarray:
+        b, t, d = pca_windows.shape
+        return self.data.pca.inverse_transform(pca_windows.reshape(b * t, d)).reshape(b, t, -1)
+
+    @torch.no_grad()
+    def __call__(self, model, device) -> dict:
+        from model.evaluation.metrics import frechet_distance
+
+        model.eval()
+        n, outputs = self.config.window.n_seed, []
+        for start in range(0, len(self.data.val), 256):
+            words, lengths, poses = self.data.val.take(torch.arange(start, min(start + 256, len(self.data.val))), device)
+            outputs.append(model(words, lengths, poses)[0][:, n:].cpu().numpy())
+        generated = self._poses(np.concatenate(outputs))
+        acceleration = float(np.abs(np.diff(generated, 2, axis=1)).mean())
+        return {"val_fgd": frechet_distance(self.truth_features, self.autoencoder.features(generated)),
+                "val_acceleration_ratio": acceleration / self.truth_acceleration}
 
 
 def resume_state(state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig, log) -> Progress:
@@ -247,9 +301,11 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
     started = time.perf_counter()
     bar = tqdm(order, desc=f"epoch {epoch + 1}/{config.epochs}", unit="batch", leave=False,
                disable=not (progress and processes.main))
+    spread = data.poses.std(dim=(0, 1)).to(processes.device)  # each PCA component's
     for index in bar:
         words, lengths, poses = data.take(torch.from_numpy(index), processes.device)
-        predicted, _ = wrapped(words, lengths, poses)
+        words, inputs = augment_batch(words, poses, config, spread)
+        predicted, _ = wrapped(words, lengths, inputs)
         loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -259,18 +315,36 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
         for k, v in parts.items():
             sums[k] += v.item()
         bar.set_postfix(loss=f"{loss.item():.4f}", mse=f"{parts['mse'].item():.4f}",
-                        cont=f"{parts['continuity'].item():.3f}", var=f"{parts['variance'].item():.3f}")
+                        cont=f"{parts['continuity'].item():.3f}", var=f"{parts['variance'].item():.3f}",
+                        vel=f"{parts['velocity'].item():.4f}")
     seconds = time.perf_counter() - started
     record = {k: v / max(n_batches, 1) for k, v in sums.items()}
     record.update(epoch=epoch + 1, seconds=seconds, samples_per_s=n_batches * per_step / seconds)
     return record
 
 
+def augment_batch(words: torch.Tensor, poses: torch.Tensor, config: TrainConfig, spread: torch.Tensor):
+    """A training batch's inputs: `config.word_dropout` of the words (not the special tokens)
+    replaced by <unk>, and noise of `config.seed_noise` times each component's `spread` on the
+    seed poses. The targets (the poses after the seed) are left as they are."""
+    if config.word_dropout > 0:
+        dropped = (torch.rand(words.shape, device=words.device) < config.word_dropout) & (words >= len(SPECIALS))
+        words = words.masked_fill(dropped, UNK)
+    if config.seed_noise > 0:
+        n_seed = config.window.n_seed
+        noise = torch.zeros_like(poses)
+        noise[:, :n_seed] = torch.randn_like(poses[:, :n_seed]) * spread * config.seed_noise
+        poses = poses + noise
+    return words, poses
+
+
 def epoch_line(record: dict) -> str:
     """The log line of one epoch (without validation figures when there is no val split)."""
     validation = f"val {record['val_loss']:.5f} val_mse {record['val_mse']:.5f}  " if "val_loss" in record else ""
+    if "val_fgd" in record:
+        validation += f"val_fgd {record['val_fgd']:.3f} val_accel/GT {record['val_acceleration_ratio']:.2f}  "
     return (f"epoch {record['epoch']:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} "
-            f"cont {record['continuity']:.4f} var {record['variance']:.4f})  {validation}"
+            f"cont {record['continuity']:.4f} var {record['variance']:.4f} vel {record['velocity']:.4f})  {validation}"
             f"{record['samples_per_s']:.0f} samples/s")
 
 
