@@ -122,18 +122,21 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--batch-size", type=int, default=64, help="windows per step, per process (default 64, as the paper)")
     train.add_argument("--stride", type=int, default=10, help="frames between training windows (default 10)")
     train.add_argument("--continuity-weight", type=float, default=0.01, help="alpha (the paper: 0.01)")
-    train.add_argument("--variance-weight", type=float, default=0.1, help="beta (the paper: 1.0; see the README)")
-    train.add_argument("--variance-mode", default="reward", choices=("reward", "match"),
-                       help="reward: the paper's -variance (default); match: the motion's spread against the truth's")
-    train.add_argument("--velocity-weight", type=float, default=0.0,
-                       help="gamma: the steps' and their changes' spread against the truth's (default 0, as the paper)")
-    train.add_argument("--word-dropout", type=float, default=0.0, help="share of training words replaced by <unk>")
-    train.add_argument("--seed-noise", type=float, default=0.0,
-                       help="noise on the seed poses, in PCA standard deviations (default 0)")
-    train.add_argument("--lr-schedule", default="constant", choices=("constant", "cosine"),
-                       help="learning rate over the epochs (default constant)")
-    train.add_argument("--select", default="val_loss", choices=("val_loss", "val_fgd"),
-                       help="the epoch kept: lowest validation loss (default) or lowest validation FGD")
+    train.add_argument("--variance-weight", type=float, default=1.0, help="beta (default 1, as the paper)")
+    train.add_argument("--variance-mode", default="match", choices=("match", "reward"),
+                       help="match: the motion's spread against the truth's (default); reward: the paper's -variance")
+    train.add_argument("--velocity-weight", type=float, default=1.0,
+                       help="gamma: the steps' and their changes' spread against the truth's (default 1; the paper: 0)")
+    train.add_argument("--spread-space", default="joints", choices=("joints", "pca"),
+                       help="match spreads per joint coordinate (default) or per PCA component")
+    train.add_argument("--word-dropout", type=float, default=0.2,
+                       help="share of training words replaced by <unk> (default 0.2; the paper: 0)")
+    train.add_argument("--seed-noise", type=float, default=0.5,
+                       help="noise on the seed poses, in PCA standard deviations (default 0.5; the paper: 0)")
+    train.add_argument("--lr-schedule", default="cosine", choices=("cosine", "constant"),
+                       help="learning rate over the epochs (default cosine; the paper: constant)")
+    train.add_argument("--select", default="val_fgd", choices=("val_fgd", "val_loss"),
+                       help="the epoch kept: lowest validation FGD (default) or lowest validation loss (the paper)")
     train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
     _corpus_options(train)
     train.set_defaults(run=_run_train)
@@ -320,9 +323,10 @@ def _run_train(args) -> None:
                          window=WindowConfig(stride=args.stride), word_dropout=args.word_dropout,
                          seed_noise=args.seed_noise, lr_schedule=args.lr_schedule, select=args.select,
                          loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight,
-                                          variance_mode=args.variance_mode, velocity=args.velocity_weight))
+                                          variance_mode=args.variance_mode, velocity=args.velocity_weight,
+                                          spread_space=args.spread_space))
     result = train(_corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors)
-    print(f"best {result['best_by']} loss {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
+    print(f"best epoch by {result['best_by']}: {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
 
 
 def _run_evaluate(args) -> None:

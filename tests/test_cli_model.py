@@ -17,7 +17,7 @@ def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
     code = main(["train", "--corpus", str(small_corpus), "--out", str(ckpt), "--epochs", "1", "--batch-size", "16",
                  "--stride", "20", "--lr", "1e-3"])
     out = capsys.readouterr().out
-    assert code == 0 and "epoch   1" in out and "best validation loss" in out and ckpt.exists()
+    assert code == 0 and "epoch   1" in out and "best epoch by validation FGD" in out and ckpt.exists()
 
     code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "1", "--json"])
     result = json.loads(capsys.readouterr().out)
@@ -144,7 +144,7 @@ def test_training_without_a_validation_split_says_so(tmp_path, capsys):
                  "--batch-size", "16", "--stride", "20"]) == 0
     out, err = capsys.readouterr()
     assert "no validation windows" in out and "val nan" not in out
-    assert "best training loss" in out and "validation loss" not in out.split("no validation windows")[1]
+    assert "best epoch by training loss" in out and "validation loss" not in out.split("no validation windows")[1]
 
 
 def test_corpus_sentences_lists_the_ids_ground_truth_takes(small_corpus, tmp_path, capsys):

@@ -41,3 +41,18 @@ def test_shipped_model_beats_random_on_the_semantic_check(tmp_path):
     assert rows["proposed"]["semantic_occurrences"] > 40
     assert rows["proposed"]["semantic"] > rows["random"]["semantic"] + 0.15
     assert rows["proposed"]["mae"] < rows["random"]["mae"]
+
+
+def test_arms_open_wider_on_the_lexicons_big_words(generator):
+    """The lexicon's "wide" gesture (arms opening) belongs to words like big, whole, all, every and
+    world: the shipped model's wrists are further apart on such sentences than on plain ones."""
+    big = ["we can hold the whole world in our hands", "every big idea can change all of the world",
+           "it is a big big world for all of us", "all of you and every one of them"]
+    plain = ["so today i want to talk to you about something", "then i went home and made some tea",
+             "this is the part where i tell you a story", "he said that the time was right"]
+
+    def span(text):
+        poses = generator.generate(text, 4.0).poses
+        return float(np.mean(np.abs(poses[:, 7, 0] - poses[:, 4, 0])))  # wrist to wrist, across
+
+    assert np.mean([span(t) for t in big]) > np.mean([span(t) for t in plain]) + 0.2

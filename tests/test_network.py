@@ -99,6 +99,12 @@ def test_loss_terms_by_hand():
     assert total.item() == pytest.approx(parts["mse"].item() + 0.5 * parts["continuity"].item()
                                          + 2.0 * parts["variance"].item() + 3.0 * parts["velocity"].item(), rel=1e-6)
     assert gesture_loss(torch.tensor(y2), torch.tensor(y2))[1]["variance"].item() < 1e-6  # 0 when they match
+    # in joint coordinates: the spreads of the poses the components make (here a basis of 3 -> 4 coordinates)
+    basis = rng.normal(size=(3, 4))
+    joints = LossWeights(variance=1.0, variance_mode="match", velocity=1.0, spread_space="joints")
+    _, parts = gesture_loss(torch.tensor(p2), torch.tensor(y2), joints, torch.tensor(basis))
+    assert parts["variance"].item() == pytest.approx(mismatch(p2 @ basis, y2 @ basis), rel=1e-4)
+    assert parts["mse"].item() == pytest.approx(np.mean((p2 - y2) ** 2))  # the MSE stays in PCA space
     with pytest.raises(ValueError, match="variance_mode must be 'match' or 'reward'"):
         gesture_loss(p, y, LossWeights(variance_mode="more"))
 

@@ -10,7 +10,7 @@ from model.seq2seq.train import TrainConfig, augment_batch, epoch_lr, train
 from model.corpus.windows import WindowConfig
 
 TINY = dict(hidden=16, batch_size=16, lr=1e-3, loss=LossWeights(variance=1.0, variance_mode="match", velocity=1.0),
-            window=WindowConfig(stride=20))
+            window=WindowConfig(stride=20), select="val_loss")
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +203,7 @@ def test_word_dropout_and_seed_noise_touch_only_the_inputs():
     assert torch.equal(noisy[:, 10:], poses[:, 10:])  # the targets are the truth
     ratio = (noisy[:, :10] - poses[:, :10]).std(dim=(0, 1)) / spread
     assert ratio.numpy() == pytest.approx(np.full(10, 0.5), abs=0.03)  # noise in each component's own scale
-    same_words, same_poses = augment_batch(words, poses, TrainConfig(), spread)
+    same_words, same_poses = augment_batch(words, poses, TrainConfig(word_dropout=0, seed_noise=0), spread)
     assert same_words is words and same_poses is poses
 
 
@@ -211,12 +211,12 @@ def test_cosine_schedule_and_selection_by_validation_motion(small_corpus, tmp_pa
     config = TrainConfig(epochs=4, lr=1e-3, lr_schedule="cosine")
     assert [epoch_lr(config, e) for e in range(4)] == pytest.approx([1e-3, 8.536e-4, 5e-4, 1.464e-4], rel=1e-3)
     result = train(small_corpus, tmp_path / "m.pt", TrainConfig(epochs=2, seed=2, word_dropout=0.2, seed_noise=0.5,
-                                                               select="val_fgd", **TINY),
+                                                               **{**TINY, "select": "val_fgd"}),
                    progress=False, log=lambda *a: None)
     history = result["history"]
     assert all(h["val_fgd"] > 0 and h["val_acceleration_ratio"] > 0 for h in history)
     assert result["best_val"] == min(h["val_fgd"] for h in history)
     assert load_file(tmp_path / "m.pt")["train_config"]["select"] == "val_fgd"
     with pytest.raises(UserError, match="--select must be val_loss or val_fgd"):
-        train(small_corpus, tmp_path / "x.pt", TrainConfig(epochs=1, select="val_mse", **TINY), progress=False,
+        train(small_corpus, tmp_path / "x.pt", TrainConfig(epochs=1, **{**TINY, "select": "val_mse"}), progress=False,
               log=lambda *a: None)

@@ -151,20 +151,23 @@ class LossWeights:
     beta = 1, zero-mean noise added over a window of T poses raises the MSE by the noise's mean
     square and lowers the variance term by T / (T - 1) times that (the variance has ddof = 1; for
     m = 20, 1.05 times: measured +0.956 against -1.004), so noise lowers the paper's loss a little:
-    it rewards jitter rather than punishing it, and training drifts into ever larger motion. The
-    default keeps the paper's terms with beta = 0.1.
+    it rewards jitter rather than punishing it, and training drifts into ever larger motion.
 
-    `variance_mode="match"` replaces the reward with a target: the squared
+    The toolkit's default, `variance_mode="match"`, replaces the reward with a target: the squared
     difference between each component's spread over the window and the ground truth's (relative to
     the truth's, `spread_mismatch`), so the network is pushed toward as much motion as people make,
     and no further; noise beyond that raises the loss. `velocity` (gamma) does the same for the
     frame-to-frame differences and their changes: how quickly things move and turn, which MSE,
-    averaging over what it cannot predict, damps most."""
+    averaging over what it cannot predict, damps most. Spreads are compared per joint coordinate
+    (`spread_space="joints"`: the PCA's components map the poses there), so motion goes where
+    people's goes; compared per PCA component, it went where people's does not (the README's
+    table: FGD 5.6-7.1 against 5.7, semantic check 0.38-0.40 against 0.52)."""
 
-    continuity: float = 0.01  # alpha
-    variance: float = 0.1  # beta: a tenth of the paper's, so noise is no longer rewarded
-    variance_mode: str = "reward"  # the paper's -variance; "match": the spread against the truth's
-    velocity: float = 0.0  # gamma: the steps' (and their changes') spread against the truth's; the paper has none
+    continuity: float = 0.01  # alpha, the paper's
+    variance: float = 1.0  # beta
+    variance_mode: str = "match"  # the spread against the truth's; "reward": the paper's -variance
+    velocity: float = 1.0  # gamma: the steps' (and their changes') spread against the truth's; the paper has none
+    spread_space: str = "joints"  # spreads matched per joint coordinate (the PCA's poses), or per component ("pca")
 
 
 PAPER_LOSS = LossWeights(continuity=0.01, variance=1.0, variance_mode="reward", velocity=0.0)
@@ -183,7 +186,8 @@ def spread_mismatch(predicted: torch.Tensor, target: torch.Tensor) -> torch.Tens
     return torch.mean(((spread - target_spread) / (target_spread.mean(dim=0) + 1e-6)) ** 2)
 
 
-def gesture_loss(predicted: torch.Tensor, target: torch.Tensor, weights: LossWeights = LossWeights()):
+def gesture_loss(predicted: torch.Tensor, target: torch.Tensor, weights: LossWeights = LossWeights(),
+                 basis: torch.Tensor | None = None):
     """The loss on the m generated poses (B, m, D): MSE + alpha continuity + beta variance + gamma
     velocity.
 
@@ -194,12 +198,16 @@ def gesture_loss(predicted: torch.Tensor, target: torch.Tensor, weights: LossWei
     Returns (total, {"mse", "continuity", "variance", "velocity"}) with detached parts for logging.
     """
     mse = torch.mean((predicted - target) ** 2)
-    moves, target_moves = predicted[:, 1:] - predicted[:, :-1], target[:, 1:] - target[:, :-1]
-    continuity = torch.linalg.vector_norm(moves, dim=-1).mean()
+    if weights.spread_space == "joints" and basis is not None:  # `basis`: the PCA's components (k, 16)
+        predicted_s, target_s = predicted @ basis, target @ basis
+    else:
+        predicted_s, target_s = predicted, target
+    moves, target_moves = predicted_s[:, 1:] - predicted_s[:, :-1], target_s[:, 1:] - target_s[:, :-1]
+    continuity = torch.linalg.vector_norm(predicted[:, 1:] - predicted[:, :-1], dim=-1).mean()
     if weights.variance_mode == "reward":
         variance = -predicted.var(dim=1).mean()
     elif weights.variance_mode == "match":
-        variance = spread_mismatch(predicted, target)
+        variance = spread_mismatch(predicted_s, target_s)
     else:
         raise ValueError(f"variance_mode must be 'match' or 'reward', not {weights.variance_mode!r}")
     # how quickly things move and change direction: the steps' spread and the steps' changes' spread

@@ -1,8 +1,12 @@
 """Training the proposed network (the paper's Section IV-C).
 
-Adam (lr 1e-4), batch 64, gradients clipped to (-5, 5), the paper's loss; validation loss each
-epoch; the best checkpoint kept; resumable; deterministic for a seed on the CPU; CUDA when present;
-several GPUs under `torchrun` (DistributedDataParallel) with the same command.
+Adam (lr 1e-4 as the paper; the shipped model used 1e-3), batch 64, gradients clipped to (-5, 5);
+the loss of `network.gesture_loss` (the paper's terms with the spread matched to the truth's by
+default; `PAPER_LOSS` for the paper's own); against memorising, word dropout and noise on the seed
+poses; a cosine learning-rate schedule; validation loss, FGD and acceleration each epoch; the epoch
+with the lowest validation FGD kept (the validation loss prefers damped motion); resumable;
+deterministic for a seed on the CPU; CUDA when present; several GPUs under `torchrun`
+(DistributedDataParallel) with the same command.
 """
 
 from __future__ import annotations
@@ -40,10 +44,10 @@ class TrainConfig:
     pca_clip: dict = field(default_factory=lambda: dict(PAPER_CLIP))
     hidden: int = 200
     dropout: float = 0.1
-    word_dropout: float = 0.0  # share of training words replaced by <unk> (against memorising sentences)
-    seed_noise: float = 0.0  # noise on the seed poses, in each PCA component's standard deviations
-    lr_schedule: str = "constant"  # or "cosine": lr * (1 + cos(pi * epoch / epochs)) / 2, epoch by epoch
-    select: str = "val_loss"  # the epoch kept: lowest "val_loss", or lowest "val_fgd" (motion like people's)
+    word_dropout: float = 0.2  # share of training words replaced by <unk> (against memorising sentences)
+    seed_noise: float = 0.5  # noise on the seed poses, in each PCA component's standard deviations
+    lr_schedule: str = "cosine"  # lr * (1 + cos(pi * epoch / epochs)) / 2, epoch by epoch; or "constant"
+    select: str = "val_fgd"  # the epoch kept: lowest "val_fgd" (motion like people's) or "val_loss"
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -200,12 +204,14 @@ def train(
     if config.select not in ("val_loss", "val_fgd"):
         raise UserError(f"--select must be val_loss or val_fgd, not {config.select!r}")
     judge = ValidationMotion(data, config) if data.val is not None and config.select == "val_fgd" else None
+    basis = torch.tensor(data.pca.components, dtype=torch.float32, device=processes.device)  # PCA -> joint coordinates
     for epoch in range(done.epoch, config.epochs):
         for group in optimizer.param_groups:
             group["lr"] = epoch_lr(config, epoch)
-        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress)
+        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress, basis)
         if data.val is not None:
-            record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device).items()})
+            record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device,
+                                                                    basis=basis).items()})
         if judge is not None:
             record.update(judge(model, processes.device))
         done.history.append(record)
@@ -221,7 +227,8 @@ def train(
         import torch.distributed as dist
 
         dist.destroy_process_group()
-    return {"history": done.history, "best_val": done.best_val, "best_by": "training" if data.val is None else "validation",
+    best_by = "training loss" if data.val is None else {"val_loss": "validation loss", "val_fgd": "validation FGD"}[config.select]
+    return {"history": done.history, "best_val": done.best_val, "best_by": best_by,
             "checkpoint": str(out)}
 
 
@@ -283,7 +290,7 @@ def resume_state(state_path: Path, model, optimizer, vocabulary: Vocabulary, net
 
 
 def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: int, processes: Processes,
-                progress: bool) -> dict:
+                progress: bool, basis: torch.Tensor | None = None) -> dict:
     """One pass over this process's share of the training windows; returns the epoch's mean loss terms."""
     from tqdm import tqdm
 
@@ -306,7 +313,7 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
         words, lengths, poses = data.take(torch.from_numpy(index), processes.device)
         words, inputs = augment_batch(words, poses, config, spread)
         predicted, _ = wrapped(words, lengths, inputs)
-        loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss)
+        loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss, basis)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_value_(model.parameters(), config.grad_clip)
@@ -368,7 +375,8 @@ def save_model(path: Path, model: Seq2SeqGesture, net_config: NetworkConfig, ext
 
 
 @torch.no_grad()
-def evaluate_loss(model, data: Batches, config: TrainConfig, device, batch_size: int = 256) -> dict:
+def evaluate_loss(model, data: Batches, config: TrainConfig, device, batch_size: int = 256,
+                  basis: torch.Tensor | None = None) -> dict:
     """Mean loss terms over a data set, in eval mode."""
     model.eval()
     n_seed = config.window.n_seed
@@ -377,7 +385,7 @@ def evaluate_loss(model, data: Batches, config: TrainConfig, device, batch_size:
         index = torch.arange(start, min(start + batch_size, len(data)))
         words, lengths, poses = data.take(index, device)
         predicted, _ = model(words, lengths, poses)
-        loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss)
+        loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss, basis)
         sums["loss"] += loss.item() * len(index)
         for k, v in parts.items():
             sums[k] += v.item() * len(index)
