@@ -115,7 +115,12 @@ class GestureGenerator:
         for k, (poses, attention) in enumerate(self._decode(outputs, hidden, lengths, zs)):
             running = poses if running is None else crossfade_arrays(running, poses, n)
             chunks.append(Chunk(chunk_words[k], chunk_index[k], k * m, attention))
-        poses = self.pca.inverse_transform(running[:n_frames])
+        running = running[:n_frames].copy()  # (the decoder reuses its buffers)
+        if len(running) > 1:
+            # frame 0 is the seed made up for the first chunk (the mean pose), not a prediction: the
+            # motion starts at the network's own first pose rather than snapping from the mean to it
+            running[0] = running[1]
+        poses = self.pca.inverse_transform(running)
         return Generation(Motion(poses, FPS, {"method": "proposed", "checkpoint": str(self.path)}), chunks, tokens)
 
     def _encode(self, chunk_words):
