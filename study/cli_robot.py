@@ -9,6 +9,8 @@ from pathlib import Path
 from model.errors import UserError
 from model.paths import check_output_file
 
+PANOPTIC_NOSE_DEPTH = 0.12  # shoulder widths in front of the neck: Panoptic's joints15 have no nose (the synthetic truth's mean)
+
 
 def add_robot_commands(commands, common, corpus_options, engines) -> None:
     """The robot's subcommands on the main parser's `commands`."""
@@ -57,7 +59,7 @@ def _poses(args):
         if len(poses) < 20:
             raise UserError(f"{args.panoptic}: {len(poses)} bodies are too few to train and hold some out (20 or more)")
         cut = len(poses) * 9 // 10
-        return poses[:cut], poses[cut:], 0.12, f"CMU Panoptic poses under {args.panoptic}"
+        return poses[:cut], poses[cut:], PANOPTIC_NOSE_DEPTH, f"CMU Panoptic poses under {args.panoptic}"
     from model.corpus.source import CorpusSource
 
     location = CorpusSource(args.corpus, args.source_fps, args.word_times).location()

@@ -39,8 +39,7 @@ def kept_slots(plan: dict, responses: Path) -> Counter:
             excluded = {r["participant"] for r in csv.DictReader(f) if r["excluded"] == "True"}
         with open(responses / "assignments.csv", newline="", encoding="utf-8") as f:
             assignments = list(csv.DictReader(f))
-        with open(responses / "responses.csv", newline="", encoding="utf-8") as f:
-            batches = {r["batch"] for r in csv.DictReader(f)}
+        batches = _batches(responses)
     except FileNotFoundError as err:
         raise UserError(f"{responses}: no {Path(err.filename).name} here; give the folder `gesture-study "
                         "responses ingest` wrote") from err
@@ -92,6 +91,16 @@ def top_up(batch: str | Path, responses: str | Path, out: str | Path) -> tuple[d
         private = {KEY_FILE: (batch / KEY_FILE).read_text(), WORKERS_FILE: workers, KEEP_OUT_FILE: workers}
         write_batch(plan, {v: batch / "videos" / v for v in sorted(used)}, out, private=private)
     return plan, kept
+
+
+def _batches(responses: Path) -> set[str]:
+    """The batch ids in the responses: one column of the Parquet copy (a million rows' CSV is slow)."""
+    import pyarrow.parquet
+
+    if (responses / "responses.parquet").exists():
+        return set(pyarrow.parquet.read_table(responses / "responses.parquet", columns=["batch"])["batch"].to_pylist())
+    with open(responses / "responses.csv", newline="", encoding="utf-8") as f:
+        return {r["batch"] for r in csv.DictReader(f)}
 
 
 def _first_block(slot: dict) -> list[str]:
