@@ -64,6 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", type=Path, default=Path("gesture-study-demo"), help="output folder (default ./gesture-study-demo)")
     demo.add_argument("--hours", type=_positive_float, default=8.0, help="size of the synthetic corpus in hours (default 8)")
     demo.add_argument("--seed", type=int, default=0, help="seed of the synthetic corpus and the simulated study (default 0)")
+    demo.add_argument("--quick", action="store_true",
+                      help="fewer, shorter stimuli (the 2 shortest test sentences, 20 simulated participants)")
     demo.set_defaults(run=_run_demo)
 
     corpus = commands.add_parser("corpus", parents=[common], help="make or inspect a TED-format corpus")
@@ -237,7 +239,7 @@ def _run_demo(args) -> None:
     from study.demo import run_demo
 
     check_output_folder(args.out)
-    run_demo(args.out, hours=args.hours, seed=args.seed)
+    run_demo(args.out, hours=args.hours, seed=args.seed, quick=args.quick)
 
 
 def _run_corpus_make(args) -> None:

@@ -1,103 +1,388 @@
-"""`gesture-study demo`: the main job on the embedded defaults, end to end.
+"""`gesture-study demo`: the paper's whole study on the embedded defaults, end to end.
 
-So far: the synthetic corpus (generated once and cached), its Table I, the word vectors'
-coverage, the PCA pose space with the paper's Fig. 3, the proposed model's gestures and attention
-for a sentence (Fig. 5), the objective evaluation of every method, and a stimulus video with the
-methods side by side. Later stages join as they land.
+Each stage is the toolkit's own function for a step a user runs by hand (the README's commands),
+so the demo is also the check that they fit together:
+
+  1 corpus      the synthetic TED-format corpus (cached) and its Table I
+  2 poses       word-vector coverage, the PCA pose space, Fig. 3
+  3 model       the shipped checkpoint's gestures and attention for a sentence, Fig. 5
+  4 evaluation  every method against ground truth on the test split
+  5 stimuli     the study file (the paper's: 5 test sentences x 5 methods) as stick-figure and
+                simulated-NAO videos with speech
+  6 batch       the counterbalanced MTurk batch and its HIT page
+  7 crowd       SIMULATED workers (a quarter careless), ingested, exclusions applied
+  8 top-up      the slots the exclusions emptied, asked again (simulated), until the balance is back
+  9 analysis    the report: reliability, ANOVA, Fisher's LSD, Figure 6 (of simulated ratings)
+ 10 index.html  the videos next to the report
+
+`--quick` makes fewer, shorter stimuli (the 2 shortest test sentences, 20 participants) and
+evaluates 12 test clips. A rerun reuses what it can and says so: the corpus from the cache, the
+evaluation by the hash of what shapes it, every stimulus whose manifest entry still matches, and
+the batch with its simulated crowd while the study file and stimuli are unchanged (the ingest of
+the same results adds nothing). Every output is written under a temporary name and renamed.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import re
+import shutil
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from model.errors import UserError
 
 DEMO_SENTENCE = "so today i want to show you how we can hold the whole world in our hands and never give up on big ideas"
+BASE_URL = "https://example.org/gesture-study-demo"  # a placeholder: the demo's batch is piloted, not published
+MARK = ".gesture-study-demo"  # says OUT is a demo's folder, whose outputs a rerun may replace
+SIMULATED = "SIMULATED participants: no person rated these videos"
 
 
-def run_demo(out: Path, hours: float = 8.0, seed: int = 0) -> dict:
-    """Run every stage that exists on the embedded defaults; write results into `out`."""
-    from model.corpus.stats import corpus_stats, word_vector_coverage
-    from model.corpus.ted import load_corpus
-    from model.figures import save_figure
-    from model.figures.pca_poses import pca_figure
-    from model.pca import fit_training_poses
-    from model.synthetic.corpus import SyntheticConfig, default_corpus
+@dataclass(frozen=True)
+class DemoSize:
+    shortest_sentences: int | None  # None: the paper's draw of 5 test sentences; n: the n shortest
+    participants: int  # slots of the first batch (a multiple of the design's cycle)
+    inattentive: float  # share of careless simulated workers
+    eval_clips: int | None  # test clips of the objective evaluation (None: all)
+    top_up_rounds: int = 4
+
+
+FULL = DemoSize(None, 60, 0.25, None)
+QUICK = DemoSize(2, 20, 0.25, 12)
+
+
+class _Stages:
+    """Numbered stage headers, their times and whether each made or reused its outputs."""
+
+    def __init__(self, total: int):
+        self.total, self.done = total, []
+
+    @contextmanager
+    def __call__(self, title: str):
+        print(f"{len(self.done) + 1}/{self.total}. {title}", flush=True)
+        record = {"stage": title, "reused": False}
+        start = time.perf_counter()
+        yield record
+        record["seconds"] = round(time.perf_counter() - start, 1)
+        self.done.append(record)
+
+    @staticmethod
+    def note(text: str) -> None:
+        print("   " + str(text).replace("\n", "\n   "), flush=True)
+
+
+def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) -> dict:
+    """Run the whole study on the embedded defaults into `out`; returns the summary (also
+    `out/summary.json`)."""
+    import pandas as pd
+
+    from model.synthetic.corpus import SyntheticConfig
 
     out = Path(out)
+    _check_out(out)
+    size = QUICK if quick else FULL
+    config = SyntheticConfig(hours=hours, seed=seed)
+    stage, note = _Stages(10), _Stages.note
+    started = time.perf_counter()
+    summary: dict = {"quick": quick, "hours": hours, "seed": seed, "simulated": SIMULATED}
+
+    with stage("corpus: the synthetic TED-format corpus and its Table I") as record:
+        corpus_dir, record["reused"] = _corpus(out, config)
+        from model.corpus.stats import corpus_stats
+        from model.corpus.ted import load_corpus
+
+        corpus = load_corpus(corpus_dir, progress=True)
+        stats = corpus_stats(corpus)
+        note(f"{corpus_dir} ({'from the cache' if record['reused'] else 'generated'})")
+        note(stats.table())
+        summary.update(corpus=str(corpus_dir), table_1=stats.to_dict(), table_1_text=stats.table())
+
+    with stage("poses: word vectors and the PCA pose space (Fig. 3)"):
+        from model.corpus.stats import word_vector_coverage
+        from model.figures import save_figure
+        from model.figures.pca_poses import pca_figure
+        from model.pca import fit_training_poses
+
+        coverage = word_vector_coverage(corpus)
+        pca = fit_training_poses(corpus)
+        fig3 = save_figure(pca_figure(pca), out / "fig3_pca")
+        note(coverage.summary())
+        note(f"10 components explain {100 * pca.explained_variance_ratio.sum():.2f}% of the variance; wrote {fig3[0]}")
+        summary.update(word_vector_coverage=coverage.to_dict(),
+                       pca_explained_variance_ratio=pca.explained_variance_ratio.tolist())
+
+    with stage("the proposed model (the shipped checkpoint): gestures and attention for a sentence (Fig. 5)"):
+        from model.figures.attention import generation_figure
+        from model.seq2seq.generate import GestureGenerator
+        from model.synthetic.text import Lexicon
+        from render.speech import synthesize
+
+        generator = GestureGenerator()
+        speech = synthesize(DEMO_SENTENCE)  # timed as a stimulus is: by its speech
+        generation = generator.generate_detailed(speech.transcript, speech.duration)
+        generation.motion.save(out / "demo_sentence_proposed.npz")
+        fig5 = save_figure(generation_figure(generation, set(Lexicon.load().gestures), title=DEMO_SENTENCE),
+                           out / "fig5_attention", dpi=130)
+        note(f"{len(generation.motion)} frames at 12 fps in {len(generation.chunks)} chunks; wrote {fig5[0]}")
+        summary["checkpoint"] = str(generator.path)
+
+    with stage("objective evaluation of every method on the test split") as record:
+        evaluation, record["reused"] = _evaluation(out, corpus_dir, corpus, seed, size.eval_clips)
+        note(("reused evaluation.json (same corpus, checkpoint and settings)\n" if record["reused"] else "")
+             + evaluation["table"])
+        summary["evaluation"] = evaluation["result"]
+
+    with stage("stimuli: the study's sentences x methods, stick figure and simulated NAO, with speech") as record:
+        from study.stimulus_set import build_stimuli
+        from study.study_file import load_study
+
+        studies = _write_studies(out, corpus, config, size)
+        manifests, reused = {}, []
+        for renderer, path in studies.items():
+            folder = out / f"stimuli_{renderer}"
+            before = _stimulus_files(folder)
+            manifests[renderer] = build_stimuli(load_study(path), folder, corpus=corpus,
+                                                log=lambda line: note(f"{renderer}: {line}"))
+            reused.append(before == _stimulus_files(folder))
+        record["reused"] = all(reused)
+        summary["stimuli"] = {r: {"folder": str(out / f"stimuli_{r}"), "videos": len(m["stimuli"])}
+                              for r, m in manifests.items()}
+
+    with stage("batch: the counterbalanced MTurk batch and its HIT page (of the stick-figure stimuli)") as record:
+        from study.batch_plan import balance_table
+
+        study = load_study(studies["stick"])
+        record["reused"] = _batch_reusable(out / "batch", study, manifests["stick"], size)
+        if not record["reused"]:
+            _clear_downstream(out)
+            from study.hit_page import build_batch
+
+            build_batch(study, out / "stimuli_stick", size.participants, BASE_URL, out / "batch")
+        plan = json.loads((out / "batch" / "batch.json").read_text())
+        note(("reused the batch (same study file and stimuli)\n" if record["reused"] else "")
+             + balance_table(plan))
+        note(f"try its page as a participant: gesture-study pilot serve {out / 'batch'}")
+        summary["batch"] = {"folder": str(out / "batch"), "participants": len(plan["slots"]), "cycle": plan["cycle"]}
+
+    with stage(f"crowd: {size.participants} SIMULATED workers ({size.inattentive:.0%} careless), ingested") as record:
+        added = _simulate_and_ingest(out, out / "batch", size.participants, size.inattentive, seed, note)
+        record["reused"] = not added
+
+    with stage("top-up: the slots left without a kept participant, asked again (SIMULATED)") as record:
+        rounds = _top_ups(out, size, seed, note)
+        record["reused"] = all(r["reused"] for r in rounds)
+        participants = pd.read_csv(out / "responses" / "participants.csv")
+        kept = int((~participants["excluded"]).sum())
+        reasons = (participants.loc[participants["excluded"], "reason"].str.split("; ").explode()
+                   .str.replace(r"\d+", "N", regex=True).value_counts())  # by rule, not by its figures
+        note(f"{len(participants)} simulated participants, {kept} kept; excluded for: "
+             + (", ".join(f"{r} ({n})" for r, n in reasons.items()) or "nothing"))
+        summary["responses"] = {"folder": str(out / "responses"), "participants": len(participants), "kept": kept,
+                                "exclusions": {str(r): int(n) for r, n in reasons.items()}, "top_ups": rounds}
+
+    with stage("analysis: reliability, ANOVA, Fisher's LSD and Figure 6 of the simulated ratings"):
+        from analysis import analyze, read_responses
+
+        report = analyze(read_responses(out / "responses" / "responses.parquet"), out / "analysis",
+                         participants=participants, title=f"Analysis of a simulated study ({SIMULATED})",
+                         note="The ratings come from simulated workers (gesture-study simulate, effects shaped like "
+                              "the paper's Fig. 6) answering the demo's batch; they show the analysis, not a result.")
+        for line in report.anova_lines():
+            note(line)
+        summary["analysis"] = {"report": str(out / "analysis" / "report.html"),
+                               "anova": report.tables["anova"][["index", "F", "df1", "df2", "p"]].to_dict("records")}
+
+    with stage("index.html: the videos next to the report"):
+        from study.demo_page import write_index
+
+        summary["stages"] = stage.done  # this one's time is not in it yet
+        summary["figures"] = [str(p) for p in fig3 + fig5] + [str(out / "analysis" / "figure6.png")]
+        write_index(out, summary, manifests, plan)
+    summary["seconds"] = round(time.perf_counter() - started, 1)
+    _atomic_write(out / "summary.json", json.dumps(summary, indent=1, ensure_ascii=False))
+    _print_summary(out, summary)
+    return summary
+
+
+def _check_out(out: Path) -> None:
+    from model.paths import check_output_folder
+
+    check_output_folder(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise UserError(f"{out}: cannot create the output folder ({err.strerror}); choose another --out") from err
+    if not (out / MARK).exists():
+        if any(out.iterdir()):
+            raise UserError(f"{out} is not empty and not a demo's folder; choose another --out (a new or empty folder)")
+        (out / MARK).write_text("made by gesture-study demo: a rerun reuses and replaces what is here\n")
 
-    print("1. corpus: the synthetic TED-format corpus (cached after the first run)")
-    corpus_dir = default_corpus(SyntheticConfig(hours=hours, seed=seed))
-    corpus = load_corpus(corpus_dir, progress=True)
-    stats = corpus_stats(corpus)
-    print(f"   {corpus_dir}")
-    print("   " + stats.table().replace("\n", "\n   "))
 
-    print("2. word vectors")
-    coverage = word_vector_coverage(corpus)
-    print("   " + coverage.summary())
+def _corpus(out: Path, config) -> tuple[Path, bool]:
+    """The default corpus from the cache; another size or seed in OUT/corpus (the study file's
+    paths stay inside its folder)."""
+    from model.synthetic.corpus import SyntheticConfig, default_corpus, default_corpus_path, make_corpus
 
-    print("3. pose representation: PCA on the training poses (the paper's Fig. 3)")
-    pca = fit_training_poses(corpus)
-    paths = save_figure(pca_figure(pca), out / "fig3_pca")
-    print(f"   10 components explain {100 * pca.explained_variance_ratio.sum():.2f}% of the variance")
-    print(f"   wrote {paths[0]} and {paths[1]}")
+    if config == SyntheticConfig():
+        cached = (default_corpus_path(config) / "synthetic.json").exists()
+        return default_corpus(config), cached
+    path = out / "corpus"
+    if (path / "synthetic.json").exists():
+        made_with = json.loads((path / "synthetic.json").read_text()).get("config", {})
+        if made_with.get("hours") != config.hours or made_with.get("seed") != config.seed:
+            raise UserError(f"{path} holds a corpus of other --hours or --seed; choose another --out")
+        return path, True
+    return make_corpus(path, config), False
 
-    print("4. the proposed model (the shipped default checkpoint): gestures for a sentence, Fig. 5")
-    from model.seq2seq.generate import GestureGenerator
-    from model.figures.attention import generation_figure
-    from model.synthetic.text import Lexicon
-    from render.speech import synthesize
 
-    generator = GestureGenerator()
-    speech = synthesize(DEMO_SENTENCE)  # timed as the stimulus video below is: by its speech
-    generation = generator.generate_detailed(speech.transcript, speech.duration)
-    motion_path = out / "demo_sentence_proposed.npz"
-    generation.motion.save(motion_path)
-    fig5 = save_figure(generation_figure(generation, set(Lexicon.load().gestures), title=DEMO_SENTENCE),
-                       out / "fig5_attention", dpi=130)
-    print(f"   {len(generation.motion)} frames at 12 fps in {len(generation.chunks)} chunks -> {motion_path}")
-    print(f"   wrote {fig5[0]} and {fig5[1]}")
+def _evaluation(out: Path, corpus_dir: Path, corpus, seed: int, max_clips: int | None) -> tuple[dict, bool]:
+    """Every method's metrics; reused from OUT/evaluation.json when its key still matches."""
+    from model.seq2seq.generate import DEFAULT_CHECKPOINT
+    from study.stimulus_set import corpus_fingerprint, sha256, tool_version
 
-    print("5. objective evaluation on the test split")
+    key = hashlib.sha256(json.dumps([tool_version(), sha256(Path(DEFAULT_CHECKPOINT)), corpus_fingerprint(corpus_dir),
+                                     seed, max_clips]).encode()).hexdigest()
+    path = out / "evaluation.json"
+    if path.exists():
+        try:
+            cached = json.loads(path.read_text())
+            if cached.get("key") == key:
+                return cached, True
+        except ValueError:
+            pass  # unreadable: made again
     from baselines.evaluation import evaluate_methods
 
-    evaluation = evaluate_methods(corpus_dir, seed=seed, progress=True, corpus=corpus)
-    print("   " + evaluation.table().replace("\n", "\n   "))
+    result = evaluate_methods(corpus_dir, seed=seed, max_clips=max_clips, progress=True, corpus=corpus)
+    made = {"key": key, "table": result.table(), "result": result.to_dict()}
+    _atomic_write(path, json.dumps(made, indent=1))
+    return made, False
 
-    print("6. stimuli: the demo sentence spoken (eSpeak NG), every method side by side in one video")
-    from study.stimuli import Methods, make_comparison
 
-    video, shown = make_comparison(DEMO_SENTENCE, out / "compare_methods.mp4", Methods(corpus=corpus), seed=seed)
-    print(f"   {', '.join(shown)}; wrote {video}")
+def _write_studies(out: Path, corpus, config, size: DemoSize) -> dict[str, Path]:
+    """The demo's study files: the paper's (stick figures) and the same with the simulated NAO."""
+    from baselines.ground_truth import sentence_id
+    from model.synthetic.corpus import SyntheticConfig
+    from study.study_file import default_study_text
 
-    print("7. analysis of a SIMULATED study shaped like the paper's (5 methods, 2 sentences each, 46 participants)")
-    from analysis import analyze, simulate_ratings
+    text = default_study_text()
+    if size.shortest_sentences:  # the shortest test sentences with enough words for the word question
+        clips = sorted((c for c in corpus.split("test") if len(c.transcript.words) >= 6),
+                       key=lambda c: (c.motion.duration, sentence_id(c)))
+        ids = [sentence_id(c) for c in clips[:size.shortest_sentences]]
+        text = _set(text, "draw", f"ids = {json.dumps(ids)}  # the demo's --quick: its shortest test sentences")
+    if config != SyntheticConfig():
+        text = _set(text, "corpus", 'corpus = "corpus"  # the demo\'s own corpus (--hours, --seed)')
+    paths = {}
+    for renderer in ("stick", "nao"):
+        path = out / f"study_{renderer}.toml"
+        wanted = _set(text, "renderer", f'renderer = "{renderer}"')
+        if not path.exists() or path.read_text() != wanted:
+            _atomic_write(path, wanted)
+        paths[renderer] = path
+    return paths
 
-    responses = simulate_ratings(participants=46, seed=seed)
-    report = analyze(responses, out / "analysis", title="Analysis of a simulated study (not real participants)",
-                     note="Simulated ratings (analysis.simulate_ratings, effects shaped like the paper's Fig. 6), "
-                          "to show the analysis; no person rated these stimuli.")
-    for line in report.anova_lines():
-        print(f"   {line}")
-    print(f"   wrote {out / 'analysis' / 'report.html'} (and report.md, figure6.png/.pdf, the tables as CSV)")
 
-    summary = {
-        "corpus": str(corpus_dir),
-        "video": str(video),
-        "evaluation": evaluation.to_dict(),
-        "table_1": stats.to_dict(),
-        "word_vector_coverage": coverage.to_dict(),
-        "pca_explained_variance_ratio": pca.explained_variance_ratio.tolist(),
-        "figures": [str(p) for p in paths + fig5],
-        "simulated_analysis": {"report": str(out / "analysis" / "report.html"),
-                               "anova": report.tables["anova"][["index", "F", "df1", "df2", "p"]].to_dict("records")},
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(f"done: results in {out}/")
-    return summary
+def _set(text: str, key: str, line: str) -> str:
+    """The study file's text with the line of `key` replaced."""
+    new, n = re.subn(rf"^{key} = .*$", line.replace("\\", r"\\"), text, count=1, flags=re.M)
+    assert n == 1, f"the shipped study file has no {key} line"
+    return new
+
+
+def _batch_reusable(batch: Path, study, manifest: dict, size: DemoSize) -> bool:
+    """Whether OUT/batch was built from this study file, these stimuli and these settings."""
+    from study.batch_plan import opaque_name
+
+    try:
+        plan = json.loads((batch / "batch.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return (plan.get("study_sha256") == hashlib.sha256(study.text.encode()).hexdigest()
+            and len(plan.get("slots", [])) == size.participants and plan.get("base_url") == BASE_URL
+            and set(plan.get("videos", {})) == {opaque_name(e) for e in manifest["stimuli"]})
+
+
+def _clear_downstream(out: Path) -> None:
+    """A new batch: the old one's simulated results, responses, top-ups and analysis go (the
+    demo's own outputs: `_check_out` made sure OUT is a demo's folder)."""
+    for path in [out / "batch", out / "responses", out / "analysis", *out.glob("topup*"), *out.glob("results_*.csv")]:
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.exists():
+            path.unlink()
+
+
+def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive: float, seed: int, note) -> int:
+    """Simulated results for `batch` (the same file on a rerun), ingested into OUT/responses;
+    returns the assignments added."""
+    from study.ingest import ingest
+    from study.simulate_workers import simulate_results
+
+    results = out / f"results_{batch.name}.csv"
+    plan = json.loads((batch / "batch.json").read_text())
+    simulate_results(plan, participants, results, inattentive=inattentive, seed=seed)
+    done = ingest([results], batch, out / "responses")
+    if done.problems:
+        raise RuntimeError(f"the simulated results of {batch} had {len(done.problems)} unusable rows")
+    note(f"{results.name}: {participants} SIMULATED assignments; ingested: {len(done.added)} added, "
+         f"{len(done.already)} already there")
+    return len(done.added)
+
+
+def _top_ups(out: Path, size: DemoSize, seed: int, note) -> list[dict]:
+    """Top-up rounds until every slot has a kept participant (or the rounds run out)."""
+    from study.topup import kept_slots, top_up
+
+    rounds, parent = [], out / "batch"
+    for k in range(1, size.top_up_rounds + 1):
+        folder = out / ("topup" if k == 1 else f"topup{k}")
+        reused = (folder / "batch.json").exists()
+        if reused:
+            plan = json.loads((folder / "batch.json").read_text())
+        else:
+            plan, _ = top_up(parent, out / "responses", folder)
+            if not plan["open_slots"]:
+                break
+        note(f"{folder.name}: slots {', '.join(map(str, plan['open_slots']))} asked again")
+        added = _simulate_and_ingest(out, folder, len(plan["open_slots"]), size.inattentive, seed + k, note)
+        rounds.append({"folder": folder.name, "slots": len(plan["open_slots"]), "reused": reused and not added})
+        parent = folder
+    last = json.loads((parent / "batch.json").read_text())  # knows every batch before it
+    kept = kept_slots(last, out / "responses")
+    short = [s["slot"] for s in last["slots"] if kept[s["slot"]] == 0]
+    note("every slot has a kept participant: the design's balance is back" if not short else
+         f"after {len(rounds)} top-ups, slots {', '.join(map(str, short))} still have no kept participant")
+    return rounds
+
+
+def _stimulus_files(folder: Path) -> list:
+    """The stimulus set's finished files (name, sha256), as its manifest lists them."""
+    from study.stimulus_set import read_manifest
+
+    return [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]] if folder.is_dir() else []
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _print_summary(out: Path, summary: dict) -> None:
+    print(f"\ndone in {summary['seconds']:.0f} s ({SIMULATED}); results in {out}/:")
+    where = [("index.html", "open it in a browser: the videos next to the report"),
+             ("analysis/report.html", "the analysis report (Table of ANOVA, LSD, Figure 6)"),
+             ("fig3_pca.png, fig5_attention.png", "Figures 3 and 5"),
+             ("stimuli_stick/, stimuli_nao/", "the stimulus sets with manifest.json"),
+             ("batch/", "the MTurk batch (input.csv, layout.html, questions/, videos/)"),
+             ("responses/", "the tidy responses and the participants with their exclusions"),
+             ("evaluation.json", "the objective evaluation"), ("summary.json", "all of the above as data")]
+    for name, what in where:
+        print(f"   {name:34} {what}")
+    reused = [s["stage"].split(":")[0] for s in summary["stages"] if s["reused"]]
+    if reused:
+        print(f"   reused from an earlier run: {', '.join(reused)}")

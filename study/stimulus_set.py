@@ -100,7 +100,7 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
     methods = Methods(corpus, source=source, checkpoint=study.checkpoint)  # the corpus is loaded when first needed
     sentences = study_sentences(study, None if study.texts else methods.corpus)
     header = {"study": study.name, "study_sha256": hashlib.sha256(study.text.encode()).hexdigest(),
-              "inputs_sha256": _inputs_fingerprint(study, source), "tool_version": _version(), "seed": study.seed,
+              "inputs_sha256": _inputs_fingerprint(study, source), "tool_version": tool_version(), "seed": study.seed,
               "renderer": study.renderer, "tts": study.tts, "voice": study.voice,
               "sentences": [vars(s) for s in sentences]}
     previous = read_manifest(out)
@@ -182,7 +182,7 @@ def _inputs_fingerprint(study, source) -> str:
     checkpoint (its content) and the corpus (its files' names, sizes and times)."""
     from model.seq2seq.generate import DEFAULT_CHECKPOINT
 
-    parts = [_version()]
+    parts = [tool_version()]
     if study.renderer == "nao":  # the robot's look and the lifting weights shape its videos
         from robot_sim.lifting import DEFAULT_WEIGHTS
         from robot_sim.mjcf import nao_mjcf
@@ -192,10 +192,15 @@ def _inputs_fingerprint(study, source) -> str:
     if "proposed" in study.methods:
         parts.append(sha256(Path(study.checkpoint or DEFAULT_CHECKPOINT)))
     if not study.texts or set(study.methods) & {"ground_truth", "nearest_neighbour", "random"}:
-        location = source.location(progress=False)
-        files = sorted(location.glob("ted_gesture_dataset_*")) if location.is_dir() else [location]
-        parts.append([(f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files])
+        parts.append(corpus_fingerprint(source.location(progress=False)))
     return hashlib.sha256(json.dumps(parts).encode()).hexdigest()
+
+
+def corpus_fingerprint(location: Path) -> list:
+    """A corpus's pickles by name, size and modification time (hashing 200 MB on every build would
+    cost seconds; a regenerated or replaced corpus changes them)."""
+    files = sorted(location.glob("ted_gesture_dataset_*")) if location.is_dir() else [location]
+    return [(f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files]
 
 
 def _intact(out: Path, entry: dict) -> bool:
@@ -203,7 +208,7 @@ def _intact(out: Path, entry: dict) -> bool:
     return path.is_file() and entry.get("video") and sha256(path) == entry.get("sha256")
 
 
-def _version() -> str:
+def tool_version() -> str:
     try:
         return metadata.version("gesture-study")
     except metadata.PackageNotFoundError:

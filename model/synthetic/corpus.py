@@ -278,14 +278,19 @@ def load_truth(corpus_dir: str | Path, split: str) -> dict[tuple[str, int], Clip
     return out
 
 
+def default_corpus_path(config: SyntheticConfig = SyntheticConfig()) -> Path:
+    """Where `default_corpus` keeps the corpus of `config` (made or not yet)."""
+    shaped_by = json.dumps([GENERATOR_VERSION, asdict(config), lexicon_text()], sort_keys=True)
+    digest = hashlib.sha256(shaped_by.encode()).hexdigest()[:12]
+    return cache_dir() / f"corpus-v{GENERATOR_VERSION}-seed{config.seed}-{config.hours:g}h-{digest}"
+
+
 def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool = True) -> Path:
     """The default synthetic corpus, generated on first use and cached (never committed).
 
     The cache entry is keyed by everything that shapes the corpus: the generator's version, every
     setting and the lexicon's text (an edited lexicon makes a new corpus)."""
-    shaped_by = json.dumps([GENERATOR_VERSION, asdict(config), lexicon_text()], sort_keys=True)
-    digest = hashlib.sha256(shaped_by.encode()).hexdigest()[:12]
-    path = cache_dir() / f"corpus-v{GENERATOR_VERSION}-seed{config.seed}-{config.hours:g}h-{digest}"
+    path = default_corpus_path(config)
     if (path / "synthetic.json").exists():
         return path
     from model.paths import check_output_folder
