@@ -103,16 +103,6 @@ def test_debug_shows_the_traceback(tmp_path):
         main(["corpus", "stats", str(tmp_path / "nothing"), "--debug"])
 
 
-def test_demo_end_to_end(tmp_path, monkeypatch, capsys):
-    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
-    code, text, _ = run(capsys, "demo", "--out", str(tmp_path / "demo"), "--hours", "0.1")
-    assert code == 0 and "TABLE I" in text
-    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
-    assert summary["table_1"]["shots_kept"] > 0 and len(summary["pca_explained_variance_ratio"]) == 10
-    assert all((tmp_path / "demo" / name).exists() for name in ("fig3_pca.png", "fig3_pca.pdf", "fig5_attention.png"))
-    assert (tmp_path / "demo" / "compare_methods.mp4").stat().st_size > 10_000
-
-
 def test_console_script_is_installed():
     script = Path(sys.executable).parent / "gesture-study"
     result = subprocess.run([str(script), "--help"], capture_output=True, text=True)

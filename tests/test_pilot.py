@@ -13,6 +13,7 @@ import urllib.request
 import pytest
 
 from study.pilot import MAX_BODY, Pilot, answer_fields, make_server
+from tests_helpers import chromium_driver, chromium_missing
 
 
 @pytest.fixture(scope="module")
@@ -109,31 +110,14 @@ def test_submissions_are_checked_recorded_or_kept_aside(server):
     assert len(list(csv.DictReader(open(pilot.results, newline="")))) == 1  # nothing broken in the results
 
 
-def chromium_missing():
-    if shutil.which("chromium") is None or shutil.which("chromedriver") is None:
-        return "Chromium and chromedriver are not installed (./dev test installs them where apt-get can)"
-    try:
-        import selenium  # noqa: F401
-    except ImportError:
-        return "Selenium is not installed"
-    return None
-
-
 @pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 def test_a_participant_in_a_real_browser(server):
     """Open the page, find the questions locked, play every video to its end, answer, submit, and
     find the row in results.csv."""
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
 
     pilot, url = server
-    options = webdriver.ChromeOptions()
-    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                     "--autoplay-policy=no-user-gesture-required"):
-        options.add_argument(argument)
-    options.binary_location = shutil.which("chromium")
-    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    driver = chromium_driver()
     try:
         driver.get(url + "/slot/1?assignmentId=A-BROWSER&turkSubmitTo=/")
         videos_seen = 0

@@ -1,8 +1,51 @@
 """Small helpers the tests share."""
 
+import re
+import shutil
+import subprocess
+
+import imageio_ffmpeg
 import numpy as np
 
 
 def colour_share(image: np.ndarray, rgb, tolerance: int = 30) -> float:
     """Share of pixels within `tolerance` of a colour."""
     return float(np.mean(np.all(np.abs(image.astype(int) - np.array(rgb)) <= tolerance, axis=-1)))
+
+
+def chromium_missing() -> str | None:
+    """Why a real-browser test cannot run here, or None when it can."""
+    if shutil.which("chromium") is None or shutil.which("chromedriver") is None:
+        return "Chromium and chromedriver are not installed (./dev test installs them where apt-get can)"
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        return "Selenium is not installed"
+    return None
+
+
+def chromium_driver():
+    """Headless Chromium through Selenium, videos allowed to play without a click."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    for argument in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                     "--autoplay-policy=no-user-gesture-required", "--window-size=1400,1000"):
+        options.add_argument(argument)
+    options.binary_location = shutil.which("chromium")
+    return webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+
+
+def decoded_seconds(path) -> dict[str, float]:
+    """Each stream's decoded length in seconds ("video", "audio"), by decoding every frame and
+    sample with ffmpeg (a stream that does not decode is missing)."""
+    lengths = {}
+    for kind, selector in (("video", "0:v:0"), ("audio", "0:a:0")):
+        result = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-stats", "-i", str(path),
+                                 "-map", selector, "-f", "null", "-"], capture_output=True, text=True)
+        times = re.findall(r"time=(\d+):(\d+):(\d+\.\d+)", result.stderr)
+        if result.returncode == 0 and times:
+            h, m, s = times[-1]
+            lengths[kind] = 3600 * int(h) + 60 * int(m) + float(s)
+    return lengths
