@@ -27,7 +27,9 @@ def add_study_commands(commands, common) -> None:
     simulate = commands.add_parser("simulate", parents=[common],
                                    help="simulated workers for a batch, written as MTurk batch results (a dry run)")
     simulate.add_argument("batch", type=Path, help="the batch folder (batch build)")
-    simulate.add_argument("--participants", type=int, required=True, help="simulated assignments, slots 0, 1, ...")
+    simulate.add_argument("--participants", type=int, default=None,
+                          help="simulated assignments, for the batch's slots in order (default: one per slot; "
+                               "for a top-up, its open slots)")
     simulate.add_argument("--out", type=Path, required=True, help="the results CSV to write")
     simulate.add_argument("--inattentive", type=float, default=0.0,
                           help="share of careless workers: random answers, missed checks, rushed videos (default 0)")
@@ -107,6 +109,7 @@ def _run_responses_ingest(args) -> int:
 
 def _run_simulate(args) -> None:
     from analysis.simulate import SimulationConfig
+    from study.batch_plan import published_slots
     from study.simulate_workers import parse_effects, simulate_results
 
     check_output_file(args.out, "--out", (".csv",))
@@ -120,9 +123,9 @@ def _run_simulate(args) -> None:
         if not 0 <= args.noise <= 10:
             raise UserError(f"--noise is a standard deviation in scale points, 0 to 10, not {args.noise}")
         config.noise_sd = args.noise
-    path = simulate_results(plan, args.participants, args.out, config=config, inattentive=args.inattentive,
-                            seed=args.seed)
-    print(f"wrote {path}: {args.participants} simulated assignments (SIMULATED, no person answered them)")
+    participants = len(published_slots(plan)) if args.participants is None else args.participants
+    path = simulate_results(plan, participants, args.out, config=config, inattentive=args.inattentive, seed=args.seed)
+    print(f"wrote {path}: {participants} simulated assignments (SIMULATED, no person answered them)")
 
 
 def _run_study_init(args) -> None:

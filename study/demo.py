@@ -327,7 +327,9 @@ def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive:
     simulate_results(plan, participants, results, inattentive=inattentive, seed=seed)
     done = ingest([results], batch, out / "responses")
     if done.problems:
-        raise RuntimeError(f"the simulated results of {batch} had {len(done.problems)} unusable rows")
+        first = done.problems[0]
+        raise RuntimeError(f"the simulated results of {batch} had {len(done.problems)} unusable rows, the first: "
+                           f"{first.get('column')}: {first.get('reason')}")
     note(f"{results.name}: {participants} SIMULATED assignments; ingested: {len(done.added)} added, "
          f"{len(done.already)} already there")
     return len(done.added)

@@ -45,7 +45,8 @@ def simulate_results(plan: dict, participants: int, out: str | Path, config: Sim
         person = rng.normal(0, config.participant_sd)
         answers = {"slot": str(slot["slot"])}
         for trial in slot["trials"]:
-            impressions = {index: rng.normal(0, config.rating_sd) for index in {items[f].index for f in slot["items"]}}
+            impressions = {index: rng.normal(0, config.rating_sd)  # sorted: a set's order changes between runs
+                           for index in sorted({items[f].index for f in slot["items"]})}
             for field_name, flipped in zip(slot["items"], slot["flipped"]):
                 index = items[field_name].index
                 if careless:

@@ -1,5 +1,8 @@
 """Shared fixtures: hand-built TED-format clips and a small synthetic corpus."""
 
+import contextlib
+import io
+import os
 import pickle
 
 import numpy as np
@@ -65,3 +68,33 @@ def small_corpus(tmp_path_factory):
     out = tmp_path_factory.mktemp("corpus") / "synthetic"
     make_corpus(out, SyntheticConfig(hours=0.25, seed=7, bad_shot_share=0.3), progress=False)
     return out
+
+
+@contextlib.contextmanager
+def cache_at(folder):
+    """$GESTURE_STUDY_CACHE pointed at `folder` inside the block."""
+    old = os.environ.get("GESTURE_STUDY_CACHE")
+    os.environ["GESTURE_STUDY_CACHE"] = str(folder)
+    try:
+        yield folder
+    finally:
+        os.environ.pop("GESTURE_STUDY_CACHE") if old is None else os.environ.update(GESTURE_STUDY_CACHE=old)
+
+
+@pytest.fixture(scope="session")
+def fresh_cache(tmp_path_factory):
+    """A cache folder of its own for the tests that use the default 8 h corpus, as a fresh machine
+    has (the corpus is made once per session, by the first test that needs it)."""
+    return tmp_path_factory.mktemp("fresh_cache")
+
+
+@pytest.fixture(scope="session")
+def quick_demo(tmp_path_factory, fresh_cache):
+    """`gesture-study demo --quick` run once per session: (output folder, exit code, its stdout)."""
+    from study.cli import main
+
+    out = tmp_path_factory.mktemp("quick_demo") / "out"
+    text = io.StringIO()
+    with cache_at(fresh_cache), contextlib.redirect_stdout(text):
+        code = main(["demo", "--quick", "--out", str(out)])
+    return out, code, text.getvalue()

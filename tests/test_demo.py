@@ -50,26 +50,15 @@ def parsed(path: Path) -> StrictPage:
     return page
 
 
-@pytest.fixture(scope="module")
-def demo(tmp_path_factory):
-    """The quick demo, run once for the module (in its own cache, as on a fresh machine)."""
-    folder = tmp_path_factory.mktemp("demo")
-    monkey = pytest.MonkeyPatch()
-    monkey.setenv("GESTURE_STUDY_CACHE", str(folder / "cache"))
-    capture = folder / "first_run.txt"
-    import contextlib
-    import io
-
-    text = io.StringIO()
-    with contextlib.redirect_stdout(text):
-        code = main(["demo", "--quick", "--out", str(folder / "out")])
-    capture.write_text(text.getvalue())
-    yield folder / "out", code, text.getvalue(), monkey
-    monkey.undo()
+@pytest.fixture
+def demo(quick_demo, fresh_cache, monkeypatch):
+    """The quick demo (run once per session, in a cache of its own as on a fresh machine)."""
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(fresh_cache))
+    return quick_demo
 
 
 def test_the_quick_demo_runs_every_stage_and_says_where_everything_is(demo):
-    out, code, text, _ = demo
+    out, code, text = demo
     assert code == 0
     assert [int(n) for n in re.findall(r"^(\d+)/10\. ", text, re.M)] == list(range(1, 11))
     assert "TABLE I" in text and "SIMULATED" in text and f"results in {out}/" in text

@@ -67,3 +67,24 @@ def test_effects_given_on_the_command_line_are_the_ones_recovered(tmp_path, caps
     capsys.readouterr()
     assert main(["simulate", str(batch), "--participants", "3", "--out", str(results), "--noise", "-1"]) == 2
     assert "--noise is a standard deviation in scale points, 0 to 10, not -1.0" in capsys.readouterr().err
+
+
+def test_the_same_seed_writes_the_same_results_in_any_process(tmp_path):
+    """Python's string hashing differs between processes; nothing simulated may depend on it (a
+    demo rerun re-simulates and ingests the same file: other answers would be a conflict)."""
+    import os
+    import subprocess
+    import sys
+
+    study, manifest = study_and_manifest(tmp_path)
+    batch = tmp_path / "batch"
+    batch.mkdir()
+    (batch / "batch.json").write_text(json.dumps(plan_batch(study, manifest, 10, "https://x")))
+    texts = []
+    for hash_seed in ("1", "2", "3"):
+        out = tmp_path / f"results{hash_seed}.csv"
+        subprocess.run([sys.executable, "-m", "study.cli", "simulate", str(batch), "--out", str(out),
+                        "--inattentive", "0.3"], check=True, capture_output=True,
+                       env={**os.environ, "PYTHONHASHSEED": hash_seed})
+        texts.append(out.read_text())
+    assert texts[0] == texts[1] == texts[2] and texts[0].count("\n") == 11  # a header and one row per slot

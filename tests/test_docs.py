@@ -1,0 +1,123 @@
+"""The user guide's pages run as written: every bash line and Python block of docs/*.md, in order,
+in one folder per page, so the guide stays true.
+
+A bash line marked `# runs until Ctrl-C` is started, its page fetched from the address it prints,
+then stopped with Ctrl-C; one marked `# without AWS credentials` is run without any and must stop
+at once with one line naming the fix (exit 2). Every other command must succeed."""
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+BLOCK = re.compile(r"^```(bash|python)\n(.*?)^```", re.M | re.S)
+
+
+def blocks(page: str) -> list[tuple[str, str]]:
+    return BLOCK.findall((DOCS / page).read_text())
+
+
+def environment(cache: Path) -> dict:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("AWS_")}
+    bin_dir = str(Path(sys.executable).parent)  # gesture-study of this environment
+    env.update(PATH=bin_dir + os.pathsep + env.get("PATH", ""), GESTURE_STUDY_CACHE=str(cache),
+               AWS_SHARED_CREDENTIALS_FILE="/nonexistent", AWS_CONFIG_FILE="/nonexistent",
+               AWS_EC2_METADATA_DISABLED="true", PYTHONUNBUFFERED="1")
+    return env
+
+
+def run_bash_line(line: str, folder: Path, env: dict) -> str:
+    if "# runs until Ctrl-C" in line:
+        return serve_then_stop(line, folder, env)
+    result = subprocess.run(["bash", "-c", line], cwd=folder, env=env, capture_output=True, text=True, timeout=600)
+    if "# without AWS credentials" in line:
+        assert result.returncode == 2, (line, result.stderr[-2000:])
+        errors = [x for x in result.stderr.splitlines() if x.startswith("gesture-study: error:")]
+        assert len(errors) == 1 and "credentials" in errors[0], result.stderr[-2000:]
+        return result.stdout
+    assert result.returncode == 0, (line, result.stdout[-2000:], result.stderr[-3000:])
+    return result.stdout
+
+
+def serve_then_stop(line: str, folder: Path, env: dict) -> str:
+    server = subprocess.Popen(["bash", "-c", f"exec {line.split('#')[0]}"], cwd=folder, env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = server.stdout.readline()
+        address = re.search(r"open (http://127\.0\.0\.1:\d+/)", first)
+        assert address, (first, server.stderr.read() if server.poll() is not None else "")
+        for _ in range(50):
+            try:
+                page = urllib.request.urlopen(address.group(1), timeout=5).read().decode()
+                break
+            except OSError:
+                time.sleep(0.1)
+        first_slot = re.search(r'href="(/slot/0[^"]*)"', page)  # the pilot's list of the batch's slots
+        assert first_slot, page[:500]
+        hit = urllib.request.urlopen(address.group(1).rstrip("/") + first_slot.group(1).replace("&amp;", "&"),
+                                     timeout=5).read().decode()
+        assert "<form" in hit and "externalSubmit" in hit  # the HIT page
+        video = next(iter(json.loads((folder / "batch" / "batch.json").read_text())["videos"]))
+        data = urllib.request.urlopen(f"{address.group(1)}videos/{video}", timeout=5).read()
+        assert data[4:8] == b"ftyp"  # its videos, from the pilot
+    finally:
+        server.send_signal(signal.SIGINT)
+        server.wait(timeout=20)
+    return first
+
+
+def test_the_experimenters_guide_runs_as_written(tmp_path, fresh_cache):
+    env = environment(fresh_cache)
+    commands = 0
+    for kind, text in blocks("experimenter.md"):
+        assert kind == "bash"
+        for line in text.replace("\\\n", " ").splitlines():
+            if line.strip() and not line.lstrip().startswith("#"):
+                run_bash_line(line, tmp_path, env)
+                commands += 1
+    assert commands == 13
+    # what the guide says each step leaves behind
+    assert len(list((tmp_path / "stimuli").glob("*.mp4"))) == 25
+    assert len(list((tmp_path / "batch" / "questions").glob("*.xml"))) == 20
+    assert (tmp_path / "responses" / "participants.csv").exists() and (tmp_path / "topup" / "batch.json").exists()
+    assert "ANOVA" in (tmp_path / "analysis" / "report.html").read_text()
+
+
+def test_the_analysts_guide_runs_as_written(tmp_path, quick_demo, fresh_cache, monkeypatch, capsys):
+    shutil.copytree(quick_demo[0], tmp_path / "gesture-study-demo", symlinks=True)
+    env = environment(fresh_cache)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(fresh_cache))
+    namespace: dict = {}
+    ran = {"bash": 0, "python": 0}
+    for kind, text in blocks("analyst.md"):
+        if kind == "bash":
+            for line in text.splitlines():
+                if line.strip():
+                    out = run_bash_line(line, tmp_path, env)
+                    ran["bash"] += 1
+                    if line.startswith("gesture-study demo"):  # the quick demo again: everything reused
+                        assert "reused from an earlier run: corpus, objective evaluation" in out
+        else:
+            exec(compile(text, "analyst.md", "exec"), namespace)
+            ran["python"] += 1
+    assert ran == {"bash": 2, "python": 7}
+    printed = capsys.readouterr().out
+    assert "kept of" in printed and "correlation: F(4," in printed
+    assert (tmp_path / "figure6_mine.png").exists() and (tmp_path / "analysis_mine" / "report.html").exists()
+    assert (tmp_path / "analysis_cli" / "anova.csv").read_text() == (tmp_path / "analysis_mine" / "anova.csv").read_text()
+
+
+@pytest.mark.parametrize("page", ["experimenter.md", "analyst.md"])
+def test_the_guides_links_lead_somewhere(page):
+    for target in re.findall(r"\]\(([^)#]+)\)", (DOCS / page).read_text()):
+        assert (DOCS / target).exists(), target
