@@ -273,6 +273,9 @@ def _write_studies(out: Path, corpus, config, size: DemoSize) -> dict[str, Path]
         clips = sorted((c for c in corpus.split("test") if len(c.transcript.words) >= 6),
                        key=lambda c: (c.motion.duration, sentence_id(c)))
         ids = [sentence_id(c) for c in clips[:size.shortest_sentences]]
+        if len(ids) < size.shortest_sentences:
+            raise UserError(f"the corpus's test split has {len(ids)} sentences of 6 words or more; --quick needs "
+                            f"{size.shortest_sentences}: give a larger --hours")
         text = _set(text, "draw", f"ids = {json.dumps(ids)}  # the demo's --quick: its shortest test sentences")
     if config != SyntheticConfig():
         text = _set(text, "corpus", 'corpus = "corpus"  # the demo\'s own corpus (--hours, --seed)')

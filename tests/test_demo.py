@@ -187,3 +187,25 @@ def test_the_demo_refuses_a_folder_it_did_not_make(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path / "file")]) == 2
     assert "file" in capsys.readouterr().err
     assert (tmp_path / "mine" / "notes.txt").read_text() == "keep me"
+
+
+def test_another_corpus_size_lives_in_the_demos_folder_where_its_study_files_find_it(tmp_path, capsys):
+    from model.errors import UserError
+    from model.synthetic.corpus import SyntheticConfig
+    from model.corpus.ted import load_corpus
+    from study.demo import QUICK, _corpus, _write_studies
+    from study.study_file import load_study
+
+    with pytest.raises(UserError, match="test split has 0 sentences of 6 words or more; --quick needs 2: give a larger"):
+        _write_studies(tmp_path, load_corpus(_corpus(tmp_path / "tiny", SyntheticConfig(0.02, seed=3))[0],
+                                             progress=False), SyntheticConfig(0.02, seed=3), QUICK)
+    config = SyntheticConfig(hours=0.3, seed=4)
+    path, reused = _corpus(tmp_path, config)
+    assert path == tmp_path / "corpus" and not reused and (path / "synthetic.json").exists()
+    assert _corpus(tmp_path, config) == (path, True)
+    with pytest.raises(UserError, match="holds a corpus of other --hours or --seed; choose another --out"):
+        _corpus(tmp_path, SyntheticConfig(hours=0.4, seed=4))
+    studies = _write_studies(tmp_path, load_corpus(path, progress=False), config, QUICK)
+    for renderer, study_path in studies.items():
+        study = load_study(study_path)
+        assert study.corpus == path.resolve() and study.renderer == renderer and len(study.sentence_ids) == 2
