@@ -50,11 +50,13 @@ def run_bash_line(line: str, folder: Path, env: dict) -> str:
 
 def serve_then_stop(line: str, folder: Path, env: dict) -> str:
     server = subprocess.Popen(["bash", "-c", f"exec {line.split('#')[0]}"], cwd=folder, env=env,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              # Ctrl-C as at a terminal, even where this suite runs with SIGINT ignored
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         first = server.stdout.readline()
         address = re.search(r"open (http://127\.0\.0\.1:\d+/)", first)
-        assert address, (first, server.stderr.read() if server.poll() is not None else "")
+        assert address, (first, server.stderr.read() if not first else "")  # no line: it stopped; why
         for _ in range(50):
             try:
                 page = urllib.request.urlopen(address.group(1), timeout=5).read().decode()
@@ -71,7 +73,12 @@ def serve_then_stop(line: str, folder: Path, env: dict) -> str:
         assert data[4:8] == b"ftyp"  # its videos, from the pilot
     finally:
         server.send_signal(signal.SIGINT)
-        server.wait(timeout=20)
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            raise
+    assert server.returncode == 130 and "interrupted" in server.stderr.read()  # Ctrl-C: stopped, said so
     return first
 
 
