@@ -103,3 +103,16 @@ def _probe(folder: Path, option: str, path: Path) -> None:
         os.unlink(name)
     except OSError as err:
         raise UserError(f"{option} {path}: cannot write into {folder} ({err.strerror}); choose another place") from err
+
+
+def write_text_atomically(path: str | Path, text: str) -> None:
+    """Write a text file under a temporary name (`NAME.part`) and rename it into place, so a
+    reader never sees it half-written; the temporary file goes when the write fails."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise

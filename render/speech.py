@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from model.errors import UserError
+from model.paths import write_text_atomically
 from model.types import Speech, Transcript
 from render.word_timing import align_words
 
@@ -199,7 +200,7 @@ def synthesize(text: str, engine: str = "espeak", voice: str = "en-us", rate: in
             mp3.unlink(missing_ok=True)
         duration, timed = len(pcm) / sample_rate, []
     _write_wav(wav_path, pcm, sample_rate)
-    _write_atomically(meta_path, json.dumps({"duration": duration, "sample_rate": sample_rate, "words": timed}))
+    write_text_atomically(meta_path, json.dumps({"duration": duration, "sample_rate": sample_rate, "words": timed}))
     return Speech(wav_path, duration, sample_rate, Transcript.from_timed(timed) if timed else words)
 
 
@@ -244,14 +245,6 @@ def _piper_spoken(text: str, spans: list[tuple[float, float]], rate: int) -> lis
             for i, (offset, start) in enumerate(zip(offsets, scaled))]
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".part")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _write_wav(path: Path, pcm: np.ndarray, sample_rate: int) -> None:

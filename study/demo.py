@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import shutil
 import time
@@ -35,6 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from model.errors import UserError
+from model.paths import write_text_atomically
 
 DEMO_SENTENCE = "so today i want to show you how we can hold the whole world in our hands and never give up on big ideas"
 BASE_URL = "https://example.org/gesture-study-demo"  # a placeholder: the demo's batch is piloted, not published
@@ -203,7 +203,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
         summary["figures"] = [str(p) for p in fig3 + fig5] + [str(out / "analysis" / "figure6.png")]
         write_index(out, summary, manifests, plan)
     summary["seconds"] = round(time.perf_counter() - started, 1)
-    _atomic_write(out / "summary.json", json.dumps(summary, indent=1, ensure_ascii=False))
+    write_text_atomically(out / "summary.json", json.dumps(summary, indent=1, ensure_ascii=False))
     _print_summary(out, summary)
     return summary
 
@@ -258,7 +258,7 @@ def _evaluation(out: Path, corpus_dir: Path, corpus, seed: int, max_clips: int |
 
     result = evaluate_methods(corpus_dir, seed=seed, max_clips=max_clips, progress=True, corpus=corpus)
     made = {"key": key, "table": result.table(), "result": result.to_dict()}
-    _atomic_write(path, json.dumps(made, indent=1))
+    write_text_atomically(path, json.dumps(made, indent=1))
     return made, False
 
 
@@ -284,7 +284,7 @@ def _write_studies(out: Path, corpus, config, size: DemoSize) -> dict[str, Path]
         path = out / f"study_{renderer}.toml"
         wanted = _set(text, "renderer", f'renderer = "{renderer}"')
         if not path.exists() or path.read_text() != wanted:
-            _atomic_write(path, wanted)
+            write_text_atomically(path, wanted)
         paths[renderer] = path
     return paths
 
@@ -369,12 +369,6 @@ def _stimulus_files(folder: Path) -> list:
     from study.stimulus_set import read_manifest
 
     return [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]] if folder.is_dir() else []
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 def _print_summary(out: Path, summary: dict) -> None:

@@ -8,9 +8,9 @@ Everything shown that came from simulated workers says so; texts from the corpus
 from __future__ import annotations
 
 import html
-import os
 from pathlib import Path
 
+from model.paths import write_text_atomically
 from study.batch_plan import balance_table
 
 STYLE = """
@@ -59,11 +59,8 @@ def write_index(out: Path, summary: dict, manifests: dict[str, dict], plan: dict
                  "in <a href='analysis/'>analysis/</a>)</p><iframe src='analysis/report.html' "
                  "title='analysis report'></iframe>")
     parts.append("</body></html>\n")
-    path = out / "index.html"
-    tmp = out / "index.html.part"
-    tmp.write_text("\n".join(parts), encoding="utf-8")
-    os.replace(tmp, path)
-    return path
+    write_text_atomically(out / "index.html", "\n".join(parts))
+    return out / "index.html"
 
 
 def _stages(summary: dict) -> str:
