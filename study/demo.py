@@ -309,10 +309,11 @@ def _batch_reusable(batch: Path, study, manifest: dict, size: DemoSize) -> bool:
             and set(plan.get("videos", {})) == {opaque_name(e) for e in manifest["stimuli"]})
 
 
-def _clear_downstream(out: Path) -> None:
-    """A new batch: the old one's simulated results, responses, top-ups and analysis go (the
-    demo's own outputs: `_check_out` made sure OUT is a demo's folder)."""
-    for path in [out / "batch", out / "responses", out / "analysis", *out.glob("topup*"), *out.glob("results_*.csv")]:
+def _clear_downstream(out: Path, keep_batch: bool = False) -> None:
+    """A new batch (or new answers to it): the old simulated results, responses, top-ups and
+    analysis go (the demo's own outputs: `_check_out` made sure OUT is a demo's folder)."""
+    for path in [*([] if keep_batch else [out / "batch"]), out / "responses", out / "analysis", *out.glob("topup*"),
+                 *out.glob("results_*.csv")]:
         if path.is_dir():
             shutil.rmtree(path)
         elif path.exists():
@@ -327,7 +328,15 @@ def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive:
 
     results = out / f"results_{batch.name}.csv"
     plan = json.loads((batch / "batch.json").read_text())
+    before = results.read_bytes() if results.exists() else None
     simulate_results(plan, participants, results, inattentive=inattentive, seed=seed)
+    if before is not None and results.read_bytes() != before:  # other answers (another version of the toolkit)
+        if batch.name != "batch":
+            raise RuntimeError(f"{results} was simulated with other answers after its batch's were ingested")
+        note(f"{results.name} has other answers than when it was ingested: the responses are made anew")
+        kept = results.read_bytes()
+        _clear_downstream(out, keep_batch=True)
+        results.write_bytes(kept)
     done = ingest([results], batch, out / "responses")
     if done.problems:
         first = done.problems[0]

@@ -178,6 +178,30 @@ def test_a_second_run_reuses_every_step_and_changes_nothing(demo, capsys):
                 "top-up"))
 
 
+def test_a_demo_folder_whose_simulation_changed_is_answered_anew(demo, tmp_path, monkeypatch, capsys):
+    """A demo folder from another version of the toolkit, whose simulated workers answer otherwise:
+    the responses are made again from the new answers instead of conflicting with the old."""
+    import shutil
+
+    import study.simulate_workers
+
+    out = tmp_path / "copy"
+    shutil.copytree(demo[0], out, symlinks=True)
+    before = pd.read_parquet(out / "responses" / "responses.parquet")
+    simulate = study.simulate_workers.simulate_results
+    monkeypatch.setattr(study.simulate_workers, "simulate_results",  # workers who answer otherwise
+                        lambda *args, seed=0, **kw: simulate(*args, seed=seed + 100, **kw))
+    assert main(["demo", "--quick", "--out", str(out)]) == 0
+    assert "results_batch.csv has other answers than when it was ingested: the responses are made anew" in \
+        capsys.readouterr().out
+    after = pd.read_parquet(out / "responses" / "responses.parquet")
+    assert (out / "responses" / "problems.csv").read_text().count("\n") == 1  # the header: no conflicts
+    first = json.loads((out / "batch" / "batch.json").read_text())["batch_id"]
+    assert (after["batch"] == first).sum() == (before["batch"] == first).sum()  # the same slots, answered anew
+    assert not after[after["batch"] == first]["score"].reset_index(drop=True).equals(
+        before[before["batch"] == first]["score"].reset_index(drop=True))
+
+
 def test_the_demo_refuses_a_folder_it_did_not_make(tmp_path, capsys):
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "notes.txt").write_text("keep me")
