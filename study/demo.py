@@ -174,7 +174,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
 
     with stage("top-up: the slots left without a kept participant, asked again (SIMULATED)") as record:
         rounds = _top_ups(out, size, seed, note)
-        record["reused"] = all(r["reused"] for r in rounds)
+        record["reused"] = all(r["reused"] for r in rounds) if rounds else not added  # none needed: as the crowd
         participants = pd.read_csv(out / "responses" / "participants.csv")
         kept = int((~participants["excluded"]).sum())
         reasons = (participants.loc[participants["excluded"], "reason"].str.split("; ").explode()
