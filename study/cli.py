@@ -139,6 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="learning rate over the epochs (default cosine; the paper: constant)")
     train.add_argument("--select", default="val_fgd", choices=("val_fgd", "val_loss"),
                        help="the epoch kept: lowest validation FGD (default) or lowest validation loss (the paper)")
+    train.add_argument("--adversarial-weight", type=float, default=0.0,
+                       help="weight of a motion critic's term (default 0: none, as the paper)")
+    train.add_argument("--init", type=Path, default=None,
+                       help="start from this checkpoint's weights (fine-tuning; same corpus and vectors)")
     train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
     _corpus_options(train)
     train.set_defaults(run=_run_train)
@@ -324,10 +328,16 @@ def _run_train(args) -> None:
     config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
                          window=WindowConfig(stride=args.stride), word_dropout=args.word_dropout,
                          seed_noise=args.seed_noise, lr_schedule=args.lr_schedule, select=args.select,
+                         adversarial_weight=args.adversarial_weight,
                          loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight,
                                           variance_mode=args.variance_mode, velocity=args.velocity_weight,
                                           spread_space=args.spread_space))
-    result = train(_corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors)
+    if args.adversarial_weight < 0:
+        raise UserError("--adversarial-weight must be 0 (no critic) or more")
+    if args.init is not None and args.resume:
+        raise UserError("--init starts a new run from a checkpoint's weights; --resume continues OUT.state: use one")
+    result = train(_corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors,
+                   init=args.init)
     print(f"best epoch by {result['best_by']}: {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
 
 

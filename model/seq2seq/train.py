@@ -48,6 +48,8 @@ class TrainConfig:
     seed_noise: float = 0.5  # noise on the seed poses, in each PCA component's standard deviations
     lr_schedule: str = "cosine"  # lr * (1 + cos(pi * epoch / epochs)) / 2, epoch by epoch; or "constant"
     select: str = "val_fgd"  # the epoch kept: lowest "val_fgd" (motion like people's) or "val_loss"
+    adversarial_weight: float = 0.0  # the critic's term (`adversarial.py`); 0: no critic, as the paper
+    critic_lr: float = 1e-4
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -163,12 +165,13 @@ def train(
     config: TrainConfig = TrainConfig(),
     resume: bool = False,
     progress: bool = True,
+    init: str | Path | None = None,
     vectors_path: str | Path | None = None,
     log=print,
 ) -> dict:
     """Train on a corpus (a `CorpusSource`, a path, or None for the default synthetic one); write
-    the best checkpoint to `out` and the resumable training state to `out` + ".state". Returns the
-    history."""
+    the best checkpoint to `out` and the resumable training state to `out` + ".state"; `init`: start
+    from a checkpoint's weights (fine-tuning; a fresh optimizer and epoch count). Returns the history."""
     from model.corpus.source import CorpusSource
     from model.wordvec import load_word_vectors
 
@@ -188,8 +191,11 @@ def train(
                                n_target=config.window.n_target, dropout=config.dropout)
     torch.manual_seed(config.seed)
     model = Seq2SeqGesture(net_config, data.embeddings).to(processes.device)
+    if init is not None and not resume:
+        init_weights(Path(init), model, data, net_config, log)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
-    done = resume_state(state_path, model, optimizer, data.vocabulary, net_config, log) if resume else Progress()
+    critic = Critic.make(config, data.pca.components.shape[1], processes)
+    done = resume_state(state_path, model, optimizer, data.vocabulary, net_config, log, critic) if resume else Progress()
     if done.epoch >= config.epochs:
         log(f"already trained for {done.epoch} epochs; nothing to do")
     if data.val is None:
@@ -208,7 +214,7 @@ def train(
     for epoch in range(done.epoch, config.epochs):
         for group in optimizer.param_groups:
             group["lr"] = epoch_lr(config, epoch)
-        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress, basis)
+        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress, basis, critic)
         if data.val is not None:
             record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device,
                                                                     basis=basis).items()})
@@ -221,7 +227,7 @@ def train(
             done.best_val = score
         done.epoch = epoch + 1
         if processes.main:
-            save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved)
+            save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved, critic)
         log(epoch_line(record) + ("  * best" if improved else ""))
     if processes.world > 1:
         import torch.distributed as dist
@@ -277,20 +283,71 @@ class ValidationMotion:
                 "val_acceleration_ratio": acceleration / self.truth_acceleration}
 
 
-def resume_state(state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig, log) -> Progress:
-    """Load the weights, optimizer and progress of an interrupted run into `model` and `optimizer`."""
+@dataclass
+class Critic:
+    """The motion critic (`adversarial.MotionCritic`) and its optimizer, when
+    `config.adversarial_weight` > 0; `net` is `module` itself, or wrapped for DistributedDataParallel."""
+
+    module: torch.nn.Module
+    net: torch.nn.Module
+    optimizer: torch.optim.Optimizer
+    weight: float
+
+    @classmethod
+    def make(cls, config: TrainConfig, channels: int, processes: Processes) -> "Critic | None":
+        if config.adversarial_weight <= 0:
+            return None
+        from model.seq2seq.adversarial import MotionCritic
+
+        torch.manual_seed(config.seed + 7919)  # its own seed: the network's initial weights stay as without it
+        module = net = MotionCritic(channels).to(processes.device)
+        if processes.world > 1:
+            from torch.nn.parallel import DistributedDataParallel
+
+            device = processes.device
+            net = DistributedDataParallel(module, device_ids=[device.index] if device.type == "cuda" else None)
+        optimizer = torch.optim.Adam(module.parameters(), lr=config.critic_lr, betas=(0.5, 0.999))
+        return cls(module, net, optimizer, config.adversarial_weight)
+
+    def state(self) -> dict:
+        return {"critic": self.module.state_dict(), "critic_optimizer": self.optimizer.state_dict()}
+
+
+def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, log) -> None:
+    """Start from a checkpoint's weights (`--init`): same vocabulary, network size and pose space."""
+    from model.seq2seq.checkpoint import pca_from_tensors
+
+    checkpoint = load_file(path)
+    same_pca = np.allclose(pca_from_tensors(checkpoint["pca"]).components, data.pca.components, atol=1e-6)
+    if checkpoint.get("vocabulary") != data.vocabulary.words or checkpoint.get("network_config") != net_config.to_dict() \
+            or not same_pca:
+        raise UserError(f"{path} was trained on another corpus, word vectors or network size; "
+                        "--init needs a checkpoint of the same --corpus and --vectors")
+    model.load_state_dict(checkpoint["state_dict"])
+    log(f"starting from the weights of {path} (its epoch {checkpoint.get('epoch')})")
+
+
+def resume_state(state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig, log,
+                 critic: Critic | None = None) -> Progress:
+    """Load the weights, optimizer and progress of an interrupted run into `model` and `optimizer`
+    (and the critic's, when the state has one; a fresh critic otherwise)."""
     state = load_file(state_path, STATE_FORMAT)
     if state.get("vocabulary") != vocabulary.words or state.get("network_config") != net_config.to_dict():
         raise UserError(f"{state_path} was trained on another corpus, word vectors or network size; "
                         "resume with the same --corpus and --vectors, or train afresh")
     model.load_state_dict(state["model"])
     optimizer.load_state_dict(state["optimizer"])
+    if critic is not None and "critic" in state:
+        critic.module.load_state_dict(state["critic"])
+        critic.optimizer.load_state_dict(state["critic_optimizer"])
+    elif critic is not None:
+        log("the state has no critic (it was trained without --adversarial-weight): a fresh critic starts")
     log(f"resuming after epoch {state['epoch']} (best validation loss {state['best_val']:.5f})")
     return Progress(state["epoch"], state["best_val"], list(state["history"]))
 
 
 def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: int, processes: Processes,
-                progress: bool, basis: torch.Tensor | None = None) -> dict:
+                progress: bool, basis: torch.Tensor | None = None, critic: Critic | None = None) -> dict:
     """One pass over this process's share of the training windows; returns the epoch's mean loss terms."""
     from tqdm import tqdm
 
@@ -304,7 +361,7 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
     n_seed = config.window.n_seed
     model = getattr(wrapped, "module", wrapped)
     wrapped.train()
-    sums = dict.fromkeys(LOSS_TERMS, 0.0)
+    sums = dict.fromkeys(LOSS_TERMS + (("adversarial", "critic") if critic else ()), 0.0)
     started = time.perf_counter()
     bar = tqdm(order, desc=f"epoch {epoch + 1}/{config.epochs}", unit="batch", leave=False,
                disable=not (progress and processes.main))
@@ -314,10 +371,23 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
         words, inputs = augment_batch(words, poses, config, spread)
         predicted, _ = wrapped(words, lengths, inputs)
         loss, parts = gesture_loss(predicted[:, n_seed:], poses[:, n_seed:], config.loss, basis)
+        if critic is not None:  # judged in joint coordinates: the true seed, then the generated poses
+            from model.seq2seq.adversarial import critic_loss, generator_term
+
+            real = poses @ basis
+            fake = torch.cat([poses[:, :n_seed], predicted[:, n_seed:]], dim=1) @ basis
+            parts["adversarial"] = generator_term(critic.module, fake)
+            loss = loss + critic.weight * parts["adversarial"]
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_value_(model.parameters(), config.grad_clip)
         optimizer.step()
+        if critic is not None:  # then the critic's step, on the same windows
+            critic.optimizer.zero_grad(set_to_none=True)
+            parts["critic"] = critic_loss(critic.net, real, fake)
+            parts["critic"].backward()
+            critic.optimizer.step()
+            parts = {k: v.detach() for k, v in parts.items()}
         sums["loss"] += loss.item()
         for k, v in parts.items():
             sums[k] += v.item()
@@ -350,13 +420,15 @@ def epoch_line(record: dict) -> str:
     validation = f"val {record['val_loss']:.5f} val_mse {record['val_mse']:.5f}  " if "val_loss" in record else ""
     if "val_fgd" in record:
         validation += f"val_fgd {record['val_fgd']:.3f} val_accel/GT {record['val_acceleration_ratio']:.2f}  "
+    adversarial = f" adv {record['adversarial']:.4f} critic {record['critic']:.4f}" if "critic" in record else ""
     return (f"epoch {record['epoch']:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} "
-            f"cont {record['continuity']:.4f} var {record['variance']:.4f} vel {record['velocity']:.4f})  {validation}"
+            f"cont {record['continuity']:.4f} var {record['variance']:.4f} vel {record['velocity']:.4f}{adversarial})  "
+            f"{validation}"
             f"{record['samples_per_s']:.0f} samples/s")
 
 
 def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: NetworkConfig, data: Prepared,
-               config: TrainConfig, done: Progress, improved: bool) -> None:
+               config: TrainConfig, done: Progress, improved: bool, critic: Critic | None = None) -> None:
     """After an epoch: the checkpoint when it improved, the resumable state always (both atomically)."""
     if improved:
         save_model(out, model, net_config, {
@@ -366,7 +438,8 @@ def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: Networ
     atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
                  "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
                  "optimizer": optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
-                 "history": done.history, "train_config": config.to_dict()}, state_path)
+                 "history": done.history, "train_config": config.to_dict(),
+                 **(critic.state() if critic is not None else {})}, state_path)
 
 
 def save_model(path: Path, model: Seq2SeqGesture, net_config: NetworkConfig, extra: dict) -> None:

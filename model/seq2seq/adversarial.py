@@ -1,0 +1,53 @@
+"""A motion critic for training the proposed network adversarially (`train --adversarial-weight`).
+
+The network of Fig. 4 is deterministic and trained toward the truth's poses. Where the words do
+not say which hand a speaker uses, how large a gesture is or on which word a beat falls, the MSE
+is lowest for the average of the possibilities, and the average of several gestures is a motion
+no person makes (the FGD says so: 5.06 for the 32-epoch checkpoint, 0.25 for random stretches of
+people's motion). A critic that learns to tell people's motion windows from the network's, and a
+loss term that rewards the network for fooling it, prefer committing to one of the possibilities
+(least-squares GAN, Mao et al. 2017; adversarial training of a speech-to-gesture network as in
+Yoon et al. 2020). The critic is a training aid only: it is kept in the training state for
+`--resume`, never in the checkpoint, and the network is unchanged.
+
+It judges motion alone (unconditional): a window of 30 frames (the seed and the generated poses)
+in joint coordinates, with each frame's step beside it, through three strided 1D convolutions;
+its score is the mean of its per-stretch scores (a "patch" critic: a short stretch of motion is
+judged, as people watching a clip do). The words' content is the MSE's job.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class MotionCritic(nn.Module):
+    """Scores (B,) for motion windows (B, T, C) of joint coordinates: near 1 for people's, 0 for generated."""
+
+    def __init__(self, channels: int = 16, width: int = 64):
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv1d(2 * channels, width, 3, padding=1), nn.LeakyReLU(0.2),
+            nn.Conv1d(width, width, 4, stride=2, padding=1), nn.LeakyReLU(0.2),
+            nn.Conv1d(width, width, 4, stride=2, padding=1), nn.LeakyReLU(0.2),
+            nn.Conv1d(width, 1, 3, padding=1),
+        )
+
+    def forward(self, windows: torch.Tensor) -> torch.Tensor:
+        steps = torch.cat([torch.zeros_like(windows[:, :1]), windows[:, 1:] - windows[:, :-1]], dim=1)
+        # steps are about a tenth of the poses' spread: scaled up so both inputs matter from the start
+        x = torch.cat([windows, 10.0 * steps], dim=-1).transpose(1, 2)
+        return self.net(x).mean(dim=(1, 2))
+
+
+def generator_term(critic: nn.Module, fake: torch.Tensor) -> torch.Tensor:
+    """The network's adversarial loss: how far the critic's scores of its windows are from "people's" (1)."""
+    return torch.mean((critic(fake) - 1.0) ** 2)
+
+
+def critic_loss(critic: nn.Module, real: torch.Tensor, fake: torch.Tensor) -> torch.Tensor:
+    """The critic's least-squares loss: people's windows toward 1, the network's (detached) toward 0
+    (one forward pass for both, as DistributedDataParallel wants)."""
+    real_scores, fake_scores = critic(torch.cat([real, fake.detach()])).split([len(real), len(fake)])
+    return torch.mean((real_scores - 1.0) ** 2) + torch.mean(fake_scores**2)
