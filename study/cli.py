@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N test clips only")
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the random methods and the feature model (default 0)")
     evaluate.add_argument("--json", action="store_true", help="print JSON instead of the table")
-    evaluate.add_argument("--also", nargs="+", default=[], metavar="NAME=CKPT",
+    evaluate.add_argument("--also", nargs="+", action="extend", default=[], metavar="NAME=CKPT",
                           help="more checkpoints of the proposed model, each a row NAME in the same table")
     _corpus_options(evaluate)
     evaluate.set_defaults(run=_run_evaluate)

@@ -28,9 +28,9 @@ def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
     assert result["settings"]["checkpoint"] == "m.pt"
     # another checkpoint as a row of the same table: the same model twice gives the same figures
     code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "1", "--json",
-                 "--also", f"again={ckpt}"])
+                 "--also", f"again={ckpt}", "--also", f"twice={ckpt}", f"thrice={ckpt}"])
     rows = json.loads(capsys.readouterr().out)["rows"]
-    assert code == 0 and rows["again"] == rows["proposed"]
+    assert code == 0 and rows["again"] == rows["twice"] == rows["thrice"] == rows["proposed"]  # --also repeated, or several
     assert main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--also", f"manual={ckpt}"]) == 2
     assert "--also manual=...: that row name is taken" in capsys.readouterr().err
     assert main(["evaluate", "--also", "x.pt"]) == 2

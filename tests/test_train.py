@@ -155,9 +155,11 @@ def test_generation_for_long_empty_and_unknown_text(tiny_checkpoint):
         generator.generate("hello", 0.0)
 
 
-def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path):
+@pytest.mark.parametrize("critic", [[], ["--adversarial-weight", "0.5"]], ids=["network", "with-critic"])
+def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path, critic):
     """Two processes with DistributedDataParallel (gloo on the CPU): each trains on its half of
-    every epoch's batches, rank 0 writes the checkpoint."""
+    every epoch's batches, rank 0 writes the checkpoint (and the critic, when there is one, is
+    wrapped the same way)."""
     import os
     import subprocess
     import sys
@@ -168,12 +170,16 @@ def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     result = subprocess.run(
         [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", str(script), "train",
-         "--corpus", str(small_corpus), "--out", str(out), "--epochs", "1", "--batch-size", "16", "--stride", "20"],
-        capture_output=True, text=True, env=env, timeout=300)
+         "--corpus", str(small_corpus), "--out", str(out), "--epochs", "1", "--batch-size", "16", "--stride", "20",
+         *critic], capture_output=True, text=True, env=env, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.count("epoch   1") == 1  # only rank 0 reports
+    assert (" critic " in result.stdout) == bool(critic)
     data = load_file(out)
     assert len(data["history"]) == 1 and np.isfinite(data["history"][0]["val_loss"])
+    if critic:
+        state = load_file(out.with_name("ddp.pt.state"), "gesture-study training state")
+        assert all(torch.isfinite(v).all() for v in state["critic"].values())
 
 
 def test_resuming_on_another_corpus_is_refused(small_corpus, tiny_checkpoint, tmp_path):

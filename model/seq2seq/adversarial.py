@@ -42,8 +42,18 @@ class MotionCritic(nn.Module):
 
 
 def generator_term(critic: nn.Module, fake: torch.Tensor) -> torch.Tensor:
-    """The network's adversarial loss: how far the critic's scores of its windows are from "people's" (1)."""
-    return torch.mean((critic(fake) - 1.0) ** 2)
+    """The network's adversarial loss: how far the critic's scores of its windows are from "people's" (1).
+
+    The gradient reaches the network only: the critic's weights are frozen meanwhile (no gradient
+    is kept for them, and under DistributedDataParallel none is reduced outside the critic's step)."""
+    parameters = list(critic.parameters())
+    for parameter in parameters:
+        parameter.requires_grad_(False)
+    try:
+        return torch.mean((critic(fake) - 1.0) ** 2)
+    finally:
+        for parameter in parameters:
+            parameter.requires_grad_(True)
 
 
 def critic_loss(critic: nn.Module, real: torch.Tensor, fake: torch.Tensor) -> torch.Tensor:

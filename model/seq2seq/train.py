@@ -214,6 +214,9 @@ def train(
     for epoch in range(done.epoch, config.epochs):
         for group in optimizer.param_groups:
             group["lr"] = epoch_lr(config, epoch)
+        if critic is not None:  # the critic's rate follows the same schedule: a critic left at full rate
+            for group in critic.optimizer.param_groups:  # overpowers the slowing network (validation FGD rose)
+                group["lr"] = config.critic_lr * epoch_lr(config, epoch) / config.lr
         record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress, basis, critic)
         if data.val is not None:
             record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device,
