@@ -14,12 +14,13 @@ from model.errors import UserError
 
 def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=GENERATIVE_METHODS,
                      seed: int = 0, max_clips: int | None = None, progress: bool = True, corpus=None,
-                     also: dict[str, str | Path] | None = None):
+                     also: dict[str, str | Path] | None = None, split: str = "test"):
     """Every method (the proposed one from `checkpoint`, default the shipped one) against ground
     truth on the test split of a corpus: `source`, a `model.corpus.source.CorpusSource` or a path
     (None: the default synthetic corpus); `corpus`: that corpus, when it is already loaded;
     `also`: more checkpoints of the proposed model, by row name, in the same table (the same
-    feature model and classifier judge them all). Returns a
+    feature model and classifier judge them all); `split`: "test", or "val" to choose among
+    checkpoints without looking at the test. Returns a
     `model.evaluation.harness.EvaluationResult`."""
     from model.corpus.source import CorpusSource
     from model.evaluation.harness import evaluate_generators
@@ -33,7 +34,7 @@ def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=
             raise UserError(f"--also {name}=...: that row name is taken; name the checkpoint's row otherwise")
         built[name] = get_method("proposed", checkpoint=path)
     result = evaluate_generators(location, {name: as_evaluated(m) for name, m in built.items()}, seed=seed,
-                                 max_clips=max_clips, progress=progress, corpus=corpus)
+                                 max_clips=max_clips, progress=progress, corpus=corpus, split=split)
     if "proposed" in built:
         result.settings["checkpoint"] = built["proposed"].generator.path.name
     if also:

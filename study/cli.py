@@ -141,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="the epoch kept: lowest validation FGD (default) or lowest validation loss (the paper)")
     train.add_argument("--adversarial-weight", type=float, default=0.0,
                        help="weight of a motion critic's term (default 0: none, as the paper)")
+    train.add_argument("--keep-epochs", action="store_true",
+                       help="also write every epoch's checkpoint, OUT with .epochNN before its suffix")
     train.add_argument("--init", type=Path, default=None,
                        help="start from this checkpoint's weights (fine-tuning; same corpus and vectors)")
     train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
@@ -149,7 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = commands.add_parser("evaluate", parents=[common], help="objective evaluation on the test split")
     evaluate.add_argument("checkpoint", type=Path, nargs="?", default=None, help="default: the shipped checkpoint")
-    evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N test clips only")
+    evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N clips only")
+    evaluate.add_argument("--split", default="test", choices=("test", "val"),
+                          help="the clips judged: test (default), or val to choose among checkpoints")
     evaluate.add_argument("--seed", type=int, default=0, help="seed of the random methods and the feature model (default 0)")
     evaluate.add_argument("--json", action="store_true", help="print JSON instead of the table")
     evaluate.add_argument("--also", nargs="+", action="extend", default=[], metavar="NAME=CKPT",
@@ -337,7 +341,7 @@ def _run_train(args) -> None:
     if args.init is not None and args.resume:
         raise UserError("--init starts a new run from a checkpoint's weights; --resume continues OUT.state: use one")
     result = train(_corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors,
-                   init=args.init)
+                   init=args.init, keep_epochs=args.keep_epochs)
     print(f"best epoch by {result['best_by']}: {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
 
 
@@ -355,7 +359,7 @@ def _run_evaluate(args) -> None:
             raise UserError(f"--also {text!r}: no checkpoint file {path}")
         also[name] = Path(path)
     result = evaluate_methods(_corpus_source(args), args.checkpoint, seed=args.seed, max_clips=args.max_clips,
-                              progress=not args.json, also=also)
+                              progress=not args.json, also=also, split=args.split)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
 
 

@@ -123,3 +123,20 @@ def test_the_command_line_options_and_their_errors(small_corpus, tmp_path, capsy
     assert main(["train", "--corpus", str(small_corpus), "--out", str(tmp_path / "y.pt"),
                  "--init", str(tmp_path / "missing.pt")]) == 2
     assert "missing.pt: no such checkpoint" in capsys.readouterr().err
+
+
+def test_keep_epochs_writes_every_epochs_checkpoint(small_corpus, tmp_path):
+    """`--keep-epochs`: each epoch's own checkpoint beside the best one, to choose among them later
+    (`evaluate --split val`); the last is the state's weights."""
+    from model.seq2seq.generate import GestureGenerator
+
+    out = tmp_path / "m.pt"
+    train(small_corpus, out, TrainConfig(epochs=2, seed=1, **TINY), keep_epochs=True, **QUIET)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.epoch01.pt", "m.epoch02.pt", "m.pt", "m.pt.state"]
+    first, second = load_file(tmp_path / "m.epoch01.pt"), load_file(tmp_path / "m.epoch02.pt")
+    assert (first["epoch"], second["epoch"]) == (1, 2) and len(second["history"]) == 2
+    state = load_file(tmp_path / "m.pt.state", STATE_FORMAT)
+    for key, value in state["model"].items():
+        torch.testing.assert_close(second["state_dict"][key], value, rtol=0, atol=0)
+    assert not torch.equal(first["state_dict"]["post.weight"], second["state_dict"]["post.weight"])
+    assert GestureGenerator(tmp_path / "m.epoch01.pt").generate("we hold the whole world", 2.0).poses.shape == (24, 8, 2)

@@ -29,8 +29,15 @@ def test_train_evaluate_and_attention_figure(small_corpus, tmp_path, capsys):
     # another checkpoint as a row of the same table: the same model twice gives the same figures
     code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "1", "--json",
                  "--also", f"again={ckpt}", "--also", f"twice={ckpt}", f"thrice={ckpt}"])
-    rows = json.loads(capsys.readouterr().out)["rows"]
+    result = json.loads(capsys.readouterr().out)
+    rows = result["rows"]
+    assert result["settings"]["split"] == "test"
     assert code == 0 and rows["again"] == rows["twice"] == rows["thrice"] == rows["proposed"]  # --also repeated, or several
+    # the validation split's clips, to choose among checkpoints without looking at the test
+    code = main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--max-clips", "2", "--json", "--split", "val"])
+    val = json.loads(capsys.readouterr().out)
+    assert code == 0 and val["settings"]["split"] == "val" and val["settings"]["clips"] == 2
+    assert val["rows"]["proposed"]["mae"] != rows["proposed"]["mae"]
     assert main(["evaluate", str(ckpt), "--corpus", str(small_corpus), "--also", f"manual={ckpt}"]) == 2
     assert "--also manual=...: that row name is taken" in capsys.readouterr().err
     assert main(["evaluate", "--also", "x.pt"]) == 2

@@ -48,8 +48,10 @@ def evaluate_generators(
     max_clips: int | None = None,
     progress: bool = True,
     corpus=None,
+    split: str = "test",
 ) -> EvaluationResult:
-    """Run each method on every test clip and compare with ground truth (`corpus`: the corpus at
+    """Run each method on every clip of a split (the test split; "val" to choose among checkpoints
+    without looking at the test) and compare with ground truth (`corpus`: the corpus at
     `corpus_dir`, when it is already loaded)."""
     from tqdm import tqdm
 
@@ -58,9 +60,11 @@ def evaluate_generators(
     from model.corpus.ted import load_corpus
 
     corpus = corpus if corpus is not None else load_corpus(corpus_dir)
-    train, test = corpus.split("train"), corpus.split("test")[:max_clips]
+    if split not in ("test", "val"):
+        raise UserError(f"the evaluation's split must be test or val, not {split!r}")
+    train, test = corpus.split("train"), corpus.split(split)[:max_clips]
     if not train or not test:
-        raise UserError(f"{corpus_dir}: evaluation needs a train split (for the feature model) and a test split")
+        raise UserError(f"{corpus_dir}: evaluation needs a train split (for the feature model) and a {split} split")
     fps = corpus.fps
     autoencoder = MotionAutoencoder(seed=seed).fit(motion_windows([c.motion.poses for c in train]))
     truth_dir = Path(corpus_dir)
@@ -97,6 +101,6 @@ def evaluate_generators(
             row["semantic"] = float(counts[:, 0].sum() / max(counts[:, 1].sum(), 1))
             row["semantic_occurrences"] = int(counts[:, 1].sum())
         rows[name] = row
-    settings = {"corpus": Path(corpus_dir).name, "split": "test", "clips": len(test), "fps": fps, "seed": seed,
+    settings = {"corpus": Path(corpus_dir).name, "split": split, "clips": len(test), "fps": fps, "seed": seed,
                 "fgd_autoencoder": f"mlp{autoencoder.latent}-e{autoencoder.epochs}", "semantic_window": "-0.2s..+1.0s"}
     return EvaluationResult(rows, settings)

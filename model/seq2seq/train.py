@@ -166,12 +166,14 @@ def train(
     resume: bool = False,
     progress: bool = True,
     init: str | Path | None = None,
+    keep_epochs: bool = False,
     vectors_path: str | Path | None = None,
     log=print,
 ) -> dict:
     """Train on a corpus (a `CorpusSource`, a path, or None for the default synthetic one); write
     the best checkpoint to `out` and the resumable training state to `out` + ".state"; `init`: start
-    from a checkpoint's weights (fine-tuning; a fresh optimizer and epoch count). Returns the history."""
+    from a checkpoint's weights (fine-tuning; a fresh optimizer and epoch count); `keep_epochs`: also
+    every epoch's checkpoint, as `out` with ".epochNN" before its suffix. Returns the history."""
     from model.corpus.source import CorpusSource
     from model.wordvec import load_word_vectors
 
@@ -230,7 +232,8 @@ def train(
             done.best_val = score
         done.epoch = epoch + 1
         if processes.main:
-            save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved, critic)
+            save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved, critic,
+                       keep_epochs)
         log(epoch_line(record) + ("  * best" if improved else ""))
     if processes.world > 1:
         import torch.distributed as dist
@@ -431,18 +434,27 @@ def epoch_line(record: dict) -> str:
 
 
 def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: NetworkConfig, data: Prepared,
-               config: TrainConfig, done: Progress, improved: bool, critic: Critic | None = None) -> None:
-    """After an epoch: the checkpoint when it improved, the resumable state always (both atomically)."""
+               config: TrainConfig, done: Progress, improved: bool, critic: Critic | None = None,
+               keep_epochs: bool = False) -> None:
+    """After an epoch: the checkpoint when it improved (and this epoch's own with `keep_epochs`), the
+    resumable state always (all atomically)."""
+    extra = {"vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
+             "fps": FPS, "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch,
+             "best_val": done.best_val}
     if improved:
-        save_model(out, model, net_config, {
-            "vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
-            "fps": FPS,
-            "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch, "best_val": done.best_val})
+        save_model(out, model, net_config, extra)
+    if keep_epochs:
+        save_model(epoch_path(out, done.epoch), model, net_config, extra)
     atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
                  "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
                  "optimizer": optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
                  "history": done.history, "train_config": config.to_dict(),
                  **(critic.state() if critic is not None else {})}, state_path)
+
+
+def epoch_path(out: Path, epoch: int) -> Path:
+    """Where `keep_epochs` puts an epoch's checkpoint: model.pt -> model.epoch07.pt."""
+    return out.with_name(f"{out.stem}.epoch{epoch:02d}{out.suffix}")
 
 
 def save_model(path: Path, model: Seq2SeqGesture, net_config: NetworkConfig, extra: dict) -> None:
