@@ -142,6 +142,31 @@ def test_generation_lengths_chunks_and_timing(tiny_checkpoint):
     assert np.isfinite(result.motion.poses).all()
 
 
+def test_chunks_are_concatenated_as_algorithm_1_does(tiny_checkpoint):
+    """Each chunk's m new poses follow the previous chunk's last n, which seeded it: the motion is
+    the first chunk's n + m frames, then every later chunk's m new ones, unblended; and each frame
+    has the attention of the chunk that made it."""
+    generator = GestureGenerator(tiny_checkpoint[0], engine="torch")
+    text = Transcript.from_text("we will give you the world and all the big ideas in it today")
+    result = generator.generate_detailed(text, 5.0)
+    ids = [[text.tokens()[i] for i in c.word_index] for c in result.chunks]
+    outputs, hidden, lengths = generator._encode(ids)
+    raw = generator._decode(outputs, hidden, lengths, np.zeros((10, generator.config.pose_dim), np.float32))
+    expected = np.concatenate([raw[0][0]] + [poses[10:] for poses, _ in raw[1:]])[:60]
+    expected[0] = expected[1]  # frame 0: the network's first pose, not the made-up seed
+    poses = generator.pca.inverse_transform(expected)
+    np.testing.assert_allclose(result.motion.poses, poses, atol=1e-5)
+    # chunk 1 was seeded with chunk 0's last 10 poses (its output 0 is the given first seed pose;
+    # its outputs 1-9, made while it was fed the seed, are not used)
+    np.testing.assert_allclose(raw[1][0][0], raw[0][0][-10], atol=0)
+    assert np.abs(raw[1][0][1:10] - raw[0][0][-9:]).max() > 1e-4
+    matrix = result.attention_matrix()
+    # frame 25 lies in chunk 1's seed, made by chunk 0 (its step 24); frame 35 by chunk 1 (its step 14)
+    np.testing.assert_allclose(matrix[:, 25][result.chunks[0].word_index], raw[0][1][24, 1:-1], atol=1e-6)
+    np.testing.assert_allclose(matrix[:, 35][result.chunks[1].word_index], raw[1][1][14, 1:-1], atol=1e-6)
+    assert matrix[:, 25].sum() == pytest.approx(raw[0][1][24, 1:-1].sum(), abs=1e-6)  # no weights of chunk 1
+
+
 def test_generation_for_long_empty_and_unknown_text(tiny_checkpoint):
     generator = GestureGenerator(tiny_checkpoint[0])
     long = Transcript.from_text(" ".join(["hold the big world"] * 250))  # 1,000 words

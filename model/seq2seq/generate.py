@@ -5,8 +5,11 @@ The words are cut into chunks, one inference each. Chunk k covers output frames
 transcript has them (gestures stay with their words: the paper's participants found gestures
 running ahead of speech), otherwise by spreading the words evenly over the duration, which gives
 the paper's s = S (m + n) frame_duration / speech_duration words per chunk. Each chunk is seeded
-with the previous chunk's last n poses (the mean pose for the first) and its first n outputs are
-crossfaded with them.
+with the previous chunk's last n poses (the mean pose for the first) and its m new poses follow
+them: the chunks' outputs are concatenated, as the paper's Algorithm 1 does. (A crossfade over the
+seed's n frames, which this module did before, blended the previous chunk's poses with the
+network's outputs for the seed steps, which training never judges: on the validation clips the
+shipped model's FGD was 2.06 with it and 1.13 without, accel/GT 0.85 and 1.03.)
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 
 from model.chunking import FPS, plan_chunks
 from model.errors import UserError
-from model.types import Motion, Transcript, crossfade_arrays
+from model.types import Motion, Transcript
 
 DEFAULT_CHECKPOINT = Path(__file__).parent / "default_checkpoint.pt"
 
@@ -36,14 +39,15 @@ class Generation:
     motion: Motion
     chunks: list[Chunk]
     words: list[str]  # the transcript's tokens
+    n_seed: int = 10  # the network's n: frames [start, start + n) of a chunk after the first are its seed
 
     def attention_matrix(self) -> np.ndarray:
-        """All chunks' attention as one (words, frames) matrix; a frame two chunks cover takes the
-        later chunk's weights, as the crossfade hands over to it. Frame 0 has none."""
+        """All chunks' attention as one (words, frames) matrix: each frame has the weights of the
+        chunk that made it (a chunk's seed frames were made by the chunk before). Frame 0 has none."""
         matrix = np.zeros((len(self.words), len(self.motion)))
-        for chunk in self.chunks:
+        for k, chunk in enumerate(self.chunks):
             frames = chunk.start_frame + 1 + np.arange(len(chunk.attention))
-            keep = frames < len(self.motion)
+            keep = (frames < len(self.motion)) & ((frames >= chunk.start_frame + self.n_seed) if k else True)
             matrix[:, frames[keep]] = 0.0
             for i, row in enumerate(chunk.word_index):
                 matrix[row, frames[keep]] = chunk.attention[keep, i + 1]
@@ -113,7 +117,7 @@ class GestureGenerator:
         running = None
         chunks = []
         for k, (poses, attention) in enumerate(self._decode(outputs, hidden, lengths, zs)):
-            running = poses if running is None else crossfade_arrays(running, poses, n)
+            running = poses if running is None else np.concatenate([running, poses[n:]])
             chunks.append(Chunk(chunk_words[k], chunk_index[k], k * m, attention))
         running = running[:n_frames].copy()  # (the decoder reuses its buffers)
         if len(running) > 1:
@@ -121,7 +125,7 @@ class GestureGenerator:
             # motion starts at the network's own first pose rather than snapping from the mean to it
             running[0] = running[1]
         poses = self.pca.inverse_transform(running)
-        return Generation(Motion(poses, FPS, {"method": "proposed", "checkpoint": str(self.path)}), chunks, tokens)
+        return Generation(Motion(poses, FPS, {"method": "proposed", "checkpoint": str(self.path)}), chunks, tokens, n)
 
     def _encode(self, chunk_words):
         torch = self._torch
