@@ -340,6 +340,10 @@ def _run_train(args) -> None:
         raise UserError("--adversarial-weight must be 0 (no critic) or more")
     if args.init is not None and args.resume:
         raise UserError("--init starts a new run from a checkpoint's weights; --resume continues OUT.state: use one")
+    if args.init is not None:  # a wrong file is said before the corpus loads
+        from model.seq2seq.checkpoint import load_file
+
+        load_file(args.init)
     result = train(_corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors,
                    init=args.init, keep_epochs=args.keep_epochs)
     print(f"best epoch by {result['best_by']}: {result['best_val']:.5f}; checkpoint {result['checkpoint']}")

@@ -123,6 +123,9 @@ def test_the_command_line_options_and_their_errors(small_corpus, tmp_path, capsy
     assert main(["train", "--corpus", str(small_corpus), "--out", str(tmp_path / "y.pt"),
                  "--init", str(tmp_path / "missing.pt")]) == 2
     assert "missing.pt: no such checkpoint" in capsys.readouterr().err
+    assert main(["train", "--out", str(tmp_path / "y.pt"), "--init", str(tmp_path)]) == 2
+    assert f"{tmp_path} is a folder; expected a gesture-study seq2seq checkpoint file" in capsys.readouterr().err
+    assert not (tmp_path / "y.pt").exists()
 
 
 def test_keep_epochs_writes_every_epochs_checkpoint(small_corpus, tmp_path):
