@@ -149,7 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     _corpus_options(train)
     train.set_defaults(run=_run_train)
 
-    evaluate = commands.add_parser("evaluate", parents=[common], help="objective evaluation on the test split")
+    evaluate = commands.add_parser("evaluate", parents=[common],
+                                   help="objective evaluation on the test split (or the validation split)")
     evaluate.add_argument("checkpoint", type=Path, nargs="?", default=None, help="default: the shipped checkpoint")
     evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N clips only")
     evaluate.add_argument("--split", default="test", choices=("test", "val"),
@@ -336,8 +337,8 @@ def _run_train(args) -> None:
                          loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight,
                                           variance_mode=args.variance_mode, velocity=args.velocity_weight,
                                           spread_space=args.spread_space))
-    if args.adversarial_weight < 0:
-        raise UserError("--adversarial-weight must be 0 (no critic) or more")
+    if not (0 <= args.adversarial_weight < math.inf):
+        raise UserError("--adversarial-weight must be 0 (no critic) or a finite positive number")
     if args.init is not None and args.resume:
         raise UserError("--init starts a new run from a checkpoint's weights; --resume continues OUT.state: use one")
     if args.init is not None:  # a wrong file is said before the corpus loads

@@ -115,8 +115,9 @@ def test_the_command_line_options_and_their_errors(small_corpus, tmp_path, capsy
     printed = capsys.readouterr().out
     assert " adv " in printed and " critic " in printed
     assert load_file(out)["train_config"]["adversarial_weight"] == 0.2
-    assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--adversarial-weight", "-1"]) == 2
-    assert "--adversarial-weight must be 0 (no critic) or more" in capsys.readouterr().err
+    for bad in ("-1", "nan", "inf"):
+        assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--adversarial-weight", bad]) == 2
+        assert "--adversarial-weight must be 0 (no critic) or a finite positive number" in capsys.readouterr().err
     assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--init", str(out), "--resume"]) == 2
     assert "--init starts a new run from a checkpoint's weights; --resume continues OUT.state: use one" \
         in capsys.readouterr().err

@@ -299,7 +299,6 @@ class Critic:
     module: torch.nn.Module
     net: torch.nn.Module
     optimizer: torch.optim.Optimizer
-    weight: float
 
     @classmethod
     def make(cls, config: TrainConfig, channels: int, processes: Processes) -> "Critic | None":
@@ -315,7 +314,7 @@ class Critic:
             device = processes.device
             net = DistributedDataParallel(module, device_ids=[device.index] if device.type == "cuda" else None)
         optimizer = torch.optim.Adam(module.parameters(), lr=config.critic_lr, betas=(0.5, 0.999))
-        return cls(module, net, optimizer, config.adversarial_weight)
+        return cls(module, net, optimizer)
 
     def state(self) -> dict:
         return {"critic": self.module.state_dict(), "critic_optimizer": self.optimizer.state_dict()}
@@ -385,7 +384,7 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
             real = poses @ basis
             fake = torch.cat([poses[:, :n_seed], predicted[:, n_seed:]], dim=1) @ basis
             parts["adversarial"] = generator_term(critic.module, fake)
-            loss = loss + critic.weight * parts["adversarial"]
+            loss = loss + config.adversarial_weight * parts["adversarial"]
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_value_(model.parameters(), config.grad_clip)
