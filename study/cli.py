@@ -137,8 +137,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="noise on the seed poses, in PCA standard deviations (default 0.5; the paper: 0)")
     train.add_argument("--lr-schedule", default="cosine", choices=("cosine", "constant"),
                        help="learning rate over the epochs (default cosine; the paper: constant)")
-    train.add_argument("--select", default="val_fgd", choices=("val_fgd", "val_loss"),
-                       help="the epoch kept: lowest validation FGD (default) or lowest validation loss (the paper)")
+    train.add_argument("--select", default="val_clip_fgd", choices=("val_clip_fgd", "val_fgd", "val_loss"),
+                       help="the epoch kept: lowest FGD of the whole validation clips generated as `evaluate "
+                            "--split val` judges them (default), of single validation windows, or lowest "
+                            "validation loss (the paper)")
     train.add_argument("--adversarial-weight", type=float, default=0.0,
                        help="weight of a motion critic's term (default 0: none, as the paper)")
     train.add_argument("--keep-epochs", action="store_true",

@@ -248,6 +248,28 @@ def test_cosine_schedule_and_selection_by_validation_motion(small_corpus, tmp_pa
     assert all(h["val_fgd"] > 0 and h["val_acceleration_ratio"] > 0 for h in history)
     assert result["best_val"] == min(h["val_fgd"] for h in history)
     assert load_file(tmp_path / "m.pt")["train_config"]["select"] == "val_fgd"
-    with pytest.raises(UserError, match="--select must be val_loss or val_fgd"):
+    with pytest.raises(UserError, match="--select must be one of val_clip_fgd, val_fgd, val_loss, not 'val_mse'"):
         train(small_corpus, tmp_path / "x.pt", TrainConfig(epochs=1, **{**TINY, "select": "val_mse"}), progress=False,
               log=lambda *a: None)
+
+
+def test_selection_by_whole_validation_clips_agrees_with_evaluate(small_corpus, tmp_path):
+    """Each epoch's clip figures are what `gesture-study evaluate --split val` reports for that
+    epoch's checkpoint, and the epoch kept is the one with the lowest clip FGD."""
+    from baselines.evaluation import evaluate_methods
+    from model.seq2seq.train import epoch_path
+
+    out = tmp_path / "c.pt"
+    result = train(small_corpus, out, TrainConfig(epochs=2, seed=3, **{**TINY, "select": "val_clip_fgd"}),
+                   progress=False, keep_epochs=True, log=lambda *a: None)
+    history = result["history"]
+    assert result["best_by"] == "validation FGD (whole clips)"
+    for record in history:
+        row = evaluate_methods(small_corpus, epoch_path(out, record["epoch"]), methods=("proposed",), split="val",
+                               progress=False).rows["proposed"]
+        assert record["val_clip_fgd"] == pytest.approx(row["fgd"], rel=1e-9)
+        assert record["val_clip_acceleration_ratio"] == pytest.approx(row["acceleration_ratio"], rel=1e-9)
+        assert record["val_clip_semantic"] == pytest.approx(row["semantic"], rel=1e-9)
+    best = min(history, key=lambda h: h["val_clip_fgd"])
+    assert result["best_val"] == best["val_clip_fgd"] and load_file(out)["epoch"] == best["epoch"]
+    assert len({h["val_clip_fgd"] for h in history}) == 2  # the epochs differ: the judge sees each one

@@ -53,54 +53,70 @@ def evaluate_generators(
     """Run each method on every clip of a split (the test split; "val" to choose among checkpoints
     without looking at the test) and compare with ground truth (`corpus`: the corpus at
     `corpus_dir`, when it is already loaded)."""
-    from tqdm import tqdm
+    return SplitJudge(corpus_dir, corpus, split, seed, max_clips).evaluate(methods, progress)
 
-    from model.errors import UserError
-    from model.synthetic.corpus import load_truth
-    from model.corpus.ted import load_corpus
 
-    corpus = corpus if corpus is not None else load_corpus(corpus_dir)
-    if split not in ("test", "val"):
-        raise UserError(f"the evaluation's split must be test or val, not {split!r}")
-    train, test = corpus.split("train"), corpus.split(split)[:max_clips]
-    if not train or not test:
-        raise UserError(f"{corpus_dir}: evaluation needs a train split (for the feature model) and a {split} split")
-    fps = corpus.fps
-    autoencoder = MotionAutoencoder(seed=seed).fit(motion_windows([c.motion.poses for c in train]))
-    truth_dir = Path(corpus_dir)
-    synthetic = (truth_dir / "synthetic.json").exists()
-    if synthetic:
-        import json
+class SplitJudge:
+    """The judges of one split, fitted once on the training split: the FGD feature model and, on
+    the synthetic corpus, the gesture classifier; `evaluate(methods)` then runs each method on every
+    clip of the split. Training uses one to judge each epoch's whole validation clips
+    (`--select val_clip_fgd`) exactly as `gesture-study evaluate --split val` would."""
 
-        lexicon = json.loads((truth_dir / "synthetic.json").read_text())["gesture_lexicon"]
-        classifier = train_classifier(train, load_truth(truth_dir, "train"))
+    def __init__(self, corpus_dir: str | Path, corpus=None, split: str = "test", seed: int = 0,
+                 max_clips: int | None = None):
+        from model.errors import UserError
+        from model.synthetic.corpus import load_truth
+        from model.corpus.ted import load_corpus
 
-    generated = {"ground_truth": [c.motion.poses for c in test]}
-    for name, method in methods.items():
-        rng = np.random.default_rng(seed)
-        generated[name] = [np.asarray(method(c, rng)) for c in tqdm(test, desc=name, disable=not progress, leave=False)]
+        corpus = corpus if corpus is not None else load_corpus(corpus_dir)
+        if split not in ("test", "val"):
+            raise UserError(f"the evaluation's split must be test or val, not {split!r}")
+        train, self.clips = corpus.split("train"), corpus.split(split)[:max_clips]
+        if not train or not self.clips:
+            raise UserError(f"{corpus_dir}: evaluation needs a train split (for the feature model) and a {split} split")
+        self.fps, self.seed = corpus.fps, seed
+        self.autoencoder = MotionAutoencoder(seed=seed).fit(motion_windows([c.motion.poses for c in train]))
+        truth_dir = Path(corpus_dir)
+        self.lexicon = self.classifier = None
+        if (truth_dir / "synthetic.json").exists():
+            import json
 
-    gt_features = autoencoder.features(motion_windows(generated["ground_truth"]))
-    gt_acc = np.mean([mean_acceleration(p, fps) for p in generated["ground_truth"]])
-    gt_jerk = np.mean([mean_jerk(p, fps) for p in generated["ground_truth"]])
-    rows = {}
-    for name, poses in generated.items():
-        features = gt_features if name == "ground_truth" else autoencoder.features(motion_windows(poses))
-        acc = float(np.mean([mean_acceleration(p, fps) for p in poses]))
-        jerk = float(np.mean([mean_jerk(p, fps) for p in poses]))
+            self.lexicon = json.loads((truth_dir / "synthetic.json").read_text())["gesture_lexicon"]
+            self.classifier = train_classifier(train, load_truth(truth_dir, "train"))
+        self.truth = [c.motion.poses for c in self.clips]
+        self.truth_features = self.autoencoder.features(motion_windows(self.truth))
+        self.truth_acceleration = float(np.mean([mean_acceleration(p, self.fps) for p in self.truth]))
+        self.truth_jerk = float(np.mean([mean_jerk(p, self.fps) for p in self.truth]))
+        self.settings = {"corpus": truth_dir.name, "split": split, "clips": len(self.clips), "fps": self.fps,
+                         "seed": seed, "fgd_autoencoder": f"mlp{self.autoencoder.latent}-e{self.autoencoder.epochs}",
+                         "semantic_window": "-0.2s..+1.0s"}
+
+    def evaluate(self, methods: dict[str, Callable], progress: bool = True) -> EvaluationResult:
+        """Ground truth's row and each method's, every method drawing from its own `default_rng(seed)`."""
+        from tqdm import tqdm
+
+        rows = {"ground_truth": self.row(self.truth, self.truth_features)}
+        for name, method in methods.items():
+            rng = np.random.default_rng(self.seed)
+            poses = [np.asarray(method(c, rng)) for c in tqdm(self.clips, desc=name, disable=not progress, leave=False)]
+            rows[name] = self.row(poses)
+        return EvaluationResult(rows, dict(self.settings))
+
+    def row(self, poses: list[np.ndarray], features: np.ndarray | None = None) -> dict:
+        """One method's figures from its poses for every clip."""
+        features = self.autoencoder.features(motion_windows(poses)) if features is None else features
+        acc = float(np.mean([mean_acceleration(p, self.fps) for p in poses]))
+        jerk = float(np.mean([mean_jerk(p, self.fps) for p in poses]))
         row = {
-            "mae": float(np.mean([mae(p, c.motion.poses) for p, c in zip(poses, test)])),
-            "acceleration": acc, "acceleration_ratio": acc / gt_acc,
-            "jerk": jerk, "jerk_ratio": jerk / gt_jerk,
-            "diversity": diversity(features, seed),
-            "fgd": frechet_distance(gt_features, features),
+            "mae": float(np.mean([mae(p, c.motion.poses) for p, c in zip(poses, self.clips)])),
+            "acceleration": acc, "acceleration_ratio": acc / self.truth_acceleration,
+            "jerk": jerk, "jerk_ratio": jerk / self.truth_jerk,
+            "diversity": diversity(features, self.seed),
+            "fgd": frechet_distance(self.truth_features, features),
             "semantic": None,
         }
-        if synthetic:
-            counts = np.array([semantic_hits(p, c, lexicon, classifier) for p, c in zip(poses, test)])
+        if self.classifier is not None:
+            counts = np.array([semantic_hits(p, c, self.lexicon, self.classifier) for p, c in zip(poses, self.clips)])
             row["semantic"] = float(counts[:, 0].sum() / max(counts[:, 1].sum(), 1))
             row["semantic_occurrences"] = int(counts[:, 1].sum())
-        rows[name] = row
-    settings = {"corpus": Path(corpus_dir).name, "split": split, "clips": len(test), "fps": fps, "seed": seed,
-                "fgd_autoencoder": f"mlp{autoencoder.latent}-e{autoencoder.epochs}", "semantic_window": "-0.2s..+1.0s"}
-    return EvaluationResult(rows, settings)
+        return row

@@ -63,7 +63,9 @@ class GestureGenerator:
     (36, 8, 2)
     """
 
-    def __init__(self, checkpoint: str | Path | None = None, engine: str = "fast"):
+    def __init__(self, checkpoint: str | Path | None = None, engine: str = "fast", loaded: dict | None = None):
+        """`loaded`: the checkpoint's contents when they are already in memory (training judges each
+        epoch's network this way); `checkpoint` then only names it."""
         import torch
 
         from model.seq2seq.checkpoint import load_file, pca_from_tensors
@@ -75,7 +77,7 @@ class GestureGenerator:
         if engine not in ("fast", "torch"):
             raise ValueError("engine must be 'fast' or 'torch'")
         path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
-        data = load_file(path)
+        data = load_file(path) if loaded is None else loaded
         self.path = path
         missing = [k for k in ("network_config", "state_dict", "pca", "vocabulary") if k not in data]
         if missing:

@@ -49,7 +49,7 @@ class TrainConfig:
     word_dropout: float = 0.2  # share of training words replaced by <unk> (against memorising sentences)
     seed_noise: float = 0.5  # noise on the seed poses, in each PCA component's standard deviations
     lr_schedule: str = "cosine"  # lr * (1 + cos(pi * epoch / epochs)) / 2, epoch by epoch; or "constant"
-    select: str = "val_fgd"  # the epoch kept: lowest "val_fgd" (motion like people's) or "val_loss"
+    select: str = "val_clip_fgd"  # the epoch kept: lowest "val_clip_fgd", "val_fgd" (`validation.py`) or "val_loss"
     adversarial_weight: float = 0.0  # the critic's term (`adversarial.py`); 0: no critic, as the paper
     critic_lr: float = 1e-4
 
@@ -185,7 +185,11 @@ def train(
         raise UserError(f"{state_path}: nothing to resume; train without --resume first")
     processes = start_processes(config.device)
     log = log if processes.main else (lambda *a, **k: None)
-    corpus = CorpusSource.of(corpus).load(progress=progress and processes.main)
+    if config.select not in SELECTIONS:
+        raise UserError(f"--select must be one of {', '.join(SELECTIONS)}, not {config.select!r}")
+    source = CorpusSource.of(corpus)
+    corpus_location = source.location(progress=progress and processes.main)
+    corpus = source.load(progress=progress and processes.main)
     data = prepare(corpus, config, load_word_vectors(vectors_path) if vectors_path else None)
     if len(data.train) < config.batch_size * processes.world:
         raise UserError(f"only {len(data.train)} training windows for {processes.world} processes x batch "
@@ -211,9 +215,7 @@ def train(
         device = processes.device
         wrapped = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
 
-    if config.select not in ("val_loss", "val_fgd"):
-        raise UserError(f"--select must be val_loss or val_fgd, not {config.select!r}")
-    judge = ValidationMotion(data, config) if data.val is not None and config.select == "val_fgd" else None
+    judge = make_judge(config, data, corpus, corpus_location) if processes.main else None
     basis = torch.tensor(data.pca.components, dtype=torch.float32, device=processes.device)  # PCA -> joint coordinates
     for epoch in range(done.epoch, config.epochs):
         for group in optimizer.param_groups:
@@ -225,8 +227,9 @@ def train(
         if data.val is not None:
             record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device,
                                                                     basis=basis).items()})
-        if judge is not None:
-            record.update(judge(model, processes.device))
+        if judge is not None:  # (the main process alone: it alone writes the checkpoint)
+            record.update(judge(model, processes.device,
+                                checkpoint_contents(model, net_config, data, config, Progress(epoch + 1))))
         done.history.append(record)
         score = record.get(config.select, record.get("val_loss", record["loss"]))
         improved = score < done.best_val
@@ -241,9 +244,24 @@ def train(
         import torch.distributed as dist
 
         dist.destroy_process_group()
-    best_by = "training loss" if data.val is None else {"val_loss": "validation loss", "val_fgd": "validation FGD"}[config.select]
+    best_by = "training loss" if data.val is None else SELECTIONS[config.select]
     return {"history": done.history, "best_val": done.best_val, "best_by": best_by,
             "checkpoint": str(out)}
+
+
+SELECTIONS = {"val_clip_fgd": "validation FGD (whole clips)", "val_fgd": "validation FGD (windows)",
+              "val_loss": "validation loss"}
+
+
+def make_judge(config: TrainConfig, data: Prepared, corpus, corpus_location):
+    """The epoch's judge `config.select` names (`validation.py`), or None (the validation loss)."""
+    from model.seq2seq.validation import ValidationClips, ValidationWindows
+
+    if data.val is None or config.select == "val_loss":
+        return None
+    if config.select == "val_fgd":
+        return ValidationWindows(data, config)
+    return ValidationClips(corpus_location, corpus)
 
 
 def epoch_lr(config: TrainConfig, epoch: int) -> float:
@@ -253,42 +271,6 @@ def epoch_lr(config: TrainConfig, epoch: int) -> float:
     if config.lr_schedule == "cosine":
         return config.lr * (1 + math.cos(math.pi * epoch / config.epochs)) / 2
     raise UserError(f"--lr-schedule must be constant or cosine, not {config.lr_schedule!r}")
-
-
-class ValidationMotion:
-    """FGD and mean acceleration of the validation windows the network generates, against their
-    ground truth: an epoch chosen by these prefers motion like people's, where the validation MSE
-    prefers damped motion. The FGD features come from `model.evaluation.metrics.MotionAutoencoder`
-    fitted once on training windows (the m generated frames of each)."""
-
-    def __init__(self, data: Prepared, config: TrainConfig, fit_windows: int = 8000):
-        from model.evaluation.metrics import MotionAutoencoder
-
-        self.data, self.config, n = data, config, config.window.n_seed
-        rng = np.random.default_rng(config.seed)
-        train = data.train.poses[rng.permutation(len(data.train))[:fit_windows], n:].numpy()
-        self.autoencoder = MotionAutoencoder(seed=config.seed).fit(self._poses(train))
-        self.truth = self._poses(data.val.poses[:, n:].numpy())
-        self.truth_features = self.autoencoder.features(self.truth)
-        self.truth_acceleration = float(np.abs(np.diff(self.truth, 2, axis=1)).mean())
-
-    def _poses(self, pca_windows: np.ndarray) -> np.ndarray:
-        b, t, d = pca_windows.shape
-        return self.data.pca.inverse_transform(pca_windows.reshape(b * t, d)).reshape(b, t, -1)
-
-    @torch.no_grad()
-    def __call__(self, model, device) -> dict:
-        from model.evaluation.metrics import frechet_distance
-
-        model.eval()
-        n, outputs = self.config.window.n_seed, []
-        for start in range(0, len(self.data.val), 256):
-            words, lengths, poses = self.data.val.take(torch.arange(start, min(start + 256, len(self.data.val))), device)
-            outputs.append(model(words, lengths, poses)[0][:, n:].cpu().numpy())
-        generated = self._poses(np.concatenate(outputs))
-        acceleration = float(np.abs(np.diff(generated, 2, axis=1)).mean())
-        return {"val_fgd": frechet_distance(self.truth_features, self.autoencoder.features(generated)),
-                "val_acceleration_ratio": acceleration / self.truth_acceleration}
 
 
 @dataclass
@@ -427,6 +409,10 @@ def epoch_line(record: dict) -> str:
     validation = f"val {record['val_loss']:.5f} val_mse {record['val_mse']:.5f}  " if "val_loss" in record else ""
     if "val_fgd" in record:
         validation += f"val_fgd {record['val_fgd']:.3f} val_accel/GT {record['val_acceleration_ratio']:.2f}  "
+    if "val_clip_fgd" in record:
+        semantic = record["val_clip_semantic"]
+        validation += (f"clips: fgd {record['val_clip_fgd']:.3f} accel/GT {record['val_clip_acceleration_ratio']:.2f}"
+                       + (f" semantic {semantic:.3f}" if semantic is not None else "") + "  ")
     adversarial = f" adv {record['adversarial']:.4f} critic {record['critic']:.4f}" if "critic" in record else ""
     return (f"epoch {record['epoch']:3d}  loss {record['loss']:.5f} (mse {record['mse']:.5f} "
             f"cont {record['continuity']:.4f} var {record['variance']:.4f} vel {record['velocity']:.4f}{adversarial})  "
@@ -439,13 +425,12 @@ def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: Networ
                keep_epochs: bool = False) -> None:
     """After an epoch: the checkpoint when it improved (and this epoch's own with `keep_epochs`), the
     resumable state always (all atomically)."""
-    extra = {"vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
-             "fps": FPS, "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch,
-             "best_val": done.best_val}
+    if improved or keep_epochs:
+        contents = checkpoint_contents(model, net_config, data, config, done)
     if improved:
-        save_model(out, model, net_config, extra)
+        atomic_save(contents, out)
     if keep_epochs:
-        save_model(epoch_path(out, done.epoch), model, net_config, extra)
+        atomic_save(contents, epoch_path(out, done.epoch))
     atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
                  "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
                  "optimizer": optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
@@ -458,9 +443,15 @@ def epoch_path(out: Path, epoch: int) -> Path:
     return out.with_name(f"{out.stem}.epoch{epoch:02d}{out.suffix}")
 
 
-def save_model(path: Path, model: Seq2SeqGesture, net_config: NetworkConfig, extra: dict) -> None:
-    atomic_save({"format": FORMAT, "version": VERSION, "network_config": net_config.to_dict(),
-                 "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()}, **extra}, path)
+def checkpoint_contents(model: Seq2SeqGesture, net_config: NetworkConfig, data: Prepared, config: TrainConfig,
+                        done: Progress) -> dict:
+    """What a checkpoint file holds (`generate.GestureGenerator` reads it): the weights, network
+    config, vocabulary, PCA, training settings and history."""
+    return {"format": FORMAT, "version": VERSION, "network_config": net_config.to_dict(),
+            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+            "vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
+            "fps": FPS, "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch,
+            "best_val": done.best_val}
 
 
 @torch.no_grad()
