@@ -259,10 +259,13 @@ def test_selection_by_whole_validation_clips_agrees_with_evaluate(small_corpus, 
     from baselines.evaluation import evaluate_methods
     from model.seq2seq.train import epoch_path
 
-    out = tmp_path / "c.pt"
+    out, lines = tmp_path / "c.pt", []
     result = train(small_corpus, out, TrainConfig(epochs=2, seed=3, **{**TINY, "select": "val_clip_fgd"}),
-                   progress=False, keep_epochs=True, log=lambda *a: None)
+                   progress=False, keep_epochs=True, log=lines.append)
     history = result["history"]
+    epoch_lines = [line for line in lines if line.startswith("epoch")]
+    assert [f"clips: fgd {h['val_clip_fgd']:.3f} accel/GT {h['val_clip_acceleration_ratio']:.2f} "
+            f"semantic {h['val_clip_semantic']:.3f}" in line for h, line in zip(history, epoch_lines)] == [True, True]
     assert result["best_by"] == "validation FGD (whole clips)"
     for record in history:
         row = evaluate_methods(small_corpus, epoch_path(out, record["epoch"]), methods=("proposed",), split="val",
