@@ -206,6 +206,7 @@ def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path, critic):
     assert (" critic " in result.stdout) == bool(critic)
     data = load_file(out)
     assert len(data["history"]) == 1 and np.isfinite(data["history"][0]["val_loss"])
+    assert np.isfinite(data["history"][0]["val_clip_fgd"])  # rank 0 judged the whole clips (the default)
     if critic:
         state = load_file(out.with_name("ddp.pt.state"), "gesture-study training state")
         assert all(torch.isfinite(v).all() for v in state["critic"].values())
