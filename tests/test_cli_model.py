@@ -176,3 +176,20 @@ def test_a_duration_by_hand_and_a_video_are_refused_together(tmp_path, capsys):
     assert main(["generate", "hello world", "--method", "manual", "--duration", "10", "--video",
                  str(tmp_path / "v.mp4")]) == 2
     assert "a video lasts as long as its speech" in capsys.readouterr().err and not list(tmp_path.iterdir())
+
+
+def test_the_evaluation_table_keeps_huge_figures_apart():
+    """A diverging model's figures (the paper's recipe: FGD in the millions) stay separate columns
+    that read back as the numbers they are."""
+    from model.evaluation.harness import EvaluationResult
+
+    rows = {"ground_truth": {"mae": 0.0, "acceleration": 4.31, "acceleration_ratio": 1.0, "jerk": 67.7, "jerk_ratio": 1.0,
+                             "diversity": 5.17, "fgd": 0.0, "semantic": None},
+            "paper_recipe": {"mae": 127.127, "acceleration": 11201.26, "acceleration_ratio": 2601.43, "jerk": 266515.3,
+                             "jerk_ratio": 3938.23, "diversity": 2137.616, "fgd": 6487256.256, "semantic": 0.326}}
+    lines = EvaluationResult(rows, {"split": "test"}).table().splitlines()
+    assert lines[0].split() == ["method", "MAE", "accel", "accel/GT", "jerk", "jerk/GT", "diversity", "FGD", "semantic"]
+    assert lines[2].split() == ["paper_recipe", "127.127", "11201.26", "2601.43", "266515.3", "3938.23", "2137.62",
+                                "6487256.256", "0.326"]
+    assert lines[1].split()[-1] == "-" and lines[-1] == "settings: split:test"
+    assert len({len(line) for line in lines[:3]}) == 1  # the columns line up

@@ -30,10 +30,13 @@ class EvaluationResult:
                    ("jerk", "jerk", "{:.1f}"), ("jerk_ratio", "jerk/GT", "{:.2f}"), ("diversity", "diversity", "{:.2f}"),
                    ("fgd", "FGD", "{:.3f}"), ("semantic", "semantic", "{:.3f}")]
         width = max(len(n) for n in self.rows) + 2
-        lines = ["method".ljust(width) + "".join(f"{h:>11}" for _, h, _ in columns)]
-        for name, row in self.rows.items():
-            cells = [(fmt.format(row[k]) if row.get(k) is not None else "-") for k, _, fmt in columns]
-            lines.append(name.ljust(width) + "".join(f"{c:>11}" for c in cells))
+        cells = {name: [(fmt.format(row[k]) if row.get(k) is not None else "-") for k, _, fmt in columns]
+                 for name, row in self.rows.items()}
+        # each column as wide as its widest cell (a diverging model's figures run to many digits)
+        widths = [max([11] + [len(c[i]) + 2 for c in cells.values()]) for i in range(len(columns))]
+        lines = ["method".ljust(width) + "".join(f"{h:>{w}}" for (_, h, _), w in zip(columns, widths))]
+        for name, row_cells in cells.items():
+            lines.append(name.ljust(width) + "".join(f"{c:>{w}}" for c, w in zip(row_cells, widths)))
         signature = "|".join(f"{k}:{v}" for k, v in self.settings.items())
         return "\n".join(lines + [f"settings: {signature}"])
 
