@@ -4,9 +4,9 @@ Adam (lr 1e-4 as the paper; the shipped model used 1e-3), batch 64, gradients cl
 the loss of `network.gesture_loss` (the paper's terms with the spread matched to the truth's by
 default; `PAPER_LOSS` for the paper's own); against memorising, word dropout and noise on the seed
 poses; a cosine learning-rate schedule; optionally a motion critic's term (`adversarial.py`,
-`adversarial_weight`), which makes the network commit where MSE alone averages; validation loss,
-FGD and acceleration each epoch; the epoch with the lowest validation FGD kept (the validation
-loss prefers damped motion), and every epoch's with `keep_epochs`; fine-tuning (`init`); resumable;
+`adversarial_weight`), which makes the network commit where MSE alone averages; validation loss
+each epoch, and the epoch kept by the FGD of the whole validation clips generated as the test's are
+(`validation.py`; the validation loss prefers damped motion), and every epoch's with `keep_epochs`; fine-tuning (`init`); resumable;
 deterministic for a seed on the CPU; CUDA when present; several GPUs under `torchrun`
 (DistributedDataParallel) with the same command.
 """
