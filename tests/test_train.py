@@ -63,9 +63,10 @@ def test_training_is_deterministic_and_resumes_exactly(small_corpus, tiny_checkp
         torch.testing.assert_close(state["model"][key], value, rtol=0, atol=0)
     assert state["epoch"] == 2
     # its best epoch so far was chosen by the validation loss: another measure would mix the two
+    # (said before the corpus loads: a missing corpus is not what it reports)
     with pytest.raises(UserError, match=r"split.pt.state chose its best epoch by val_loss; resume with --select val_loss$"):
-        train(small_corpus, split, TrainConfig(epochs=3, seed=1, **{**TINY, "select": "val_fgd"}), resume=True,
-              progress=False, log=lambda *a: None)
+        train(tmp_path / "no corpus here", split, TrainConfig(epochs=3, seed=1, **{**TINY, "select": "val_fgd"}),
+              resume=True, progress=False, log=lambda *a: None)
     other = tmp_path / "other.pt"
     train(small_corpus, other, TrainConfig(epochs=1, seed=2, **TINY), progress=False, log=lambda *a: None)
     assert not torch.equal(load_file(other.with_name("other.pt.state"), "gesture-study training state")["model"]["post.weight"],

@@ -183,6 +183,10 @@ def train(
     state_path = out.with_name(out.name + ".state")
     if resume and not state_path.exists():
         raise UserError(f"{state_path}: nothing to resume; train without --resume first")
+    state = load_file(state_path, STATE_FORMAT) if resume else None  # checked before the corpus loads
+    chosen_by = state.get("train_config", {}).get("select", config.select) if resume else config.select
+    if chosen_by != config.select:  # its best so far is in another measure
+        raise UserError(f"{state_path} chose its best epoch by {chosen_by}; resume with --select {chosen_by}")
     processes = start_processes(config.device)
     log = log if processes.main else (lambda *a, **k: None)
     if config.select not in SELECTIONS:
@@ -203,8 +207,8 @@ def train(
         init_weights(Path(init), model, data, net_config, log)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
     critic = Critic.make(config, data.pca.components.shape[1], processes)
-    done = resume_state(state_path, model, optimizer, data.vocabulary, net_config, log, critic,
-                        config.select) if resume else Progress()
+    done = resume_state(state, state_path, model, optimizer, data.vocabulary, net_config, log,
+                        critic) if resume else Progress()
     if done.epoch >= config.epochs:
         log(f"already trained for {done.epoch} epochs; nothing to do")
     if data.val is None:
@@ -317,17 +321,14 @@ def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, l
     log(f"starting from the weights of {path} (its epoch {checkpoint.get('epoch')})")
 
 
-def resume_state(state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig, log,
-                 critic: Critic | None = None, select: str | None = None) -> Progress:
-    """Load the weights, optimizer and progress of an interrupted run into `model` and `optimizer`
-    (and the critic's, when the state has one; a fresh critic otherwise)."""
-    state = load_file(state_path, STATE_FORMAT)
+def resume_state(state: dict, state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig,
+                 log, critic: Critic | None = None) -> Progress:
+    """Load the weights, optimizer and progress of an interrupted run (`state`, read from
+    `state_path`) into `model` and `optimizer` (and the critic's, when the state has one; a fresh
+    critic otherwise)."""
     if state.get("vocabulary") != vocabulary.words or state.get("network_config") != net_config.to_dict():
         raise UserError(f"{state_path} was trained on another corpus, word vectors or network size; "
                         "resume with the same --corpus and --vectors, or train afresh")
-    chosen_by = state.get("train_config", {}).get("select", select)
-    if select is not None and chosen_by != select:  # its best so far is in another measure
-        raise UserError(f"{state_path} chose its best epoch by {chosen_by}; resume with --select {chosen_by}")
     model.load_state_dict(state["model"])
     optimizer.load_state_dict(state["optimizer"])
     if critic is not None and "critic" in state:
