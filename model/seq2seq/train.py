@@ -234,7 +234,7 @@ def train(
                                                                     basis=basis).items()})
         if judge is not None:  # (the main process alone: it alone writes the checkpoint)
             record.update(judge(model, processes.device,
-                                checkpoint_contents(model, net_config, data, config, Progress(epoch + 1))))
+                                lambda: checkpoint_contents(model, net_config, data, config, Progress(epoch + 1))))
         done.history.append(record)
         score = record.get(config.select, record.get("val_loss", record["loss"]))
         improved = score < done.best_val

@@ -42,6 +42,7 @@ class ValidationWindows:
 
     @torch.no_grad()
     def __call__(self, model, device, contents=None) -> dict:
+        """`contents` (the clip judge's) is not needed here: the windows run on `model` itself."""
         from model.evaluation.metrics import frechet_distance
 
         model.eval()
@@ -66,10 +67,11 @@ class ValidationClips:
         # the evaluation's seed (0 by default), not the run's: runs of any seed are judged alike
         self.judge = SplitJudge(location, corpus, "val", seed)
 
-    def __call__(self, model, device, contents: dict) -> dict:
+    def __call__(self, model, device, contents) -> dict:
+        """`contents()`: the epoch's checkpoint contents, made only when a judge needs them."""
         from model.seq2seq.generate import GestureGenerator
 
-        generator = GestureGenerator("epoch", loaded=contents)
+        generator = GestureGenerator("epoch", loaded=contents())
         result = self.judge.evaluate({"proposed": lambda clip, rng: generator.generate(clip.transcript,
                                                                                          clip.motion.duration).poses},
                                      progress=False)
