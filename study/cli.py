@@ -143,6 +143,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "validation loss (the paper)")
     train.add_argument("--adversarial-weight", type=float, default=0.0,
                        help="weight of a motion critic's term (default 0: none, as the paper)")
+    train.add_argument("--weight-average", type=float, default=0.0, metavar="DECAY",
+                       help="validate, judge and save a moving average of the weights over the steps, "
+                            "with this decay per step (default 0: the weights themselves)")
     train.add_argument("--keep-epochs", action="store_true",
                        help="also write every epoch's checkpoint, OUT with .epochNN before its suffix")
     train.add_argument("--init", type=Path, default=None,
@@ -335,12 +338,14 @@ def _run_train(args) -> None:
     config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
                          window=WindowConfig(stride=args.stride), word_dropout=args.word_dropout,
                          seed_noise=args.seed_noise, lr_schedule=args.lr_schedule, select=args.select,
-                         adversarial_weight=args.adversarial_weight,
+                         adversarial_weight=args.adversarial_weight, weight_average=args.weight_average,
                          loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight,
                                           variance_mode=args.variance_mode, velocity=args.velocity_weight,
                                           spread_space=args.spread_space))
     if not (0 <= args.adversarial_weight < math.inf):
         raise UserError("--adversarial-weight must be 0 (no critic) or a finite positive number")
+    if not (0 <= args.weight_average < 1):
+        raise UserError("--weight-average is a decay per step from 0 (none) to below 1, such as 0.998")
     if args.init is not None and args.resume:
         raise UserError("--init starts a new run from a checkpoint's weights; --resume continues OUT.state: use one")
     if args.init is not None:  # a wrong file is said before the corpus loads

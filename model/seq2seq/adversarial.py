@@ -18,6 +18,8 @@ judged, as people watching a clip do). The words' content is the MSE's job.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from torch import nn
 
@@ -61,3 +63,26 @@ def critic_loss(critic: nn.Module, real: torch.Tensor, fake: torch.Tensor) -> to
     (one forward pass for both, as DistributedDataParallel wants)."""
     real_scores, fake_scores = critic(torch.cat([real, fake.detach()])).split([len(real), len(fake)])
     return torch.mean((real_scores - 1.0) ** 2) + torch.mean(fake_scores**2)
+
+
+@dataclass
+class Critic:
+    """The motion critic and its optimizer, when the `train.TrainConfig`'s `adversarial_weight` > 0
+    (`processes`: `train.Processes`); `net` is `module` itself, or wrapped for DistributedDataParallel."""
+
+    module: torch.nn.Module
+    net: torch.nn.Module
+    optimizer: torch.optim.Optimizer
+
+    @classmethod
+    def make(cls, config, channels: int, processes) -> "Critic | None":
+        if config.adversarial_weight <= 0:
+            return None
+        torch.manual_seed(config.seed + 7919)  # its own seed: the network's initial weights stay as without it
+        module = MotionCritic(channels).to(processes.device)
+        net = processes.wrap(module)
+        optimizer = torch.optim.Adam(module.parameters(), lr=config.critic_lr, betas=(0.5, 0.999))
+        return cls(module, net, optimizer)
+
+    def state(self) -> dict:
+        return {"critic": self.module.state_dict(), "critic_optimizer": self.optimizer.state_dict()}

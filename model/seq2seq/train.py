@@ -26,6 +26,7 @@ from model.chunking import FPS
 from model.corpus.windows import Samples, WindowConfig, make_samples
 from model.errors import UserError
 from model.pca import PAPER_CLIP, PosePCA, fit_training_poses
+from model.seq2seq.adversarial import Critic
 from model.seq2seq.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
 from model.seq2seq.network import LOSS_TERMS, LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
 from model.seq2seq.vocabulary import SPECIALS, UNK, Vocabulary
@@ -52,6 +53,7 @@ class TrainConfig:
     select: str = "val_clip_fgd"  # the epoch kept: lowest "val_clip_fgd", "val_fgd" (`validation.py`) or "val_loss"
     adversarial_weight: float = 0.0  # the critic's term (`adversarial.py`); 0: no critic, as the paper
     critic_lr: float = 1e-4
+    weight_average: float = 0.0  # decay of a moving average of the weights over the steps; 0: none
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -135,6 +137,14 @@ class Processes:
     def main(self) -> bool:
         return self.rank == 0
 
+    def wrap(self, module: torch.nn.Module) -> torch.nn.Module:
+        """`module` itself, or wrapped for DistributedDataParallel under torchrun."""
+        if self.world <= 1:
+            return module
+        from torch.nn.parallel import DistributedDataParallel
+
+        return DistributedDataParallel(module, device_ids=[self.device.index] if self.device.type == "cuda" else None)
+
 
 def start_processes(device_name: str) -> Processes:
     """The device, and under torchrun the process group (NCCL on GPUs, Gloo on CPUs)."""
@@ -184,9 +194,8 @@ def train(
     if resume and not state_path.exists():
         raise UserError(f"{state_path}: nothing to resume; train without --resume first")
     state = load_file(state_path, STATE_FORMAT) if resume else None  # checked before the corpus loads
-    chosen_by = state.get("train_config", {}).get("select", config.select) if resume else config.select
-    if chosen_by != config.select:  # its best so far is in another measure
-        raise UserError(f"{state_path} chose its best epoch by {chosen_by}; resume with --select {chosen_by}")
+    if resume:
+        check_resumable(state, state_path, config)
     processes = start_processes(config.device)
     log = log if processes.main else (lambda *a, **k: None)
     if config.select not in SELECTIONS:
@@ -207,18 +216,15 @@ def train(
         init_weights(Path(init), model, data, net_config, log)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
     critic = Critic.make(config, data.pca.components.shape[1], processes)
+    average = weight_average(model, config)
+    kept = model if average is None else average.module  # the weights validated, judged and saved
     done = resume_state(state, state_path, model, optimizer, data.vocabulary, net_config, log,
-                        critic) if resume else Progress()
+                        critic, average) if resume else Progress()
     if done.epoch >= config.epochs:
         log(f"already trained for {done.epoch} epochs; nothing to do")
     if data.val is None:
         log("the corpus has no validation windows (no val split): the best epoch is chosen by the training loss")
-    wrapped = model
-    if processes.world > 1:
-        from torch.nn.parallel import DistributedDataParallel
-
-        device = processes.device
-        wrapped = DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+    wrapped = processes.wrap(model)
 
     judge = make_judge(config, data, corpus, corpus_location) if processes.main else None
     basis = torch.tensor(data.pca.components, dtype=torch.float32, device=processes.device)  # PCA -> joint coordinates
@@ -228,13 +234,14 @@ def train(
         if critic is not None:  # the critic's rate follows the same schedule: a critic left at full rate
             for group in critic.optimizer.param_groups:  # overpowers the slowing network (validation FGD rose)
                 group["lr"] = config.critic_lr * epoch_lr(config, epoch) / config.lr
-        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress, basis, critic)
+        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress, basis, critic,
+                             average)
         if data.val is not None:
-            record.update({f"val_{k}": v for k, v in evaluate_loss(model, data.val, config, processes.device,
+            record.update({f"val_{k}": v for k, v in evaluate_loss(kept, data.val, config, processes.device,
                                                                     basis=basis).items()})
         if judge is not None:  # (the main process alone: it alone writes the checkpoint)
-            record.update(judge(model, processes.device,
-                                lambda: checkpoint_contents(model, net_config, data, config, Progress(epoch + 1))))
+            record.update(judge(kept, processes.device,
+                                lambda: checkpoint_contents(kept, net_config, data, config, Progress(epoch + 1))))
         done.history.append(record)
         score = record.get(config.select, record.get("val_loss", record["loss"]))
         improved = score < done.best_val
@@ -243,7 +250,7 @@ def train(
         done.epoch = epoch + 1
         if processes.main:
             save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved, critic,
-                       keep_epochs)
+                       keep_epochs, average)
         log(epoch_line(record) + ("  * best" if improved else ""))
     if processes.world > 1:
         import torch.distributed as dist
@@ -269,6 +276,31 @@ def make_judge(config: TrainConfig, data: Prepared, corpus, corpus_location):
     return ValidationClips(corpus_location, corpus)
 
 
+def check_resumable(state: dict, state_path: Path, config: TrainConfig) -> None:
+    """Refuse to resume a run with settings that would change what it has done so far."""
+    theirs = state.get("train_config", {})
+    chosen_by = theirs.get("select", config.select)
+    if chosen_by != config.select:  # its best so far is in another measure
+        raise UserError(f"{state_path} chose its best epoch by {chosen_by}; resume with --select {chosen_by}")
+    decay = theirs.get("weight_average", 0.0)
+    if decay != config.weight_average:  # its averaged weights so far are another average
+        raise UserError(f"{state_path} averaged its weights with decay {decay}; resume with --weight-average {decay}")
+
+
+def weight_average(model: Seq2SeqGesture, config: TrainConfig):
+    """With `config.weight_average` > 0, a moving average of the network's weights over the training
+    steps (`torch.optim.swa_utils.AveragedModel`, decay per step): the averaged network is the one
+    validated, judged and saved, while the optimizer goes on with the network's own. With a critic,
+    the network's weights swing from step to step and the validation clips' FGD 1.2-2.7 from epoch
+    to epoch; the average follows the trend without the swings (as generators of GANs are kept)."""
+    if config.weight_average <= 0:
+        return None
+    from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+    # use_buffers: the batch norm's running statistics are averaged too, over the same steps as the weights
+    return AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(config.weight_average), use_buffers=True)
+
+
 def epoch_lr(config: TrainConfig, epoch: int) -> float:
     """The learning rate of an epoch (a function of the epoch alone, so a resumed run keeps it)."""
     if config.lr_schedule == "constant":
@@ -276,35 +308,6 @@ def epoch_lr(config: TrainConfig, epoch: int) -> float:
     if config.lr_schedule == "cosine":
         return config.lr * (1 + math.cos(math.pi * epoch / config.epochs)) / 2
     raise UserError(f"--lr-schedule must be constant or cosine, not {config.lr_schedule!r}")
-
-
-@dataclass
-class Critic:
-    """The motion critic (`adversarial.MotionCritic`) and its optimizer, when
-    `config.adversarial_weight` > 0; `net` is `module` itself, or wrapped for DistributedDataParallel."""
-
-    module: torch.nn.Module
-    net: torch.nn.Module
-    optimizer: torch.optim.Optimizer
-
-    @classmethod
-    def make(cls, config: TrainConfig, channels: int, processes: Processes) -> "Critic | None":
-        if config.adversarial_weight <= 0:
-            return None
-        from model.seq2seq.adversarial import MotionCritic
-
-        torch.manual_seed(config.seed + 7919)  # its own seed: the network's initial weights stay as without it
-        module = net = MotionCritic(channels).to(processes.device)
-        if processes.world > 1:
-            from torch.nn.parallel import DistributedDataParallel
-
-            device = processes.device
-            net = DistributedDataParallel(module, device_ids=[device.index] if device.type == "cuda" else None)
-        optimizer = torch.optim.Adam(module.parameters(), lr=config.critic_lr, betas=(0.5, 0.999))
-        return cls(module, net, optimizer)
-
-    def state(self) -> dict:
-        return {"critic": self.module.state_dict(), "critic_optimizer": self.optimizer.state_dict()}
 
 
 def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, log) -> None:
@@ -322,10 +325,10 @@ def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, l
 
 
 def resume_state(state: dict, state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig,
-                 log, critic: Critic | None = None) -> Progress:
+                 log, critic: Critic | None = None, average=None) -> Progress:
     """Load the weights, optimizer and progress of an interrupted run (`state`, read from
     `state_path`) into `model` and `optimizer` (and the critic's, when the state has one; a fresh
-    critic otherwise)."""
+    critic otherwise; and the weights' moving `average`)."""
     if state.get("vocabulary") != vocabulary.words or state.get("network_config") != net_config.to_dict():
         raise UserError(f"{state_path} was trained on another corpus, word vectors or network size; "
                         "resume with the same --corpus and --vectors, or train afresh")
@@ -336,13 +339,17 @@ def resume_state(state: dict, state_path: Path, model, optimizer, vocabulary: Vo
         critic.optimizer.load_state_dict(state["critic_optimizer"])
     elif critic is not None:
         log("the state has no critic (it was trained without --adversarial-weight): a fresh critic starts")
+    if average is not None:
+        average.load_state_dict(state["average"])
     log(f"resuming after epoch {state['epoch']} (best validation loss {state['best_val']:.5f})")
     return Progress(state["epoch"], state["best_val"], list(state["history"]))
 
 
 def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: int, processes: Processes,
-                progress: bool, basis: torch.Tensor | None = None, critic: Critic | None = None) -> dict:
-    """One pass over this process's share of the training windows; returns the epoch's mean loss terms."""
+                progress: bool, basis: torch.Tensor | None = None, critic: Critic | None = None,
+                average=None) -> dict:
+    """One pass over this process's share of the training windows (updating the weights' moving
+    `average` after each step); returns the epoch's mean loss terms."""
     from tqdm import tqdm
 
     # Seeded per epoch, so a resumed run equals an uninterrupted one (and per process, so DDP
@@ -376,6 +383,8 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
         loss.backward()
         torch.nn.utils.clip_grad_value_(model.parameters(), config.grad_clip)
         optimizer.step()
+        if average is not None:
+            average.update_parameters(model)
         if critic is not None:  # then the critic's step, on the same windows
             critic.optimizer.zero_grad(set_to_none=True)
             parts["critic"] = critic_loss(critic.net, real, fake)
@@ -427,11 +436,11 @@ def epoch_line(record: dict) -> str:
 
 def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: NetworkConfig, data: Prepared,
                config: TrainConfig, done: Progress, improved: bool, critic: Critic | None = None,
-               keep_epochs: bool = False) -> None:
-    """After an epoch: the checkpoint when it improved (and this epoch's own with `keep_epochs`), the
-    resumable state always (all atomically)."""
+               keep_epochs: bool = False, average=None) -> None:
+    """After an epoch: the checkpoint when it improved (and this epoch's own with `keep_epochs`), of
+    the averaged weights when there is an `average`; the resumable state always (all atomically)."""
     if improved or keep_epochs:
-        contents = checkpoint_contents(model, net_config, data, config, done)
+        contents = checkpoint_contents(model if average is None else average.module, net_config, data, config, done)
     if improved:
         atomic_save(contents, out)
     if keep_epochs:
@@ -440,7 +449,8 @@ def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: Networ
                  "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
                  "optimizer": optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
                  "history": done.history, "train_config": config.to_dict(),
-                 **(critic.state() if critic is not None else {})}, state_path)
+                 **(critic.state() if critic is not None else {}),
+                 **({"average": average.state_dict()} if average is not None else {})}, state_path)
 
 
 def epoch_path(out: Path, epoch: int) -> Path:
