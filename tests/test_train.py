@@ -259,14 +259,17 @@ def test_cosine_schedule_and_selection_by_validation_motion(small_corpus, tmp_pa
               log=lambda *a: None)
 
 
-def test_selection_by_whole_validation_clips_agrees_with_evaluate(small_corpus, tmp_path):
+@pytest.mark.parametrize("weight_average", [0.0, 0.95], ids=["weights", "averaged-weights"])
+def test_selection_by_whole_validation_clips_agrees_with_evaluate(small_corpus, tmp_path, weight_average):
     """Each epoch's clip figures are what `gesture-study evaluate --split val` reports for that
-    epoch's checkpoint, and the epoch kept is the one with the lowest clip FGD."""
+    epoch's checkpoint, and the epoch kept is the one with the lowest clip FGD (with
+    `weight_average`, the averaged weights are the ones judged and saved)."""
     from baselines.evaluation import evaluate_methods
     from model.seq2seq.train import epoch_path
 
     out, lines = tmp_path / "c.pt", []
-    result = train(small_corpus, out, TrainConfig(epochs=2, seed=3, **{**TINY, "select": "val_clip_fgd"}),
+    result = train(small_corpus, out, TrainConfig(epochs=2, seed=3, weight_average=weight_average,
+                                                  **{**TINY, "select": "val_clip_fgd"}),
                    progress=False, keep_epochs=True, log=lines.append)
     history = result["history"]
     epoch_lines = [line for line in lines if line.startswith("epoch")]

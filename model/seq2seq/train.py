@@ -6,7 +6,9 @@ default; `PAPER_LOSS` for the paper's own); against memorising, word dropout and
 poses; a cosine learning-rate schedule; optionally a motion critic's term (`adversarial.py`,
 `adversarial_weight`), which makes the network commit where MSE alone averages; validation loss
 each epoch, and the epoch kept by the FGD of the whole validation clips generated as the test's are
-(`validation.py`; the validation loss prefers damped motion), and every epoch's with `keep_epochs`; fine-tuning (`init`); resumable;
+(`validation.py`; the validation loss prefers damped motion), and every epoch's with `keep_epochs`;
+optionally a moving average of the weights over the steps (`weight_average`) validated and saved
+in their place; fine-tuning (`init`); resumable;
 deterministic for a seed on the CPU; CUDA when present; several GPUs under `torchrun`
 (DistributedDataParallel) with the same command.
 """
