@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from model.cache import sha256
 from model.errors import UserError
 
 MANIFEST = "manifest.json"
@@ -63,14 +64,6 @@ def stimulus_name(sentence: Sentence, method: str, renderer: str) -> str:
     """The video's file name: the sentence id made safe for file systems, the method, the renderer."""
     safe = re.sub(r"[^A-Za-z0-9_-]+", "-", sentence.id).strip("-")
     return f"{safe}__{method}__{renderer}.mp4"
-
-
-def sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def read_manifest(folder: Path) -> dict:

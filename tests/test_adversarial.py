@@ -94,6 +94,14 @@ def test_init_starts_from_a_checkpoints_weights(small_corpus, tmp_path):
                    init=first, progress=False, log=logged.append)
     assert any("starting from the weights of" in line and "(its epoch 1)" in line for line in logged)
     assert [r["epoch"] for r in result["history"]] == [1]  # a new run: its own epochs
+    from model.cache import sha256
+
+    started_from = {"checkpoint": str(first), "sha256": sha256(first), "epoch": 1}
+    assert load_file(tuned)["started_from"] == started_from  # where its weights came from, recorded
+    assert load_file(tuned.with_name("tuned.pt.state"), STATE_FORMAT)["started_from"] == started_from
+    assert load_file(first)["started_from"] is None
+    train(small_corpus, tuned, TrainConfig(epochs=2, seed=5, **{**TINY, "lr": 1e-12}), resume=True, **QUIET)
+    assert load_file(tuned.with_name("tuned.pt.state"), STATE_FORMAT)["started_from"] == started_from  # kept on
     after = load_file(tuned)["state_dict"]
     for key, value in start.items():
         if value.is_floating_point() and "running" not in key:  # batch-norm statistics do move

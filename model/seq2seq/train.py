@@ -166,11 +166,13 @@ def start_processes(device_name: str) -> Processes:
 
 @dataclass
 class Progress:
-    """Where a run stands: the epochs done, the best validation loss so far and every epoch's record."""
+    """Where a run stands: the epochs done, the best validation loss so far, every epoch's record,
+    and the checkpoint it started from (`--init`: its path, SHA-256 and epoch), if any."""
 
     epoch: int = 0
     best_val: float = math.inf
     history: list = field(default_factory=list)
+    started_from: dict | None = None
 
 
 def train(
@@ -214,14 +216,13 @@ def train(
                                n_target=config.window.n_target, dropout=config.dropout)
     torch.manual_seed(config.seed)
     model = Seq2SeqGesture(net_config, data.embeddings).to(processes.device)
-    if init is not None and not resume:
-        init_weights(Path(init), model, data, net_config, log)
+    started_from = init_weights(Path(init), model, data, net_config, log) if init is not None and not resume else None
     optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
     critic = Critic.make(config, data.pca.components.shape[1], processes)
     average = weight_average(model, config)
     kept = model if average is None else average.module  # the weights validated, judged and saved
     done = resume_state(state, state_path, model, optimizer, data.vocabulary, net_config, log,
-                        critic, average) if resume else Progress()
+                        critic, average) if resume else Progress(started_from=started_from)
     if done.epoch >= config.epochs:
         log(f"already trained for {done.epoch} epochs; nothing to do")
     if data.val is None:
@@ -312,8 +313,10 @@ def epoch_lr(config: TrainConfig, epoch: int) -> float:
     raise UserError(f"--lr-schedule must be constant or cosine, not {config.lr_schedule!r}")
 
 
-def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, log) -> None:
-    """Start from a checkpoint's weights (`--init`): same vocabulary, network size and pose space."""
+def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, log) -> dict:
+    """Start from a checkpoint's weights (`--init`): same vocabulary, network size and pose space.
+    Returns what the new run records of it (its path, SHA-256 and epoch)."""
+    from model.cache import sha256
     from model.seq2seq.checkpoint import pca_from_tensors
 
     checkpoint = load_file(path)
@@ -324,6 +327,7 @@ def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, l
                         "--init needs a checkpoint of the same --corpus and --vectors")
     model.load_state_dict(checkpoint["state_dict"])
     log(f"starting from the weights of {path} (its epoch {checkpoint.get('epoch')})")
+    return {"checkpoint": str(path), "sha256": sha256(path), "epoch": checkpoint.get("epoch")}
 
 
 def resume_state(state: dict, state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig,
@@ -344,7 +348,7 @@ def resume_state(state: dict, state_path: Path, model, optimizer, vocabulary: Vo
     if average is not None:
         average.load_state_dict(state["average"])
     log(f"resuming after epoch {state['epoch']} (best validation loss {state['best_val']:.5f})")
-    return Progress(state["epoch"], state["best_val"], list(state["history"]))
+    return Progress(state["epoch"], state["best_val"], list(state["history"]), state.get("started_from"))
 
 
 def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: int, processes: Processes,
@@ -450,7 +454,7 @@ def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: Networ
     atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
                  "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
                  "optimizer": optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
-                 "history": done.history, "train_config": config.to_dict(),
+                 "history": done.history, "train_config": config.to_dict(), "started_from": done.started_from,
                  **(critic.state() if critic is not None else {}),
                  **({"average": average.state_dict()} if average is not None else {})}, state_path)
 
@@ -463,12 +467,12 @@ def epoch_path(out: Path, epoch: int) -> Path:
 def checkpoint_contents(model: Seq2SeqGesture, net_config: NetworkConfig, data: Prepared, config: TrainConfig,
                         done: Progress) -> dict:
     """What a checkpoint file holds (`generate.GestureGenerator` reads it): the weights, network
-    config, vocabulary, PCA, training settings and history."""
+    config, vocabulary, PCA, training settings and history (and the checkpoint it started from)."""
     return {"format": FORMAT, "version": VERSION, "network_config": net_config.to_dict(),
             "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
             "vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
             "fps": FPS, "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch,
-            "best_val": done.best_val}
+            "best_val": done.best_val, "started_from": done.started_from}
 
 
 @torch.no_grad()
