@@ -185,11 +185,12 @@ def test_generation_for_long_empty_and_unknown_text(tiny_checkpoint):
         generator.generate("hello", 0.0)
 
 
-@pytest.mark.parametrize("critic", [[], ["--adversarial-weight", "0.5"]], ids=["network", "with-critic"])
+@pytest.mark.parametrize("critic", [[], ["--adversarial-weight", "0.5", "--weight-average", "0.9"]],
+                         ids=["network", "with-critic-and-average"])
 def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path, critic):
     """Two processes with DistributedDataParallel (gloo on the CPU): each trains on its half of
     every epoch's batches, rank 0 writes the checkpoint (and the critic, when there is one, is
-    wrapped the same way)."""
+    wrapped the same way; the weights' average is of the network inside the wrapper)."""
     import os
     import subprocess
     import sys
@@ -211,6 +212,8 @@ def test_the_same_command_runs_under_torchrun(small_corpus, tmp_path, critic):
     if critic:
         state = load_file(out.with_name("ddp.pt.state"), "gesture-study training state")
         assert all(torch.isfinite(v).all() for v in state["critic"].values())
+        saved = data["state_dict"]  # the average, which differs from the weights the optimizer left
+        assert set(saved) == set(state["model"]) and not torch.equal(saved["post.weight"], state["model"]["post.weight"])
 
 
 def test_resuming_on_another_corpus_is_refused(small_corpus, tiny_checkpoint, tmp_path):
