@@ -294,8 +294,9 @@ def weight_average(model: Seq2SeqGesture, config: TrainConfig):
     """With `config.weight_average` > 0, a moving average of the network's weights over the training
     steps (`torch.optim.swa_utils.AveragedModel`, decay per step): the averaged network is the one
     validated, judged and saved, while the optimizer goes on with the network's own. With a critic,
-    the network's weights swing from step to step and the validation clips' FGD 1.2-2.7 from epoch
-    to epoch; the average follows the trend without the swings (as generators of GANs are kept)."""
+    the weights swing with the critic's game (the validation clips' FGD 1.06-1.42 from epoch to
+    epoch in a low-rate fine-tune); their average stayed at 1.01-1.03. From the start of a run, at
+    the full rate, it lagged and did not help (the README's measurements)."""
     if config.weight_average <= 0:
         return None
     from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
