@@ -56,7 +56,10 @@ def test_the_average_resumes_exactly_and_another_decay_is_refused(small_corpus, 
                                         r"resume with --weight-average 0.95$"):
         train(tmp_path / "no corpus here", split, TrainConfig(epochs=2, **{**config, "weight_average": 0.0}),
               resume=True, **QUIET)
-    train(small_corpus, split, TrainConfig(epochs=2, **config), resume=True, **QUIET)
+    lines = []
+    train(small_corpus, split, TrainConfig(epochs=2, **config), resume=True, progress=False, log=lines.append)
+    best = load_file(tmp_path / "split.pt.state", STATE_FORMAT)["history"][0]["val_loss"]
+    assert f"resuming after epoch 1 (best validation loss so far {best:.5f})" in lines
     for name in ("straight", "split"):
         assert load_file(tmp_path / f"{name}.pt")["epoch"] == 2
     straight_state = load_file(tmp_path / "straight.pt.state", STATE_FORMAT)

@@ -166,7 +166,7 @@ def start_processes(device_name: str) -> Processes:
 
 @dataclass
 class Progress:
-    """Where a run stands: the epochs done, the best validation loss so far, every epoch's record,
+    """Where a run stands: the epochs done, the best score so far (in `select`'s measure), every epoch's record,
     and the checkpoint it started from (`--init`: its path, SHA-256 and epoch), if any."""
 
     epoch: int = 0
@@ -348,7 +348,8 @@ def resume_state(state: dict, state_path: Path, model, optimizer, vocabulary: Vo
         log("the state has no critic (it was trained without --adversarial-weight): a fresh critic starts")
     if average is not None:
         average.load_state_dict(state["average"])
-    log(f"resuming after epoch {state['epoch']} (best validation loss {state['best_val']:.5f})")
+    chosen_by = SELECTIONS.get(state.get("train_config", {}).get("select", "val_loss"), "validation loss")
+    log(f"resuming after epoch {state['epoch']} (best {chosen_by} so far {state['best_val']:.5f})")
     return Progress(state["epoch"], state["best_val"], list(state["history"]), state.get("started_from"))
 
 
