@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from baselines.registry import GENERATIVE_METHODS, get_method
-from model.errors import UserError
+from core.errors import UserError
 
 
 def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=GENERATIVE_METHODS,
@@ -31,7 +31,8 @@ def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=
     built = {name: get_method(name, checkpoint=checkpoint, corpus=corpus) for name in methods}
     for name, path in (also or {}).items():
         if name in built or name == "ground_truth":
-            raise UserError(f"--also {name}=...: that row name is taken; name the checkpoint's row otherwise")
+            raise UserError(f"{{param}} {name}=...: that row name is taken; name the checkpoint's row otherwise",
+                            param="also")
         built[name] = get_method("proposed", checkpoint=path)
     result = evaluate_generators(location, {name: as_evaluated(m) for name, m in built.items()}, seed=seed,
                                  max_clips=max_clips, progress=progress, corpus=corpus, split=split)

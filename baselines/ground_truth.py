@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import warnings
 
-from model.errors import UserError, UserNotice
-from model.types import Motion, Transcript
+from core.errors import UserError, UserNotice
+from core.types import Motion, Transcript
 
 
 def sentence_id(clip) -> str:
@@ -42,8 +42,8 @@ class GroundTruth:
         for clip in self.clips.values():
             if clip.transcript.tokens() == tokens:
                 return clip
-        raise UserError("ground truth needs a test sentence: pass --sentence ID (`gesture-study corpus sentences` "
-                        "lists them), or the exact words of a test clip")
+        raise UserError("ground truth needs a test sentence: give its id as {param} (`gesture-study corpus "
+                        "sentences` lists them), or the exact words of a test clip", param="sentence")
 
     def generate(self, transcript: Transcript, duration: float, rng=None) -> Motion:
         """The clip played faster or slower to last `duration`; beyond 1.5x either way (`MAX_STRETCH`)

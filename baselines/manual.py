@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from model.errors import UserError
-from model.chunking import FPS, spread_words
+from core.errors import UserError
+from core.chunking import FPS, spread_words
 from model.synthetic.gestures import Speaker, body_poses, schedule
-from model.types import Motion, Transcript
+from core.types import Motion, Transcript
 
 # A fixed, average performer: the library's positions are used as written.
 # Wrists move at most 2.5 m/s at a move's peak (6.8 shoulder widths/s; at most about 0.56 of one between

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from baselines.bleu import BleuIndex
-from model.errors import UserError
-from model.chunking import FPS, plan_chunks
-from model.types import Motion, Transcript, crossfade_arrays
+from core.errors import UserError
+from core.chunking import FPS, plan_chunks
+from core.types import Motion, Transcript, crossfade_arrays
 from model.corpus.windows import WindowConfig, make_samples
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from model.types import Motion, Transcript
+from core.types import Motion, Transcript
 
 
 class Proposed:

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from model.errors import UserError
-from model.types import Motion, Transcript
+from core.errors import UserError
+from core.types import Motion, Transcript
 
 CROSSFADE_FRAMES = 6  # 0.5 s at 12 fps
 

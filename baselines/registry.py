@@ -10,7 +10,7 @@ import zlib
 
 import numpy as np
 
-from model.errors import UserError
+from core.errors import UserError
 
 METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")  # the paper's Fig. 6 order
 # Every method that makes motion for any text: all but ground truth, which needs a test sentence.

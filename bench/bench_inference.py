@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from model.seq2seq.generate import GestureGenerator
-from model.types import Transcript
+from core.types import Transcript
 from model.seq2seq.reference_network import ReferenceSeq2Seq
 
 SENTENCE = ("so today i want to show you how we can hold the whole world in our hands "

@@ -19,7 +19,8 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from model.seq2seq.network import NetworkConfig, Seq2SeqGesture, gesture_loss
 from model.synthetic.corpus import default_corpus
-from model.seq2seq.train import TrainConfig, prepare
+from model.seq2seq.train import TrainConfig
+from model.seq2seq.training_data import prepare
 from model.corpus.ted import load_corpus
 from model.seq2seq.reference_network import ReferenceSeq2Seq
 

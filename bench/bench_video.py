@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from model.seq2seq.generate import GestureGenerator
-from model.skeleton import BONES, SIDE_COLOURS, bone_side
+from core.skeleton import BONES, SIDE_COLOURS, bone_side
 from render.speech import synthesize
 from render.stick import StickStyle, to_pixels
 from render.video import CRF, PRESET, ffmpeg_binary, write_video

@@ -104,14 +104,14 @@ class PosePCA:
 def fit_training_poses(corpus, n_components: int = 10, clip: dict | None = None) -> PosePCA:
     """A `PosePCA` fitted on every pose of a corpus's training split (as training and Fig. 3 do);
     `clip` defaults to the paper's."""
-    from model.errors import UserError
+    from core.errors import UserError
 
     train = corpus.split("train")
     if not train:
         raise UserError("the corpus has no training clips; the PCA is fitted on the train split")
     n_dims = int(np.prod(train[0].motion.poses.shape[1:]))
     if not 1 <= n_components <= n_dims:
-        raise UserError(f"--components must be between 1 and {n_dims} (the coordinates of a pose), "
-                        f"got {n_components}")
+        raise UserError(f"{{param}} must be between 1 and {n_dims} (the coordinates of a pose), "
+                        f"got {n_components}", param="n_components")
     return PosePCA(n_components, clip=dict(PAPER_CLIP if clip is None else clip)).fit(
         np.concatenate([c.motion.poses for c in train]))

@@ -16,7 +16,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
-import os
 import tempfile
 import threading
 import unicodedata
@@ -25,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model.errors import UserError
-from model.paths import write_text_atomically
-from model.types import Speech, Transcript
+from core.errors import UserError
+from core.paths import atomic_output, write_text_atomically
+from core.types import Speech, Transcript
 from render.word_timing import align_words
 
 ENGINES = ("espeak", "gtts", "piper")
@@ -147,12 +146,13 @@ def _synthesize_gtts(text: str, voice: str, path: Path):
         from gtts import gTTS
         from gtts.tts import gTTSError
     except ImportError as err:
-        raise UserError("gTTS is not installed; use --tts espeak") from err
+        raise UserError("gTTS is not installed; use eSpeak NG ({param} espeak)", param="engine") from err
     mp3 = path.with_name(path.name + ".mp3.part")
     try:
         gTTS(text, lang=voice.split("-")[0] if voice else "en").save(str(mp3))
     except gTTSError as err:
-        raise UserError(f"Google TTS is not reachable ({str(err).splitlines()[0]}); offline, use --tts espeak") from err
+        raise UserError(f"Google TTS is not reachable ({str(err).splitlines()[0]}); offline, use eSpeak NG "
+                        "({param} espeak)", param="engine") from err
     finally:
         if mp3.exists() and mp3.stat().st_size == 0:  # gTTS opens the file before it fails
             mp3.unlink()
@@ -164,7 +164,7 @@ def synthesize(text: str, engine: str = "espeak", voice: str = "en-us", rate: in
     """Speak `text` to a WAV file. The transcript has exactly the text's words (`Transcript.from_text`),
     with timings from eSpeak NG's word events or piper's phoneme alignments (`word_timing`); gTTS
     reports none, so its words are untimed."""
-    from model.cache import cache_dir
+    from core.cache import cache_dir
 
     if engine not in ENGINES:
         raise UserError(f"unknown TTS engine {engine!r}; choose one of: {', '.join(ENGINES)}")
@@ -248,17 +248,11 @@ def _piper_spoken(text: str, spans: list[tuple[float, float]], rate: int) -> lis
 
 
 def _write_wav(path: Path, pcm: np.ndarray, sample_rate: int) -> None:
-    tmp = path.with_name(path.name + ".part")
-    try:
-        with wave.open(str(tmp), "wb") as w:
-            w.setnchannels(1)
-            w.setsampwidth(2)
-            w.setframerate(sample_rate)
-            w.writeframes(pcm.astype("<i2").tobytes())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, wave.open(str(tmp), "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(sample_rate)
+        w.writeframes(pcm.astype("<i2").tobytes())
 
 
 def _decode_to_pcm(path: Path):
@@ -268,7 +262,8 @@ def _decode_to_pcm(path: Path):
     try:
         import imageio_ffmpeg
     except ImportError as err:
-        raise UserError("decoding gTTS audio needs imageio-ffmpeg; use --tts espeak") from err
+        raise UserError("decoding gTTS audio needs imageio-ffmpeg; use eSpeak NG ({param} espeak)",
+                        param="engine") from err
     rate = 24000
     out = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(path), "-f", "s16le", "-ac", "1",
                           "-ar", str(rate), "-"], capture_output=True, check=True).stdout

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from model.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST, SIDE_COLOURS
+from core.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST, SIDE_COLOURS
 
 BACKGROUND = (235, 235, 230)
 PIXEL_FORMATS = ("rgb24", "yuv420p")

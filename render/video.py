@@ -14,14 +14,13 @@ encoder thread: the painter has the other core, and x264's own threads only foug
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-from model.errors import UserError
-from model.paths import check_output_file
-from model.types import Motion, Speech
+from core.errors import UserError
+from core.paths import atomic_output, check_output_file
+from core.types import Motion, Speech
 from render.stick import StickPainter, StickStyle, render_frames, rgb_to_ycbcr, to_pixels
 
 PRESET, CRF = "ultrafast", 23
@@ -99,37 +98,35 @@ def encode_frames(frames, size: tuple[int, int], fps: float, speech: Speech | No
     import ffmpeg
 
     path = Path(path)
-    check_output_file(path, "--video", (".mp4",))
-    path.parent.mkdir(parents=True, exist_ok=True)
+    check_output_file(path, "path", (".mp4",))
     binary = ffmpeg_binary()
     width, height = size
     video = ffmpeg.input("pipe:", format="rawvideo", pix_fmt=pixel_format, s=f"{width}x{height}", framerate=fps)
-    # NAME.mp4.part: no glob for *.mp4 takes an unfinished video for a stimulus (the format is
-    # named, so ffmpeg need not guess it from the suffix)
-    tmp = path.with_name(path.name + ".part")
     streams = [video]
     if speech is not None:
         streams.append(ffmpeg.input(str(Path(speech.wav_path).resolve())).audio)
-    # absolute paths: ffmpeg would read a relative "take:1.mp4" as the protocol "take"
-    out = ffmpeg.output(*streams, str(tmp.resolve()), format="mp4", vcodec="libx264", preset=PRESET, crf=CRF, pix_fmt="yuv420p", threads=1,
-                        **({"acodec": "aac", "aac_coder": "fast", "shortest": None} if speech is not None else {}), movflags="+faststart")
-    process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary, pipe_stdin=True,
-                               pipe_stderr=True)
-    try:
+    # NAME.mp4.part (atomic_output): no glob for *.mp4 takes an unfinished video for a stimulus;
+    # the format is named, so ffmpeg need not guess it from the suffix
+    with atomic_output(path) as tmp:
+        # absolute paths: ffmpeg would read a relative "take:1.mp4" as the protocol "take"
+        out = ffmpeg.output(*streams, str(tmp.resolve()), format="mp4", vcodec="libx264", preset=PRESET, crf=CRF,
+                            pix_fmt="yuv420p", threads=1, movflags="+faststart",
+                            **({"acodec": "aac", "aac_coder": "fast", "shortest": None} if speech is not None else {}))
+        process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary,
+                                   pipe_stdin=True, pipe_stderr=True)
         try:
-            for frame in frames:
-                process.stdin.write(frame)
-            process.stdin.close()
-            stopped_early = False
-        except BrokenPipeError:  # ffmpeg quit while reading frames; its message says why
-            stopped_early = True
-        error = process.stderr.read().decode(errors="replace").strip()
-        if process.wait() != 0 or stopped_early:
-            message = error.splitlines()[-1] if error else f"exit code {process.returncode}, no message"
-            raise UserError(f"{path}: ffmpeg failed: {message}")
-        os.replace(tmp, path)
-    except BaseException:
-        process.kill()
-        tmp.unlink(missing_ok=True)
-        raise
+            try:
+                for frame in frames:
+                    process.stdin.write(frame)
+                process.stdin.close()
+                stopped_early = False
+            except BrokenPipeError:  # ffmpeg quit while reading frames; its message says why
+                stopped_early = True
+            error = process.stderr.read().decode(errors="replace").strip()
+            if process.wait() != 0 or stopped_early:
+                message = error.splitlines()[-1] if error else f"exit code {process.returncode}, no message"
+                raise UserError(f"{path}: ffmpeg failed: {message}")
+        except BaseException:
+            process.kill()
+            raise
     return path

@@ -3,7 +3,7 @@
 An engine reports the words it speaks, which are not the text's words: eSpeak NG says "2019" as
 three words and "3.5%" as four, reads "😀" aloud, and reports character positions into the text
 with lengths that cut contractions short ("don" for "don't"). The transcript a stimulus needs
-has exactly the text's words (`model.types.tokenize`), in order, each with a start and an end
+has exactly the text's words (`core.types.tokenize`), in order, each with a start and an end
 inside the audio. So each spoken word is assigned to the text's word at whose characters it
 starts; a text word spoken as several keeps one span covering them; a spoken word outside every
 text word (an emoji read aloud) only ends the word before it; and a text word the engine did
@@ -16,7 +16,7 @@ from __future__ import annotations
 import bisect
 import unicodedata
 
-from model.types import tokenize
+from core.types import tokenize
 
 
 def align_words(text: str, spoken: list[tuple[int, float, float]], duration: float) -> list[tuple[str, float, float]]:

@@ -25,8 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model.errors import UserError
-from model.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
+from core.errors import UserError
+from core.paths import atomic_output
+from core.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
 
 LIFTED = (NECK, R_SHOULDER, R_ELBOW, R_WRIST, L_SHOULDER, L_ELBOW, L_WRIST)  # the network's 7 joints
 DEFAULT_WEIGHTS = "lifting_default.npz"
@@ -102,11 +103,9 @@ class LiftWeights:
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
-        tmp = path.with_name(path.name + ".part")
-        with open(tmp, "wb") as f:
+        with atomic_output(path) as tmp, open(tmp, "wb") as f:  # a file object: numpy appends no .npz
             np.savez(f, **{k: getattr(self, k) for k in ("w1", "b1", "w2", "b2", "w3", "b3")},
                      nose_depth=self.nose_depth, meta=json.dumps(self.meta))
-        tmp.replace(path)
         return path
 
     @classmethod

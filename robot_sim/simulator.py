@@ -17,7 +17,7 @@ import os
 
 import numpy as np
 
-from model.errors import UserError
+from core.errors import UserError
 from robot_sim.mjcf import TIMESTEP, nao_mjcf
 from robot_sim.nao import HIGH, JOINTS, LOW, REST
 

@@ -2,7 +2,7 @@
 played on the simulated robot in real time, or exported for a real NAO.
 
 Planning: the speech is synthesised first; its duration (and, with eSpeak NG or piper, its word
-timings) decides the words of each 12 fps chunk, one inference each (`model.chunking`); the 2D
+timings) decides the words of each 12 fps chunk, one inference each (`core.chunking`); the 2D
 poses are lifted to 3D and retargeted, giving a timeline of 12 angles at 12 Hz as long as the
 speech. Everything is planned before the first command, so the time to the first command is the
 whole planning time (`SpeechPlan.timings`).
@@ -29,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model.chunking import FPS
-from model.types import Speech
+from core.chunking import FPS
+from core.paths import write_text_atomically
+from core.types import Speech
 from robot_sim.nao import HIGH, JOINTS, LOW, Retargeted
 
 VIDEO_FPS = 30
@@ -85,16 +86,11 @@ def naoqi_arguments(plan: SpeechPlan) -> dict:
 def export_naoqi(plan: SpeechPlan, path: str | Path) -> tuple[Path, Path]:
     """The plan as JSON for a real NAO, and `play_on_nao.py` beside it; both written atomically."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     data = {"text": plan.text, "speech_seconds": round(plan.speech.duration, 4), "fps": FPS,
             "angleInterpolation": naoqi_arguments(plan)}
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(json.dumps(data, indent=1, ensure_ascii=False))
-    tmp.replace(path)
-    script = path.with_name("play_on_nao.py")
-    tmp = script.with_name(script.name + ".part")
-    tmp.write_text(resources.files("robot_sim").joinpath("play_on_nao.py").read_text())
-    tmp.replace(script)
+    write_text_atomically(path, json.dumps(data, indent=1, ensure_ascii=False))
+    script = write_text_atomically(path.with_name("play_on_nao.py"),
+                                   resources.files("robot_sim").joinpath("play_on_nao.py").read_text())
     return path, script
 
 

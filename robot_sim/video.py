@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from model.types import Motion, Speech
+from core.types import Motion, Speech
 from robot_sim.lifting import lift
 from robot_sim.nao import Retargeted, retarget
 

@@ -19,8 +19,8 @@ import json
 
 import numpy as np
 
-from model.errors import UserError
-from model.types import Transcript
+from core.errors import UserError
+from core.types import Transcript
 from study.counterbalance import make_design
 from study.questionnaire import INSTRUCTED_RESPONSE, presentation, word_question
 

@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import html
 import json
-import os
 import shutil
 import uuid
 from importlib import resources
 from pathlib import Path
 
-from model.errors import UserError
+from core.errors import UserError
+from core.paths import atomic_folder, write_text_atomically
 from study.batch_plan import encode_page_data, input_csv, page_data, plan_batch, published_slots
 from study.questionnaire import table_ii
 
@@ -77,26 +77,16 @@ def write_batch(plan: dict, videos: dict[str, Path], out: str | Path, private: d
     """The batch folder of `plan`: its published slots' questions, the input CSV, the layout, the
     videos (opaque name -> source file) and `private` files (mode 0600: the pseudonym key, past
     workers), built in a hidden sibling and renamed into place (`out` must be empty or new)."""
-    out = Path(out)
-    tmp = out.with_name(f".{out.name}.partial")
-    shutil.rmtree(tmp, ignore_errors=True)
-    (tmp / "questions").mkdir(parents=True)
-    (tmp / "videos").mkdir()
-    try:
+    with atomic_folder(out, record="batch.json") as tmp:
+        (tmp / "questions").mkdir()
+        (tmp / "videos").mkdir()
         for opaque, source in videos.items():
             shutil.copyfile(source, tmp / "videos" / opaque)
         for slot in published_slots(plan):
             page = page_html(encode_page_data(page_data(slot, plan)))
             (tmp / "questions" / f"slot{slot['slot']:04d}.xml").write_text(html_question(page))
         for name, text in (private or {}).items():
-            fd = os.open(tmp / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-            with os.fdopen(fd, "w") as f:
-                f.write(text)
+            write_text_atomically(tmp / name, text, private=True)
         (tmp / "layout.html").write_text(page_html("${page}"))
         (tmp / "input.csv").write_text(input_csv(plan))
         (tmp / "batch.json").write_text(json.dumps(plan, indent=1, ensure_ascii=False))  # the record, last
-        if out.exists():
-            out.rmdir()  # empty, checked by the command before the work
-        os.replace(tmp, out)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)

@@ -18,12 +18,12 @@ import csv
 import hashlib
 import hmac
 import json
-import os
 import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from model.errors import UserError
+from core.errors import UserError
+from core.paths import atomic_output, write_text_atomically
 from study.batch_plan import slot_of
 from study.questionnaire import table_ii
 
@@ -50,9 +50,7 @@ def pseudonymiser(batch: Path):
     """WorkerId -> a stable pseudonym, keyed by the batch folder's secret (made on first use)."""
     key_path = batch / KEY_FILE
     if not key_path.exists():
-        fd = os.open(key_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        with os.fdopen(fd, "w") as f:
-            f.write(secrets.token_hex(32))
+        write_text_atomically(key_path, secrets.token_hex(32), private=True)
     key = bytes.fromhex(key_path.read_text().strip())
     return lambda worker: "P" + hmac.new(key, worker.encode(), hashlib.sha256).hexdigest()[:12]
 
@@ -68,11 +66,7 @@ def record_workers(batch: Path, workers: set[str]) -> None:
     known = past_workers(batch)
     if workers <= known:
         return
-    tmp = batch / (WORKERS_FILE + ".part")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "w") as f:
-        f.write("".join(w + "\n" for w in sorted(known | workers)))
-    os.replace(tmp, batch / WORKERS_FILE)
+    write_text_atomically(batch / WORKERS_FILE, "".join(w + "\n" for w in sorted(known | workers)), private=True)
 
 
 def answers_of(row: dict) -> dict[str, str]:
@@ -278,16 +272,14 @@ def _write(out: Path, plan: dict, responses, assignments: list[dict]) -> None:  
     import pyarrow.parquet
 
     for name, write in (("responses.csv", pyarrow.csv.write_csv), ("responses.parquet", pyarrow.parquet.write_table)):
-        write(responses, out / (name + ".part"))  # arrow writes the CSV 7x faster than pandas
-        os.replace(out / (name + ".part"), out / name)
+        with atomic_output(out / name) as tmp:
+            write(responses, tmp)  # arrow writes the CSV 7x faster than pandas
     _write_table(out / "assignments.csv", ASSIGNMENT_COLUMNS, assignments)
     _write_table(out / "participants.csv", PARTICIPANT_COLUMNS, list(participants.values()))
 
 
 def _write_table(path: Path, columns: list[str], rows: list[dict]) -> None:
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
+    with atomic_output(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
         writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
-    os.replace(tmp, path)

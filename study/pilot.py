@@ -23,7 +23,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
-from model.errors import UserError
+from core.errors import UserError
 from study.batch_plan import encode_page_data, page_data, published_slots, slot_of, whole_number
 from study.hit_page import page_html
 

@@ -19,11 +19,11 @@ id and how many workers have it are recorded as they go, so a rerun continues wh
 from __future__ import annotations
 
 import json
-import os
 import re
 from pathlib import Path
 
-from model.errors import UserError
+from core.errors import UserError
+from core.paths import write_text_atomically
 from study.batch_plan import published_slots
 from study.ingest import KEEP_OUT_FILE
 
@@ -108,9 +108,7 @@ NO_CREDENTIALS = ("no AWS credentials: give them as boto3 reads them (AWS_ACCESS
 
 
 def _save(record: dict, path: Path) -> None:
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(json.dumps(record, indent=1))
-    os.replace(tmp, path)
+    write_text_atomically(path, json.dumps(record, indent=1))
 
 
 def _keep_out_past_workers(client, batch: Path, plan: dict, record: dict, log) -> str | None:

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from analysis.simulate import SimulationConfig
-from model.errors import UserError
+from core.errors import UserError
+from core.paths import atomic_output
 from study.batch_plan import published_slots
 from study.pilot import RESULT_COLUMNS, answer_fields
 from study.questionnaire import table_ii
@@ -76,12 +77,10 @@ def simulate_results(plan: dict, participants: int, out: str | Path, config: Sim
                     "Input.slot": str(slot["slot"]), **{f"Answer.{f}": answers.get(f, "") for f in fields}})
         rows.append(row)
     out = Path(out)
-    tmp = out.with_name(out.name + ".part")
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
+    with atomic_output(out) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
         writer = csv.DictWriter(f, fieldnames=columns)
         writer.writeheader()
         writer.writerows(rows)
-    tmp.replace(out)
     return out
 
 

@@ -19,8 +19,8 @@ from pathlib import Path
 
 from baselines import CORPUS_METHODS, GENERATIVE_METHODS, METHODS, get_method, sentence_rng
 from model.corpus.source import CorpusSource
-from model.errors import UserError
-from model.types import Motion, Speech, Transcript
+from core.errors import UserError
+from core.types import Motion, Speech, Transcript
 from study.study_file import RENDERERS
 
 
@@ -106,14 +106,14 @@ def comparison_methods(sentence: str | None) -> tuple[str, ...]:
 
 
 def make_comparison(text: str, path: str | Path, methods: Methods | None = None, seed: int = 0,
-                    tts: str = "espeak") -> tuple[Path, list[str]]:
+                    tts: str = "espeak", voice: str = "en-us") -> tuple[Path, list[str]]:
     """Every method side by side over one audio track; ground truth too when `methods` names a
     test sentence. Returns the video's path and the methods shown."""
     from render.speech import synthesize
     from render.video import write_comparison
 
     methods = methods or Methods()
-    speech = synthesize(text, engine=tts)
+    speech = synthesize(text, engine=tts, voice=voice)
     names = list(comparison_methods(methods.sentence))
     motions = {name: methods[name].generate(speech.transcript, speech.duration, sentence_rng(seed, text))
                for name in names}

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -23,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model.cache import sha256
-from model.errors import UserError
+from core.cache import sha256
+from core.errors import UserError
+from core.paths import write_text_atomically
 
 MANIFEST = "manifest.json"
 
@@ -165,9 +165,7 @@ def _write_manifest(out: Path, header: dict, entries: dict, wanted, renderer: st
     """The manifest in the study's order, written under a temporary name and renamed."""
     ordered = [entries[s.id, m, renderer] for s, m in wanted if (s.id, m, renderer) in entries]
     data = dict(header, complete=len(ordered) == len(wanted), stimuli=ordered)
-    tmp = out / (MANIFEST + ".part")
-    tmp.write_text(json.dumps(data, indent=1, ensure_ascii=False))
-    os.replace(tmp, out / MANIFEST)
+    write_text_atomically(out / MANIFEST, json.dumps(data, indent=1, ensure_ascii=False))
 
 
 def _inputs_fingerprint(study, source) -> str:

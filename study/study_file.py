@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from model.errors import UserError
+from core.errors import UserError
 
 RENDERERS = ("stick", "nao")  # the stick figure (the paper's stimuli), the simulated NAO (its Section VI)
 DESIGNS = ("likert",)  # one video per page rated on Table II; further designs join as new values

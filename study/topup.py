@@ -26,7 +26,7 @@ import json
 from collections import Counter
 from pathlib import Path
 
-from model.errors import UserError
+from core.errors import UserError
 from study.batch_plan import published_slots
 from study.hit_page import new_batch_id, write_batch
 from study.ingest import KEEP_OUT_FILE, KEY_FILE, WORKERS_FILE, past_workers

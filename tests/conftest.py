@@ -91,7 +91,7 @@ def fresh_cache(tmp_path_factory):
 @pytest.fixture(scope="session")
 def quick_demo(tmp_path_factory, fresh_cache):
     """`gesture-study demo --quick` run once per session: (output folder, exit code, its stdout)."""
-    from study.cli import main
+    from cli.main import main
 
     out = tmp_path_factory.mktemp("quick_demo") / "out"
     text = io.StringIO()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from model import UserError
+from core import UserError
 from model.seq2seq.adversarial import MotionCritic, critic_loss, generator_term
 from model.seq2seq.checkpoint import STATE_FORMAT, load_file
 from model.seq2seq.train import TrainConfig, train
@@ -94,7 +94,7 @@ def test_init_starts_from_a_checkpoints_weights(small_corpus, tmp_path):
                    init=first, progress=False, log=logged.append)
     assert any("starting from the weights of" in line and "(its epoch 1)" in line for line in logged)
     assert [r["epoch"] for r in result["history"]] == [1]  # a new run: its own epochs
-    from model.cache import sha256
+    from core.cache import sha256
 
     started_from = {"checkpoint": str(first), "sha256": sha256(first), "epoch": 1}
     assert load_file(tuned)["started_from"] == started_from  # where its weights came from, recorded
@@ -110,12 +110,12 @@ def test_init_starts_from_a_checkpoints_weights(small_corpus, tmp_path):
     train(small_corpus, fresh, TrainConfig(epochs=1, seed=5, **{**TINY, "lr": 1e-12}), **QUIET)
     assert (load_file(fresh)["state_dict"]["post.weight"] - start["post.weight"]).abs().max() > 1e-3
     other = make_corpus(tmp_path / "other", SyntheticConfig(hours=0.1, seed=99), progress=False)
-    with pytest.raises(UserError, match="first.pt was trained on another corpus.*--init needs a checkpoint of the same"):
+    with pytest.raises(UserError, match="first.pt was trained on another corpus.*init needs a checkpoint of the same corpus"):
         train(other, tmp_path / "x.pt", TrainConfig(epochs=1, **TINY), init=first, **QUIET)
 
 
 def test_the_command_line_options_and_their_errors(small_corpus, tmp_path, capsys):
-    from study.cli import main
+    from cli.main import main
 
     out = tmp_path / "adv.pt"
     assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--epochs", "1", "--batch-size", "16",
@@ -127,7 +127,7 @@ def test_the_command_line_options_and_their_errors(small_corpus, tmp_path, capsy
         assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--adversarial-weight", bad]) == 2
         assert "--adversarial-weight must be 0 (no critic) or a finite positive number" in capsys.readouterr().err
     assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--init", str(out), "--resume"]) == 2
-    assert "--init starts a new run from a checkpoint's weights; --resume continues OUT.state: use one" \
+    assert "--init starts a new run from a checkpoint's weights, resuming continues OUT.state: use one of the two" \
         in capsys.readouterr().err
     assert main(["train", "--corpus", str(small_corpus), "--out", str(tmp_path / "y.pt"),
                  "--init", str(tmp_path / "missing.pt")]) == 2

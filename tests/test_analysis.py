@@ -14,7 +14,7 @@ from analysis import (AnalysisError, analyze, anova_oneway, cronbach_alpha, eta_
                       index_scores, mixed_model, pairwise_effect_sizes, power_analysis, simulate_ratings, wilcoxon_holm)
 from analysis.figure import significance_marker
 from analysis.report import apa_p
-from study.cli import main
+from cli.main import main
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 
 from baselines import METHODS, get_method, sentence_rng
 from baselines.ground_truth import sentence_ids
-from model import Transcript, UserError
+from core import Transcript, UserError
 from model.corpus.ted import load_corpus
 
 AVAILABLE = METHODS
@@ -116,7 +116,7 @@ def test_one_method_list_across_packages():
     names in the same (Fig. 6) order, each with a label and a colour; the command line offers them."""
     import analysis
     from baselines import CORPUS_METHODS, GENERATIVE_METHODS
-    from study.cli import build_parser
+    from cli.main import build_parser
 
     assert analysis.METHODS == METHODS
     assert set(analysis.data.METHOD_LABELS) == set(analysis.METHOD_COLOURS) == set(METHODS)
@@ -162,7 +162,7 @@ def test_the_manual_first_gesture_has_its_preparation():
 
 
 def test_ground_truth_warns_when_stretched_far(small_corpus):
-    from model.errors import UserNotice
+    from core.errors import UserNotice
 
     corpus = load_corpus(small_corpus)
     clip = corpus.split("test")[0]

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from model import UserError
+from core import UserError
 from study.batch_plan import balance_table, cycle_warning, input_csv, page_data, plan_batch, words_of
 from study.study_file import load_study
 

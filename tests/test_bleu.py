@@ -4,7 +4,7 @@ from sacrebleu import sentence_bleu
 
 from baselines.bleu import BleuIndex
 from baselines.nearest_neighbour import NearestNeighbour
-from model import Transcript
+from core import Transcript
 from model.synthetic.text import Lexicon, SentenceMaker
 from model.corpus.ted import load_corpus
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from study.cli import build_parser, main
+from cli.main import build_parser, main
 
 
 def run(capsys, *argv):
@@ -95,7 +95,7 @@ def test_ragged_word_vectors_through_the_command_line(tmp_path, capsys, small_co
 
 
 def test_debug_shows_the_traceback(tmp_path):
-    from model import UserError
+    from core import UserError
 
     with pytest.raises(UserError):
         main(["--debug", "corpus", "stats", str(tmp_path / "nothing")])

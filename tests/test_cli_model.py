@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from model import Motion
-from study.cli import main
+from core import Motion, UserError
+from cli.main import main
 from tests_helpers import colour_share
 
 
@@ -60,9 +60,16 @@ def test_model_command_errors(tmp_path, capsys, small_corpus):
     bad.write_text("not a checkpoint")
     assert main(["figure", "attention", "hello", "--checkpoint", str(bad)]) == 2
     assert "bad.pt is not a PyTorch archive" in capsys.readouterr().err
-    assert main(["train", "--out", str(tmp_path / "x.pt"), "--epochs", "0"]) == 2
-    assert "--epochs, --batch-size and --stride must be at least 1" in capsys.readouterr().err
+    for flag, message in (("--epochs", "--epochs must be at least 1, not 0"),
+                          ("--batch-size", "--batch-size must be at least 1, not 0"),
+                          ("--stride", "--stride must be at least 1, not 0")):
+        assert main(["train", "--out", str(tmp_path / "x.pt"), flag, "0"]) == 2
+        assert capsys.readouterr().err == f"gesture-study: error: {message}\n"
     assert not (tmp_path / "x.pt").exists()
+    from model.seq2seq.train import TrainConfig
+
+    with pytest.raises(UserError, match="^batch_size must be at least 1, not 0$"):  # a Python caller reads the field
+        TrainConfig(batch_size=0).check()
 
 
 def test_infinite_or_zero_numbers_are_refused(capsys):
@@ -78,7 +85,7 @@ def test_infinite_or_zero_numbers_are_refused(capsys):
 
 def test_generate_writes_each_format_for_each_method(small_corpus, tmp_path, capsys):
     from baselines.ground_truth import sentence_ids
-    from model import Motion
+    from core import Motion
     from model.corpus.ted import load_corpus
 
     sentence = sentence_ids(load_corpus(small_corpus))[0]
@@ -100,7 +107,7 @@ def test_generate_writes_each_format_for_each_method(small_corpus, tmp_path, cap
 
 
 def test_generate_takes_the_duration_from_the_speech(tmp_path, monkeypatch, small_corpus):
-    from model import Motion
+    from core import Motion
     from render.speech import synthesize
 
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
@@ -116,10 +123,11 @@ def test_generate_takes_the_duration_from_the_speech(tmp_path, monkeypatch, smal
                                   ["compare", "hi", "--video", "v.mp4"], ["figure", "pca"]], ids=lambda a: a[0])
 def test_every_corpus_command_takes_the_corpus_specification(argv):
     from model.corpus.source import CorpusSource
-    from study.cli import _corpus_source, build_parser
+    from cli.main import build_parser
+    from cli.options import corpus_source
 
     args = build_parser().parse_args(argv + ["--corpus", "talks", "--source-fps", "30", "--word-times", "seconds"])
-    assert _corpus_source(args) == CorpusSource(Path("talks"), 30.0, "seconds")
+    assert corpus_source(args) == CorpusSource(Path("talks"), 30.0, "seconds")
 
 
 def test_a_corpus_with_word_times_in_seconds(small_corpus, tmp_path, capsys):

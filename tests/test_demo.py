@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from study.cli import main
+from cli.main import main
 from study.topup import kept_slots
 from tests_helpers import chromium_driver, chromium_missing, decoded_seconds
 
@@ -214,10 +214,10 @@ def test_the_demo_refuses_a_folder_it_did_not_make(tmp_path, capsys):
 
 
 def test_another_corpus_size_lives_in_the_demos_folder_where_its_study_files_find_it(tmp_path, capsys):
-    from model.errors import UserError
+    from core.errors import UserError
     from model.synthetic.corpus import SyntheticConfig
     from model.corpus.ted import load_corpus
-    from study.demo import QUICK, _corpus, _write_studies
+    from cli.demo import QUICK, _corpus, _write_studies
     from study.study_file import load_study
 
     with pytest.raises(UserError, match="test split has 0 sentences of 6 words or more; --quick needs 2: give a larger"):

@@ -6,7 +6,7 @@ import importlib
 
 import pytest
 
-MODULES = ["model.types", "model.paths", "study.counterbalance", "model.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
+MODULES = ["core.types", "core.paths", "study.counterbalance", "core.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
            "analysis.figure", "analysis.reliability", "analysis.report", "analysis.simulate", "robot_sim.nao", "robot_sim.lifting",
            "study.simulate_workers"]
 

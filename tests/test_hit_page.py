@@ -10,7 +10,7 @@ from html.parser import HTMLParser
 
 import pytest
 
-from model import UserError
+from core import UserError
 from study.batch_plan import encode_page_data, page_data, plan_batch
 from study.hit_page import HTML_QUESTION_LIMIT, html_question, page_html
 from test_batch_plan import TEXTS, study_and_manifest
@@ -59,7 +59,7 @@ def test_html_questions_are_valid_xml_under_the_limit(tmp_path):
 
 
 def test_batch_build_writes_every_file(small_corpus, tmp_path, monkeypatch, capsys):
-    from study.cli import main
+    from cli.main import main
     from study.stimulus_set import build_stimuli
     from test_stimulus_set import make_study
 

@@ -8,14 +8,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-OURS = {"model", "baselines", "render", "robot_sim", "study", "analysis"}
+OURS = {"core", "model", "baselines", "render", "robot_sim", "study", "analysis"}
 ALLOWED = {
-    "study": {"baselines", "render", "robot_sim", "analysis", "model"},
-    "baselines": {"model"},
-    "robot_sim": {"model", "render"},
-    "render": {"model"},
+    "study": {"baselines", "render", "robot_sim", "analysis", "model", "core"},
+    "baselines": {"model", "core"},
+    "robot_sim": {"model", "render", "core"},
+    "render": {"core"},
     "analysis": set(),
-    "model": set(),
+    "model": {"core"},
+    "core": set(),
 }
 
 
@@ -42,8 +43,8 @@ def test_package_imports_only_what_the_design_allows(package):
 
 def test_light_modules_do_not_import_torch():
     code = (
-        "import sys, model, model.corpus.ted, model.corpus.stats, model.synthetic.corpus, model.pca, model.wordvec, "
-        "model.chunking, model.cache, model.seq2seq.vocabulary, model.figures.pca_poses, analysis, study.cli, "
+        "import sys, core, core.types, core.paths, core.motion_io, model, model.corpus.ted, model.corpus.stats, model.synthetic.corpus, model.pca, model.wordvec, "
+        "core.chunking, core.cache, model.seq2seq.vocabulary, model.figures.pca_poses, analysis, cli.main, "
         "study.stimuli, render.stick, render.speech, render.video, baselines, baselines.bleu, baselines.evaluation; "
         "print('torch' in sys.modules, 'mujoco' in sys.modules)"
     )

@@ -4,7 +4,7 @@ import csv
 import json
 
 from study.batch_plan import plan_batch
-from study.cli import main
+from cli.main import main
 from study.ingest import ingest
 from study.pilot import RESULT_COLUMNS
 from test_batch_plan import study_and_manifest

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from model import Motion, UserError
-from model.motion_io import CM_PER_SHOULDER_WIDTH, write_motion
+from core import Motion, UserError
+from core.motion_io import CM_PER_SHOULDER_WIDTH, write_motion
 
 
 def parse_bvh(text):

@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from study.cli import main
+from cli.main import main
 
 
 @pytest.fixture

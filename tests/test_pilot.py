@@ -176,7 +176,7 @@ def test_a_negative_length_is_refused_at_once(server):
 
 
 def test_pilot_serve_refuses_a_port_in_use_and_a_folder_without_a_batch(server, tmp_path, capsys):
-    from study.cli import main
+    from cli.main import main
 
     pilot, url = server
     port = url.rsplit(":", 1)[1]
@@ -189,7 +189,7 @@ def test_pilot_serve_refuses_a_port_in_use_and_a_folder_without_a_batch(server, 
 def test_the_pilots_results_go_through_ingest_unflipped(server, tmp_path, capsys):
     """Every answer 5 (the rightmost circle): the score is 5 where the item was shown as in Table
     II and 1 where it was flipped; WorkerIds appear nowhere; a second ingest adds nothing."""
-    from study.cli import main
+    from cli.main import main
 
     pilot, url = server
     assert post(url, full_answers(pilot, slot=2))[0] == 200

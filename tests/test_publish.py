@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from model import UserError
+from core import UserError
 from study.batch_plan import encode_page_data, page_data, plan_batch
 from study.hit_page import html_question, page_html
 from study.publish import SANDBOX_ENDPOINT, hit_request, publish
@@ -65,7 +65,7 @@ def test_a_refusal_mid_way_keeps_what_was_made(tmp_path):
 
 
 def test_live_needs_confirmation(tmp_path, capsys, monkeypatch):
-    from study.cli import main
+    from cli.main import main
 
     batch, _ = a_batch(tmp_path)
     monkeypatch.setattr("sys.stdin.isatty", lambda: False)

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from model import Motion, UserError
+from core import Motion, UserError
 from robot_sim.lifting import (LIFTED, LiftConfig, LiftWeights, _fold, evaluate_lifting, lift, load_panoptic,
                                normalise_3d, rotate_about_vertical, train_lifting, training_poses)
 from robot_sim.nao import HIGH, JOINTS, LIMITS, LOW, forward_kinematics, retarget
@@ -279,7 +279,7 @@ def test_speaking_plans_a_timeline_as_long_as_the_speech_and_exports_it(tmp_path
 
 
 def test_robot_commands_say_what_is_wrong(tmp_path, capsys):
-    from study.cli import main
+    from cli.main import main
 
     assert main(["generate", "hello", "--robot", "--out", str(tmp_path / "m.npz")]) == 2
     assert "--robot films the simulated NAO: give --video FILE.mp4 too" in capsys.readouterr().err
@@ -296,7 +296,7 @@ def test_robot_commands_say_what_is_wrong(tmp_path, capsys):
 
 
 def test_lift_eval_reports_the_network_and_both_baselines(small_corpus, capsys):
-    from study.cli import main
+    from cli.main import main
 
     assert main(["robot", "lift-eval", "--corpus", str(small_corpus), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)

@@ -8,7 +8,7 @@ import pandas as pd
 import analysis
 from analysis.simulate import PAPER_LIKE_EFFECTS
 from study.batch_plan import plan_batch
-from study.cli import main
+from cli.main import main
 from test_batch_plan import study_and_manifest
 
 
@@ -83,7 +83,7 @@ def test_the_same_seed_writes_the_same_results_in_any_process(tmp_path):
     texts = []
     for hash_seed in ("1", "2", "3"):
         out = tmp_path / f"results{hash_seed}.csv"
-        subprocess.run([sys.executable, "-m", "study.cli", "simulate", str(batch), "--out", str(out),
+        subprocess.run([sys.executable, "-m", "cli.main", "simulate", str(batch), "--out", str(out),
                         "--inattentive", "0.3"], check=True, capture_output=True,
                        env={**os.environ, "PYTHONHASHSEED": hash_seed})
         texts.append(out.read_text())

@@ -3,7 +3,7 @@ import wave
 import numpy as np
 import pytest
 
-from model import Transcript, UserError
+from core import Transcript, UserError
 from render.speech import synthesize
 
 TEXT = "So today I want to show you how we can hold the whole world in our hands."
@@ -40,15 +40,16 @@ def test_speech_errors_are_one_line(tmp_path, monkeypatch):
         raise gtts.tts.gTTSError("Failed to connect. Probable cause: Unknown")
 
     monkeypatch.setattr(gtts.tts.gTTS, "save", offline)
-    with pytest.raises(UserError, match="offline, use --tts espeak"):
+    with pytest.raises(UserError, match=r"offline, use eSpeak NG \(engine espeak\)$") as raised:
         synthesize("hello", engine="gtts", cache=tmp_path)
+    assert raised.value.render("--tts").endswith("offline, use eSpeak NG (--tts espeak)")  # as the command line says it
 
     def offline_after_opening(self, path):
         open(path, "wb").close()  # what gTTS does: the file first, then the request
         raise gtts.tts.gTTSError("Failed to connect. Probable cause: Unknown")
 
     monkeypatch.setattr(gtts.tts.gTTS, "save", offline_after_opening)
-    with pytest.raises(UserError, match="offline, use --tts espeak"):
+    with pytest.raises(UserError, match=r"offline, use eSpeak NG \(engine espeak\)$"):
         synthesize("hello", engine="gtts", cache=tmp_path)
     assert [p.name for p in tmp_path.iterdir() if p.stat().st_size == 0] == []
 

@@ -4,7 +4,7 @@ speech's duration and timings shared by every method."""
 import pytest
 
 from baselines import GENERATIVE_METHODS, METHODS
-from model import UserError
+from core import UserError
 from model.corpus.source import CorpusSource
 from study.stimuli import Methods, comparison_methods, make_stimulus
 

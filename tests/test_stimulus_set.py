@@ -8,8 +8,8 @@ import time
 
 import pytest
 
-from model import UserError
-from study.cli import main
+from core import UserError
+from cli.main import main
 from study.stimulus_set import build_stimuli, read_manifest, sha256
 from study.study_file import load_study
 
@@ -53,7 +53,7 @@ def test_killed_mid_build_a_rerun_finishes_the_rest(small_corpus, tmp_path):
                        sentences="draw = 2")
     out = tmp_path / "set"
     env = {**os.environ, "GESTURE_STUDY_CACHE": str(tmp_path / "cache")}
-    command = [sys.executable, "-m", "study.cli", "stimuli", "build", str(study.path), "--out", str(out)]
+    command = [sys.executable, "-m", "cli.main", "stimuli", "build", str(study.path), "--out", str(out)]
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and process.poll() is None:

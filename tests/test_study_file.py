@@ -2,8 +2,8 @@
 
 import pytest
 
-from model import UserError
-from study.cli import main
+from core import UserError
+from cli.main import main
 from study.study_file import default_study_text, load_study
 
 

@@ -5,8 +5,8 @@ import pickle
 import numpy as np
 import pytest
 
-from model import UserError
-from model.skeleton import L_WRIST, R_WRIST
+from core import UserError
+from core.skeleton import L_WRIST, R_WRIST
 from model.synthetic.corpus import BAD_SHOT_KINDS, SyntheticConfig, default_corpus, load_truth, make_corpus, split_of
 from model.synthetic.gestures import GESTURE_KINDS, elbow_by_ik, minimum_jerk_path
 from model.synthetic.text import Lexicon
@@ -192,7 +192,7 @@ def test_an_interrupted_corpus_make_leaves_nothing_under_its_name(tmp_path):
     import time
 
     out = tmp_path / "corpus"
-    process = subprocess.Popen([sys.executable, "-m", "study.cli", "corpus", "make", "--out", str(out), "--hours", "3"],
+    process = subprocess.Popen([sys.executable, "-m", "cli.main", "corpus", "make", "--out", str(out), "--hours", "3"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".corpus.partial-*")) and time.monotonic() < deadline and process.poll() is None:
@@ -216,7 +216,7 @@ def test_a_corpus_folder_without_its_completion_record_is_refused(small_corpus, 
 
 
 def test_a_corpus_too_small_for_every_split_is_written_with_a_warning(tmp_path):
-    from model.errors import UserNotice
+    from core.errors import UserNotice
 
     with pytest.warns(UserNotice, match="has no val and no test split"):
         make_corpus(tmp_path / "tiny", SyntheticConfig(hours=0.01), progress=False)

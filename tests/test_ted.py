@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import gesturing_poses, make_clip, pixels_from_body, write_pickle
-from model import UserError
+from core import UserError
 from model.corpus.ted import FILTERS, FilterConfig, load_corpus, normalise, reject_reason, skeleton_array
 
 

@@ -9,9 +9,9 @@ from collections import Counter
 import pandas as pd
 import pytest
 
-from model import UserError
+from core import UserError
 from study.batch_plan import balance_table, plan_batch
-from study.cli import main
+from cli.main import main
 from study.hit_page import write_batch
 from study.publish import hit_request, publish
 from test_batch_plan import study_and_manifest

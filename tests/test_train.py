@@ -2,11 +2,12 @@ import numpy as np
 import pytest
 import torch
 
-from model import Transcript, UserError
+from core import Transcript, UserError
 from model.seq2seq.checkpoint import FORMAT, atomic_save, load_file
 from model.seq2seq.generate import GestureGenerator
 from model.seq2seq.network import LossWeights
-from model.seq2seq.train import TrainConfig, augment_batch, epoch_lr, train
+from model.seq2seq.train import TrainConfig, epoch_lr, train
+from model.seq2seq.training_data import augment_batch
 from model.corpus.windows import WindowConfig
 
 TINY = dict(hidden=16, batch_size=16, lr=1e-3, loss=LossWeights(variance=1.0, variance_mode="match", velocity=1.0),
@@ -64,7 +65,8 @@ def test_training_is_deterministic_and_resumes_exactly(small_corpus, tiny_checkp
     assert state["epoch"] == 2
     # its best epoch so far was chosen by the validation loss: another measure would mix the two
     # (said before the corpus loads: a missing corpus is not what it reports)
-    with pytest.raises(UserError, match=r"split.pt.state chose its best epoch by val_loss; resume with --select val_loss$"):
+    with pytest.raises(UserError, match=r"split.pt.state chose its best epoch by val_loss; "
+                                        r"resume with the same select \(val_loss\)$"):
         train(tmp_path / "no corpus here", split, TrainConfig(epochs=3, seed=1, **{**TINY, "select": "val_fgd"}),
               resume=True, progress=False, log=lambda *a: None)
     other = tmp_path / "other.pt"
@@ -257,7 +259,7 @@ def test_cosine_schedule_and_selection_by_validation_motion(small_corpus, tmp_pa
     assert all(h["val_fgd"] > 0 and h["val_acceleration_ratio"] > 0 for h in history)
     assert result["best_val"] == min(h["val_fgd"] for h in history)
     assert load_file(tmp_path / "m.pt")["train_config"]["select"] == "val_fgd"
-    with pytest.raises(UserError, match="--select must be one of val_clip_fgd, val_fgd, val_loss, not 'val_mse'"):
+    with pytest.raises(UserError, match="^select must be one of val_clip_fgd, val_fgd, val_loss, not 'val_mse'$"):
         train(small_corpus, tmp_path / "x.pt", TrainConfig(epochs=1, **{**TINY, "select": "val_mse"}), progress=False,
               log=lambda *a: None)
 

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from model import Motion, Transcript, UserError, Word
+from core import Motion, Transcript, UserError, Word
 
 
 def smooth_motion(n_frames: int, fps: float, dims: int = 2, freq: float = 0.8) -> Motion:

@@ -5,11 +5,11 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from model import Motion, UserError
+from core import Motion, UserError
 from render.speech import synthesize
 from render.stick import BACKGROUND, StickPainter, StickStyle, draw_frame, rgb_to_ycbcr, to_pixels
 from render.video import write_video
-from study.cli import main
+from cli.main import main
 from tests_helpers import colour_share
 
 RED = (214, 39, 40)
@@ -153,7 +153,7 @@ def test_an_interrupted_video_never_looks_finished(how, tmp_path):
     env = {**os.environ, "GESTURE_STUDY_CACHE": str(tmp_path / "cache")}
     text = " ".join(["we can hold the whole world in our hands and never give up on big ideas"] * 12)
     video = tmp_path / "long.mp4"
-    process = subprocess.Popen([sys.executable, "-m", "study.cli", "generate", text, "--method", "manual", "--video",
+    process = subprocess.Popen([sys.executable, "-m", "cli.main", "generate", text, "--method", "manual", "--video",
                                 str(video)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     part = tmp_path / "long.mp4.part"
     deadline = time.monotonic() + 60

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from model import UserError
+from core import UserError
 from model.seq2seq.checkpoint import STATE_FORMAT, load_file
 from model.seq2seq.network import NetworkConfig, Seq2SeqGesture
 from model.seq2seq.train import TrainConfig, train
@@ -53,7 +53,7 @@ def test_the_average_resumes_exactly_and_another_decay_is_refused(small_corpus, 
     train(small_corpus, straight, TrainConfig(epochs=2, **config), **QUIET)
     train(small_corpus, split, TrainConfig(epochs=1, **config), **QUIET)
     with pytest.raises(UserError, match=r"split.pt.state averaged its weights with decay 0.95; "
-                                        r"resume with --weight-average 0.95$"):
+                                        r"resume with the same weight_average \(0.95\)$"):
         train(tmp_path / "no corpus here", split, TrainConfig(epochs=2, **{**config, "weight_average": 0.0}),
               resume=True, **QUIET)
     lines = []
@@ -73,12 +73,12 @@ def test_the_average_resumes_exactly_and_another_decay_is_refused(small_corpus, 
     plain = tmp_path / "plain.pt"
     train(small_corpus, plain, TrainConfig(epochs=1, **{**config, "weight_average": 0.0}), **QUIET)
     with pytest.raises(UserError, match="plain.pt.state averaged its weights with decay 0.0; resume with "
-                                        "--weight-average 0.0"):
+                                        "the same weight_average \\(0.0\\)"):
         train(small_corpus, plain, TrainConfig(epochs=2, **config), resume=True, **QUIET)
 
 
 def test_the_command_line_option_and_its_errors(small_corpus, tmp_path, capsys):
-    from study.cli import main
+    from cli.main import main
 
     out = tmp_path / "avg.pt"
     assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--epochs", "1", "--batch-size", "16",

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from model import Motion, Transcript
+from core import Motion, Transcript
 from model.corpus.ted import Clip
 from model.corpus.windows import WindowConfig, make_samples
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from model.types import Transcript, tokenize
+from core.types import Transcript, tokenize
 from render.word_timing import align_words
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from model import UserError
+from core import UserError
 from model.wordvec import load_glove_package, load_glove_text, load_word_vectors
 
 

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from model.chunking import FPS
-from model.errors import UserError
-from model.skeleton import L_SHOULDER, L_WRIST, NECK, NOSE, R_SHOULDER, R_WRIST
-from model.types import Motion, Transcript
+from core.chunking import FPS
+from core.errors import UserError
+from core.skeleton import L_SHOULDER, L_WRIST, NECK, NOSE, R_SHOULDER, R_WRIST
+from core.types import Motion, Transcript
 
 SPLITS = ("train", "val", "test")
 SKELETON_WIDTH = 24

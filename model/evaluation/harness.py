@@ -67,7 +67,7 @@ class SplitJudge:
 
     def __init__(self, corpus_dir: str | Path, corpus=None, split: str = "test", seed: int = 0,
                  max_clips: int | None = None):
-        from model.errors import UserError
+        from core.errors import UserError
         from model.synthetic.corpus import load_truth
         from model.corpus.ted import load_corpus
 

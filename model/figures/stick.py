@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from model.skeleton import BONES, NOSE, SIDE_COLOURS, bone_side
+from core.skeleton import BONES, NOSE, SIDE_COLOURS, bone_side
 
 
 def new_figure(**kwargs):
@@ -33,11 +33,10 @@ def draw_stick(ax, pose: np.ndarray, x0: float = 0.0, y0: float = 0.0, lw: float
 
 def save_figure(fig, out_prefix: str | Path, dpi: int = 150) -> list[Path]:
     """Write `<prefix>.png` and `<prefix>.pdf`; returns the two paths."""
-    from model.paths import with_suffix
+    from core.paths import atomic_output, with_suffix
 
-    out_prefix = Path(out_prefix)
-    out_prefix.parent.mkdir(parents=True, exist_ok=True)
     paths = [with_suffix(out_prefix, ".png"), with_suffix(out_prefix, ".pdf")]
     for path in paths:
-        fig.savefig(path, dpi=dpi)
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=path.suffix[1:])
     return paths

@@ -68,7 +68,7 @@ def critic_loss(critic: nn.Module, real: torch.Tensor, fake: torch.Tensor) -> to
 @dataclass
 class Critic:
     """The motion critic and its optimizer, when the `train.TrainConfig`'s `adversarial_weight` > 0
-    (`processes`: `train.Processes`); `net` is `module` itself, or wrapped for DistributedDataParallel."""
+    (`processes`: `processes.Processes`); `net` is `module` itself, or wrapped for DistributedDataParallel."""
 
     module: torch.nn.Module
     net: torch.nn.Module

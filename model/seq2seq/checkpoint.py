@@ -6,12 +6,12 @@ Files hold only tensors, numbers, strings, lists and dicts, so they load with
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-from model.errors import UserError
+from core.errors import UserError
+from core.paths import atomic_output
 
 FORMAT = "gesture-study seq2seq checkpoint"
 STATE_FORMAT = "gesture-study training state"
@@ -22,15 +22,8 @@ def atomic_save(obj: dict, path: str | Path) -> None:
     """torch.save to a temporary name, renamed when complete: never a half-written file."""
     import torch
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
-    try:
+    with atomic_output(path) as tmp:
         torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def pca_to_tensors(pca) -> dict:

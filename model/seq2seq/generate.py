@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model.chunking import FPS, plan_chunks
-from model.errors import UserError
-from model.types import Motion, Transcript
+from core.chunking import FPS, plan_chunks
+from core.errors import UserError
+from core.types import Motion, Transcript
 
 DEFAULT_CHECKPOINT = Path(__file__).parent / "default_checkpoint.pt"
 

@@ -3,20 +3,23 @@
 Adam (lr 1e-4 as the paper; the shipped model used 1e-3), batch 64, gradients clipped to (-5, 5);
 the loss of `network.gesture_loss` (the paper's terms with the spread matched to the truth's by
 default; `PAPER_LOSS` for the paper's own); against memorising, word dropout and noise on the seed
-poses; a cosine learning-rate schedule; optionally a motion critic's term (`adversarial.py`,
-`adversarial_weight`), which makes the network commit where MSE alone averages; validation loss
-each epoch, and the epoch kept by the FGD of the whole validation clips generated as the test's are
-(`validation.py`; the validation loss prefers damped motion), and every epoch's with `keep_epochs`;
-optionally a moving average of the weights over the steps (`weight_average`) validated and saved
-in their place; fine-tuning (`init`); resumable;
-deterministic for a seed on the CPU; CUDA when present; several GPUs under `torchrun`
-(DistributedDataParallel) with the same command.
+poses (`training_data.py`); a cosine learning-rate schedule; optionally a motion critic's term
+(`adversarial.py`, `adversarial_weight`), which makes the network commit where MSE alone averages;
+validation loss each epoch, and the epoch kept by the FGD of the whole validation clips generated as
+the test's are (`validation.py`; the validation loss prefers damped motion), and every epoch's with
+`keep_epochs`; optionally a moving average of the weights over the steps (`weight_average`)
+validated and saved in their place; fine-tuning (`init`); resumable; deterministic for a seed on the
+CPU; CUDA when present; several GPUs under `torchrun` (DistributedDataParallel, `processes.py`)
+with the same command.
+
+The settings are one `TrainConfig`, checked whole (`TrainConfig.check`) before any process group
+starts or corpus loads; a run's state (its network, optimizer, critic, average and progress) is one
+`Run`, which each step of the loop takes.
 """
 
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,14 +27,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from model.chunking import FPS
-from model.corpus.windows import Samples, WindowConfig, make_samples
-from model.errors import UserError
-from model.pca import PAPER_CLIP, PosePCA, fit_training_poses
+from core.chunking import FPS
+from core.errors import UserError
+from model.corpus.windows import WindowConfig
+from model.pca import PAPER_CLIP
 from model.seq2seq.adversarial import Critic
 from model.seq2seq.checkpoint import FORMAT, STATE_FORMAT, VERSION, atomic_save, load_file, pca_to_tensors
 from model.seq2seq.network import LOSS_TERMS, LossWeights, NetworkConfig, Seq2SeqGesture, gesture_loss
-from model.seq2seq.vocabulary import SPECIALS, UNK, Vocabulary
+from model.seq2seq.processes import Processes, start_processes
+from model.seq2seq.training_data import Batches, Prepared, augment_batch, prepare
 
 
 @dataclass
@@ -57,6 +61,32 @@ class TrainConfig:
     critic_lr: float = 1e-4
     weight_average: float = 0.0  # decay of a moving average of the weights over the steps; 0: none
 
+    def check(self) -> None:
+        """Every setting in its range, checked at once, before any process group starts or corpus
+        loads; a UserError names the setting (the command line, its flag)."""
+        for name in ("epochs", "batch_size"):
+            if getattr(self, name) < 1:
+                raise UserError(f"{{param}} must be at least 1, not {getattr(self, name)}", param=name)
+        if self.window.stride < 1:
+            raise UserError(f"{{param}} must be at least 1, not {self.window.stride}", param="stride")
+        if not (self.lr > 0 and math.isfinite(self.lr)):
+            raise UserError(f"{{param}} must be a positive number, not {self.lr}", param="lr")
+        if not 0 <= self.word_dropout < 1:
+            raise UserError(f"{{param}} is a share of the words below 1, not {self.word_dropout}", param="word_dropout")
+        if not 0 <= self.seed_noise <= 10:
+            raise UserError(f"{{param}} is 0 to 10 standard deviations, not {self.seed_noise}", param="seed_noise")
+        if not 0 <= self.adversarial_weight < math.inf:
+            raise UserError("{param} must be 0 (no critic) or a finite positive number", param="adversarial_weight")
+        if not 0 <= self.weight_average < 1:
+            raise UserError("{param} is a decay per step from 0 (none) to below 1, such as 0.998",
+                            param="weight_average")
+        choices = {"lr_schedule": ("cosine", "constant"), "select": tuple(SELECTIONS), "device": ("auto", "cpu", "cuda")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise UserError(f"{{param}} must be one of {', '.join(allowed)}, not {getattr(self, name)!r}", param=name)
+        if self.device == "cuda" and not torch.cuda.is_available():
+            raise UserError("{param} cuda: no CUDA device is available here; use cpu or auto", param="device")
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["pca_clip"] = {str(k): list(v) for k, v in self.pca_clip.items()}
@@ -65,114 +95,53 @@ class TrainConfig:
 
 
 @dataclass
-class Batches:
-    """Encoded samples: word ids (N, L), lengths (N,), PCA poses (N, n + m, k)."""
-
-    words: torch.Tensor
-    lengths: torch.Tensor
-    poses: torch.Tensor
-
-    def __len__(self) -> int:
-        return len(self.lengths)
-
-    @classmethod
-    def from_samples(cls, samples: Samples, vocabulary: Vocabulary, pca: PosePCA) -> "Batches":
-        ids, lengths = vocabulary.batch(samples.words)
-        return cls(torch.from_numpy(ids), torch.from_numpy(lengths), torch.from_numpy(pca.transform(samples.poses)))
-
-    def take(self, index, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        lengths = self.lengths[index]
-        width = int(lengths.max())
-        return self.words[index, :width].to(device), lengths.to(device), self.poses[index].to(device)
-
-
-def pick_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise UserError("--device cuda: no CUDA device is available here; use --device cpu or auto")
-    if name not in ("cpu", "cuda"):
-        raise UserError(f"--device must be auto, cpu or cuda, not {name!r}")
-    return torch.device(name)
-
-
-@dataclass
-class Prepared:
-    """What training needs from a corpus: the vocabulary, the PCA pose space, the embedding matrix
-    (from `vector_source`) and the encoded windows (`val` is None without a validation split)."""
-
-    vocabulary: Vocabulary
-    pca: PosePCA
-    embeddings: torch.Tensor
-    vector_source: str
-    train: Batches
-    val: Batches | None
-
-
-def prepare(corpus, config: TrainConfig, vectors=None) -> Prepared:
-    """Vocabulary, PCA, embedding matrix and the encoded train/val windows of a corpus."""
-    from model.wordvec import load_word_vectors
-
-    train = make_samples(corpus.split("train"), config.window)
-    val = make_samples(corpus.split("val"), config.window)
-    if len(train) < config.batch_size:
-        raise UserError(f"only {len(train)} training windows (need at least one batch of {config.batch_size}); "
-                        "use a larger corpus or a smaller --batch-size")
-    pca = fit_training_poses(corpus, config.n_components, config.pca_clip)
-    vocabulary = Vocabulary.build(train.words)
-    vectors = vectors if vectors is not None else load_word_vectors(vocabulary=vocabulary.words)
-    embeddings = torch.from_numpy(vectors.lookup(vocabulary.words))
-    embeddings[: len(SPECIALS)] = 0.0  # special tokens start at zero and are learnt
-    return Prepared(vocabulary, pca, embeddings, vectors.source, Batches.from_samples(train, vocabulary, pca),
-                    Batches.from_samples(val, vocabulary, pca) if len(val) else None)
-
-
-@dataclass
-class Processes:
-    """This process's place among the training processes (one, or several under torchrun)."""
-
-    rank: int = 0
-    world: int = 1
-    device: torch.device = torch.device("cpu")
-
-    @property
-    def main(self) -> bool:
-        return self.rank == 0
-
-    def wrap(self, module: torch.nn.Module) -> torch.nn.Module:
-        """`module` itself, or wrapped for DistributedDataParallel under torchrun."""
-        if self.world <= 1:
-            return module
-        from torch.nn.parallel import DistributedDataParallel
-
-        return DistributedDataParallel(module, device_ids=[self.device.index] if self.device.type == "cuda" else None)
-
-
-def start_processes(device_name: str) -> Processes:
-    """The device, and under torchrun the process group (NCCL on GPUs, Gloo on CPUs)."""
-    device = pick_device(device_name)
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world <= 1:
-        return Processes(0, 1, device)
-    import torch.distributed as dist
-
-    rank, local_rank = int(os.environ["RANK"]), int(os.environ.get("LOCAL_RANK", "0"))
-    if device.type == "cuda":
-        device = torch.device("cuda", local_rank)
-        torch.cuda.set_device(device)
-    dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
-    return Processes(rank, world, device)
-
-
-@dataclass
 class Progress:
     """Where a run stands: the epochs done, the best score so far (in `select`'s measure), every epoch's record,
-    and the checkpoint it started from (`--init`: its path, SHA-256 and epoch), if any."""
+    and the checkpoint it started from (`init`: its path, SHA-256 and epoch), if any."""
 
     epoch: int = 0
     best_val: float = math.inf
     history: list = field(default_factory=list)
     started_from: dict | None = None
+
+
+@dataclass
+class Run:
+    """One training run: its settings, where it writes, the processes, the encoded corpus and
+    everything it updates (the network, its optimizer, the critic, the weights' average, the
+    progress)."""
+
+    config: TrainConfig
+    out: Path
+    processes: Processes
+    data: Prepared
+    net_config: NetworkConfig
+    model: Seq2SeqGesture
+    optimizer: torch.optim.Optimizer
+    critic: Critic | None
+    average: torch.nn.Module | None  # torch.optim.swa_utils.AveragedModel
+    progress: Progress
+    keep_epochs: bool = False
+
+    @property
+    def state_path(self) -> Path:
+        return state_path_of(self.out)
+
+    @property
+    def kept(self) -> Seq2SeqGesture:
+        """The weights validated, judged and saved: the moving average's when there is one."""
+        return self.model if self.average is None else self.average.module
+
+    @property
+    def basis(self) -> torch.Tensor:
+        """PCA components -> joint coordinates, on the run's device."""
+        return torch.tensor(self.data.pca.components, dtype=torch.float32, device=self.processes.device)
+
+
+def state_path_of(out: str | Path) -> Path:
+    """Where a run writing `out` keeps its resumable state: OUT.state."""
+    out = Path(out)
+    return out.with_name(out.name + ".state")
 
 
 def train(
@@ -194,57 +163,33 @@ def train(
     from model.wordvec import load_word_vectors
 
     out = Path(out)
-    state_path = out.with_name(out.name + ".state")
-    if resume and not state_path.exists():
-        raise UserError(f"{state_path}: nothing to resume; train without --resume first")
-    state = load_file(state_path, STATE_FORMAT) if resume else None  # checked before the corpus loads
-    if resume:
-        check_resumable(state, state_path, config)
+    state = check_run(config, out, resume, init)  # all of it before the process group and the corpus
     processes = start_processes(config.device)
     log = log if processes.main else (lambda *a, **k: None)
-    if config.select not in SELECTIONS:
-        raise UserError(f"--select must be one of {', '.join(SELECTIONS)}, not {config.select!r}")
     source = CorpusSource.of(corpus)
     corpus_location = source.location(progress=progress and processes.main)
     corpus = source.load(progress=progress and processes.main)
     data = prepare(corpus, config, load_word_vectors(vectors_path) if vectors_path else None)
     if len(data.train) < config.batch_size * processes.world:
         raise UserError(f"only {len(data.train)} training windows for {processes.world} processes x batch "
-                        f"{config.batch_size}; use fewer processes, a smaller --batch-size or a larger corpus")
-    net_config = NetworkConfig(vocab_size=len(data.vocabulary), embed_dim=data.embeddings.shape[1],
-                               hidden=config.hidden, pose_dim=config.n_components, n_seed=config.window.n_seed,
-                               n_target=config.window.n_target, dropout=config.dropout)
-    torch.manual_seed(config.seed)
-    model = Seq2SeqGesture(net_config, data.embeddings).to(processes.device)
-    started_from = init_weights(Path(init), model, data, net_config, log) if init is not None and not resume else None
-    optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
-    critic = Critic.make(config, data.pca.components.shape[1], processes)
-    average = weight_average(model, config)
-    kept = model if average is None else average.module  # the weights validated, judged and saved
-    done = resume_state(state, state_path, model, optimizer, data.vocabulary, net_config, log,
-                        critic, average) if resume else Progress(started_from=started_from)
-    if done.epoch >= config.epochs:
-        log(f"already trained for {done.epoch} epochs; nothing to do")
+                        f"{config.batch_size}; use fewer processes, a smaller {{param}} or a larger corpus",
+                        param="batch_size")
+    run = start_run(config, out, processes, data, init, state, keep_epochs, log)
+    if run.progress.epoch >= config.epochs:
+        log(f"already trained for {run.progress.epoch} epochs; nothing to do")
     if data.val is None:
         log("the corpus has no validation windows (no val split): the best epoch is chosen by the training loss")
-    wrapped = processes.wrap(model)
-
     judge = make_judge(config, data, corpus, corpus_location) if processes.main else None
-    basis = torch.tensor(data.pca.components, dtype=torch.float32, device=processes.device)  # PCA -> joint coordinates
-    for epoch in range(done.epoch, config.epochs):
-        for group in optimizer.param_groups:
-            group["lr"] = epoch_lr(config, epoch)
-        if critic is not None:  # the critic's rate follows the same schedule: a critic left at full rate
-            for group in critic.optimizer.param_groups:  # overpowers the slowing network (validation FGD rose)
-                group["lr"] = config.critic_lr * epoch_lr(config, epoch) / config.lr
-        record = train_epoch(wrapped, optimizer, data.train, config, epoch, processes, progress, basis, critic,
-                             average)
+    wrapped, basis = processes.wrap(run.model), run.basis
+    for epoch in range(run.progress.epoch, config.epochs):
+        set_epoch_rates(run, epoch)
+        record = train_epoch(run, wrapped, epoch, progress)
         if data.val is not None:
-            record.update({f"val_{k}": v for k, v in evaluate_loss(kept, data.val, config, processes.device,
+            record.update({f"val_{k}": v for k, v in evaluate_loss(run.kept, data.val, config, processes.device,
                                                                     basis=basis).items()})
         if judge is not None:  # (the main process alone: it alone writes the checkpoint)
-            record.update(judge(kept, processes.device,
-                                lambda: checkpoint_contents(kept, net_config, data, config, Progress(epoch + 1))))
+            record.update(judge(run.kept, processes.device, lambda: checkpoint_contents(run, Progress(epoch + 1))))
+        done = run.progress
         done.history.append(record)
         score = record.get(config.select, record.get("val_loss", record["loss"]))
         improved = score < done.best_val
@@ -252,16 +197,66 @@ def train(
             done.best_val = score
         done.epoch = epoch + 1
         if processes.main:
-            save_epoch(out, state_path, model, optimizer, net_config, data, config, done, improved, critic,
-                       keep_epochs, average)
+            save_epoch(run, improved)
         log(epoch_line(record) + ("  * best" if improved else ""))
     if processes.world > 1:
         import torch.distributed as dist
 
         dist.destroy_process_group()
     best_by = "training loss" if data.val is None else SELECTIONS[config.select]
-    return {"history": done.history, "best_val": done.best_val, "best_by": best_by,
+    return {"history": run.progress.history, "best_val": run.progress.best_val, "best_by": best_by,
             "checkpoint": str(out)}
+
+
+def check_run(config: TrainConfig, out: Path, resume: bool, init: str | Path | None) -> dict | None:
+    """Everything about a run that can be wrong, said before any work: the settings, `init` with
+    `resume`, a state to resume that matches the settings, an `init` checkpoint that reads. Returns
+    the state to resume (None for a new run)."""
+    config.check()
+    if init is not None and resume:
+        raise UserError("{param} starts a new run from a checkpoint's weights, resuming continues OUT.state: "
+                        "use one of the two",
+                        param="init")
+    if init is not None:
+        load_file(init)  # a wrong file is said before the corpus loads
+    if not resume:
+        return None
+    state_path = state_path_of(out)
+    if not state_path.exists():
+        raise UserError(f"{state_path}: nothing to resume; train without resuming first")
+    state = load_file(state_path, STATE_FORMAT)
+    check_resumable(state, state_path, config)
+    return state
+
+
+def start_run(config: TrainConfig, out: Path, processes: Processes, data: Prepared, init, state: dict | None,
+              keep_epochs: bool, log) -> Run:
+    """The run's network, optimizer, critic and average: new, from `init`'s weights, or resumed from `state`."""
+    net_config = NetworkConfig(vocab_size=len(data.vocabulary), embed_dim=data.embeddings.shape[1],
+                               hidden=config.hidden, pose_dim=config.n_components, n_seed=config.window.n_seed,
+                               n_target=config.window.n_target, dropout=config.dropout)
+    torch.manual_seed(config.seed)
+    model = Seq2SeqGesture(net_config, data.embeddings).to(processes.device)
+    started_from = init_weights(Path(init), model, data, net_config, log) if init is not None and state is None else None
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.lr, betas=tuple(config.betas))
+    run = Run(config, out, processes, data, net_config, model, optimizer,
+              critic=Critic.make(config, data.pca.components.shape[1], processes),
+              average=weight_average(model, config), progress=Progress(started_from=started_from),
+              keep_epochs=keep_epochs)
+    if state is not None:
+        resume_state(run, state, log)
+    return run
+
+
+def set_epoch_rates(run: Run, epoch: int) -> None:
+    """The epoch's learning rate for the network, and for the critic the same schedule: a critic
+    left at full rate overpowers the slowing network (validation FGD rose)."""
+    config = run.config
+    for group in run.optimizer.param_groups:
+        group["lr"] = epoch_lr(config, epoch)
+    if run.critic is not None:
+        for group in run.critic.optimizer.param_groups:
+            group["lr"] = config.critic_lr * epoch_lr(config, epoch) / config.lr
 
 
 SELECTIONS = {"val_clip_fgd": "validation FGD (whole clips)", "val_fgd": "validation FGD (windows)",
@@ -284,10 +279,12 @@ def check_resumable(state: dict, state_path: Path, config: TrainConfig) -> None:
     theirs = state.get("train_config", {})
     chosen_by = theirs.get("select", config.select)
     if chosen_by != config.select:  # its best so far is in another measure
-        raise UserError(f"{state_path} chose its best epoch by {chosen_by}; resume with --select {chosen_by}")
+        raise UserError(f"{state_path} chose its best epoch by {chosen_by}; resume with the same {{param}} "
+                        f"({chosen_by})", param="select")
     decay = theirs.get("weight_average", 0.0)
     if decay != config.weight_average:  # its averaged weights so far are another average
-        raise UserError(f"{state_path} averaged its weights with decay {decay}; resume with --weight-average {decay}")
+        raise UserError(f"{state_path} averaged its weights with decay {decay}; resume with the same {{param}} "
+                        f"({decay})", param="weight_average")
 
 
 def weight_average(model: Seq2SeqGesture, config: TrainConfig):
@@ -311,13 +308,13 @@ def epoch_lr(config: TrainConfig, epoch: int) -> float:
         return config.lr
     if config.lr_schedule == "cosine":
         return config.lr * (1 + math.cos(math.pi * epoch / config.epochs)) / 2
-    raise UserError(f"--lr-schedule must be constant or cosine, not {config.lr_schedule!r}")
+    raise ValueError(f"unknown lr_schedule {config.lr_schedule!r}")  # TrainConfig.check said so first
 
 
 def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, log) -> dict:
     """Start from a checkpoint's weights (`--init`): same vocabulary, network size and pose space.
     Returns what the new run records of it (its path, SHA-256 and epoch)."""
-    from model.cache import sha256
+    from core.cache import sha256
     from model.seq2seq.checkpoint import pca_from_tensors
 
     checkpoint = load_file(path)
@@ -325,40 +322,41 @@ def init_weights(path: Path, model, data: Prepared, net_config: NetworkConfig, l
     if checkpoint.get("vocabulary") != data.vocabulary.words or checkpoint.get("network_config") != net_config.to_dict() \
             or not same_pca:
         raise UserError(f"{path} was trained on another corpus, word vectors or network size; "
-                        "--init needs a checkpoint of the same --corpus and --vectors")
+                        "{param} needs a checkpoint of the same corpus and word vectors", param="init")
     model.load_state_dict(checkpoint["state_dict"])
     log(f"starting from the weights of {path} (its epoch {checkpoint.get('epoch')})")
     return {"checkpoint": str(path), "sha256": sha256(path), "epoch": checkpoint.get("epoch")}
 
 
-def resume_state(state: dict, state_path: Path, model, optimizer, vocabulary: Vocabulary, net_config: NetworkConfig,
-                 log, critic: Critic | None = None, average=None) -> Progress:
-    """Load the weights, optimizer and progress of an interrupted run (`state`, read from
-    `state_path`) into `model` and `optimizer` (and the critic's, when the state has one; a fresh
-    critic otherwise; and the weights' moving `average`)."""
-    if state.get("vocabulary") != vocabulary.words or state.get("network_config") != net_config.to_dict():
-        raise UserError(f"{state_path} was trained on another corpus, word vectors or network size; "
-                        "resume with the same --corpus and --vectors, or train afresh")
-    model.load_state_dict(state["model"])
-    optimizer.load_state_dict(state["optimizer"])
-    if critic is not None and "critic" in state:
-        critic.module.load_state_dict(state["critic"])
-        critic.optimizer.load_state_dict(state["critic_optimizer"])
-    elif critic is not None:
-        log("the state has no critic (it was trained without --adversarial-weight): a fresh critic starts")
-    if average is not None:
-        average.load_state_dict(state["average"])
+def resume_state(run: Run, state: dict, log) -> None:
+    """Load the weights, optimizer and progress of an interrupted run (`state`, read from its
+    OUT.state) into `run` (and the critic's, when the state has one, a fresh critic otherwise; and
+    the weights' moving average)."""
+    if state.get("vocabulary") != run.data.vocabulary.words or state.get("network_config") != run.net_config.to_dict():
+        raise UserError(f"{run.state_path} was trained on another corpus, word vectors or network size; "
+                        "resume with the same corpus and word vectors, or train afresh")
+    run.model.load_state_dict(state["model"])
+    run.optimizer.load_state_dict(state["optimizer"])
+    if run.critic is not None and "critic" in state:
+        run.critic.module.load_state_dict(state["critic"])
+        run.critic.optimizer.load_state_dict(state["critic_optimizer"])
+    elif run.critic is not None:
+        log("the state has no critic (it was trained without a critic): a fresh critic starts")
+    if run.average is not None:
+        run.average.load_state_dict(state["average"])
     chosen_by = SELECTIONS.get(state.get("train_config", {}).get("select", "val_loss"), "validation loss")
     log(f"resuming after epoch {state['epoch']} (best {chosen_by} so far {state['best_val']:.5f})")
-    return Progress(state["epoch"], state["best_val"], list(state["history"]), state.get("started_from"))
+    run.progress = Progress(state["epoch"], state["best_val"], list(state["history"]), state.get("started_from"))
 
 
-def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: int, processes: Processes,
-                progress: bool, basis: torch.Tensor | None = None, critic: Critic | None = None,
-                average=None) -> dict:
-    """One pass over this process's share of the training windows (updating the weights' moving
-    `average` after each step); returns the epoch's mean loss terms."""
+def train_epoch(run: Run, wrapped: torch.nn.Module, epoch: int, progress: bool = True) -> dict:
+    """One pass over this process's share of the training windows (`wrapped`: the run's network,
+    wrapped for DistributedDataParallel under torchrun), updating the weights' moving average after
+    each step; returns the epoch's mean loss terms."""
     from tqdm import tqdm
+
+    config, processes, data, optimizer = run.config, run.processes, run.data.train, run.optimizer
+    critic, average, basis = run.critic, run.average, run.basis
 
     # Seeded per epoch, so a resumed run equals an uninterrupted one (and per process, so DDP
     # ranks draw different dropout masks).
@@ -411,21 +409,6 @@ def train_epoch(wrapped, optimizer, data: Batches, config: TrainConfig, epoch: i
     return record
 
 
-def augment_batch(words: torch.Tensor, poses: torch.Tensor, config: TrainConfig, spread: torch.Tensor):
-    """A training batch's inputs: `config.word_dropout` of the words (not the special tokens)
-    replaced by <unk>, and noise of `config.seed_noise` times each component's `spread` on the
-    seed poses. The targets (the poses after the seed) are left as they are."""
-    if config.word_dropout > 0:
-        dropped = (torch.rand(words.shape, device=words.device) < config.word_dropout) & (words >= len(SPECIALS))
-        words = words.masked_fill(dropped, UNK)
-    if config.seed_noise > 0:
-        n_seed = config.window.n_seed
-        noise = torch.zeros_like(poses)
-        noise[:, :n_seed] = torch.randn_like(poses[:, :n_seed]) * spread * config.seed_noise
-        poses = poses + noise
-    return words, poses
-
-
 def epoch_line(record: dict) -> str:
     """The log line of one epoch (without validation figures when there is no val split)."""
     validation = f"val {record['val_loss']:.5f} val_mse {record['val_mse']:.5f}  " if "val_loss" in record else ""
@@ -442,23 +425,22 @@ def epoch_line(record: dict) -> str:
             f"{record['samples_per_s']:.0f} samples/s")
 
 
-def save_epoch(out: Path, state_path: Path, model, optimizer, net_config: NetworkConfig, data: Prepared,
-               config: TrainConfig, done: Progress, improved: bool, critic: Critic | None = None,
-               keep_epochs: bool = False, average=None) -> None:
+def save_epoch(run: Run, improved: bool) -> None:
     """After an epoch: the checkpoint when it improved (and this epoch's own with `keep_epochs`), of
-    the averaged weights when there is an `average`; the resumable state always (all atomically)."""
-    if improved or keep_epochs:
-        contents = checkpoint_contents(model if average is None else average.module, net_config, data, config, done)
+    the averaged weights when there is an average; the resumable state always (all atomically)."""
+    if improved or run.keep_epochs:
+        contents = checkpoint_contents(run, run.progress)
     if improved:
-        atomic_save(contents, out)
-    if keep_epochs:
-        atomic_save(contents, epoch_path(out, done.epoch))
-    atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": model.state_dict(),
-                 "vocabulary": data.vocabulary.words, "network_config": net_config.to_dict(),
-                 "optimizer": optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
-                 "history": done.history, "train_config": config.to_dict(), "started_from": done.started_from,
+        atomic_save(contents, run.out)
+    if run.keep_epochs:
+        atomic_save(contents, epoch_path(run.out, run.progress.epoch))
+    done, critic, average = run.progress, run.critic, run.average
+    atomic_save({"format": STATE_FORMAT, "version": VERSION, "model": run.model.state_dict(),
+                 "vocabulary": run.data.vocabulary.words, "network_config": run.net_config.to_dict(),
+                 "optimizer": run.optimizer.state_dict(), "epoch": done.epoch, "best_val": done.best_val,
+                 "history": done.history, "train_config": run.config.to_dict(), "started_from": done.started_from,
                  **(critic.state() if critic is not None else {}),
-                 **({"average": average.state_dict()} if average is not None else {})}, state_path)
+                 **({"average": average.state_dict()} if average is not None else {})}, run.state_path)
 
 
 def epoch_path(out: Path, epoch: int) -> Path:
@@ -466,15 +448,16 @@ def epoch_path(out: Path, epoch: int) -> Path:
     return out.with_name(f"{out.stem}.epoch{epoch:02d}{out.suffix}")
 
 
-def checkpoint_contents(model: Seq2SeqGesture, net_config: NetworkConfig, data: Prepared, config: TrainConfig,
-                        done: Progress) -> dict:
-    """What a checkpoint file holds (`generate.GestureGenerator` reads it): the weights, network
-    config, vocabulary, PCA, training settings and history (and the checkpoint it started from)."""
-    return {"format": FORMAT, "version": VERSION, "network_config": net_config.to_dict(),
-            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+def checkpoint_contents(run: Run, done: Progress) -> dict:
+    """What a checkpoint file holds (`generate.GestureGenerator` reads it): the kept weights, network
+    config, vocabulary, PCA, training settings and the history up to `done` (and the checkpoint it
+    started from)."""
+    data = run.data
+    return {"format": FORMAT, "version": VERSION, "network_config": run.net_config.to_dict(),
+            "state_dict": {k: v.detach().cpu() for k, v in run.kept.state_dict().items()},
             "vocabulary": data.vocabulary.words, "pca": pca_to_tensors(data.pca), "word_vectors": data.vector_source,
-            "fps": FPS, "train_config": config.to_dict(), "history": done.history, "epoch": done.epoch,
-            "best_val": done.best_val, "started_from": done.started_from}
+            "fps": FPS, "train_config": run.config.to_dict(), "history": done.history, "epoch": done.epoch,
+            "best_val": done.best_val, "started_from": done.started_from or run.progress.started_from}
 
 
 @torch.no_grad()

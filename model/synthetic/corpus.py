@@ -12,22 +12,21 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import pickle
 import shutil
 import time
-import uuid
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from model.cache import cache_dir
-from model.errors import UserError, UserNotice
+from core.cache import cache_dir
+from core.errors import UserError, UserNotice
+from core.paths import atomic_folder
+from core.types import Word
 from model.synthetic.gestures import GESTURE_KINDS, PHASES, Speaker, body_poses, rotate_yaw, schedule
 from model.synthetic.text import Lexicon, SentenceMaker, lexicon_text, speak
-from model.types import Word
 
 GENERATOR_VERSION = 1
 SPLITS = ("train", "val", "test")
@@ -65,10 +64,10 @@ def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig()
 
     out_dir = Path(out_dir)
     if not config.hours > 0:
-        raise UserError(f"--hours must be positive, got {config.hours}")
+        raise UserError(f"{{param}} must be positive, got {config.hours}", param="hours")
     if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
         what = "already holds a corpus" if (out_dir / "synthetic.json").exists() else "already holds files"
-        raise UserError(f"{out_dir} {what}; choose another --out or delete it")
+        raise UserError(f"{out_dir} {what}; choose another {{param}} or delete it", param="out_dir")
     rng = np.random.default_rng(config.seed)
     lexicon = Lexicon.load()
     sentences = SentenceMaker(lexicon)
@@ -127,22 +126,11 @@ def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig()
             f"the corpus ({n_clips} shots, {total_s / 3600:.2g} h) has no {' and no '.join(missing)} split (the TED rule "
             "puts a video's 9th, 19th, ... shot in val and its 10th, 20th, ... in test); training needs a val split "
             "and the evaluation a test split: use --hours 0.2 or more"), stacklevel=2)
-    final = out_dir.resolve()  # "." has no name to build beside
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.parent / f".{final.name}.partial-{uuid.uuid4().hex[:12]}"
-    tmp.mkdir()  # with the umask's permissions, like any folder the user makes
-    try:
+    with atomic_folder(out_dir, record="synthetic.json") as tmp:
         for split in SPLITS:
             _write_pickle(videos[split], tmp / f"ted_gesture_dataset_{split}.pickle")
             _write_truth(truth[split], tmp / f"ted_gesture_dataset_{split}_synthetic.npz")
         (tmp / "synthetic.json").write_text(json.dumps(meta, indent=1))  # the completion record
-        if final.is_dir():  # an empty folder that was there (a working folder, say): filled, record last
-            for path in sorted(tmp.iterdir(), key=lambda p: p.name == "synthetic.json"):
-                os.replace(path, final / path.name)
-        else:
-            os.replace(tmp, final)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return out_dir
 
 
@@ -293,7 +281,7 @@ def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool =
     path = default_corpus_path(config)
     if (path / "synthetic.json").exists():
         return path
-    from model.paths import check_output_folder
+    from core.paths import check_output_folder
 
     check_output_folder(path.parent, "the cache ($GESTURE_STUDY_CACHE)")  # before minutes of work
     for stale in path.parent.glob(f".{path.name}.partial-*"):  # left by a build killed long ago

@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
-from model.types import Word
+from core.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
+from core.types import Word
 
 GESTURE_KINDS = ("rest", "self", "other", "wide", "raise", "negate", "hold", "beat")
 PHASES = ("none", "preparation", "stroke", "hold", "retraction")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from model.types import Word
+from core.types import Word
 
 CONTENT_POS = ("noun", "verb", "adjective", "adverb")
 _SLOT = re.compile(r"\{(\w+)\}")

@@ -1,7 +1,7 @@
 """The shared types: `Word`, `Transcript` and `Motion` (numpy + dataclasses).
 
 Poses are in normalised body coordinates: neck at the origin, shoulder width 1, x to the right of
-the image, y up, z toward the camera; joints in the order of `model.skeleton.JOINTS`.
+the image, y up, z toward the camera; joints in the order of `core.skeleton.JOINTS`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from model.errors import UserError
-from model.skeleton import N_JOINTS
+from core.errors import UserError
+from core.skeleton import N_JOINTS
 
 # A word of the text, in any script: an abbreviation (U.S.A., e.g.), a number (2019, 3.5%,
 # 1,000,000, 10:30) or letters and digits with inner apostrophes and hyphens (don't, we're,
@@ -220,8 +220,15 @@ class Motion:
         return Motion(np.concatenate([m.poses for m in motions]), fps, dict(motions[0].meta))
 
     def save(self, path) -> None:
-        """Write an `.npz` file with `poses` and `fps` (a path, or a file opened for writing)."""
-        np.savez_compressed(path, poses=self.poses, fps=np.float64(self.fps))
+        """Write an `.npz` file with `poses` and `fps` (a path, written atomically, or a file
+        opened for writing)."""
+        if hasattr(path, "write"):
+            np.savez_compressed(path, poses=self.poses, fps=np.float64(self.fps))
+            return
+        from core.paths import atomic_output
+
+        with atomic_output(path) as tmp, open(tmp, "wb") as f:  # a file object: numpy appends no .npz
+            np.savez_compressed(f, poses=self.poses, fps=np.float64(self.fps))
 
     @classmethod
     def load(cls, path: str | Path) -> "Motion":

@@ -10,7 +10,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from model.paths import write_text_atomically
+from core.paths import write_text_atomically
 from study.batch_plan import balance_table
 
 STYLE = """

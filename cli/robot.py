@@ -6,13 +6,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from model.errors import UserError
-from model.paths import check_output_file
+from cli.options import checkpoint_option, corpus_options, speech_options
+from core.errors import UserError
+from core.paths import check_output_file
 
 PANOPTIC_NOSE_DEPTH = 0.12  # shoulder widths in front of the neck: Panoptic's joints15 have no nose (the synthetic truth's mean)
 
 
-def add_robot_commands(commands, common, corpus_options, engines) -> None:
+def add_commands(commands, common) -> None:
     """The robot's subcommands on the main parser's `commands`."""
     robot = commands.add_parser("robot", parents=[common], help="the simulated NAO: lifting, speaking, NAOqi export")
     robot_commands = robot.add_subparsers(dest="robot_command", metavar="ACTION", required=True)
@@ -40,9 +41,8 @@ def add_robot_commands(commands, common, corpus_options, engines) -> None:
                                       help="Algorithm 1: speech, gestures and NAO's joints, played on the simulator "
                                            "in real time or exported for a real NAO")
     speak.add_argument("text", help="what the robot says")
-    speak.add_argument("--checkpoint", type=Path, default=None, help="the proposed model (default: the shipped one)")
-    speak.add_argument("--tts", default="espeak", choices=engines, help="speech engine (default espeak)")
-    speak.add_argument("--voice", default="en-us", help="the engine's voice (default en-us)")
+    checkpoint_option(speak)
+    speech_options(speak)
     speak.add_argument("--export", type=Path, default=None,
                        help="write ALMotion.angleInterpolation's arguments as JSON (and play_on_nao.py beside it)")
     speak.add_argument("--video", type=Path, default=None, help="write the simulated run as an mp4 with the speech")

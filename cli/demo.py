@@ -33,13 +33,30 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from model.errors import UserError
-from model.paths import write_text_atomically
+from cli.options import positive_float
+from core.errors import UserError
+from core.paths import check_output_folder, write_text_atomically
 
 DEMO_SENTENCE = "so today i want to show you how we can hold the whole world in our hands and never give up on big ideas"
 BASE_URL = "https://example.org/gesture-study-demo"  # a placeholder: the demo's batch is piloted, not published
 MARK = ".gesture-study-demo"  # says OUT is a demo's folder, whose outputs a rerun may replace
 SIMULATED = "SIMULATED participants: no person rated these videos"
+
+
+def add_commands(commands, common) -> None:
+    demo = commands.add_parser("demo", parents=[common], help="the main job on the embedded defaults, end to end")
+    demo.add_argument("--out", type=Path, default=Path("gesture-study-demo"),
+                      help="output folder (default ./gesture-study-demo)")
+    demo.add_argument("--hours", type=positive_float, default=8.0, help="size of the synthetic corpus in hours (default 8)")
+    demo.add_argument("--seed", type=int, default=0, help="seed of the synthetic corpus and the simulated study (default 0)")
+    demo.add_argument("--quick", action="store_true",
+                      help="fewer, shorter stimuli (the 2 shortest test sentences, 20 simulated participants)")
+    demo.set_defaults(run=_run_demo)
+
+
+def _run_demo(args) -> None:
+    check_output_folder(args.out, "--out")
+    run_demo(args.out, hours=args.hours, seed=args.seed, quick=args.quick)
 
 
 @dataclass(frozen=True)
@@ -197,7 +214,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
                                "anova": report.tables["anova"][["index", "F", "df1", "df2", "p"]].to_dict("records")}
 
     with stage("index.html: the videos next to the report"):
-        from study.demo_page import write_index
+        from cli.demo_page import write_index
 
         summary["stages"] = stage.done  # this one's time is not in it yet
         summary["figures"] = [str(p) for p in fig3 + fig5] + [str(out / "analysis" / "figure6.png")]
@@ -209,9 +226,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
 
 
 def _check_out(out: Path) -> None:
-    from model.paths import check_output_folder
-
-    check_output_folder(out)
+    check_output_folder(out, "--out")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:

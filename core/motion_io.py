@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from model.errors import UserError
-from model.skeleton import JOINTS, L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
-from model.types import Motion
+from core.errors import UserError
+from core.paths import atomic_output
+from core.skeleton import JOINTS, L_ELBOW, L_SHOULDER, L_WRIST, NECK, NOSE, R_ELBOW, R_SHOULDER, R_WRIST
+from core.types import Motion
 
 MOTION_SUFFIXES = (".npz", ".json", ".bvh")
 CM_PER_SHOULDER_WIDTH = 38.0
@@ -39,31 +40,23 @@ def write_motion(motion: Motion, path: str | Path) -> Path:
     """Write by the file's suffix: .npz, .json or .bvh. Written whole under a temporary name
     (NAME.part, which no glob for the format picks up) and renamed, or not at all; missing parent
     folders are made."""
-    import os
-
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in MOTION_SUFFIXES:
         raise UserError(f"{path}: unknown motion format {suffix or '(none)'}; use .npz, .json or .bvh")
-    tmp = path.with_name(path.name + ".part")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if suffix == ".npz":
-            with open(tmp, "wb") as f:  # a file object: numpy appends no .npz to the name
-                motion.save(f)
-        elif suffix == ".json":
-            tmp.write_text(json.dumps({"fps": motion.fps, "joints": list(JOINTS),
-                                       "coordinates": "neck at the origin, shoulder width 1, x right, y up",
-                                       "poses": np.round(motion.poses, 5).tolist(), "meta": motion.meta}))
-        else:
-            tmp.write_text(bvh_text(motion))
-        os.replace(tmp, path)
+        with atomic_output(path) as tmp:
+            if suffix == ".npz":
+                with open(tmp, "wb") as f:  # a file object: numpy appends no .npz to the name
+                    motion.save(f)
+            elif suffix == ".json":
+                tmp.write_text(json.dumps({"fps": motion.fps, "joints": list(JOINTS),
+                                           "coordinates": "neck at the origin, shoulder width 1, x right, y up",
+                                           "poses": np.round(motion.poses, 5).tolist(), "meta": motion.meta}))
+            else:
+                tmp.write_text(bvh_text(motion))
     except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise UserError(f"{path}: cannot write ({err.strerror}); choose another --out") from err
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        raise UserError(f"{path}: cannot write ({err.strerror}); choose another {{param}}", param="path") from err
     return path
 
 

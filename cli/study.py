@@ -9,11 +9,11 @@ import sys
 import warnings
 from pathlib import Path
 
-from model.errors import UserError, UserNotice
-from model.paths import check_output_file, check_output_folder
+from core.errors import UserError, UserNotice
+from core.paths import check_output_file, check_output_folder
 
 
-def add_study_commands(commands, common) -> None:
+def add_commands(commands, common) -> None:
     """The study's subcommands on the main parser's `commands`."""
     responses = commands.add_parser("responses", parents=[common], help="results from the crowd or a pilot")
     responses_commands = responses.add_subparsers(dest="responses_command", metavar="ACTION", required=True)

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import math
 
-from model.errors import UserError
-from model.types import Transcript, Word
+from core.errors import UserError
+from core.types import Transcript, Word
 
 FPS = 12.0  # the model's frame rate (the paper's Algorithm 1); videos interpolate to 24 or 30
 WORDS_PER_SECOND = 2.5  # assumed speaking rate when neither timings nor a duration are known

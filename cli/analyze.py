@@ -1,0 +1,46 @@
+"""`gesture-study analyze`: the study's statistics, Figure 6 and the report from the tidy responses."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from core.errors import UserError
+from core.paths import check_output_folder
+
+
+def add_commands(commands, common) -> None:
+    analyze = commands.add_parser("analyze", parents=[common],
+                                  help="alpha, ANOVA, Fisher's LSD, mixed/ordinal/nonparametric models, Figure 6, report")
+    analyze.add_argument("responses", type=Path, help="the tidy responses table (CSV or Parquet)")
+    analyze.add_argument("--out", type=Path, required=True, help="folder for the tables, Figure 6 and report.md/.html")
+    analyze.add_argument("--participants", type=Path, default=None,
+                         help="participants table (participant, excluded, reason): only the kept participants are "
+                              "analysed, and the report summarises the exclusions")
+    analyze.add_argument("--keep-excluded", action="store_true",
+                         help="with --participants: analyse the excluded participants too (a sensitivity check)")
+    analyze.add_argument("--title", default="Gesture rating study", help="the report's title (default: Gesture rating study)")
+    analyze.add_argument("--reference", default="proposed", help="the method the others are compared with (default proposed)")
+    analyze.add_argument("--scale", type=float, nargs=2, default=(1, 5), metavar=("LOW", "HIGH"),
+                         help="the lowest and highest answer of the questionnaire (default 1 5)")
+    analyze.set_defaults(run=_run_analyze)
+
+
+def _run_analyze(args) -> None:
+    import pandas as pd
+
+    from analysis import AnalysisError, analyze, read_responses
+
+    check_output_folder(args.out, "--out")
+    responses = read_responses(args.responses)
+    participants = None
+    if args.participants is not None:
+        if not args.participants.exists():
+            raise AnalysisError(f"{args.participants}: no such file; give the participants table or leave --participants out")
+        participants = pd.read_csv(args.participants)
+    if not args.scale[0] < args.scale[1]:
+        raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
+    report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference,
+                     scale=tuple(args.scale), keep_excluded=args.keep_excluded)
+    for line in report.anova_lines():
+        print(line)
+    print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, figure6.png/.pdf, tables)")

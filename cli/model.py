@@ -1,0 +1,109 @@
+"""`gesture-study train` and `gesture-study evaluate`: the proposed model trained, and every method
+judged on the test (or validation) split."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from cli.options import corpus_options, corpus_source, positive_float
+from core.errors import UserError
+from core.paths import check_output_file
+
+# TrainConfig's and LossWeights' fields whose flag is not their name
+TRAIN_FLAGS = {"continuity": "--continuity-weight", "variance": "--variance-weight", "velocity": "--velocity-weight"}
+
+
+def add_commands(commands, common) -> None:
+    train = commands.add_parser("train", parents=[common], help="train the proposed model")
+    train.add_argument("--out", type=Path, required=True, help="checkpoint to write (the best epoch); OUT.state resumes")
+    train.add_argument("--epochs", type=int, default=30, help="passes over the training windows (default 30)")
+    train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
+                       help="where to train; auto takes CUDA when present (default auto)")
+    train.add_argument("--seed", type=int, default=0, help="seed of the weights, batch order and dropout (default 0)")
+    train.add_argument("--resume", action="store_true", help="continue from OUT.state")
+    train.add_argument("--lr", type=positive_float, default=1e-4, help="Adam learning rate (the paper: 1e-4)")
+    train.add_argument("--batch-size", type=int, default=64, help="windows per step, per process (default 64, as the paper)")
+    train.add_argument("--stride", type=int, default=10, help="frames between training windows (default 10)")
+    train.add_argument("--continuity-weight", type=float, default=0.01, help="alpha (the paper: 0.01)")
+    train.add_argument("--variance-weight", type=float, default=1.0, help="beta (default 1, as the paper)")
+    train.add_argument("--variance-mode", default="match", choices=("match", "reward"),
+                       help="match: the motion's spread against the truth's (default); reward: the paper's -variance")
+    train.add_argument("--velocity-weight", type=float, default=1.0,
+                       help="gamma: the steps' and their changes' spread against the truth's (default 1; the paper: 0)")
+    train.add_argument("--spread-space", default="joints", choices=("joints", "pca"),
+                       help="match spreads per joint coordinate (default) or per PCA component")
+    train.add_argument("--word-dropout", type=float, default=0.2,
+                       help="share of training words replaced by <unk> (default 0.2; the paper: 0)")
+    train.add_argument("--seed-noise", type=float, default=0.5,
+                       help="noise on the seed poses, in PCA standard deviations (default 0.5; the paper: 0)")
+    train.add_argument("--lr-schedule", default="cosine", choices=("cosine", "constant"),
+                       help="learning rate over the epochs (default cosine; the paper: constant)")
+    train.add_argument("--select", default="val_clip_fgd", choices=("val_clip_fgd", "val_fgd", "val_loss"),
+                       help="the epoch kept: lowest FGD of the whole validation clips generated as `evaluate "
+                            "--split val` judges them (default), of single validation windows, or lowest "
+                            "validation loss (the paper)")
+    train.add_argument("--adversarial-weight", type=float, default=0.0,
+                       help="weight of a motion critic's term (default 0: none, as the paper)")
+    train.add_argument("--weight-average", type=float, default=0.0, metavar="DECAY",
+                       help="validate, judge and save a moving average of the weights over the steps, "
+                            "with this decay per step (default 0: the weights themselves)")
+    train.add_argument("--keep-epochs", action="store_true",
+                       help="also write every epoch's checkpoint, OUT with .epochNN before its suffix")
+    train.add_argument("--init", type=Path, default=None,
+                       help="start from this checkpoint's weights (fine-tuning; same corpus and vectors)")
+    train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
+    corpus_options(train)
+    train.set_defaults(run=_run_train, flags=TRAIN_FLAGS)
+
+    evaluate = commands.add_parser("evaluate", parents=[common],
+                                   help="objective evaluation on the test split (or the validation split)")
+    evaluate.add_argument("checkpoint", type=Path, nargs="?", default=None, help="default: the shipped checkpoint")
+    evaluate.add_argument("--max-clips", type=int, default=None, help="evaluate on the first N clips only")
+    evaluate.add_argument("--split", default="test", choices=("test", "val"),
+                          help="the clips judged: test (default), or val to choose among checkpoints")
+    evaluate.add_argument("--seed", type=int, default=0, help="seed of the random methods and the feature model (default 0)")
+    evaluate.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    evaluate.add_argument("--also", nargs="+", action="extend", default=[], metavar="NAME=CKPT",
+                          help="more checkpoints of the proposed model, each a row NAME in the same table")
+    corpus_options(evaluate)
+    evaluate.set_defaults(run=_run_evaluate)
+
+
+def _run_train(args) -> None:
+    from model.corpus.windows import WindowConfig
+    from model.seq2seq.network import LossWeights
+    from model.seq2seq.train import TrainConfig, train
+
+    config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed, device=args.device,
+                         window=WindowConfig(stride=args.stride), word_dropout=args.word_dropout,
+                         seed_noise=args.seed_noise, lr_schedule=args.lr_schedule, select=args.select,
+                         adversarial_weight=args.adversarial_weight, weight_average=args.weight_average,
+                         loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight,
+                                          variance_mode=args.variance_mode, velocity=args.velocity_weight,
+                                          spread_space=args.spread_space))
+    config.check()
+    check_output_file(args.out, "--out")
+    check_output_file(args.out.with_name(args.out.name + ".state"), "--out")
+    result = train(corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors,
+                   init=args.init, keep_epochs=args.keep_epochs)
+    print(f"best epoch by {result['best_by']}: {result['best_val']:.5f}; checkpoint {result['checkpoint']}")
+
+
+def _run_evaluate(args) -> None:
+    from baselines.evaluation import evaluate_methods
+
+    if args.max_clips is not None and args.max_clips < 1:
+        raise UserError("--max-clips must be at least 1")
+    also = {}
+    for text in args.also:
+        name, equals, path = text.partition("=")
+        if not (name and equals and path):
+            raise UserError(f"--also {text!r}: write NAME=CHECKPOINT, e.g. paper_recipe=paper.pt")
+        if not Path(path).is_file():
+            raise UserError(f"--also {text!r}: no checkpoint file {path}")
+        also[name] = Path(path)
+    result = evaluate_methods(corpus_source(args), args.checkpoint, seed=args.seed, max_clips=args.max_clips,
+                              progress=not args.json, also=also, split=args.split)
+    print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
+

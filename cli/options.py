@@ -1,0 +1,50 @@
+"""Options several commands share, defined once: number types, the corpus specification, the
+speech engine and its voice, the proposed model's checkpoint."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from render.speech import ENGINES
+
+
+# library parameters -> the option that sets them, where the two are named otherwise
+PARAMETER_DESTS = {"engine": "tts", "n_components": "components", "out_dir": "out"}
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def corpus_options(p: argparse.ArgumentParser, folder: bool = True) -> None:
+    """The corpus specification every command that loads a corpus takes (`CorpusSource`)."""
+    if folder:
+        p.add_argument("--corpus", type=Path, default=None,
+                       help="a TED-format corpus folder or pickle (default: the synthetic default corpus)")
+    p.add_argument("--source-fps", type=positive_float, default=25.0,
+                   help="frame rate of the corpus videos; the pickles do not store it (default 25)")
+    p.add_argument("--word-times", choices=("frames", "seconds"), default="frames",
+                   help="how the pickles store word start/end (default: video frame numbers)")
+
+
+def corpus_source(args):
+    """The `CorpusSource` of a command's corpus options."""
+    from model.corpus.source import CorpusSource
+
+    return CorpusSource(getattr(args, "corpus", None), args.source_fps, args.word_times)
+
+
+def speech_options(p: argparse.ArgumentParser, what: str = "speech engine") -> None:
+    """`--tts` and `--voice`, wherever speech is synthesised."""
+    p.add_argument("--tts", default="espeak", choices=ENGINES, help=f"{what} (default espeak, offline)")
+    p.add_argument("--voice", default="en-us",
+                   help="the engine's voice: an eSpeak NG voice or a language for gTTS (default en-us)")
+
+
+def checkpoint_option(p: argparse.ArgumentParser, what: str = "the proposed model") -> None:
+    p.add_argument("--checkpoint", type=Path, default=None, help=f"{what}: default the shipped checkpoint")
