@@ -170,20 +170,19 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
                               for r, m in manifests.items()}
 
     with stage("batch: the counterbalanced MTurk batch and its HIT page (of the stick-figure stimuli)") as record:
-        from study.batch_plan import balance_table
+        from study.batch import balance_table, build_batch
+        from study.plan import load_plan
 
         study = load_study(studies["stick"])
         record["reused"] = _batch_reusable(out / "batch", study, manifests["stick"], size)
         if not record["reused"]:
             _clear_downstream(out)
-            from study.hit_page import build_batch
-
             build_batch(study, out / "stimuli_stick", size.participants, BASE_URL, out / "batch")
-        plan = json.loads((out / "batch" / "batch.json").read_text())
+        plan = load_plan(out / "batch")
         note(("reused the batch (same study file and stimuli)\n" if record["reused"] else "")
              + balance_table(plan))
         note(f"try its page as a participant: gesture-study pilot serve {out / 'batch'}")
-        summary["batch"] = {"folder": str(out / "batch"), "participants": len(plan["slots"]), "cycle": plan["cycle"]}
+        summary["batch"] = {"folder": str(out / "batch"), "participants": len(plan.slots), "cycle": plan.cycle}
 
     with stage(f"crowd: {size.participants} SIMULATED workers ({size.inattentive:.0%} careless), ingested") as record:
         added = _simulate_and_ingest(out, out / "batch", size.participants, size.inattentive, seed, note)
@@ -313,15 +312,16 @@ def _set(text: str, key: str, line: str) -> str:
 
 def _batch_reusable(batch: Path, study, manifest: dict, size: DemoSize) -> bool:
     """Whether OUT/batch was built from this study file, these stimuli and these settings."""
-    from study.batch_plan import opaque_name
+    from study.batch import opaque_name
+    from study.plan import load_plan
 
     try:
-        plan = json.loads((batch / "batch.json").read_text())
-    except (OSError, ValueError):
+        plan = load_plan(batch)
+    except UserError:
         return False
-    return (plan.get("study_sha256") == hashlib.sha256(study.text.encode()).hexdigest()
-            and len(plan.get("slots", [])) == size.participants and plan.get("base_url") == BASE_URL
-            and set(plan.get("videos", {})) == {opaque_name(e) for e in manifest["stimuli"]})
+    return (plan.study_sha256 == hashlib.sha256(study.text.encode()).hexdigest()
+            and len(plan.slots) == size.participants and plan.base_url == BASE_URL
+            and set(plan.videos) == {opaque_name(e) for e in manifest["stimuli"]})
 
 
 def _clear_downstream(out: Path, keep_batch: bool = False) -> None:
@@ -338,13 +338,15 @@ def _clear_downstream(out: Path, keep_batch: bool = False) -> None:
 def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive: float, seed: int, note) -> int:
     """Simulated results for `batch` (the same file on a rerun), ingested into OUT/responses;
     returns the assignments added."""
+    from analysis.simulate import SimulationConfig
     from study.ingest import ingest
+    from study.plan import load_plan
     from study.simulate_workers import simulate_results
 
     results = out / f"results_{batch.name}.csv"
-    plan = json.loads((batch / "batch.json").read_text())
+    plan = load_plan(batch)
     before = results.read_bytes() if results.exists() else None
-    simulate_results(plan, participants, results, inattentive=inattentive, seed=seed)
+    simulate_results(plan, participants, results, SimulationConfig(), inattentive=inattentive, seed=seed)
     if before is not None and results.read_bytes() != before:  # other answers (another version of the toolkit)
         if batch.name != "batch":
             raise RuntimeError(f"{results} was simulated with other answers after its batch's were ingested")
@@ -364,25 +366,26 @@ def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive:
 
 def _top_ups(out: Path, size: DemoSize, seed: int, note) -> list[dict]:
     """Top-up rounds until every slot has a kept participant (or the rounds run out)."""
+    from study.plan import PLAN_FILE, load_plan
     from study.topup import kept_slots, top_up
 
     rounds, parent = [], out / "batch"
     for k in range(1, size.top_up_rounds + 1):
         folder = out / ("topup" if k == 1 else f"topup{k}")
-        reused = (folder / "batch.json").exists()
+        reused = (folder / PLAN_FILE).exists()
         if reused:
-            plan = json.loads((folder / "batch.json").read_text())
+            plan = load_plan(folder)
         else:
             plan, _ = top_up(parent, out / "responses", folder)
-            if not plan["open_slots"]:
+            if not plan.open_slots:
                 break
-        note(f"{folder.name}: slots {', '.join(map(str, plan['open_slots']))} asked again")
-        added = _simulate_and_ingest(out, folder, len(plan["open_slots"]), size.inattentive, seed + k, note)
-        rounds.append({"folder": folder.name, "slots": len(plan["open_slots"]), "reused": reused and not added})
+        note(f"{folder.name}: slots {', '.join(map(str, plan.open_slots))} asked again")
+        added = _simulate_and_ingest(out, folder, len(plan.open_slots), size.inattentive, seed + k, note)
+        rounds.append({"folder": folder.name, "slots": len(plan.open_slots), "reused": reused and not added})
         parent = folder
-    last = json.loads((parent / "batch.json").read_text())  # knows every batch before it
+    last = load_plan(parent)  # knows every batch before it
     kept = kept_slots(last, out / "responses")
-    short = [s["slot"] for s in last["slots"] if kept[s["slot"]] == 0]
+    short = [s.number for s in last.slots if kept[s.number] == 0]
     note("every slot has a kept participant: the design's balance is back" if not short else
          f"after {len(rounds)} top-ups, slots {', '.join(map(str, short))} still have no kept participant")
     return rounds

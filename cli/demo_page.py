@@ -11,7 +11,7 @@ import html
 from pathlib import Path
 
 from core.paths import write_text_atomically
-from study.batch_plan import balance_table
+from study.batch import balance_table
 
 STYLE = """
 body{font-family:sans-serif;max-width:82em;margin:1.5em auto;padding:0 1em;line-height:1.4;color:#222}
@@ -101,8 +101,8 @@ def _evaluation_text(out: Path) -> str:
 
 def _batch(plan: dict) -> str:
     return ("<h2 id='batch'>The counterbalanced batch</h2>"
-            f"<p>{len(plan['slots'])} participant slots (one HIT each; the design's cycle is {plan['cycle']} "
-            f"participants), {len(plan['sentences'])} sentences, methods {html.escape(', '.join(plan['methods']))}. "
+            f"<p>{len(plan.slots)} participant slots (one HIT each; the design's cycle is {plan.cycle} "
+            f"participants), {len(plan.sentences)} sentences, methods {html.escape(', '.join(plan.methods))}. "
             "Files: <a href='batch/batch.json'>batch.json</a> (the plan), <a href='batch/input.csv'>input.csv</a>, "
             "<a href='batch/layout.html'>layout.html</a> (the page for the requester site), questions/ (one "
             "HTMLQuestion per slot), videos/ (the stimuli under opaque names). Try the page as a participant: "

@@ -4,13 +4,12 @@ the lab pilot, results in and simulated workers (`study init|check`, `stimuli bu
 
 from __future__ import annotations
 
-import json
 import sys
 import warnings
 from pathlib import Path
 
 from core.errors import UserError, UserNotice
-from core.paths import check_output_file, check_output_folder
+from core.paths import check_output_file, check_output_folder, write_text_atomically
 
 
 def add_commands(commands, common) -> None:
@@ -18,19 +17,22 @@ def add_commands(commands, common) -> None:
     responses = commands.add_parser("responses", parents=[common], help="results from the crowd or a pilot")
     responses_commands = responses.add_subparsers(dest="responses_command", metavar="ACTION", required=True)
     ingest = responses_commands.add_parser("ingest", parents=[common],
-                                           help="MTurk (or pilot) results -> the tidy responses table analyze reads")
-    ingest.add_argument("results", type=Path, nargs="+", help="batch-results CSV files (MTurk's or the pilot's)")
+                                           help="the platform's (or the pilot's) results -> the tidy responses table "
+                                                "analyze reads")
+    ingest.add_argument("results", type=Path, nargs="+",
+                        help="results files in the batch platform's format (MTurk's batch results, the pilot's)")
     ingest.add_argument("--batch", type=Path, required=True, help="the batch the results came from")
     ingest.add_argument("--out", type=Path, required=True,
                         help="folder of responses.csv/.parquet, participants.csv, problems.csv (added to)")
     ingest.set_defaults(run=_run_responses_ingest)
     simulate = commands.add_parser("simulate", parents=[common],
-                                   help="simulated workers for a batch, written as MTurk batch results (a dry run)")
+                                   help="simulated participants for a batch, written as its platform's results "
+                                        "(a dry run)")
     simulate.add_argument("batch", type=Path, help="the batch folder (batch build)")
     simulate.add_argument("--participants", type=int, default=None,
                           help="simulated assignments, for the batch's slots in order (default: one per slot; "
                                "for a top-up, its open slots)")
-    simulate.add_argument("--out", type=Path, required=True, help="the results CSV to write")
+    simulate.add_argument("--out", type=Path, required=True, help="the results file to write (.csv)")
     simulate.add_argument("--inattentive", type=float, default=0.0,
                           help="share of careless workers: random answers, missed checks, rushed videos (default 0)")
     simulate.add_argument("--effects", nargs="+", metavar="[INDEX:]METHOD=POINTS", default=None,
@@ -63,35 +65,37 @@ def add_commands(commands, common) -> None:
     batch = commands.add_parser("batch", parents=[common], help="a crowd batch")
     batch_commands = batch.add_subparsers(dest="batch_command", metavar="ACTION", required=True)
     batch_build = batch_commands.add_parser("build", parents=[common],
-                                            help="the counterbalanced batch: input CSV, HIT layout, HTMLQuestions, "
-                                                 "batch.json, the videos under opaque names")
+                                            help="the counterbalanced batch: batch.json, the videos under opaque "
+                                                 "names and the platform's files (MTurk: input CSV, layout, "
+                                                 "HTMLQuestions)")
     batch_build.add_argument("study", type=Path, help="the study file (TOML)")
     batch_build.add_argument("--stimuli", type=Path, required=True, help="the study's stimulus set (stimuli build)")
     batch_build.add_argument("--participants", type=int, required=True,
-                             help="participant slots, one HIT each (a multiple of the design's cycle keeps the balance)")
+                             help="participant slots, one task each (a multiple of the design's cycle keeps the "
+                                  "balance)")
     batch_build.add_argument("--base-url", required=True, help="where the videos/ folder will be served from (https://...)")
     batch_build.add_argument("--out", type=Path, required=True, help="the batch folder to write (new or empty)")
     batch_build.set_defaults(run=_run_batch_build)
     topup = batch_commands.add_parser("top-up", parents=[common],
                                       help="the batch that restores the balance: the slots left without a kept "
-                                           "participant, past workers kept out")
+                                           "participant, past participants kept out")
     topup.add_argument("batch", type=Path, help="the batch the responses came from (or its last top-up)")
     topup.add_argument("--responses", type=Path, required=True, help="the folder responses ingest wrote")
     topup.add_argument("--out", type=Path, required=True, help="the top-up batch folder to write (new or empty)")
     topup.set_defaults(run=_run_batch_top_up)
     publish = batch_commands.add_parser("publish", parents=[common],
-                                        help="create the batch's HITs on Mechanical Turk (the sandbox unless --live)")
+                                        help="publish the batch's tasks on its platform (the sandbox unless --live)")
     publish.add_argument("batch", type=Path, help="the batch folder (batch build)")
     where = publish.add_mutually_exclusive_group()
     where.add_argument("--sandbox", action="store_true", help="the requester sandbox, where nothing is paid (default)")
-    where.add_argument("--live", action="store_true", help="the live marketplace: workers are paid; asks to confirm")
+    where.add_argument("--live", action="store_true", help="the live marketplace: participants are paid; asks to confirm")
     publish.add_argument("--yes", action="store_true", help="with --live: confirmed beforehand (for scripts)")
     publish.set_defaults(run=_run_batch_publish)
 
     pilot = commands.add_parser("pilot", parents=[common], help="a lab pilot of a batch")
     pilot_commands = pilot.add_subparsers(dest="pilot_command", metavar="ACTION", required=True)
     serve = pilot_commands.add_parser("serve", parents=[common],
-                                      help="the batch's page and videos on 127.0.0.1; submissions to BATCH/results.csv")
+                                      help="the batch's pages and videos on 127.0.0.1; submissions to BATCH/results.csv")
     serve.add_argument("batch", type=Path, help="the batch folder (batch build)")
     serve.add_argument("--port", type=int, default=8765, help="the port on 127.0.0.1 (default 8765; 0: any free one)")
     serve.set_defaults(run=_run_pilot_serve)
@@ -100,7 +104,7 @@ def add_commands(commands, common) -> None:
 def _run_responses_ingest(args) -> int:
     from study.ingest import ingest
 
-    check_output_folder(args.out)
+    check_output_folder(args.out, "--out")
     done = ingest(args.results, args.batch, args.out)
     print(f"{len(done.added)} assignments added, {len(done.already)} already there; "
           f"{len(done.problems)} rows with problems" + (f" (see {args.out / 'problems.csv'})" if done.problems else ""))
@@ -109,22 +113,20 @@ def _run_responses_ingest(args) -> int:
 
 def _run_simulate(args) -> None:
     from analysis.simulate import SimulationConfig
-    from study.batch_plan import published_slots
+    from study.plan import load_plan
     from study.simulate_workers import parse_effects, simulate_results
 
     check_output_file(args.out, "--out", (".csv",))
-    if not (args.batch / "batch.json").exists():
-        raise UserError(f"{args.batch}: no batch.json here; build a batch with `gesture-study batch build`")
-    plan = json.loads((args.batch / "batch.json").read_text())
+    plan = load_plan(args.batch)
     config = SimulationConfig()
     if args.effects is not None:
-        config.effects = parse_effects(args.effects, plan["methods"])
+        config.effects = parse_effects(args.effects, list(plan.methods), list(config.effects))
     if args.noise is not None:
         if not 0 <= args.noise <= 10:
             raise UserError(f"--noise is a standard deviation in scale points, 0 to 10, not {args.noise}")
         config.noise_sd = args.noise
-    participants = len(published_slots(plan)) if args.participants is None else args.participants
-    path = simulate_results(plan, participants, args.out, config=config, inattentive=args.inattentive, seed=args.seed)
+    participants = len(plan.published_slots()) if args.participants is None else args.participants
+    path = simulate_results(plan, participants, args.out, config, inattentive=args.inattentive, seed=args.seed)
     print(f"wrote {path}: {participants} simulated assignments (SIMULATED, no person answered them)")
 
 
@@ -134,20 +136,23 @@ def _run_study_init(args) -> None:
     check_output_file(args.out, "--out", (".toml",))
     if args.out.exists():
         raise UserError(f"{args.out} exists; choose another --out or delete it")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(default_study_text())
+    write_text_atomically(args.out, default_study_text())
     print(f"wrote {args.out}: the paper's study; edit it, then `gesture-study stimuli build {args.out} --out DIR`")
 
 
 def _run_study_check(args) -> None:
+    from study.designs import DESIGNS, get_design
+    from study.platforms import PLATFORMS, get_platform
     from study.study_file import load_study
 
     study = load_study(args.study)
     sentences = (f"{study.draw} drawn from the test split" if study.draw else
                  f"{len(study.sentence_ids)} test sentences" if study.sentence_ids else f"{len(study.texts)} texts")
-    print(f"{study.path}: study {study.name!r} (seed {study.seed}, design {study.design}): {sentences}, "
-          f"{study.sentences_per_participant} per participant; methods {', '.join(study.methods)}; "
+    print(f"{study.path}: study {study.name!r} (seed {study.seed}, design {study.design}, platform {study.platform}): "
+          f"{sentences}, {study.sentences_per_participant} per participant; methods {', '.join(study.methods)}; "
           f"renderer {study.renderer}, speech {study.tts} ({study.voice})")
+    print("designs: " + "; ".join(f"{n} ({get_design(n).description})" for n in DESIGNS.names()))
+    print("platforms: " + "; ".join(f"{n} ({get_platform(n).description})" for n in PLATFORMS.names()))
 
 
 def _run_stimuli_build(args) -> None:
@@ -157,38 +162,38 @@ def _run_stimuli_build(args) -> None:
     study = load_study(args.study)
     if not 1 <= args.workers <= 64:
         raise UserError(f"--workers must be 1 to 64, not {args.workers}")
-    check_output_folder(args.out)
+    check_output_folder(args.out, "--out")
     manifest = build_stimuli(study, args.out, workers=args.workers)
     print(f"wrote {len(manifest['stimuli'])} stimuli and {args.out / 'manifest.json'}")
 
 
 def _run_batch_build(args) -> None:
-    from study.batch_plan import balance_table, cycle_warning
-    from study.hit_page import build_batch
+    from study.batch import balance_table, build_batch, cycle_warning
     from study.study_file import load_study
 
     study = load_study(args.study)
     if not args.base_url.startswith(("https://", "http://")):
         raise UserError(f"--base-url {args.base_url!r}: give the address the videos will be served from, "
                         "e.g. https://example.org/study1")
-    check_output_folder(args.out, empty=True)
+    check_output_folder(args.out, "--out", empty=True)
     plan = build_batch(study, args.stimuli, args.participants, args.base_url, args.out)
     print(balance_table(plan))
     if cycle_warning(plan):
         warnings.warn(UserNotice(cycle_warning(plan)))
-    print(f"wrote {args.out}/: batch.json, input.csv, layout.html, {len(plan['slots'])} questions/*.xml, "
-          f"{len(plan['videos'])} videos/ to upload to {plan['base_url']}/")
+    files = sorted(p.relative_to(args.out).parts[0] for p in args.out.iterdir() if not p.name.startswith("."))
+    print(f"wrote {args.out}/: {', '.join(files)} for {len(plan.slots)} slots ({plan.design} on {plan.platform}); "
+          f"{len(plan.videos)} videos/ to upload to {plan.base_url}/")
 
 
 def _run_batch_top_up(args) -> None:
-    from study.batch_plan import balance_table, published_slots
-    from study.ingest import past_workers
+    from study.batch import balance_table
+    from study.ingest import past_participants
     from study.topup import shortfall, top_up
 
-    check_output_folder(args.out, empty=True)
+    check_output_folder(args.out, "--out", empty=True)
     plan, kept = top_up(args.batch, args.responses, args.out)
-    before = [s for s in plan["slots"] for _ in range(kept[s["slot"]])]
-    print(f"{sum(kept.values())} kept assignments for the {len(plan['slots'])} planned slots")
+    before = [s for s in plan.slots for _ in range(kept[s.number])]
+    print(f"{sum(kept.values())} kept assignments for the {len(plan.slots)} planned slots")
     print("before the top-up:\n" + balance_table(plan, before))
     for line in shortfall(plan, kept):
         print(line)
@@ -196,32 +201,27 @@ def _run_batch_top_up(args) -> None:
     if over:
         warnings.warn(UserNotice(f"slots answered by more than one kept participant: {', '.join(over)}; "
                                  "they count more than once, so the balance cannot come back exactly"))
-    if not plan["open_slots"]:
+    if not plan.open_slots:
         print(f"every planned slot has a kept participant: nothing to top up, nothing written to {args.out}")
         return
-    print("after the top-up (once its HITs are answered):\n" + balance_table(plan, before + published_slots(plan)))
-    print(f"wrote {args.out}/: {len(plan['open_slots'])} HITs (slots {', '.join(map(str, plan['open_slots']))}); "
-          f"{len(past_workers(args.out))} past workers kept out when it is published")
+    print("after the top-up (once its tasks are answered):\n" + balance_table(plan, before + plan.published_slots()))
+    print(f"wrote {args.out}/: {len(plan.open_slots)} tasks (slots {', '.join(map(str, plan.open_slots))}); "
+          f"{len(past_participants(args.out))} past participants kept out when it is published")
 
 
 def _run_batch_publish(args) -> None:
-    from study.batch_plan import published_slots
+    from study.plan import load_plan
+    from study.platforms import get_platform
     from study.publish import publish
 
     if args.live and not args.yes:
-        plan = json.loads((args.batch / "batch.json").read_text()) if (args.batch / "batch.json").exists() else None
-        if plan is None:
-            raise UserError(f"{args.batch}: no batch.json here; build a batch with `gesture-study batch build`")
-        hits = len(published_slots(plan))
-        cost = hits * float(plan["hit"]["reward"])
+        plan = load_plan(args.batch)
         if not sys.stdin.isatty():
             raise UserError("--live spends money: confirm at a terminal, or add --yes")
-        answer = input(f"Create {hits} live HITs at ${plan['hit']['reward']} each (${cost:.2f} before "
-                       "fees)? Type yes: ")
+        answer = input(get_platform(plan.platform).confirm(plan, len(plan.published_slots())))
         if answer.strip().lower() != "yes":
             raise UserError("not confirmed; nothing was published")
-    record = publish(args.batch, live=args.live)
-    print(f"{len(record['hits'])} HITs in the {record['where']}; their ids are in {args.batch / 'published.json'}")
+    publish(args.batch, live=args.live)
 
 
 def _run_pilot_serve(args) -> None:

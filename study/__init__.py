@@ -1,3 +1,5 @@
-"""The study side of the toolkit: the `gesture-study` command line (`cli`), the demo (`demo`) and
-the one stimulus path (`stimuli`: a sentence spoken and gestured by a method, or every method
-side by side). The study file, counterbalancing, crowd batches and their results join here."""
+"""The study: the study file and its shared definitions, the one stimulus path (`stimuli`) and
+stimulus sets, the plan of a crowd batch (one type, one reader: `plan`), counterbalancing, the
+batch and its folder, ingestion, exclusions, top-up, simulated participants and the lab pilot; and
+the two seams, `designs` (one module per study design: the paper's Likert design first) and
+`platforms` (one module per crowd platform: MTurk first). The command line is `cli`'s."""

@@ -6,10 +6,10 @@ every other equally often. For an even number of methods one square does it; for
 two (the square and its mirror), so five methods have 10 orders. Each participant rates k of the
 study's sentences, every method once for each; participant i rates sentences s, s + 1, ...,
 s + k - 1 (modulo their number), and their sentence blocks take the Williams orders i, i + 1, ...
-Over a cycle of participants (`Design.cycle`, the least common multiple of the two counts) every
+Over a cycle of participants (`Counterbalance.cycle`, the least common multiple of the two counts) every
 (sentence, method) and every (method, position) is shown equally often. So that no sentence keeps
 a few of the orders (with 5 sentences and 10 orders, s = i would give each sentence only 2), the
-sentences shift by one after each cycle, s = i + i // cycle; over `Design.full_cycle`
+sentences shift by one after each cycle, s = i + i // cycle; over `Counterbalance.full_cycle`
 participants every sentence has met every order equally often too. The tests check these properties on the orders
 this module makes, for 2 to 8 methods, rather than trusting a printed table.
 """
@@ -57,7 +57,7 @@ class Slot:
 
 
 @dataclass(frozen=True)
-class Design:
+class Counterbalance:
     methods: tuple[str, ...]
     sentences: tuple[str, ...]
     per_participant: int
@@ -97,7 +97,7 @@ class Design:
         return {"position": position, "sentence": shown, "carryover": carryover}
 
 
-def make_design(methods, sentences, per_participant: int) -> Design:
+def counterbalance(methods, sentences, per_participant: int) -> Counterbalance:
     """The Williams orders of the methods and the rotating assignment of `per_participant` of the
     sentences (the paper: 5 methods, 2 of 5 sentences: a cycle of 10 participants)."""
     methods, sentences = tuple(methods), tuple(sentences)
@@ -107,4 +107,4 @@ def make_design(methods, sentences, per_participant: int) -> Design:
         raise ValueError(f"each participant rates 1 to {len(sentences)} sentences, not {per_participant}")
     n = len(sentences)
     assignments = tuple(tuple((start + j) % n for j in range(per_participant)) for start in range(n))
-    return Design(methods, sentences, per_participant, tuple(williams_orders(len(methods))), assignments)
+    return Counterbalance(methods, sentences, per_participant, tuple(williams_orders(len(methods))), assignments)

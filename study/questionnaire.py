@@ -1,13 +1,13 @@
 """The questionnaire of the paper's Table II, as each participant sees it.
 
 Thirteen 5-point semantic differentials in three indexes (anthropomorphism and likeability from
-the Godspeed questionnaires, speech-gesture correlation the authors' own), worded as in Table II
-(`analysis.data.QUESTIONNAIRE` is the one copy). As in the paper, every participant gets the items
-in a shuffled order with each item's direction flipped at random (Fake = 1 ... Natural = 5, or
-Natural = 1 ... Fake = 5); both are drawn from the study's seed and the participant's place in the
-design, and recorded, so answers can be unflipped: an answer a on a flipped item scores
-low + high - a. Attention checks: an instructed-response item, and a question on which word the
-video said.
+the Godspeed questionnaires, speech-gesture correlation the authors' own), worded as in Table II;
+this module is the one copy of the questionnaire (`QUESTIONNAIRE`), its scale (`SCALE`) and the
+unflip (`unflip`). As in the paper, every participant gets the items in a shuffled order with each
+item's direction flipped at random (Fake = 1 ... Natural = 5, or Natural = 1 ... Fake = 5); both
+are drawn from the study's seed and the participant's place in the design, and recorded, so
+answers can be unflipped: an answer a on a flipped item scores low + high - a. Attention checks:
+an instructed-response item, and a question on which word the video said.
 """
 
 from __future__ import annotations
@@ -16,7 +16,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analysis.data import QUESTIONNAIRE, SCALE
+# The paper's Table II: three indexes, semantic differentials (low anchor, high anchor).
+QUESTIONNAIRE = {
+    "anthropomorphism": [("Fake", "Natural"), ("Machinelike", "Humanlike"), ("Unconscious", "Conscious"),
+                         ("Artificial", "Lifelike"), ("Moving rigidly", "Moving elegantly")],
+    "likeability": [("Dislike", "Like"), ("Unfriendly", "Friendly"), ("Unkind", "Kind"),
+                    ("Unpleasant", "Pleasant"), ("Awful", "Nice")],
+    "correlation": [("Motions and speech are independent", "Motions and speech are correlated"),
+                    ("Gestures ignore content", "Gestures reflect content"),
+                    ("Gestures are not necessary", "Gestures help to understand content")],
+}
+SCALE = (1, 5)  # the lowest and highest answer: 5-point semantic differentials, 1 = leftmost circle
 
 INSTRUCTED_RESPONSE = {"prompt": "To show that you read the questions, choose the second circle from the left.",
                        "answer": 2}
@@ -33,7 +43,7 @@ class Item:
 
     @property
     def name(self) -> str:
-        """The item as the responses table names it (`analysis.data.item_name`)."""
+        """The item as the responses table names it: its anchors."""
         return f"{self.low} - {self.high}"
 
     @property
@@ -51,17 +61,22 @@ def table_ii() -> list[Item]:
 @dataclass(frozen=True)
 class Presentation:
     """One participant's questionnaire: the items in their order, whether each is flipped (the
-    high anchor on the left, scored low + high - answer)."""
+    high anchor on the left, scored by `unflip`)."""
 
     items: tuple[Item, ...]
     flipped: tuple[bool, ...]
 
-    def score(self, item: Item, answer: int) -> int:
-        """The answer as given on the page (1 = leftmost) -> the score, low anchor 1."""
-        low, high = SCALE
-        if not low <= answer <= high:
-            raise ValueError(f"an answer is {low} to {high}, not {answer}")
-        return low + high - answer if self.flipped[self.items.index(item)] else answer
+
+def unflip(answer: int, flipped: bool) -> int:
+    """An answer as given on the page (1 = the leftmost circle) -> its score, the low anchor 1.
+
+    >>> unflip(1, flipped=True), unflip(1, flipped=False), unflip(3, flipped=True)
+    (5, 1, 3)
+    """
+    low, high = SCALE
+    if not low <= answer <= high:
+        raise ValueError(f"an answer is {low} to {high}, not {answer}")
+    return low + high - answer if flipped else answer
 
 
 def presentation(seed: int, slot: int) -> Presentation:

@@ -21,7 +21,7 @@ from baselines import CORPUS_METHODS, GENERATIVE_METHODS, METHODS, get_method, s
 from model.corpus.source import CorpusSource
 from core.errors import UserError
 from core.types import Motion, Speech, Transcript
-from study.study_file import RENDERERS
+from study.definitions import RENDERERS
 
 
 @dataclass

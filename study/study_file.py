@@ -1,24 +1,27 @@
 """The study file: one TOML file that says what a study is (`gesture-study study init` writes the
 paper's, `paper.toml`, with comments).
 
-Every key is known and typed below (`SCHEMA`); an unknown key, a wrong type, an unknown method or
-renderer, or a path that leaves the study's folder is one error naming the key and its line.
+Every key is known and typed: the tables every study has (`SCHEMA`), the tables its design reads
+(`Design.tables`; the Likert design's [questionnaire] and its keys of [exclusions]) and its
+platform's settings ([platform], `Platform.settings`). An unknown key, a wrong type, an unknown
+method, renderer, design or platform, or a path that leaves the study's folder is one error naming
+the key and its line. `[hit]`, the name of [platform] before platforms were a seam, is read as
+MTurk's settings with a warning to rename it.
 """
 
 from __future__ import annotations
 
 import re
 import tomllib
+import warnings
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from core.errors import UserError
+from core.errors import UserError, UserNotice
+from study.definitions import ENGINES, EXCLUSION_DEFAULTS, METHODS, RENDERERS
 
-RENDERERS = ("stick", "nao")  # the stick figure (the paper's stimuli), the simulated NAO (its Section VI)
-DESIGNS = ("likert",)  # one video per page rated on Table II; further designs join as new values
-ENGINES = ("espeak", "gtts", "piper")
-# table -> key -> (type, default); a type (int, float, str, bool) or a list of one
+# the tables every study has: table -> key -> (type, default); a type (int, float, str, bool) or a list of one
 SCHEMA = {
     "study": {"name": (str, "study"), "seed": (int, 0), "design": (str, "likert"), "sentences_per_participant": (int, 2)},
     "sentences": {"draw": (int, 0), "ids": ([str], []), "texts": ([str], []), "corpus": (str, ""),
@@ -26,15 +29,7 @@ SCHEMA = {
     "methods": {"names": ([str], ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]),
                 "checkpoint": (str, "")},
     "stimuli": {"renderer": (str, "stick"), "tts": (str, "espeak"), "voice": (str, "en-us")},
-    "questionnaire": {"attention_checks": (bool, True), "impressions": (bool, True)},
-    "exclusions": {"instructed_response": (bool, True), "word_questions": (bool, True),
-                   "opposed_spread": (int, 4), "opposed_share": (float, 0.2), "min_impression_words": (int, 3),
-                   "repeated_impressions": (float, 0.5), "one_hit_per_worker": (bool, True),
-                   "min_watch_share": (float, 0.9)},
-    "hit": {"title": (str, "Rate the gestures of an animated speaker"),
-            "description": (str, "Watch short videos and answer questions about each."), "keywords": (str, "gesture"),
-            "reward": (str, "1.00"), "assignment_duration_s": (int, 3600), "lifetime_s": (int, 604800),
-            "auto_approval_delay_s": (int, 259200)},
+    "exclusions": {key: (type(value), value) for key, value in EXCLUSION_DEFAULTS.items()},
 }
 
 
@@ -59,10 +54,10 @@ class Study:
     renderer: str
     tts: str
     voice: str
-    attention_checks: bool
-    impressions: bool
-    hit: dict
-    exclusions: dict
+    tables: dict  # the design's own tables: table -> key -> value
+    exclusions: dict  # [exclusions]: the shared rules' settings and the design's
+    platform: str
+    platform_settings: dict  # [platform] but its name
 
     @property
     def folder(self) -> Path:
@@ -93,15 +88,15 @@ def load_study(path: str | Path) -> Study:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise UserError(f"{path}: not valid TOML ({err})") from err
-    values = _checked(data, text, path)
     where = _Where(text, path)
+    data = _renamed_hit(data, where)
+    design, platform, schema = _schema(data, where)
+    values = _checked(data, schema, where)
     s, m, st = values["sentences"], values["methods"], values["stimuli"]
     given = [key for key in ("draw", "ids", "texts") if s[key]]
     if len(given) != 1:
         raise UserError(f"{path}: [sentences] needs exactly one of draw, ids and texts (it has "
                         f"{', '.join(given) or 'none'})")
-    from baselines.registry import METHODS
-
     for name in m["names"]:
         if name not in METHODS:
             raise UserError(f"{where('methods', 'names')}: unknown method {name!r}; choose from {', '.join(METHODS)}")
@@ -110,7 +105,7 @@ def load_study(path: str | Path) -> Study:
     if s["texts"] and "ground_truth" in m["names"]:
         raise UserError(f"{where('sentences', 'texts')}: ground truth needs test sentences (ids or draw), "
                         "not texts; drop it from [methods] names or name sentences by id")
-    checks = [("study", "design", DESIGNS), ("stimuli", "renderer", RENDERERS), ("stimuli", "tts", ENGINES),
+    checks = [("stimuli", "renderer", RENDERERS), ("stimuli", "tts", ENGINES),
               ("sentences", "word_times", ("frames", "seconds"))]
     for table, key, allowed in checks:
         if values[table][key] not in allowed:
@@ -123,47 +118,85 @@ def load_study(path: str | Path) -> Study:
         raise UserError(f"{where('study', 'seed')}: must be 0 or more")
     if s["draw"] < 0 or not s["source_fps"] > 0:
         raise UserError(f"{where('sentences', 'draw' if s['draw'] < 0 else 'source_fps')}: must be positive")
-    if not re.fullmatch(r"\d+(\.\d\d)?", values["hit"]["reward"]):
-        raise UserError(f"{where('hit', 'reward')}: reward = {values['hit']['reward']!r}; US dollars as text, e.g. \"1.50\"")
-    return Study(path=path, text=text, name=values["study"]["name"], seed=values["study"]["seed"],
-                 design=values["study"]["design"], sentences_per_participant=per, draw=s["draw"],
-                 sentence_ids=tuple(s["ids"]), texts=tuple(s["texts"]),
-                 corpus=_inside(path, s["corpus"], where("sentences", "corpus")), source_fps=s["source_fps"],
-                 word_times=s["word_times"], methods=tuple(m["names"]),
-                 checkpoint=_inside(path, m["checkpoint"], where("methods", "checkpoint")), renderer=st["renderer"],
-                 tts=st["tts"], voice=st["voice"], **values["questionnaire"], hit=dict(values["hit"]),
-                 exclusions=dict(values["exclusions"]))
+    platform_settings = {k: v for k, v in values["platform"].items() if k != "name"}
+    platform.check_settings(platform_settings, where)
+    study = Study(path=path, text=text, name=values["study"]["name"], seed=values["study"]["seed"],
+                  design=design.name, sentences_per_participant=per, draw=s["draw"],
+                  sentence_ids=tuple(s["ids"]), texts=tuple(s["texts"]),
+                  corpus=_inside(path, s["corpus"], where("sentences", "corpus")), source_fps=s["source_fps"],
+                  word_times=s["word_times"], methods=tuple(m["names"]),
+                  checkpoint=_inside(path, m["checkpoint"], where("methods", "checkpoint")), renderer=st["renderer"],
+                  tts=st["tts"], voice=st["voice"],
+                  tables={t: values[t] for t in design.tables if t != "exclusions"},
+                  exclusions=dict(values["exclusions"]), platform=platform.name, platform_settings=platform_settings)
+    design.check_study(study, where)
+    return study
+
+
+def _renamed_hit(data: dict, where) -> dict:
+    """[hit] (the name before platforms were a seam) read as MTurk's [platform], with a warning."""
+    if "hit" not in data:
+        return data
+    if "platform" in data:
+        raise UserError(f"{where('hit')}: [hit] is the old name of [platform], and the file has both; keep [platform]")
+    if not isinstance(data["hit"], dict):
+        raise UserError(f"{where('hit')}: hit must be a table ([hit])")
+    warnings.warn(UserNotice(f"{where('hit')}: [hit] is now [platform] (with name = \"mturk\"); it was read as "
+                             "MTurk's settings: rename it"), stacklevel=3)
+    return {**{k: v for k, v in data.items() if k != "hit"}, "platform": {"name": "mturk", **data["hit"]}}
+
+
+def _schema(data: dict, where):
+    """(the design, the platform, every table's keys) of the study file's [study] design and
+    [platform] name."""
+    from study.designs import get_design
+    from study.platforms import get_platform
+
+    names = {}
+    for table, key, default in (("study", "design", "likert"), ("platform", "name", "mturk")):
+        given = data.get(table, {})
+        value = given.get(key, default) if isinstance(given, dict) else default
+        names[table] = _typed(value, str, where(table, key))
+    design = get_design(names["study"], where("study", "design"))
+    platform = get_platform(names["platform"], where("platform", "name"))
+    schema = {table: dict(keys) for table, keys in SCHEMA.items()}
+    for table, keys in design.tables.items():
+        schema.setdefault(table, {}).update(keys)
+    schema["platform"] = {"name": (str, "mturk"), **platform.settings}
+    return design, platform, schema
 
 
 class _Where:  # also used where a key is checked against the corpus (study.stimulus_set)
     """`file:line` of a key in the study file's text, for error messages."""
 
+    ALIASES = {"platform": "hit"}  # a table the file may hold under its old name
+
     def __init__(self, text: str, path: Path):
         self.lines, self.path = text.splitlines(), path
 
     def __call__(self, table: str, key: str | None = None) -> str:
-        current = None
-        for number, line in enumerate(self.lines, 1):
-            header = re.match(r"\s*\[\s*([\w.-]+)\s*\]", line)
-            if header:
-                current = header.group(1)
-                if key is None and current == table:
-                    return f"{self.path}:{number}"
-            elif current == table and key is not None and re.match(rf"\s*{re.escape(key)}\s*=", line):
-                return f"{self.path}:{number}: [{table}] {key}"
+        for name in (table, self.ALIASES.get(table)):
+            current = None
+            for number, line in enumerate(self.lines, 1):
+                header = re.match(r"\s*\[\s*([\w.-]+)\s*\]", line)
+                if header:
+                    current = header.group(1)
+                    if key is None and current == name:
+                        return f"{self.path}:{number}"
+                elif current == name and key is not None and re.match(rf"\s*{re.escape(key)}\s*=", line):
+                    return f"{self.path}:{number}: [{name}] {key}"
         return f"{self.path}: [{table}]" + (f" {key}" if key else "")
 
 
-def _checked(data: dict, text: str, path: Path) -> dict:
+def _checked(data: dict, schema: dict, where) -> dict:
     """Every table and key known and of its type, defaults filled in."""
-    where = _Where(text, path)
     for table, content in data.items():
-        if table not in SCHEMA:
-            raise UserError(f"{where(table)}: unknown table [{table}]; the tables are {', '.join(SCHEMA)}")
+        if table not in schema:
+            raise UserError(f"{where(table)}: unknown table [{table}]; the tables are {', '.join(schema)}")
         if not isinstance(content, dict):
             raise UserError(f"{where(table)}: {table} must be a table ([{table}])")
     out = {}
-    for table, keys in SCHEMA.items():
+    for table, keys in schema.items():
         given = data.get(table, {})
         for key in given:
             if key not in keys:

@@ -1,38 +1,36 @@
 """Counterbalance repair: the top-up batch that restores a design's balance after exclusions.
 
-A batch is balanced over its slots: each slot is one participant's sentence set, method orders,
-item order and flips, and the planned slots together show every method equally often at every
+A batch is balanced over its slots: each slot is one participant's sentence set, method orders and
+the design's own orders, and the planned slots together show every method equally often at every
 position, after every other method, with every sentence. Excluded participants (the paper
-excluded 18 of 64) and HITs nobody finished leave slots without a kept participant, and with them
+excluded 18 of 64) and tasks nobody finished leave slots without a kept participant, and with them
 sentence sets and orders short. The top-up batch asks again for exactly those slots, with the
 same design, so that once they are answered every planned slot has a kept participant and the
 planned balance is back.
 
-Its plan is the parent's: every slot of the design (slot N is still `plan["slots"][N]`, so the
+Its plan is the parent's: every slot of the design (slot N is still `plan.slots[N]`, so the
 responses of both batches go into one folder and the exclusions read either), its own batch id,
 `open_slots` (the slots it publishes) and `parents` (the batch ids before it). It carries the
-parent's pseudonym key, so a worker who comes back keeps their pseudonym and the one-HIT rule
-still sees them, and the WorkerIds of everyone who took part (`.past_workers`, private like the
-key, one per line; `.keep_out` is the same list, fixed when the top-up is made, while
-`.past_workers` grows as the top-up's own results are ingested): `batch publish` grants them a qualification and requires that it does not
-exist, so they neither see nor accept the new HITs; on the requester website, upload the same
-list to a qualification of your own.
+parent's pseudonym key, so a participant who comes back keeps their pseudonym and the one-task
+rule still sees them, and the platform ids of everyone who took part (`.past_workers`, private
+like the key, one per line; `.keep_out` is the same list, fixed when the top-up is made, while
+`.past_workers` grows as the top-up's own results are ingested): `batch publish` hands them to the
+platform to keep out (MTurk: a qualification they are granted and the tasks require not to have).
 """
 
 from __future__ import annotations
 
 import csv
-import json
 from collections import Counter
 from pathlib import Path
 
 from core.errors import UserError
-from study.batch_plan import published_slots
-from study.hit_page import new_batch_id, write_batch
-from study.ingest import KEEP_OUT_FILE, KEY_FILE, WORKERS_FILE, past_workers
+from study.batch import new_batch_id, write_batch
+from study.ingest import KEEP_OUT_FILE, KEY_FILE, PARTICIPANTS_FILE, past_participants
+from study.plan import Plan, load_plan
 
 
-def kept_slots(plan: dict, responses: Path) -> Counter:
+def kept_slots(plan: Plan, responses: Path) -> Counter:
     """slot number -> how many kept (not excluded) assignments answered it, from an ingest's folder."""
     try:
         with open(responses / "participants.csv", newline="", encoding="utf-8") as f:
@@ -43,52 +41,48 @@ def kept_slots(plan: dict, responses: Path) -> Counter:
     except FileNotFoundError as err:
         raise UserError(f"{responses}: no {Path(err.filename).name} here; give the folder `gesture-study "
                         "responses ingest` wrote") from err
-    family = {plan.get("batch_id") or plan["study"], *plan.get("parents", [])}
+    family = {plan.batch_id, *plan.parents}
     foreign = sorted(batches - family)
     if foreign:
-        raise UserError(f"{responses} holds responses of batch {foreign[0]}, which is neither {plan.get('batch_id')} "
+        raise UserError(f"{responses} holds responses of batch {foreign[0]}, which is neither {plan.batch_id} "
                         "nor a batch before it; give the batch those responses came from")
     return Counter(int(a["slot"]) for a in assignments if a["participant"] not in excluded)
 
 
-def shortfall(plan: dict, kept: Counter) -> list[str]:
+def shortfall(plan: Plan, kept: Counter) -> list[str]:
     """Lines naming the sentence sets and method orders with fewer kept participants than planned."""
     lines = []
-    for name, key in (("sentence set", lambda s: ", ".join(x["id"] for x in s["sentences"])),
+    for name, key in (("sentence set", lambda s: ", ".join(x.id for x in s.sentences)),
                       ("method order (first sentence)", lambda s: " > ".join(_first_block(s)))):
         planned, have = Counter(), Counter()
-        for slot in plan["slots"]:
+        for slot in plan.slots:
             planned[key(slot)] += 1
-            have[key(slot)] += min(kept[slot["slot"]], 1)
+            have[key(slot)] += min(kept[slot.number], 1)
         lines += [f"{name} {k}: {have[k]} of {planned[k]} kept, {planned[k] - have[k]} short"
                   for k in planned if have[k] < planned[k]]
     return lines
 
 
-def top_up(batch: str | Path, responses: str | Path, out: str | Path) -> tuple[dict, Counter]:
+def top_up(batch: str | Path, responses: str | Path, out: str | Path) -> tuple[Plan, Counter]:
     """The top-up plan for `batch` given the ingested `responses`, written to `out` when a slot is
-    short; returns (plan, kept slots). A plan with no `open_slots` means nothing is short and
+    short; returns (plan, kept slots). A plan with no open slots means nothing is short and
     nothing was written."""
     batch, responses = Path(batch), Path(responses)
-    try:
-        parent = json.loads((batch / "batch.json").read_text())
-    except FileNotFoundError as err:
-        raise UserError(f"{batch}: no batch.json here; give the batch the responses came from") from err
+    parent = load_plan(batch)
     if not (batch / KEY_FILE).exists():
         raise UserError(f"{batch}: no results were ingested with this batch yet; run `gesture-study responses "
                         "ingest RESULTS.csv --batch BATCH --out DIR` first")
     kept = kept_slots(parent, responses)
-    unknown = sorted(n for n in kept if n >= len(parent["slots"]))
+    unknown = sorted(n for n in kept if n >= len(parent.slots))
     if unknown:
         raise UserError(f"{responses} has answers for slot {unknown[0]}, which {batch} does not have; "
                         "give the batch those responses came from")
-    plan = {k: v for k, v in parent.items() if k != "open_slots"}
-    plan.update({"batch_id": new_batch_id(), "parents": [*parent.get("parents", []), parent.get("batch_id")],
-                 "open_slots": [s["slot"] for s in parent["slots"] if kept[s["slot"]] == 0]})
-    if plan["open_slots"]:
-        used = {t["video"] for s in published_slots(plan) for t in s["trials"]}
-        workers = "".join(w + "\n" for w in sorted(past_workers(batch)))
-        private = {KEY_FILE: (batch / KEY_FILE).read_text(), WORKERS_FILE: workers, KEEP_OUT_FILE: workers}
+    plan = parent.replace(batch_id=new_batch_id(), parents=(*parent.parents, parent.batch_id),
+                          open_slots=tuple(s.number for s in parent.slots if kept[s.number] == 0), folder=None)
+    if plan.open_slots:
+        used = {v.video for s in plan.published_slots() for t in s.trials for v in t.shown}
+        people = "".join(p + "\n" for p in sorted(past_participants(batch)))
+        private = {KEY_FILE: (batch / KEY_FILE).read_text(), PARTICIPANTS_FILE: people, KEEP_OUT_FILE: people}
         write_batch(plan, {v: batch / "videos" / v for v in sorted(used)}, out, private=private)
     return plan, kept
 
@@ -103,6 +97,6 @@ def _batches(responses: Path) -> set[str]:
         return {r["batch"] for r in csv.DictReader(f)}
 
 
-def _first_block(slot: dict) -> list[str]:
-    first = slot["sentences"][0]["id"]
-    return [t["method"] for t in slot["trials"] if t["sentence_id"] == first]
+def _first_block(slot) -> list[str]:
+    first = slot.sentences[0].id
+    return [v.method for t in slot.trials if t.sentence_id == first for v in t.shown]

@@ -4,7 +4,7 @@ from collections import Counter
 
 import pytest
 
-from study.counterbalance import make_design, williams_orders
+from study.counterbalance import counterbalance, williams_orders
 
 
 @pytest.mark.parametrize("n", range(2, 9))
@@ -27,9 +27,9 @@ def test_a_single_condition_and_bad_sizes():
     with pytest.raises(ValueError):
         williams_orders(0)
     with pytest.raises(ValueError, match="rates 1 to 5 sentences, not 6"):
-        make_design("abcde", "vwxyz", 6)
+        counterbalance("abcde", "vwxyz", 6)
     with pytest.raises(ValueError, match="distinct"):
-        make_design("aab", "xy", 1)
+        counterbalance("aab", "xy", 1)
 
 
 @pytest.mark.parametrize("n_methods, n_sentences, k", [(5, 5, 2), (2, 3, 1), (3, 4, 3), (4, 6, 2), (6, 2, 2),
@@ -37,7 +37,7 @@ def test_a_single_condition_and_bad_sizes():
 def test_a_full_cycle_balances_everything(n_methods, n_sentences, k):
     methods = [f"m{i}" for i in range(n_methods)]
     sentences = [f"s{i}" for i in range(n_sentences)]
-    design = make_design(methods, sentences, k)
+    design = counterbalance(methods, sentences, k)
     for cycles in (1, 3):
         n = cycles * design.cycle
         counts = design.balance(n)
@@ -57,7 +57,7 @@ def test_over_a_full_cycle_every_sentence_meets_every_order(n_methods, n_sentenc
     """The order must not ride on the sentence: each (sentence, method, place in its block) is
     equally frequent (with s = i, five sentences and ten orders, a sentence kept two orders)."""
     methods = [f"m{i}" for i in range(n_methods)]
-    design = make_design(methods, [f"s{i}" for i in range(n_sentences)], k)
+    design = counterbalance(methods, [f"s{i}" for i in range(n_sentences)], k)
     for cycles in (1, 2):
         seen = Counter()
         for slot in design.slots(cycles * design.full_cycle):
@@ -70,7 +70,7 @@ def test_over_a_full_cycle_every_sentence_meets_every_order(n_methods, n_sentenc
 
 
 def test_the_papers_design():
-    design = make_design(["ground_truth", "proposed", "nearest_neighbour", "random", "manual"],
+    design = counterbalance(["ground_truth", "proposed", "nearest_neighbour", "random", "manual"],
                          ["a", "b", "c", "d", "e"], 2)
     assert design.cycle == 10 and design.full_cycle == 50  # run participants in multiples of 10
     first = design.slot(0)

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from cli.main import main
+from study.plan import load_plan
 from study.topup import kept_slots
 from tests_helpers import chromium_driver, chromium_missing, decoded_seconds
 
@@ -83,32 +84,31 @@ def test_every_video_decodes_with_audio_of_its_speechs_length(demo):
             assert abs(lengths["video"] - entry["duration"]) < 0.1, (entry["video"], lengths)
             assert abs(lengths["audio"] - entry["duration"]) < 0.1, (entry["video"], lengths)
             checked += 1
-    plan = json.loads((out / "batch" / "batch.json").read_text())
-    for opaque in plan["videos"]:  # the batch's copies under opaque names
+    plan = load_plan(out / "batch")
+    for opaque in plan.videos:  # the batch's copies under opaque names
         assert set(decoded_seconds(out / "batch" / "videos" / opaque)) == {"video", "audio"}
-    assert checked == 20 and len(plan["videos"]) == 10
+    assert checked == 20 and len(plan.videos) == 10
 
 
 def test_the_batch_csv_and_pages_parse_and_the_crowd_is_balanced_again(demo):
     out = demo[0]
-    plan = json.loads((out / "batch" / "batch.json").read_text())
+    plan = load_plan(out / "batch")
     with open(out / "batch" / "input.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert [int(r["slot"]) for r in rows] == list(range(20))
     for row in rows:  # each page's data is the slot's, as base64 JSON
         data = json.loads(base64.b64decode(row["page"]))
         assert [t["url"].rsplit("/", 1)[-1] for t in data["trials"]] == \
-               [t["video"] for t in plan["slots"][int(row["slot"])]["trials"]]
+               [t.shown[0].video for t in plan.slots[int(row["slot"])].trials]
     parsed(out / "batch" / "layout.html")
     assert len(list((out / "batch" / "questions").glob("slot*.xml"))) == 20
     participants = pd.read_csv(out / "responses" / "participants.csv")
     assert len(participants) > 20 and participants["excluded"].sum() > 0  # careless workers were excluded
     last = sorted(out.glob("topup*"))[-1]  # the last top-up knows every batch before it
-    kept = kept_slots(json.loads((last / "batch.json").read_text()), out / "responses")
-    assert all(kept[s["slot"]] >= 1 for s in plan["slots"])  # the top-ups filled every emptied slot
+    kept = kept_slots(load_plan(last), out / "responses")
+    assert all(kept[s.number] >= 1 for s in plan.slots)  # the top-ups filled every emptied slot
     responses = pd.read_parquet(out / "responses" / "responses.parquet")
-    assert set(responses["batch"]) == {json.loads((p / "batch.json").read_text())["batch_id"]
-                                       for p in [out / "batch", *out.glob("topup*")]}
+    assert set(responses["batch"]) == {load_plan(p).batch_id for p in [out / "batch", *out.glob("topup*")]}
 
 
 def test_the_report_has_the_anova_and_lsd_tables_and_the_figures_exist(demo):

@@ -67,7 +67,7 @@ def serve_then_stop(line: str, folder: Path, env: dict) -> str:
         assert first_slot, page[:500]
         hit = urllib.request.urlopen(address.group(1).rstrip("/") + first_slot.group(1).replace("&amp;", "&"),
                                      timeout=5).read().decode()
-        assert "<form" in hit and "externalSubmit" in hit  # the HIT page
+        assert "<form" in hit and "setUpSubmission" in hit  # the HIT page, posting back to the pilot
         video = next(iter(json.loads((folder / "batch" / "batch.json").read_text())["videos"]))
         data = urllib.request.urlopen(f"{address.group(1)}videos/{video}", timeout=5).read()
         assert data[4:8] == b"ftyp"  # its videos, from the pilot

@@ -1,4 +1,5 @@
-"""The HIT page and the batch files: self-contained, escaped, under MTurk's limit, matching the plan."""
+"""The Likert design's page and MTurk's batch files: self-contained, escaped, under MTurk's limit,
+matching the plan."""
 
 import base64
 import csv
@@ -11,9 +12,12 @@ from html.parser import HTMLParser
 import pytest
 
 from core import UserError
-from study.batch_plan import encode_page_data, page_data, plan_batch
-from study.hit_page import HTML_QUESTION_LIMIT, html_question, page_html
-from test_batch_plan import TEXTS, study_and_manifest
+from study.batch import plan_batch
+from study.designs import encode_page_data, get_design, page_html
+from study.platforms.mturk import HTML_QUESTION_LIMIT, html_question
+from test_batch_plan import TEXTS, page_data, study_and_manifest
+
+LIKERT = get_design("likert")
 
 
 class Sources(HTMLParser):
@@ -31,23 +35,23 @@ class Sources(HTMLParser):
 def test_the_page_is_self_contained_and_carries_its_data_as_base64(tmp_path):
     study, manifest = study_and_manifest(tmp_path)
     plan = plan_batch(study, manifest, 2, "https://example.org/v")
-    data = page_data(plan["slots"][0], plan)
-    page = page_html(encode_page_data(data))
+    data = page_data(plan.slots[0], plan)
+    page = page_html(LIKERT, encode_page_data(data))
     parser = Sources()
     parser.feed(page)
     assert parser.links == [] and "link" not in parser.tags  # no script, style or font from anywhere
-    assert "<form" in page and 'name="assignmentId"' in page and "externalSubmit" in page
+    assert "<form" in page and "setUpSubmission" in page and data["submit"]["action"].endswith("/mturk/externalSubmit")
     encoded = re.search(r'<script id="page-data" type="application/octet-stream">([^<]*)</script>', page).group(1)
     assert json.loads(base64.urlsafe_b64decode(encoded)) == data
     assert TEXTS[0] not in page and '"no" & left <fast>' not in page  # texts only inside the base64 data
-    layout = page_html("${page}")
+    layout = page_html(LIKERT, "${page}")
     assert "${page}" in layout and "{{" not in layout
 
 
 def test_html_questions_are_valid_xml_under_the_limit(tmp_path):
     study, manifest = study_and_manifest(tmp_path)
     plan = plan_batch(study, manifest, 1, "https://example.org/v")
-    page = page_html(encode_page_data(page_data(plan["slots"][0], plan)))
+    page = page_html(LIKERT, encode_page_data(page_data(plan.slots[0], plan)))
     xml = html_question(page)
     root = ElementTree.fromstring(xml)
     assert root.tag.endswith("HTMLQuestion") and root.find("{*}HTMLContent").text == page
@@ -60,6 +64,7 @@ def test_html_questions_are_valid_xml_under_the_limit(tmp_path):
 
 def test_batch_build_writes_every_file(small_corpus, tmp_path, monkeypatch, capsys):
     from cli.main import main
+    from study.plan import load_plan
     from study.stimulus_set import build_stimuli
     from test_stimulus_set import make_study
 
@@ -71,12 +76,13 @@ def test_batch_build_writes_every_file(small_corpus, tmp_path, monkeypatch, caps
                  "--base-url", "https://example.org/s1/", "--out", str(out)]) == 0
     printed, err = capsys.readouterr()
     assert "method x position" in printed and "not a multiple of the design's cycle (6)" in err
-    plan = json.loads((out / "batch.json").read_text())
-    assert len(plan["slots"]) == 7 and sorted(p.name for p in (out / "questions").iterdir())[0] == "slot0000.xml"
+    plan = load_plan(out)
+    assert len(plan.slots) == 7 and sorted(p.name for p in (out / "questions").iterdir())[0] == "slot0000.xml"
+    assert "for 7 slots (likert on mturk)" in printed
     rows = list(csv.DictReader(io.StringIO((out / "input.csv").read_text())))
     assert len(rows) == 7 and "${page}" in (out / "layout.html").read_text()
-    assert sorted(p.name for p in (out / "videos").iterdir()) == sorted(plan["videos"])
-    assert all(not any(m in name for m in study.methods) for name in plan["videos"])
+    assert sorted(p.name for p in (out / "videos").iterdir()) == sorted(plan.videos)
+    assert all(not any(m in name for m in study.methods) for name in plan.videos)
     assert main(["batch", "build", str(study.path), "--stimuli", str(tmp_path / "stimuli"), "--participants", "7",
                  "--base-url", "https://example.org/s1", "--out", str(out)]) == 2
     assert "already holds files" in capsys.readouterr().err

@@ -1,4 +1,5 @@
-"""The design card's import rules, checked on the source."""
+"""The layers' import rules (docs/design.md), checked on the source: the intended direction, not
+whatever the code happens to do today."""
 
 import ast
 import subprocess
@@ -8,9 +9,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-OURS = {"core", "model", "baselines", "render", "robot_sim", "study", "analysis"}
+OURS = {"cli", "core", "model", "baselines", "render", "robot_sim", "study", "analysis"}
 ALLOWED = {
-    "study": {"baselines", "render", "robot_sim", "analysis", "model", "core"},
+    "cli": OURS - {"cli"},
+    "study": {"baselines", "render", "robot_sim", "model", "core"},
     "baselines": {"model", "core"},
     "robot_sim": {"model", "render", "core"},
     "render": {"core"},
@@ -44,7 +46,8 @@ def test_package_imports_only_what_the_design_allows(package):
 def test_light_modules_do_not_import_torch():
     code = (
         "import sys, core, core.types, core.paths, core.motion_io, model, model.corpus.ted, model.corpus.stats, model.synthetic.corpus, model.pca, model.wordvec, "
-        "core.chunking, core.cache, model.seq2seq.vocabulary, model.figures.pca_poses, analysis, cli.main, "
+        "core.chunking, core.cache, model.seq2seq.vocabulary, model.figures.pca_poses, analysis, cli.main, study.plan, "
+        "study.batch, study.ingest, study.pilot, study.exclusions, study.designs.likert, study.platforms.mturk, "
         "study.stimuli, render.stick, render.speech, render.video, baselines, baselines.bleu, baselines.evaluation; "
         "print('torch' in sys.modules, 'mujoco' in sys.modules)"
     )

@@ -3,10 +3,10 @@
 import csv
 import json
 
-from study.batch_plan import plan_batch
 from cli.main import main
+from study.batch import plan_batch
 from study.ingest import ingest
-from study.pilot import RESULT_COLUMNS
+from study.platforms.mturk import RESULT_COLUMNS
 from test_batch_plan import study_and_manifest
 
 
@@ -15,17 +15,17 @@ def a_batch(tmp_path):
     plan = plan_batch(study, manifest, 4, "https://x")
     batch = tmp_path / "batch"
     batch.mkdir()
-    (batch / "batch.json").write_text(json.dumps(plan))
+    (batch / "batch.json").write_text(plan.to_json())
     return batch, plan
 
 
 def answers(plan, slot, value="2"):
-    s = plan["slots"][slot]
+    s = plan.slots[slot]
     out = {"slot": str(slot), "check_instructed": "2"}
-    for trial in s["trials"]:
-        out.update({f"v{trial['position']}_{f}": value for f in s["items"]})
-        out.update({f"v{trial['position']}_impression": "fine", f"v{trial['position']}_seconds": "6.0",
-                    f"v{trial['position']}_plays": "1"})
+    for trial in s.trials:
+        out.update({f"v{trial.position}_{f}": value for f in s.design["items"]})
+        out.update({f"v{trial.position}_impression": "fine", f"v{trial.position}_seconds": "6.0",
+                    f"v{trial.position}_plays": "1"})
     return out
 
 
@@ -52,7 +52,7 @@ def test_rows_are_unflipped_and_pseudonymised_the_same_every_time(tmp_path):
     assert done.added == ["A1"] and not done.problems
     rows = list(csv.DictReader(open(tmp_path / "out" / "responses.csv")))
     assert len(rows) == 10 * 13
-    flips = dict(zip(plan["slots"][0]["items"], plan["slots"][0]["flipped"]))
+    flips = dict(zip(plan.slots[0].design["items"], plan.slots[0].design["flipped"]))
     assert {r["score"] for r in rows if r["flipped"] == "true"} == {"4"} and {r["score"] for r in rows if r["flipped"] == "false"} == {"2"}
     assert sum(flips.values()) * 10 == sum(r["flipped"] == "true" for r in rows)
     pseudonym = rows[0]["participant"]
@@ -120,24 +120,25 @@ def test_the_exclusion_rules(tmp_path):
     batch, plan = a_batch(tmp_path)
 
     def attentive(slot):
-        s = plan["slots"][slot]
-        return {**answers(plan, slot), **{f"check_word_{k}": str(q["answer"]) for k, q in enumerate(s["checks"]["words"])},
-                **{f"v{t['position']}_impression": f"gestures fitted the words number {t['position']}" for t in s["trials"]}}
+        s = plan.slots[slot]
+        return {**answers(plan, slot),
+                **{f"check_word_{k}": str(q["answer"]) for k, q in enumerate(s.design["checks"]["words"])},
+                **{f"v{t.position}_impression": f"gestures fitted the words number {t.position}" for t in s.trials}}
 
-    slot0 = plan["slots"][0]
+    slot0 = plan.slots[0]
     keep = attentive(0)
     careless = {**keep, "check_instructed": "4"}
-    wrong_word = {**keep, "check_word_0": str((slot0["checks"]["words"][0]["answer"] + 1) % 4)}
+    wrong_word = {**keep, "check_word_0": str((slot0.design["checks"]["words"][0]["answer"] + 1) % 4)}
     vague = {**keep, "v1_impression": "ok"}
-    same = {**keep, **{f"v{t['position']}_impression": "it was fine i guess" for t in slot0["trials"]}}
+    same = {**keep, **{f"v{t.position}_impression": "it was fine i guess" for t in slot0.trials}}
     fast = {**keep, "v3_seconds": "0.5"}
     opposed = dict(keep)
-    flipped = dict(zip(slot0["items"], slot0["flipped"]))
+    flipped = dict(zip(slot0.design["items"], slot0.design["flipped"]))
     raw = lambda field, score: str(6 - score if flipped[field] else score)  # noqa: E731 - the answer that scores so
-    for trial in slot0["trials"][:4]:  # 4 of 10 ratings with a 1 and a 5 in one index
-        first, second = [f for f in slot0["items"] if f.startswith("likeability")][:2]
-        opposed[f"v{trial['position']}_{first}"] = raw(first, 1)
-        opposed[f"v{trial['position']}_{second}"] = raw(second, 5)
+    for trial in slot0.trials[:4]:  # 4 of 10 ratings with a 1 and a 5 in one index
+        first, second = [f for f in slot0.design["items"] if f.startswith("likeability")][:2]
+        opposed[f"v{trial.position}_{first}"] = raw(first, 1)
+        opposed[f"v{trial.position}_{second}"] = raw(second, 5)
     cases = {"keep": keep, "careless": careless, "wrong_word": wrong_word, "vague": vague, "same": same, "fast": fast,
              "opposed": opposed}
     rows = [{"assignment": name, "worker": f"W-{name}", "answers": a} for name, a in cases.items()]
@@ -150,5 +151,5 @@ def test_the_exclusion_rules(tmp_path):
     assert people["same"]["reason"] == "the same impression for 10 of 10 videos"
     assert people["fast"]["reason"] == "too fast on 1 video(s)"
     assert people["opposed"]["reason"] == "inconsistent answers in 40% of ratings"
-    assert people["keep"]["reason"] == "did 2 HITs" and people["keep"]["assignments"] == "keep twice"
+    assert people["keep"]["reason"] == "took part 2 times" and people["keep"]["assignments"] == "keep twice"
     assert all(p["excluded"] == "True" for p in people.values())

@@ -1,5 +1,6 @@
-"""The pilot server: only the batch's own files, checked submissions in MTurk's results format, broken
-ones kept aside; and the whole page in a real browser (Chromium through Selenium)."""
+"""The pilot server: only the batch's own files, checked submissions in the platform's results
+format (MTurk's here), broken ones kept aside; and the whole page in a real browser (Chromium
+through Selenium)."""
 
 import csv
 import json
@@ -12,7 +13,7 @@ import urllib.request
 
 import pytest
 
-from study.pilot import MAX_BODY, Pilot, answer_fields, make_server
+from study.pilot import MAX_BODY, Pilot, make_server
 from tests_helpers import chromium_driver, chromium_missing
 
 
@@ -20,7 +21,7 @@ from tests_helpers import chromium_driver, chromium_missing
 def batch(small_corpus, tmp_path_factory):
     import os
 
-    from study.hit_page import build_batch
+    from study.batch import build_batch
     from study.stimulus_set import build_stimuli
     from test_stimulus_set import make_study
 
@@ -59,16 +60,16 @@ def get(url):
 
 def post(url, fields=None, body=None):
     data = body if body is not None else urllib.parse.urlencode(fields).encode()
-    request = urllib.request.Request(url + "/mturk/externalSubmit", data=data, method="POST")
+    request = urllib.request.Request(url + "/submit", data=data, method="POST")
     return get(request)
 
 
 def full_answers(pilot, slot=0):
-    plan_slot = pilot.plan["slots"][slot]
+    plan_slot = pilot.plan.slots[slot]
     answers = {}
-    for name, (kind, allowed) in answer_fields(pilot.plan, plan_slot).items():
-        answers[name] = {"choice": lambda: str(list(allowed)[-1]), "text": lambda: "smooth and human", "number": lambda: "9.5",
-                         "int": lambda: "1"}[kind]()
+    for name, field in pilot.design.fields(pilot.plan, plan_slot).items():
+        answers[name] = {"choice": lambda: str(list(field.allowed)[-1]), "text": lambda: "smooth and human",
+                         "number": lambda: "9.5", "int": lambda: "1"}[field.kind]()
     answers["slot"], answers["assignmentId"] = str(slot), "A-TEST-1"
     return answers
 
@@ -76,11 +77,11 @@ def full_answers(pilot, slot=0):
 def test_only_the_batchs_own_files_are_served(server):
     pilot, url = server
     assert get(url + "/")[0] == 200 and get(url + "/slot/0")[0] == 200
-    video = next(iter(pilot.plan["videos"]))
+    video = next(iter(pilot.plan.videos))
     status, body = get(url + "/videos/" + video)
     assert status == 200 and body[4:8] == b"ftyp"
     for path in ("/videos/../batch.json", "/videos/%2e%2e/batch.json", "/batch.json", "/slot/99", "/slot/-1",
-                 "/videos/" + pilot.plan["videos"][video], "/../../etc/passwd", "/questions/slot0000.xml"):
+                 "/videos/" + pilot.plan.videos[video], "/../../etc/passwd", "/questions/slot0000.xml"):
         assert get(url + path)[0] == 404, path
 
 
@@ -119,7 +120,7 @@ def test_a_participant_in_a_real_browser(server):
     pilot, url = server
     driver = chromium_driver()
     try:
-        driver.get(url + "/slot/1?assignmentId=A-BROWSER&turkSubmitTo=/")
+        driver.get(url + "/slot/1?assignmentId=A-BROWSER")
         videos_seen = 0
         for _ in range(60):
             page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
@@ -157,11 +158,11 @@ def test_a_participant_in_a_real_browser(server):
         driver.quit()
     rows = list(csv.DictReader(open(pilot.results, newline="")))
     assert len(rows) == 1 and rows[0]["AssignmentId"] == "A-BROWSER" and rows[0]["Input.slot"] == "1"
-    slot = pilot.plan["slots"][1]
-    assert videos_seen == len(slot["trials"]) == 2
+    slot = pilot.plan.slots[1]
+    assert videos_seen == len(slot.trials) == 2
     assert rows[0]["Answer.check_instructed"] == "2" and rows[0]["Answer.v1_impression"] == "natural, with the words"
-    assert all(float(rows[0][f"Answer.v{t['position']}_seconds"]) > 0 for t in slot["trials"])
-    assert all(rows[0][f"Answer.v{t['position']}_plays"] == "1" for t in slot["trials"])
+    assert all(float(rows[0][f"Answer.v{t.position}_seconds"]) > 0 for t in slot.trials)
+    assert all(rows[0][f"Answer.v{t.position}_plays"] == "1" for t in slot.trials)
 
 
 def test_a_negative_length_is_refused_at_once(server):
@@ -170,7 +171,7 @@ def test_a_negative_length_is_refused_at_once(server):
     pilot, url = server
     host, port = url.rsplit("/", 1)[1].split(":")
     with socket.create_connection((host, int(port)), timeout=5) as connection:
-        connection.sendall(b"POST /mturk/externalSubmit HTTP/1.0\r\nContent-Length: -1\r\n\r\nslot=0")
+        connection.sendall(b"POST /submit HTTP/1.0\r\nContent-Length: -1\r\n\r\nslot=0")
         answer = connection.recv(200)  # no waiting for the client to close
     assert b"411" in answer.split(b"\r\n")[0] and not pilot.results.exists()
 
@@ -197,9 +198,9 @@ def test_the_pilots_results_go_through_ingest_unflipped(server, tmp_path, capsys
     assert main(["responses", "ingest", str(pilot.results), "--batch", str(pilot.batch), "--out", str(out)]) == 0
     assert "1 assignments added, 0 already there; 0 rows with problems" in capsys.readouterr().out
     rows = list(csv.DictReader(open(out / "responses.csv", newline="")))
-    slot = pilot.plan["slots"][2]
-    assert len(rows) == len(slot["trials"]) * 13
-    flips = dict(zip(slot["items"], slot["flipped"]))
+    slot = pilot.plan.slots[2]
+    assert len(rows) == len(slot.trials) * 13
+    flips = dict(zip(slot.design["items"], slot.design["flipped"]))
     from study.questionnaire import table_ii
 
     field_of = {item.name: item.field for item in table_ii()}
@@ -215,4 +216,4 @@ def test_the_pilots_results_go_through_ingest_unflipped(server, tmp_path, capsys
     import analysis
 
     responses = analysis.read_responses(out / "responses.parquet")
-    assert set(responses["method"]) == set(pilot.plan["methods"]) and responses["score"].between(1, 5).all()
+    assert set(responses["method"]) == set(pilot.plan.methods) and responses["score"].between(1, 5).all()

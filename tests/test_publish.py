@@ -5,21 +5,17 @@ import json
 import pytest
 
 from core import UserError
-from study.batch_plan import encode_page_data, page_data, plan_batch
-from study.hit_page import html_question, page_html
-from study.publish import SANDBOX_ENDPOINT, hit_request, publish
+from study.batch import plan_batch, write_batch
+from study.platforms.mturk import SANDBOX_ENDPOINT, hit_request
+from study.publish import publish
 from test_batch_plan import study_and_manifest
 
 
-def a_batch(tmp_path, participants=3):
+def a_batch(tmp_path, participants=3, batch_id=None):
     study, manifest = study_and_manifest(tmp_path)
-    plan = plan_batch(study, manifest, participants, "https://example.org/v")
+    plan = plan_batch(study, manifest, participants, "https://example.org/v", batch_id=batch_id)
     batch = tmp_path / "batch"
-    (batch / "questions").mkdir(parents=True)
-    for slot in plan["slots"]:
-        page = page_html(encode_page_data(page_data(slot, plan)))
-        (batch / "questions" / f"slot{slot['slot']:04d}.xml").write_text(html_question(page))
-    (batch / "batch.json").write_text(json.dumps(plan))
+    write_batch(plan, {}, batch)  # its questions and plan (the videos are not needed to publish)
     return batch, plan
 
 
@@ -35,11 +31,11 @@ def stubbed_client():
 def test_every_slot_becomes_one_hit_with_the_studys_settings(tmp_path):
     batch, plan = a_batch(tmp_path)
     client, stubber = stubbed_client()
-    for slot in plan["slots"]:
-        question = (batch / "questions" / f"slot{slot['slot']:04d}.xml").read_text()
+    for slot in plan.slots:
+        question = (batch / "questions" / f"slot{slot.number:04d}.xml").read_text()
         expected = hit_request(plan, slot, question)
         assert expected["Reward"] == "1.00" and expected["MaxAssignments"] == 1
-        stubber.add_response("create_hit", {"HIT": {"HITId": f"HIT{slot['slot']}", "HITTypeId": "TYPE1"}}, expected)
+        stubber.add_response("create_hit", {"HIT": {"HITId": f"HIT{slot.number}", "HITTypeId": "TYPE1"}}, expected)
     with stubber:
         record = publish(batch, client=client, log=lambda *a: None)
     stubber.assert_no_pending_responses()
@@ -55,7 +51,7 @@ def test_every_slot_becomes_one_hit_with_the_studys_settings(tmp_path):
 def test_a_refusal_mid_way_keeps_what_was_made(tmp_path):
     batch, plan = a_batch(tmp_path)
     client, stubber = stubbed_client()
-    first = plan["slots"][0]
+    first = plan.slots[0]
     stubber.add_response("create_hit", {"HIT": {"HITId": "HIT0"}},
                          hit_request(plan, first, (batch / "questions" / "slot0000.xml").read_text()))
     stubber.add_client_error("create_hit", service_error_code="ServiceFault", service_message="try later")
@@ -75,11 +71,9 @@ def test_live_needs_confirmation(tmp_path, capsys, monkeypatch):
 
 
 def test_a_hit_made_by_a_run_that_died_is_recorded_not_made_twice(tmp_path):
-    batch, plan = a_batch(tmp_path, participants=1)
-    plan["batch_id"] = "b123"
-    (batch / "batch.json").write_text(json.dumps(plan))
+    batch, plan = a_batch(tmp_path, participants=1, batch_id="b123")
     client, stubber = stubbed_client()
-    request = hit_request(plan, plan["slots"][0], (batch / "questions" / "slot0000.xml").read_text())
+    request = hit_request(plan, plan.slots[0], (batch / "questions" / "slot0000.xml").read_text())
     assert request["UniqueRequestToken"] == "b123-0" and "batch b123 slot 0" in request["RequesterAnnotation"]
     stubber.add_client_error("create_hit", service_error_code="ParameterValidationError",
                              service_message="AWS.MechanicalTurk.HitAlreadyExists: The HIT with ID "

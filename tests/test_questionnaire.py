@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from analysis.data import QUESTIONNAIRE, item_name
-from study.questionnaire import INSTRUCTED_RESPONSE, presentation, table_ii, word_question
+from study.questionnaire import INSTRUCTED_RESPONSE, QUESTIONNAIRE, SCALE, presentation, table_ii, unflip, word_question
 
 
 def test_the_13_items_of_table_ii_in_the_papers_words():
     items = table_ii()
     assert len(items) == 13 and [i.index for i in items].count("correlation") == 3
     assert items[0].name == "Fake - Natural" and items[-1].name == "Gestures are not necessary - Gestures help to understand content"
-    assert all(item.name == item_name(item.index, item.number) for item in items)  # the responses' item names
+    assert all(item.name == " - ".join(QUESTIONNAIRE[item.index][item.number]) for item in items)  # the responses'
+    assert SCALE == (1, 5)
     assert len({i.field for i in items}) == 13 and all(i.field.replace("_", "").isalnum() for i in items)
 
 
@@ -28,10 +28,11 @@ def test_orders_and_flips_are_random_per_participant_and_reproducible():
 
 def test_unflipping_restores_the_low_anchor_as_1():
     p = presentation(3, 5)
-    for item, flipped in zip(p.items, p.flipped):
-        assert p.score(item, 1) == (5 if flipped else 1) and p.score(item, 3) == 3
+    for flipped in p.flipped:
+        assert unflip(1, flipped) == (5 if flipped else 1) and unflip(3, flipped) == 3
+        assert [unflip(a, flipped) for a in range(1, 6)] == (list(range(5, 0, -1)) if flipped else list(range(1, 6)))
     with pytest.raises(ValueError, match="1 to 5, not 6"):
-        p.score(p.items[0], 6)
+        unflip(6, True)
 
 
 def test_attention_questions():

@@ -1,14 +1,13 @@
 """The dry-run loop: batch -> simulated workers -> ingest -> analyze recovers what was simulated."""
 
-import json
 
 import numpy as np
 import pandas as pd
 
 import analysis
 from analysis.simulate import PAPER_LIKE_EFFECTS
-from study.batch_plan import plan_batch
 from cli.main import main
+from study.batch import plan_batch
 from test_batch_plan import study_and_manifest
 
 
@@ -17,7 +16,7 @@ def test_the_loop_recovers_the_effects_and_catches_the_careless(tmp_path, capsys
     plan = plan_batch(study, manifest, 200, "https://x")
     batch = tmp_path / "batch"
     batch.mkdir()
-    (batch / "batch.json").write_text(json.dumps(plan))
+    (batch / "batch.json").write_text(plan.to_json())
     results = tmp_path / "results.csv"
     assert main(["simulate", str(batch), "--participants", "200", "--inattentive", "0.2", "--out", str(results),
                  "--seed", "3"]) == 0
@@ -49,7 +48,7 @@ def test_effects_given_on_the_command_line_are_the_ones_recovered(tmp_path, caps
     study, manifest = study_and_manifest(tmp_path)
     batch = tmp_path / "batch"
     batch.mkdir()
-    (batch / "batch.json").write_text(json.dumps(plan_batch(study, manifest, 100, "https://x")))
+    (batch / "batch.json").write_text(plan_batch(study, manifest, 100, "https://x").to_json())
     results = tmp_path / "results.csv"
     assert main(["simulate", str(batch), "--participants", "100", "--out", str(results), "--noise", "0.3",
                  "--effects", "proposed=1.0", "likeability:random=-0.8", "correlation:manual=0.6"]) == 0
@@ -79,7 +78,7 @@ def test_the_same_seed_writes_the_same_results_in_any_process(tmp_path):
     study, manifest = study_and_manifest(tmp_path)
     batch = tmp_path / "batch"
     batch.mkdir()
-    (batch / "batch.json").write_text(json.dumps(plan_batch(study, manifest, 10, "https://x")))
+    (batch / "batch.json").write_text(plan_batch(study, manifest, 10, "https://x").to_json())
     texts = []
     for hash_seed in ("1", "2", "3"):
         out = tmp_path / f"results{hash_seed}.csv"

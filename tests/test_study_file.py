@@ -21,10 +21,13 @@ def test_the_shipped_study_is_the_papers(tmp_path, capsys):
     assert (study.draw, study.sentences_per_participant, study.seed) == (5, 2, 2019)
     assert study.methods == ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")
     assert (study.renderer, study.tts, study.design) == ("stick", "espeak", "likert")
-    assert study.corpus is None and study.checkpoint is None and study.hit["reward"] == "3.00"
+    assert study.corpus is None and study.checkpoint is None and study.platform_settings["reward"] == "3.00"
+    assert (study.platform, study.tables) == ("mturk", {"questionnaire": {"attention_checks": True, "impressions": True}})
     assert main(["study", "init", "--out", str(path)]) == 2 and "exists" in capsys.readouterr().err
     assert main(["study", "check", str(path)]) == 0
-    assert "5 drawn from the test split, 2 per participant" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "5 drawn from the test split, 2 per participant" in printed and "design likert, platform mturk" in printed
+    assert "designs: likert (one video per page" in printed and "platforms: mturk (Amazon Mechanical Turk" in printed
 
 
 MISTAKES = [
@@ -40,8 +43,17 @@ MISTAKES = [
     ("[sentences]\ndraw = 0\ntexts = ['hello there']\n", "[sentences] texts: ground truth needs test sentences"),
     ("[study]\nsentences_per_participant = 9\n[sentences]\ndraw = 5\n",
      "study.toml:2: [study] sentences_per_participant: must be 1 to 5"),
-    ("[hit]\nreward = 1.5\n", "[hit] reward: must be a str"),
+    ("[platform]\nreward = 1.5\n", "study.toml:2: [platform] reward: must be a str"),
+    ("[platform]\nreward = 'a lot'\n", "study.toml:2: [platform] reward: reward = 'a lot'; US dollars as text"),
     ("[hit]\nreward = 'a lot'\n", "study.toml:2: [hit] reward: reward = 'a lot'; US dollars as text"),
+    ("[hit]\nreward = '1.00'\n[platform]\nname = 'mturk'\n", "[hit] is the old name of [platform], and the file has both"),
+    ("[study]\ndesign = 'sliders'\n", "study.toml:2: [study] design: no design 'sliders'; the designs are likert"),
+    ("[study]\ndesign = 3\n", "study.toml:2: [study] design: must be a str"),
+    ("[platform]\nname = 'upwork'\n", "study.toml:2: [platform] name: no platform 'upwork'; the platforms are mturk"),
+    ("[questionnaire]\nshuffle = true\n", "study.toml:2: [questionnaire] shuffle: unknown key; [questionnaire] has "
+                                         "attention_checks, impressions"),
+    ("[exclusions]\nmin_yes = 1\n", "study.toml:2: [exclusions] min_yes: unknown key; [exclusions] has one_hit_per_worker, "
+                                   "instructed_response"),
     ("[study\nseed = 1\n", "not valid TOML"),
 ]
 
@@ -52,7 +64,10 @@ def test_mistakes_are_one_line_naming_the_key(tmp_path, capsys, text, message):
     with pytest.raises(UserError) as caught:
         load_study(path)
     assert message in str(caught.value).replace(str(tmp_path) + "/", "") and "\n" not in str(caught.value)
-    assert main(["study", "check", str(path)]) == 2 and capsys.readouterr().err.count("\n") == 1
+    assert main(["study", "check", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()  # one error line (after the warning about an old [hit])
+    assert [line.startswith("gesture-study: error:") for line in lines] == [False] * (len(lines) - 1) + [True]
+    assert all("warning: " in line and "[hit] is now [platform]" in line for line in lines[:-1])
 
 
 def test_paths_inside_the_folder_and_missing_files(tmp_path):

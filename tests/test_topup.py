@@ -10,10 +10,11 @@ import pandas as pd
 import pytest
 
 from core import UserError
-from study.batch_plan import balance_table, plan_batch
 from cli.main import main
-from study.hit_page import write_batch
-from study.publish import hit_request, publish
+from study.batch import balance_table, plan_batch, write_batch
+from study.plan import load_plan
+from study.platforms.mturk import hit_request
+from study.publish import publish
 from test_batch_plan import study_and_manifest
 from test_publish import stubbed_client
 
@@ -21,12 +22,11 @@ from test_publish import stubbed_client
 def a_batch(tmp_path, participants=20, batch_id="parentbatch000000001"):
     tmp_path.mkdir(exist_ok=True)
     study, manifest = study_and_manifest(tmp_path)
-    plan = plan_batch(study, manifest, participants, "https://example.org/v")
-    plan["batch_id"] = batch_id
+    plan = plan_batch(study, manifest, participants, "https://example.org/v", batch_id=batch_id)
     source = tmp_path / "stimuli"
     source.mkdir()
     videos = {}
-    for opaque in plan["videos"]:
+    for opaque in plan.videos:
         (source / opaque).write_bytes(opaque.encode())  # stands in for the video: only copied
         videos[opaque] = source / opaque
     write_batch(plan, videos, tmp_path / "batch")
@@ -55,25 +55,25 @@ def test_the_top_up_restores_the_balance(tmp_path, capsys):
     capsys.readouterr()
     assert main(["batch", "top-up", str(batch), "--responses", str(responses), "--out", str(topup)]) == 0
     out = capsys.readouterr().out
-    top = json.loads((topup / "batch.json").read_text())
-    assert top["open_slots"] == short and top["parents"] == [plan["batch_id"]] and top["batch_id"] != plan["batch_id"]
-    assert top["slots"] == plan["slots"]  # the same design, slot N still at N
+    top = load_plan(topup)
+    assert top.open_slots == tuple(short) and top.parents == (plan.batch_id,) and top.batch_id != plan.batch_id
+    assert top.slots == plan.slots  # the same design, slot N still at N
     with open(topup / "input.csv", newline="") as f:
         assert [int(r["slot"]) for r in csv.DictReader(f)] == short
     assert sorted(p.name for p in (topup / "questions").iterdir()) == [f"slot{n:04d}.xml" for n in short]
-    used = {t["video"] for n in short for t in plan["slots"][n]["trials"]}
+    used = {t.shown[0].video for n in short for t in plan.slots[n].trials}
     assert {p.name for p in (topup / "videos").iterdir()} == used
     # the same key (a returning worker keeps their pseudonym); the 17 who took part are kept out
     assert (topup / ".pseudonym_key").read_text() == (batch / ".pseudonym_key").read_text()
     assert (topup / ".keep_out").read_text().split() == sorted(pd.read_csv(tmp_path / "a.csv")["WorkerId"])
     assert oct(os.stat(topup / ".keep_out").st_mode & 0o777) == "0o600"
-    before = [plan["slots"][n] for n, k in kept.items() for _ in range(k)]
+    before = [plan.slots[n] for n, k in kept.items() for _ in range(k)]
     assert "before the top-up:\n" + balance_table(plan, before) in out
-    assert "after the top-up (once its HITs are answered):\n" + balance_table(plan) in out
-    sets = Counter(", ".join(s["id"] for s in plan["slots"][n]["sentences"]) for n in short)
+    assert "after the top-up (once its tasks are answered):\n" + balance_table(plan) in out
+    sets = Counter(", ".join(s.id for s in plan.slots[n].sentences) for n in short)
     for name, missing in sets.items():
         assert f"sentence set {name}: {4 - missing} of 4 kept, {missing} short" in out
-    assert "17 past workers kept out when it is published" in out
+    assert "17 past participants kept out when it is published" in out
 
     # the top-up answered (attentive workers this time), into the same responses folder
     run(["simulate", topup, "--participants", len(short), "--seed", 6, "--out", tmp_path / "b.csv"])
@@ -82,7 +82,7 @@ def test_the_top_up_restores_the_balance(tmp_path, capsys):
     run(["responses", "ingest", tmp_path / "b.csv", "--batch", topup, "--out", responses])
     assert slots_kept(responses) == Counter(range(20))  # every planned slot has one kept participant again
     table = pd.read_csv(responses / "responses.csv")
-    assert set(table["batch"]) == {plan["batch_id"], top["batch_id"]}
+    assert set(table["batch"]) == {plan.batch_id, top.batch_id}
     people = pd.read_csv(responses / "participants.csv")
     kept_responses = table[table["participant"].isin(people.loc[~people["excluded"], "participant"])]
     shown = kept_responses.drop_duplicates(["participant", "sentence_id", "method"])
@@ -108,7 +108,7 @@ def test_a_top_up_refuses_what_does_not_belong_together(tmp_path, capsys):
     other, _ = a_batch(tmp_path / "other", participants=10, batch_id="otherbatch0000000001")
     (other / ".pseudonym_key").write_text("00" * 32)
     assert main(["batch", "top-up", str(other), "--responses", str(responses)] + out) == 2
-    assert f"holds responses of batch {plan['batch_id']}, which is neither" in capsys.readouterr().err
+    assert f"holds responses of batch {plan.batch_id}, which is neither" in capsys.readouterr().err
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("")
     assert main(["batch", "top-up", str(batch), "--responses", str(responses), "--out", str(tmp_path / "full")]) == 2
@@ -122,16 +122,16 @@ def a_top_up(tmp_path, answered):
     run(["simulate", batch, "--participants", answered, "--out", tmp_path / "a.csv"])
     run(["responses", "ingest", tmp_path / "a.csv", "--batch", batch, "--out", responses])
     run(["batch", "top-up", batch, "--responses", responses, "--out", topup])
-    return plan, topup, json.loads((topup / "batch.json").read_text())
+    return plan, topup, load_plan(topup)
 
 
 def test_publishing_a_top_up_keeps_past_workers_out(tmp_path):
     plan, topup, top = a_top_up(tmp_path, answered=8)
-    assert top["open_slots"] == [8, 9]
+    assert top.open_slots == (8, 9)
     workers = (topup / ".keep_out").read_text().split()
     client, stubber = stubbed_client()
     stubber.add_response("create_qualification_type", {"QualificationType": {"QualificationTypeId": "QUAL1"}},
-                         {"Name": f"gesture-study {plan['study']} {top['batch_id']}: took part before",
+                         {"Name": f"gesture-study {plan.study} {top.batch_id}: took part before",
                           "Keywords": "gesture-study", "QualificationTypeStatus": "Active",
                           "Description": "Took part in an earlier batch of this study, so may not take part again."})
     for worker in workers[:5]:
@@ -152,10 +152,10 @@ def test_publishing_a_top_up_keeps_past_workers_out(tmp_path):
     stubber.add_client_error("associate_qualification_with_worker", service_error_code="RequestError",
                              service_message=f"Worker {workers[7]} does not exist.")
     for n in (8, 9):
-        request = hit_request(top, top["slots"][n], (topup / "questions" / f"slot{n:04d}.xml").read_text(), "QUAL1")
+        request = hit_request(top, top.slots[n], (topup / "questions" / f"slot{n:04d}.xml").read_text(), "QUAL1")
         assert request["QualificationRequirements"] == [{"QualificationTypeId": "QUAL1", "Comparator": "DoesNotExist",
                                                          "ActionsGuarded": "DiscoverPreviewAndAccept"}]
-        assert request["UniqueRequestToken"] == f"{top['batch_id']}-{n}"
+        assert request["UniqueRequestToken"] == f"{top.batch_id}-{n}"
         stubber.add_response("create_hit", {"HIT": {"HITId": f"HIT{n}"}}, request)
     lines = []
     with stubber:
@@ -168,7 +168,7 @@ def test_publishing_a_top_up_keeps_past_workers_out(tmp_path):
 
 def test_a_qualification_made_by_a_run_that_died_is_found_by_its_name(tmp_path):
     _, topup, top = a_top_up(tmp_path, answered=9)
-    name = f"gesture-study {top['study']} {top['batch_id']}: took part before"
+    name = f"gesture-study {top.study} {top.batch_id}: took part before"
     client, stubber = stubbed_client()
     stubber.add_client_error("create_qualification_type", service_error_code="ParameterValidationError",
                              service_message="You have already created a QualificationType with this name.")

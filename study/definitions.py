@@ -1,0 +1,32 @@
+"""The study's shared definitions, each in one place and importing nothing heavy: the methods
+(their registry owns the names, `baselines.registry`), the speech engines (`render.speech`), the
+renderers, the columns of the tables ingestion writes, and the defaults of the exclusion rules
+every design shares. The questionnaire and its scale are the Likert design's
+(`study.questionnaire`); a design's own columns and rules are its own (`study.designs`).
+
+`analysis` takes what it needs of these as data: the responses table carries each row's method,
+index and item, and `responses/study.json` (written by ingestion) the study's scale and method
+order, which `gesture-study analyze` passes on.
+"""
+
+from baselines.registry import METHOD_COLOURS, METHOD_LABELS, METHODS
+from render.speech import ENGINES
+
+RENDERERS = ("stick", "nao")  # the stick figure (the paper's stimuli), the simulated NAO (its Section VI)
+# the responses table: these columns, the design's own (`Design.columns`) after `position`, then BATCH_COLUMNS
+RESPONSE_COLUMNS = {"participant": "string", "sentence_id": "string", "method": "string", "position": "int64"}
+BATCH_COLUMNS = {"batch": "string", "assignment": "string"}
+PARTICIPANT_COLUMNS = ["participant", "excluded", "reason", "assignments", "slots", "work_seconds"]
+PROBLEM_COLUMNS = ["file", "row", "column", "reason"]
+ASSIGNMENT_COLUMNS = ["assignment", "participant", "slot", "work_seconds", "answers_sha256", "answers"]
+EXCLUSION_DEFAULTS = {"one_hit_per_worker": True}  # a person seen in more than one assignment is excluded
+
+
+def response_columns(design) -> dict[str, str]:
+    """The responses table's columns (name -> arrow type name) for a study of `design`."""
+    return {**RESPONSE_COLUMNS, **design.columns, **BATCH_COLUMNS}
+
+
+__all__ = ["ASSIGNMENT_COLUMNS", "BATCH_COLUMNS", "ENGINES", "EXCLUSION_DEFAULTS", "METHODS", "METHOD_COLOURS",
+           "METHOD_LABELS", "PARTICIPANT_COLUMNS", "PROBLEM_COLUMNS", "RENDERERS", "RESPONSE_COLUMNS",
+           "response_columns"]

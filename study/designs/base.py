@@ -1,0 +1,115 @@
+"""What a study design is: the one class every design subclasses (`Design`), and the page
+assembly they share (`page_html`).
+
+A design owns everything that depends on how a participant is asked: which videos make one trial
+(a page), what else each slot carries (item orders, flips, attention checks with their right
+answers), the page and what it submits, how submitted answers become rows of the tidy responses
+table (scoring, unflipping), how a simulated participant answers, and its own exclusion rules. The
+rest of the study code (plan, batch, pilot, ingest, exclusions, simulated workers) asks the design.
+The counterbalancing (`study.counterbalance`) is shared: each slot's sentences with the methods in
+a Williams order.
+
+Pages are self-contained HTML (styles and script inline, nothing fetched but the videos). A
+design's template holds `{{PAGE_DATA}}` (the slot's page data, base64 JSON: texts never reach the
+page as HTML) and `{{SUBMIT_SCRIPT}}` (`submit.js`: where the form goes, from the platform's submit
+target in the data, and whether the page is a preview); `page_values` fills any others.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from importlib import resources
+from pathlib import Path
+
+from study.submissions import Field
+
+
+class Design:
+    """A study design; subclass it, set the class attributes, implement the methods."""
+
+    name: str = ""
+    template: tuple[str, str] | Path = ("", "")  # the page template: (package, file), or a file's path
+    description: str = ""  # one line, for `study check` and the docs
+    # the study file's tables this design reads: table -> key -> (type, default); "exclusions" adds
+    # keys to the shared [exclusions] table
+    tables: dict[str, dict[str, tuple]] = {}
+    # the tidy responses' columns the design fills besides the shared ones: name -> arrow type name
+    columns: dict[str, str] = {}
+    scale: tuple[float, float] | None = None  # the lowest and highest score, for the analysis
+
+    def settings(self, study) -> dict:
+        """What the plan keeps of the study file's design tables (default: its own tables' values
+        but [exclusions], flattened)."""
+        return {k: v for table, keys in self.tables.items() if table != "exclusions"
+                for k, v in study.tables[table].items()}
+
+    def check_study(self, study, where) -> None:
+        """Refuse a study file this design cannot run (a UserError naming the key, `where(table, key)`)."""
+
+    def trials(self, slot, videos: dict, settings: dict) -> list:
+        """The trials (`study.plan.Trial`) of counterbalance slot `slot` (`study.counterbalance.Slot`);
+        `videos`: (sentence id, method) -> `study.plan.Shown`."""
+        raise NotImplementedError
+
+    def slot_data(self, study, slot, trials: list, texts: dict[str, str]) -> dict:
+        """The design's own data of a slot (kept in the plan, JSON-able): orders, flips, checks
+        with their right answers. `texts`: sentence id -> text, for every sentence of the study."""
+        return {}
+
+    def page_data(self, plan, slot) -> dict:
+        """What the slot's page needs, and no more: no method names, no right answers."""
+        raise NotImplementedError
+
+    def page_values(self) -> dict[str, str]:
+        """The template's own placeholders (`{{NAME}}` -> text) besides PAGE_DATA and SUBMIT_SCRIPT."""
+        return {}
+
+    def fields(self, plan, slot) -> dict[str, Field]:
+        """The form fields the slot's page submits, in order (`slot` among them)."""
+        raise NotImplementedError
+
+    def score(self, plan, slot, answers: dict[str, str]) -> dict[str, list]:
+        """One submission's rows of the tidy responses table, column by column (`sentence_id`,
+        `method`, `position` and the design's `columns`); a ValueError "FIELD: reason" for an
+        answer that cannot be scored."""
+        raise NotImplementedError
+
+    def kept_answers(self, answers: dict[str, str]) -> dict[str, str]:
+        """The answers the exclusion rules need besides the scores (kept in assignments.csv)."""
+        return {}
+
+    def simulation(self, plan, model, rng) -> object:
+        """What simulated participants share (offsets drawn once per batch), before any answers."""
+        return None
+
+    def simulate(self, plan, slot, model, rng, careless: bool, shared) -> tuple[dict[str, str], float]:
+        """A simulated participant's answers to `slot` (the page's fields, `slot` among them) and
+        their seconds on the task; `model`: the answer model (`analysis.SimulationConfig` or
+        anything with its fields), `careless`: answering at random, rushing."""
+        raise NotImplementedError
+
+    def exclusion_reasons(self, plan, records: list[dict], responses, rules: dict) -> dict[str, list[str]]:
+        """participant -> the reasons this design's rules exclude them. `records`: assignments.csv's
+        rows (participant, slot, answers as JSON, ...); `responses`: the tidy table (a DataFrame);
+        `rules`: the [exclusions] settings."""
+        return {}
+
+
+def encode_page_data(data: dict) -> str:
+    """Base64 (URL-safe) of the JSON: safe through any CSV and `${...}` substitution."""
+    return base64.urlsafe_b64encode(json.dumps(data, ensure_ascii=False).encode()).decode()
+
+
+def page_html(design: Design, encoded: str) -> str:
+    """The design's page with its data (a slot's base64 JSON, or a platform's placeholder)."""
+    if isinstance(design.template, Path):
+        page = design.template.read_text(encoding="utf-8")
+    else:
+        package, name = design.template
+        page = resources.files(package).joinpath(name).read_text(encoding="utf-8")
+    script = resources.files("study.designs").joinpath("submit.js").read_text(encoding="utf-8")
+    for key, value in {**design.page_values(), "SUBMIT_SCRIPT": script}.items():
+        page = page.replace("{{" + key + "}}", value)
+    return page.replace("{{PAGE_DATA}}", html.escape(encoded))

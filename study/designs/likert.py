@@ -1,0 +1,225 @@
+"""The paper's design: one video per page, rated on Table II's 13 semantic differentials.
+
+Each participant rates every method for `sentences_per_participant` sentences: a sentence's
+transcript, then its videos one per page in the slot's Williams order. A video's questions open
+only after it has played to its end; every question is answered before the next page; the time on
+each video and its plays are recorded. The items come in the slot's shuffled order with each
+item's direction flipped at random (`study.questionnaire`); answers are unflipped when scored.
+Attention checks: an instructed-response item halfway, and per sentence which word the videos
+said (`[questionnaire] attention_checks`); a free-text impression per video (`impressions`).
+
+Exclusion rules (`[exclusions]`, per participant, all their assignments together):
+- instructed response: the answer to "choose the second circle" was not 2;
+- word question: a wrong answer to "which of these words did the videos say";
+- inconsistent: a rating (one video) is inconsistent when two items of one index are
+  `opposed_spread` or more apart after unflipping (1 and 5 by default: opposed answers to similar
+  items, the paper's rule); a participant is excluded when more than `opposed_share` of their
+  ratings are;
+- vague: an impression of fewer than `min_impression_words` words, one that repeats an anchor of
+  the questionnaire, or the same impression for more than `repeated_impressions` of the videos;
+- too fast: time on some video below `min_watch_share` of its length.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections import Counter
+
+import numpy as np
+
+from core.errors import UserError
+from core.types import Transcript
+from study.designs.base import Design
+from study.plan import Trial
+from study.questionnaire import INSTRUCTED_RESPONSE, SCALE, presentation, table_ii, unflip, word_question
+from study.submissions import Field
+
+ITEMS = {item.field: item for item in table_ii()}
+ANSWERS = {str(a): a for a in range(SCALE[0], SCALE[1] + 1)}  # a form's answer on the scale, exactly
+IMPRESSION_WORDS = ("natural and timed with the words", "a little stiff but matching the speech",
+                    "lively, with the stress", "calm and human", "somewhat random against the words",
+                    "smooth and fitting")  # what attentive simulated participants write
+
+
+def words_of(text: str) -> list[str]:
+    """The words of a sentence as the toolkit splits them (no punctuation attached)."""
+    return [w.text for w in Transcript.from_text(text)]
+
+
+class Likert(Design):
+    name = "likert"
+    template = ("study.designs", "likert_page.html")
+    description = "one video per page, rated on Table II's 13 semantic differentials (the paper's design)"
+    tables = {
+        "questionnaire": {"attention_checks": (bool, True), "impressions": (bool, True)},
+        "exclusions": {"instructed_response": (bool, True), "word_questions": (bool, True),
+                       "opposed_spread": (int, 4), "opposed_share": (float, 0.2), "min_impression_words": (int, 3),
+                       "repeated_impressions": (float, 0.5), "min_watch_share": (float, 0.9)},
+    }
+    columns = {"index": "string", "item": "string", "score": "int64", "flipped": "bool"}
+    scale = SCALE
+
+    # the plan -------------------------------------------------------------------------------------
+    def trials(self, slot, videos, settings):
+        return [Trial(position, sentence, (videos[sentence, method],)) for position, sentence, method in slot.trials()]
+
+    def slot_data(self, study, slot, trials, texts):
+        rng = np.random.default_rng([study.seed, slot.index, 0xB47C])
+        order = presentation(study.seed, slot.index)
+        checks = {"instructed": {**INSTRUCTED_RESPONSE, "after_trial": len(trials) // 2 or 1}}
+        if study.tables["questionnaire"]["attention_checks"]:
+            words = []
+            for sentence, _ in slot.blocks:
+                others = [w for s in texts if s != sentence for w in words_of(texts[s])]
+                try:
+                    options, right = word_question(words_of(texts[sentence]), others, rng)
+                except ValueError as err:
+                    raise UserError(f"{study.path}: {err} (or set [questionnaire] attention_checks = false)") from err
+                words.append({"sentence_id": sentence, "options": options, "answer": right})
+            checks["words"] = words
+        return {"items": [i.field for i in order.items], "flipped": list(order.flipped), "checks": checks}
+
+    # the page -------------------------------------------------------------------------------------
+    def page_data(self, plan, slot):
+        design = slot.design
+        return {"slot": slot.number, "sentences": [{"id": s.id, "text": s.text} for s in slot.sentences],
+                "impressions": plan.settings["impressions"],
+                "trials": [{"position": t.position, "sentence_id": t.sentence_id, "url": t.shown[0].url}
+                           for t in slot.trials],
+                "items": design["items"], "flipped": design["flipped"],
+                "instructed": {k: v for k, v in design["checks"]["instructed"].items() if k != "answer"},
+                "words": [{"sentence_id": w["sentence_id"], "options": w["options"]}
+                          for w in design["checks"].get("words", [])]}
+
+    def page_values(self):
+        anchors = {item.field: [item.low, item.high] for item in table_ii()}
+        return {"ANCHORS": json.dumps(anchors).replace("</", "<\\/"), "SCALE_POINTS": str(SCALE[1] - SCALE[0] + 1)}
+
+    def fields(self, plan, slot):
+        fields = {"slot": Field("int")}
+        scale = range(SCALE[0], SCALE[1] + 1)
+        for trial in slot.trials:
+            prefix = f"v{trial.position}_"
+            fields.update({prefix + item: Field("choice", scale) for item in slot.design["items"]})
+            fields[prefix + "seconds"] = Field("number")
+            fields[prefix + "plays"] = Field("int")
+            if plan.settings["impressions"]:
+                fields[prefix + "impression"] = Field("text")
+        fields["check_instructed"] = Field("choice", scale)
+        for k, question in enumerate(slot.design["checks"].get("words", [])):
+            fields[f"check_word_{k}"] = Field("choice", range(len(question["options"])))
+        return fields
+
+    # results --------------------------------------------------------------------------------------
+    def score(self, plan, slot, answers):
+        items = [ITEMS[f] for f in slot.design["items"]]
+        flips = [bool(f) for f in slot.design["flipped"]]
+        scores = []
+        for trial in slot.trials:
+            for item, flipped in zip(items, flips):
+                name = f"v{trial.position}_{item.field}"
+                value = answers.get(name, "")
+                if value not in ANSWERS:
+                    raise ValueError(f"{name}: no answer" if value == "" else
+                                     f"{name}: {value!r} is not an answer on the {SCALE[0]}-{SCALE[1]} scale")
+                scores.append(unflip(ANSWERS[value], flipped))
+        k = len(items)
+        return {"sentence_id": [t.sentence_id for t in slot.trials for _ in range(k)],
+                "method": [t.method for t in slot.trials for _ in range(k)],
+                "position": [t.position for t in slot.trials for _ in range(k)],
+                "index": [item.index for item in items] * len(slot.trials),
+                "item": [item.name for item in items] * len(slot.trials), "score": scores,
+                "flipped": flips * len(slot.trials)}
+
+    def kept_answers(self, answers):
+        return {k: v for k, v in answers.items()
+                if k.startswith("check_") or k.endswith(("_impression", "_seconds", "_plays"))}
+
+    # simulated participants -----------------------------------------------------------------------
+    def simulation(self, plan, model, rng):
+        return {"item": {f: rng.normal(0, model.item_sd) for f in ITEMS},
+                "sentence": {s.id: rng.normal(0, model.sentence_sd) for s in plan.sentences}}
+
+    def simulate(self, plan, slot, model, rng, careless, shared):
+        person = rng.normal(0, model.participant_sd)
+        answers = {"slot": str(slot.number)}
+        low, high = SCALE
+        for trial in slot.trials:
+            impressions = {index: rng.normal(0, model.rating_sd)  # sorted: a set's order changes between runs
+                           for index in sorted({ITEMS[f].index for f in slot.design["items"]})}
+            for field_name, flipped in zip(slot.design["items"], slot.design["flipped"]):
+                index = ITEMS[field_name].index
+                if careless:
+                    score = int(rng.integers(low, high + 1))
+                else:
+                    latent = (model.base + model.effects.get(index, {}).get(trial.method, 0.0) + person
+                              + shared["sentence"][trial.sentence_id] + impressions[index] + shared["item"][field_name]
+                              + rng.normal(0, model.noise_sd))
+                    score = int(np.clip(np.rint(latent), low, high))
+                answers[f"v{trial.position}_{field_name}"] = str(unflip(score, flipped))  # as the page shows it
+            watched = trial.duration * (rng.uniform(0.2, 0.6) if careless else rng.uniform(1.05, 1.6))
+            answers[f"v{trial.position}_seconds"] = f"{watched:.1f}"
+            answers[f"v{trial.position}_plays"] = "1"
+            if plan.settings["impressions"]:
+                answers[f"v{trial.position}_impression"] = (
+                    "ok" if careless else f"the gestures of video {trial.position} looked {rng.choice(IMPRESSION_WORDS)}")
+        right = slot.design["checks"]["instructed"]["answer"]
+        answers["check_instructed"] = str(int(rng.integers(low, high + 1)) if careless and rng.random() < 0.8 else right)
+        for j, question in enumerate(slot.design["checks"].get("words", [])):
+            answers[f"check_word_{j}"] = str(int(rng.integers(len(question["options"]))) if careless
+                                             else question["answer"])
+        seconds = sum(float(answers[f"v{t.position}_seconds"]) for t in slot.trials) + 120
+        return answers, seconds
+
+    # exclusions -----------------------------------------------------------------------------------
+    def exclusion_reasons(self, plan, records, responses, rules):
+        anchors = {phrase.lower() for item in table_ii() for phrase in (item.low, item.high)}
+        by_participant: dict[str, list[dict]] = {}
+        for record in records:
+            by_participant.setdefault(record["participant"], []).append(record)
+        reasons: dict[str, list[str]] = {}
+        for participant, mine in by_participant.items():
+            found, impressions, fast = [], [], []
+            for record in mine:
+                slot = plan.slots[int(record["slot"])]
+                answers = json.loads(record["answers"])
+                checks = slot.design["checks"]
+                if rules["instructed_response"] and answers.get("check_instructed") != str(checks["instructed"]["answer"]):
+                    found.append("failed the instructed-response item")
+                for k, question in enumerate(checks.get("words", [])):
+                    if rules["word_questions"] and answers.get(f"check_word_{k}") != str(question["answer"]):
+                        found.append("wrong answer about what a video said")
+                for trial in slot.trials:
+                    text = answers.get(f"v{trial.position}_impression")
+                    if text is not None:
+                        impressions.append(" ".join(text.lower().split()))
+                    seconds = answers.get(f"v{trial.position}_seconds")
+                    if rules["min_watch_share"] and seconds not in (None, "") and \
+                            float(seconds) < rules["min_watch_share"] * trial.duration:
+                        fast.append(trial.position)
+            if fast:
+                found.append(f"too fast on {len(fast)} video(s)")
+            vague = [t for t in impressions if len(re.findall(r"\w+", t)) < rules["min_impression_words"] or t in anchors]
+            repeated = max(Counter(impressions).values(), default=0)
+            if vague:
+                found.append(f"vague impressions ({len(vague)} of {len(impressions)})")
+            elif impressions and len(impressions) > 1 and repeated / len(impressions) > rules["repeated_impressions"]:
+                found.append(f"the same impression for {repeated} of {len(impressions)} videos")
+            reasons[participant] = found
+        for participant, share in _inconsistent_shares(responses, rules["opposed_spread"]).items():
+            if share > rules["opposed_share"]:
+                reasons.setdefault(participant, []).append(f"inconsistent answers in {share:.0%} of ratings")
+        return reasons
+
+
+def _inconsistent_shares(responses, spread: int) -> dict[str, float]:
+    """participant -> the share of their ratings (one video each) with two items of one index
+    `spread` or more apart. `responses`: the tidy table (a DataFrame)."""
+    scores = responses.groupby(["participant", "assignment", "position", "index"], sort=False)["score"]
+    opposed = (scores.max() - scores.min()) >= spread
+    per_rating = opposed.groupby(level=[0, 1, 2], sort=False).any()
+    return per_rating.groupby(level=0, sort=False).mean().to_dict()
+
+
+LIKERT = Likert()

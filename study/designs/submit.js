@@ -1,0 +1,20 @@
+  // Where the form goes, from the platform's submit target in the page data (`submit`):
+  // `action` with {NAME} taken from the page address's parameter NAME (else `defaults`), the
+  // form's hidden `fields` copied from the address's parameters, and `preview`: the parameters
+  // whose value (none counts as "") means the page is only a preview.
+  function setUpSubmission(form, submit) {
+    var params = new URLSearchParams(window.location.search);
+    form.action = submit.action.replace(/\{(\w+)\}/g, function (_, name) {
+      return (params.get(name) || (submit.defaults || {})[name] || "").replace(/\/$/, "");
+    });
+    Object.keys(submit.fields || {}).forEach(function (name) {
+      var input = document.createElement("input");
+      input.type = "hidden";
+      input.name = name;
+      input.value = params.get(submit.fields[name]) || "";
+      form.appendChild(input);
+    });
+    return Object.keys(submit.preview || {}).some(function (name) {
+      return submit.preview[name].indexOf(params.get(name) || "") >= 0;
+    });
+  }

@@ -1,0 +1,78 @@
+"""What a crowd platform is: the one class every platform subclasses (`Platform`).
+
+A platform owns what depends on where participants come from: its settings in the study file
+(`[platform]`), where a page's form goes and what the page reads from its address (`submit`, data
+for `study/designs/submit.js`), the files a batch needs there (`batch_files`), its results format
+read into the toolkit's neutral `study.submissions.Submission` and written from it (simulated
+participants and the lab pilot write what the platform would give), publishing, and keeping past
+participants out of a top-up batch. The rest of the study code never names a platform's terms.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class Pages:
+    """A batch's pages as a platform asks for them: a slot's page, its data alone (base64), or the
+    page with a placeholder where the data goes (a platform's layout template)."""
+
+    def __init__(self, plan, design):
+        from study.designs.base import encode_page_data, page_html
+
+        self.plan, self.design = plan, design
+        self._encode, self._html = encode_page_data, page_html
+
+    def data(self, slot) -> dict:
+        return {**self.design.page_data(self.plan, slot), "submit": self.submit}
+
+    @property
+    def submit(self) -> dict:
+        from study.platforms import get_platform
+
+        return get_platform(self.plan.platform).submit
+
+    def encoded(self, slot) -> str:
+        return self._encode(self.data(slot))
+
+    def html(self, slot) -> str:
+        return self._html(self.design, self.encoded(slot))
+
+    def layout(self, placeholder: str) -> str:
+        return self._html(self.design, placeholder)
+
+
+class Platform:
+    """A crowd platform; subclass it, set the class attributes, implement the methods."""
+
+    name: str = ""
+    description: str = ""
+    settings: dict[str, tuple] = {}  # [platform] keys besides `name`: key -> (type, default)
+    submit: dict = {}  # the page's submit target: {"action", "defaults", "fields", "preview"} (submit.js)
+    form_fields: tuple[str, ...] = ()  # fields `submit` adds to every form (an assignment id)
+
+    def check_settings(self, settings: dict, where) -> None:
+        """Refuse settings the platform would refuse (a UserError naming the key, `where("platform", key)`)."""
+
+    def batch_files(self, plan, pages: Pages) -> dict[str, str]:
+        """The files the batch needs on the platform: relative path -> text."""
+        return {}
+
+    def read_results(self, paths: list[Path]) -> list:
+        """Every record of the platform's results files as Submissions (in file and row order; a
+        record it cannot use carries its `problem`); a file that is not its results file is a UserError."""
+        raise NotImplementedError
+
+    def write_results(self, plan, submissions: list, path: Path, fields: list[str], append: bool = False) -> Path:
+        """Submissions in the platform's results format (`fields`: the page's fields, the columns'
+        order); `append`: added to the file (made when missing), else the file written whole."""
+        raise NotImplementedError
+
+    def confirm(self, plan, count: int) -> str:
+        """The question asked before publishing `count` tasks live (what they cost)."""
+        return f"Publish {count} tasks live on {self.name}? Type yes: "
+
+    def publish(self, batch: Path, plan, live: bool, client, log, keep_out: list[str]) -> dict:
+        """Publish the batch's tasks that its record (`published.json`) does not hold yet, keeping
+        the participants of `keep_out` out; returns the record."""
+        raise NotImplementedError

@@ -1,0 +1,97 @@
+"""What a participant sent back, in the toolkit's own terms: the `Submission` every platform's
+results reader produces and ingestion reads, the `Field` a design's page submits, and the checks
+of a submitted form.
+
+A platform reads its own results format (MTurk's batch-results CSV, ...) into Submissions; the
+platform's names for things (WorkerId, PROLIFIC_PID, HITId) stop at its reader. A design says which
+fields its page submits (`Design.fields`); `check_answers` holds a form to them (the pilot and the
+study server refuse a form that does not fit, ingestion scores what fits).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Submission:
+    """One participant's submitted page, as every platform's reader gives it."""
+
+    participant: str  # the platform's id of the person (WorkerId, ...); only pseudonyms leave ingestion
+    assignment: str  # the platform's id of this submission
+    answers: dict[str, str] = field(default_factory=dict)  # the form's fields as sent, `slot` among them
+    seconds: float | None = None  # from accepting the task to submitting it
+    task: str = ""  # the platform's id of the task answered (an MTurk HIT)
+    started: str = ""  # when it was accepted and submitted, as the platform writes times
+    submitted: str = ""
+    source: tuple[str, int] = ("", 0)  # the file and row it was read from
+    problem: tuple[str, str] | None = None  # (column, reason) when the reader could not use the record
+
+    @property
+    def slot(self) -> str:
+        """The plan's slot the page says it was (the form's `slot` field), as sent."""
+        return self.answers.get("slot", "")
+
+
+@dataclass(frozen=True)
+class Field:
+    """A form field a page submits: "choice" (a whole number in `allowed`), "int" (a whole number),
+    "number" (seconds, e.g. 12.5) or "text" (not empty)."""
+
+    kind: str
+    allowed: range | None = None
+
+
+def whole_number(text: str) -> bool:
+    """A plain whole number as a form sends it: digits only, no sign, no exponent, not huge."""
+    return text.isascii() and text.isdigit() and len(text) < 10
+
+
+def check_answers(fields: dict[str, Field], form: dict[str, str], also: tuple[str, ...] = ()) -> None:
+    """Every field present and of its kind, no field unknown (but those in `also`, the platform's
+    own); a ValueError names the field at fault.
+
+    >>> check_answers({"q1": Field("choice", range(1, 6))}, {"q1": "7"})
+    Traceback (most recent call last):
+    ...
+    ValueError: q1: '7' is not one of the choices
+    """
+    missing = [name for name in fields if name not in form]
+    if missing:
+        raise ValueError(f"missing answers: {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
+    for name, spec in fields.items():
+        value = form[name]
+        whole = whole_number(value)
+        if spec.kind == "choice" and not (whole and int(value) in spec.allowed):
+            raise ValueError(f"{name}: {value!r} is not one of the choices")
+        if spec.kind == "int" and not whole:
+            raise ValueError(f"{name}: {value!r} is not a whole number")
+        if spec.kind == "number" and not re.fullmatch(r"\d{1,7}(\.\d{1,3})?", value):  # seconds, e.g. 12.5
+            raise ValueError(f"{name}: {value!r} is not a number of seconds")
+        if spec.kind == "text" and not value.strip():
+            raise ValueError(f"{name}: empty")
+    unknown = [name for name in form if name not in fields and name not in also]
+    if unknown:
+        raise ValueError(f"unknown fields: {', '.join(unknown[:5])}")
+
+
+def answers_digest(answers: dict[str, str]) -> str:
+    """A hash of a submission's answers, whatever the order of the file's columns."""
+    return hashlib.sha256("\x1e".join(sorted(f"{k}\x1f{v}" for k, v in answers.items())).encode()).hexdigest()
+
+
+def seconds_of(text: str) -> float | None:
+    """A results file's work time: None when empty; a ValueError when not a non-negative, finite
+    number of seconds."""
+    text = (text or "").strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value < float("inf"):
+        raise ValueError(f"{text!r} is not a number of seconds")
+    return value

@@ -1,0 +1,199 @@
+"""The two seams: a study design and a crowd platform added from the test folder alone (no file of
+the toolkit edited), each run through plan, page, simulated answers and ingestion; the design's
+page in a real browser; a design declared as an entry point found by the command line."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from analysis.simulate import SimulationConfig
+from core import UserError
+from study.batch import build_batch
+from study.designs import DESIGNS, register_design
+from study.ingest import ingest
+from study.plan import load_plan
+from study.platforms import PLATFORMS, register_platform
+from study.publish import publish
+from study.simulate_workers import simulate_results
+from study.study_file import load_study
+from study.topup import top_up
+from tests_helpers import chromium_driver, chromium_missing
+from toy_seams.seams import JsonLines, YesNo
+
+HERE = Path(__file__).parent
+
+
+@pytest.fixture
+def toys():
+    design, platform = register_design(YesNo), register_platform(JsonLines)
+    yield design, platform
+    DESIGNS.unregister("yes_no")
+    PLATFORMS.unregister("jsonl")
+
+
+def fake_stimuli(tmp_path, study, texts):
+    """A complete stimulus set's manifest for `study`, its videos stand-ins (copied, never played)."""
+    import hashlib
+
+    folder = tmp_path / "stimuli"
+    folder.mkdir()
+    sentences = [{"id": f"talk{i}:{i}", "text": text, "test_clip": True} for i, text in enumerate(texts)]
+    stimuli = []
+    for s in sentences:
+        for m in study.methods:
+            name = f"{s['id'].replace(':', '-')}__{m}.mp4"
+            (folder / name).write_bytes(name.encode())
+            stimuli.append({"sentence_id": s["id"], "text": s["text"], "method": m, "renderer": "stick", "seed": 1,
+                            "video": name, "duration": 4.0, "sha256": hashlib.sha256(name.encode()).hexdigest()})
+    manifest = {"study_sha256": hashlib.sha256(study.text.encode()).hexdigest(), "complete": True,
+                "sentences": sentences, "stimuli": stimuli}
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    return folder, manifest
+
+
+def test_a_toy_design_from_the_test_folder_runs_plan_simulate_and_ingest(toys, tmp_path):
+    study_file = tmp_path / "toy.toml"
+    study_file.write_text('[study]\ndesign = "yes_no"\nsentences_per_participant = 1\n[sentences]\n'
+                          'texts = ["we hold the world", "never give up"]\n[methods]\nnames = ["proposed", "random"]\n'
+                          '[exclusions]\nmin_yes = 1\n')
+    study = load_study(study_file)
+    assert study.design == "yes_no" and study.exclusions["min_yes"] == 1 and study.tables == {}
+    folder, _ = fake_stimuli(tmp_path, study, ["we hold the world", "never give up"])
+    plan = build_batch(study, folder, 4, "https://example.org/v", tmp_path / "batch")
+    assert load_plan(tmp_path / "batch") == plan and plan.design == "yes_no"
+    assert [len(s.trials) for s in plan.slots] == [2, 2, 2, 2]  # one sentence, both methods
+    layout = (tmp_path / "batch" / "layout.html").read_text()
+    assert "Did the gestures fit the words?" in layout and "setUpSubmission" in layout and "{{" not in layout
+    # simulated participants, written as MTurk's results, ingested into the design's own columns
+    model = SimulationConfig(effects={"fit": {"proposed": 4.0, "random": -4.0}})
+    results = simulate_results(plan, 4, tmp_path / "results.csv", model, seed=2)
+    done = ingest([results], tmp_path / "batch", tmp_path / "responses")
+    assert len(done.added) == 4 and not done.problems
+    responses = pd.read_csv(tmp_path / "responses" / "responses.csv")
+    assert list(responses.columns) == ["participant", "sentence_id", "method", "position", "answer", "batch",
+                                       "assignment"]
+    means = responses.groupby("method")["answer"].mean()
+    assert means["proposed"] > 0.7 and means["random"] < 0.3  # the simulated effect comes back
+    people = pd.read_csv(tmp_path / "responses" / "participants.csv")
+    no_yes = {p for p, group in responses.groupby("participant") if group["answer"].sum() == 0}
+    assert set(people.loc[people["excluded"], "participant"]) == no_yes  # the design's own rule
+    assert json.loads((tmp_path / "responses" / "study.json").read_text())["scale"] == [0, 1]
+    broken = results.read_text().replace(",1,", ",7,", 1)
+    (tmp_path / "broken.csv").write_text(broken)
+    problems = ingest([tmp_path / "broken.csv"], tmp_path / "batch", tmp_path / "other").problems
+    assert problems and "is neither yes (1) nor no (0)" in problems[0]["reason"]
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_the_toy_designs_page_in_a_real_browser(toys, small_corpus, tmp_path, monkeypatch):
+    """Its page, served by the pilot, answered in Chromium and ingested."""
+    import threading
+
+    from selenium.webdriver.common.by import By
+
+    from study.pilot import Pilot, make_server
+    from study.stimulus_set import build_stimuli
+    from test_stimulus_set import make_study
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    study = make_study(small_corpus, "toy_browser", methods=("proposed", "manual"), per=1, sentences="draw = 1")
+    study_file = study.path.with_name("toy_browser_yes_no.toml")
+    study_file.write_text(study.path.read_text().replace("[study]\n", '[study]\ndesign = "yes_no"\n'))
+    study = load_study(study_file)
+    build_stimuli(study, tmp_path / "stimuli", progress=False, log=lambda *a: None)
+    build_batch(study, tmp_path / "stimuli", 2, "https://example.org/v", tmp_path / "batch")
+    pilot = Pilot(tmp_path / "batch")
+    server = make_server(pilot, 0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    driver = chromium_driver()
+    try:
+        driver.get(f"http://127.0.0.1:{server.server_address[1]}/slot/1?assignmentId=A-TOY")
+        assert driver.find_element(By.TAG_NAME, "h1").text == "Did the gestures fit the words?"
+        sections = driver.find_elements(By.CSS_SELECTOR, "section.trial")
+        assert len(sections) == 2
+        for k, section in enumerate(sections):  # yes to the first video, no to the second
+            section.find_elements(By.CSS_SELECTOR, "input[type=radio]")[k].click()
+        driver.find_element(By.ID, "send").click()
+        deadline = time.monotonic() + 20
+        while "recorded as" not in driver.page_source and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert "recorded as A-TOY" in driver.page_source
+    finally:
+        driver.quit()
+        server.shutdown()
+        server.server_close()
+    assert ingest([pilot.results], tmp_path / "batch", tmp_path / "responses").added == ["A-TOY"]
+    rows = list(csv.DictReader(open(tmp_path / "responses" / "responses.csv")))
+    slot = pilot.plan.slots[1]
+    assert [(r["method"], r["answer"]) for r in rows] == [(slot.trials[0].method, "1"), (slot.trials[1].method, "0")]
+
+
+def test_a_toy_platform_from_the_test_folder_runs_plan_simulate_ingest_and_publish(toys, tmp_path):
+    study_file = tmp_path / "toy.toml"
+    study_file.write_text('[study]\nsentences_per_participant = 1\n[sentences]\ndraw = 2\n'
+                          '[methods]\nnames = ["proposed", "random"]\n[platform]\nname = "jsonl"\nreward_cents = 5\n'
+                          '[questionnaire]\nattention_checks = false\n')
+    study = load_study(study_file)
+    assert study.platform == "jsonl" and study.platform_settings == {"reward_cents": 5}
+    folder, _ = fake_stimuli(tmp_path, study, ["we can hold the whole world", "never give up on big ideas"])
+    plan = build_batch(study, folder, 4, "https://example.org/v", tmp_path / "batch")
+    batch = tmp_path / "batch"
+    assert (batch / "links.txt").read_text().splitlines()[0] == "0 pages/slot0.html"
+    page = (batch / "pages" / "slot0.html").read_text()
+    assert "setUpSubmission" in page and not (batch / "input.csv").exists()  # no MTurk files
+    import base64
+    import re
+
+    data = json.loads(base64.urlsafe_b64decode(re.search(r'id="page-data"[^>]*>([^<]*)<', page).group(1)))
+    assert data["submit"]["action"] == "{returnTo}/finish" and data["submit"]["fields"] == {"pid": "PID"}
+    results = simulate_results(plan, 3, tmp_path / "results.jsonl", SimulationConfig(), inattentive=0.0, seed=1)
+    lines = [json.loads(line) for line in results.read_text().splitlines()]
+    assert len(lines) == 3 and {"pid", "submission", "answers", "seconds"} <= set(lines[0])
+    with open(results, "a") as f:
+        f.write("{not json\n")
+    done = ingest([results], batch, tmp_path / "responses")
+    assert len(done.added) == 3 and [p["column"] for p in done.problems] == ["line"]
+    responses = pd.read_csv(tmp_path / "responses" / "responses.csv")
+    assert len(responses) == 3 * 2 * 13 and responses["score"].between(1, 5).all()
+    assert not any(line["pid"] in (tmp_path / "responses" / "responses.csv").read_text() for line in lines)
+    # the top-up asks again for the slot nobody took, and publishing keeps the 3 past participants out
+    plan_up, _ = top_up(batch, tmp_path / "responses", tmp_path / "topup")
+    assert plan_up.open_slots == (3,) and plan_up.platform == "jsonl"
+    sent = []
+    assert publish(tmp_path / "topup", client=sent, log=lambda *a: None) == {"published": 1}
+    assert sent == [{"slots": [3], "keep_out": sorted(line["pid"] for line in lines), "live": False}]
+    bad = study_file.read_text().replace("reward_cents = 5", "reward_cents = 0")
+    study_file.write_text(bad)
+    with pytest.raises(UserError, match=r"reward_cents: pay at least a cent"):
+        load_study(study_file)
+
+
+def test_a_design_declared_as_an_entry_point_is_found_by_the_command_line(tmp_path):
+    """An installed package declares it (here: a dist-info folder on the path, as pip writes one)."""
+    info = tmp_path / "toy_seams-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: toy-seams\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[gesture_study.designs]\nyes_no = toy_seams.seams:YesNo\n\n"
+                                           "[gesture_study.platforms]\njsonl = toy_seams.seams:JsonLines\n")
+    study_file = tmp_path / "toy.toml"
+    study_file.write_text('[study]\ndesign = "yes_no"\nsentences_per_participant = 1\n[sentences]\ndraw = 2\n'
+                          '[platform]\nname = "jsonl"\n')
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(HERE), os.environ.get("PYTHONPATH", "")])}
+    result = subprocess.run([sys.executable, "-m", "cli.main", "study", "check", str(study_file)], capture_output=True,
+                            text=True, env=env)
+    assert result.returncode == 0, result.stderr
+    assert "design yes_no, platform jsonl" in result.stdout
+    assert "yes_no (one video per page, one yes/no question)" in result.stdout
+    unknown = study_file.read_text().replace('"yes_no"', '"nope"')
+    study_file.write_text(unknown)
+    result = subprocess.run([sys.executable, "-m", "cli.main", "study", "check", str(study_file)], capture_output=True,
+                            text=True, env=env)
+    assert result.returncode == 2
+    assert "no design 'nope'; the designs are likert, yes_no" in result.stderr
