@@ -16,12 +16,13 @@ import importlib
 # light for the command line; pingouin alone takes about 2 s to import.
 _WHERE = {
     "anova_oneway": "anova", "eta_squared_ci": "anova", "fisher_lsd": "anova", "pairwise_effect_sizes": "anova",
-    "INDEXES": "data", "METHOD_COLOURS": "data", "METHODS": "data", "QUESTIONNAIRE": "data", "AnalysisError": "errors",
-    "check_responses": "data", "index_scores": "data", "read_responses": "data",
+    "AnalysisError": "errors", "check_responses": "data", "index_scores": "data", "method_order": "data",
+    "read_responses": "data", "read_study": "data",
     "figure6": "figure", "save_figure": "figure", "summary_table": "figure", "mixed_model": "mixed",
     "friedman_test": "ordinal", "ordinal_model": "ordinal", "wilcoxon_holm": "ordinal",
     "cronbach_alpha": "reliability", "Report": "report", "analyze": "report", "apa_p": "report",
-    "PAPER_LIKE_EFFECTS": "simulate", "SimulationConfig": "simulate", "power_analysis": "simulate",
+    "PAPER_LIKE_EFFECTS": "simulate", "PAPER_LIKE_ITEMS": "simulate", "PAPER_LIKE_METHODS": "simulate",
+    "SimulationConfig": "simulate", "power_analysis": "simulate",
     "simulate_ratings": "simulate",
 }
 __all__ = sorted(_WHERE)

@@ -1,9 +1,11 @@
-"""The tidy responses table, the study's questionnaire and one score per rating.
+"""The tidy responses table and one score per rating.
 
-Responses: one row per answered item, with the columns of `RESPONSE_COLUMNS` (`position`,
-`flipped` and `batch` are optional here). A *rating* is one participant's answers about one
-stimulus (sentence x method); its index score is the mean of that index's items, the
-dependent variable of the paper's ANOVA.
+Responses: one row per answered item, with at least the columns of `REQUIRED_COLUMNS` (the study's
+ingestion also writes `position`, `flipped`, `batch` and `assignment`). A *rating* is one
+participant's answers about one stimulus (sentence x method); its index score is the mean of that
+index's items, the dependent variable of the paper's ANOVA. What the analysis needs to know of the
+study (its scale, the methods' order and labels) it is given as arguments: `gesture-study analyze`
+takes them from the `study.json` ingestion writes beside the responses (`read_study`).
 """
 
 from __future__ import annotations
@@ -14,31 +16,8 @@ import pandas as pd
 
 from analysis.errors import AnalysisError  # noqa: F401 - re-exported
 
-# The paper's Table II: three indexes, 5-point semantic differentials (low anchor, high anchor).
-QUESTIONNAIRE = {
-    "anthropomorphism": [("Fake", "Natural"), ("Machinelike", "Humanlike"), ("Unconscious", "Conscious"),
-                         ("Artificial", "Lifelike"), ("Moving rigidly", "Moving elegantly")],
-    "likeability": [("Dislike", "Like"), ("Unfriendly", "Friendly"), ("Unkind", "Kind"),
-                    ("Unpleasant", "Pleasant"), ("Awful", "Nice")],
-    "correlation": [("Motions and speech are independent", "Motions and speech are correlated"),
-                    ("Gestures ignore content", "Gestures reflect content"),
-                    ("Gestures are not necessary", "Gestures help to understand content")],
-}
-INDEXES = tuple(QUESTIONNAIRE)
-METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")  # the paper's Fig. 6 order
-METHOD_LABELS = {"ground_truth": "GT", "proposed": "Proposed", "nearest_neighbour": "NN", "random": "Random",
-                 "manual": "Manual"}
-METHOD_COLOURS = {"ground_truth": "#7f7f7f", "proposed": "#d62728", "nearest_neighbour": "#1f77b4",
-                  "random": "#ff7f0e", "manual": "#2ca02c"}
-SCALE = (1, 5)  # the lowest and highest answer of the paper's 5-point semantic differentials
-RESPONSE_COLUMNS = ("participant", "sentence_id", "method", "position", "index", "item", "score", "flipped", "batch")
 REQUIRED_COLUMNS = ("participant", "sentence_id", "method", "index", "item", "score")
 RATING = ["participant", "sentence_id", "method"]  # the columns that identify one rating
-
-
-def item_name(index: str, position: int) -> str:
-    low, high = QUESTIONNAIRE[index][position]
-    return f"{low} - {high}"
 
 
 def require_columns(data: pd.DataFrame, columns, purpose: str) -> None:
@@ -82,7 +61,8 @@ def check_responses(data: pd.DataFrame, source: str = "responses", scale: tuple[
             rows = list(data.index[outside])
             shown = ", ".join(f"row {r} ({float(scores[r]):g})" for r in rows[:5]) + (" ..." if len(rows) > 5 else "")
             raise AnalysisError(f"{source}: {len(rows)} score(s) outside the scale {low:g}-{high:g}: {shown}; "
-                                f"fix them, or give the study's scale (--scale LOW HIGH)")
+                                "fix them, or give the study's scale (scale=(LOW, HIGH); --scale LOW HIGH on the "
+                                "command line)")
     empty = data[list(RATING) + ["index", "item"]].isna().any(axis=1)
     if empty.any():
         raise AnalysisError(f"{source}: row {empty.idxmax()} has an empty participant, sentence_id, method, "
@@ -110,8 +90,36 @@ def index_scores(responses: pd.DataFrame) -> pd.DataFrame:
     return out[["participant", "sentence_id", "method", "index", "score", "n_items"]]
 
 
-def method_order(values) -> list:
-    """The paper's method order for the methods present, then any others in sorted order."""
+def method_order(values, order=None) -> list:
+    """The methods present: those of `order` first, in its order (the study's), then the others in
+    the order they first appear.
+
+    >>> method_order(["b", "a", "c", "a"]), method_order(["b", "a", "c"], order=["c", "a"])
+    (['b', 'a', 'c'], ['c', 'a', 'b'])
+    """
     present = list(pd.unique(pd.Series(values)))
-    known = [m for m in METHODS if m in present]
-    return known + sorted((m for m in present if m not in METHODS), key=str)
+    first = [m for m in (order or []) if m in present]
+    return first + [m for m in present if m not in first]
+
+
+def read_study(folder: str | Path) -> dict:
+    """What the study's ingestion recorded for the analysis beside its responses (`study.json`):
+    as keyword arguments for `analyze` (`scale`, `order`, `labels`, `colours`, `indexes`,
+    `index_names`); empty when there is none.
+
+    >>> read_study("no-such-folder")
+    {}
+    """
+    import json
+
+    path = Path(folder) / "study.json"
+    if not path.is_file():
+        return {}
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise AnalysisError(f"{path}: not a readable study record ({err}); ingest the results again") from err
+    options = {"scale": tuple(data["scale"]) if data.get("scale") else None, "order": data.get("methods"),
+               "labels": data.get("method_labels"), "colours": data.get("method_colours"),
+               "indexes": data.get("indexes"), "index_names": data.get("index_names")}
+    return {k: v for k, v in options.items() if v is not None}

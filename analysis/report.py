@@ -14,15 +14,11 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
-from analysis.data import METHOD_LABELS, SCALE, AnalysisError, check_responses, index_scores, method_order
+from analysis.data import AnalysisError, check_responses, index_scores, method_order
 from analysis.figure import figure6, save_figure, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
 from analysis.reliability import cronbach_alpha
-
-INDEX_NAMES = {"anthropomorphism": "anthropomorphism", "likeability": "likeability",
-               "correlation": "speech-gesture correlation"}
-
 
 def apa_p(p: float) -> str:
     """'p = .030', 'p < .001': three decimals without the leading zero.
@@ -103,7 +99,9 @@ def _markdown_table(table: pd.DataFrame) -> str:
 
 def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants: pd.DataFrame | None = None,
             title: str = "Gesture rating study", note: str | None = None, reference: str = "proposed",
-            scale: tuple[float, float] = SCALE, keep_excluded: bool = False) -> Report:
+            scale: tuple[float, float] | None = None, keep_excluded: bool = False, order=None,
+            labels: dict | None = None, colours: dict | None = None, indexes=None,
+            index_names: dict | None = None) -> Report:
     """Run every analysis on a tidy responses table; with `out`, write the tables, Figure 6 and
     report.md / report.html there (all written to a temporary folder first and moved in at the
     end, so an error leaves nothing half-written).
@@ -111,24 +109,30 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     participants: optional table with `participant`, `excluded` (bool) and `reason`, from the
     study's ingestion: the analysis then uses the kept participants only (as the paper did; with
     `keep_excluded` everyone, for a sensitivity check) and the report summarises the exclusions.
-    `scale`: the lowest and highest answer (1-5, the paper's); a score outside it stops the
-    analysis, naming its rows.
+    `scale`: the lowest and highest answer (the paper's 1-5); a score outside it stops the
+    analysis, naming its rows (None: not checked). How the study names things, as data
+    (`read_study(folder)` gives all of them for an ingested study): `order`, the methods' order
+    (every table lists them so: the rows are put in that order, stably); their `labels` and
+    `colours`; the `indexes` in order and their `index_names`.
     """
     if out is not None:
         _check_out(Path(out))  # before the work
     responses = check_responses(responses, scale=scale)
+    responses = _in_order(responses, order)
+    names = {"order": order, "labels": labels or {}, "colours": colours or {}, "indexes": indexes,
+             "index_names": index_names or {}, "scale": scale}
     if participants is not None:
         responses = _kept(responses, participants, keep_excluded)
         note = " ".join(filter(None, [note, "Excluded participants are analysed too (keep_excluded)."
                                       if keep_excluded else "Only the kept participants are analysed."]))
-    scores = index_scores(responses)
+    scores = _in_order(index_scores(responses), order)
     methods = method_order(scores["method"])
     if reference not in methods:
         raise AnalysisError(f"no method {reference!r} in the responses to compare with; choose one of "
                             f"{', '.join(map(str, methods))}")
     report = Report()
     r = report.tables
-    r["descriptives"] = summary_table(scores)
+    r["descriptives"] = summary_table(scores, order=order)
     tables = {name: [] for name in ("alpha", "anova", "lsd", "effect_sizes", "mixed", "ordinal", "friedman", "wilcoxon")}
     settings = {"mixed": {}, "ordinal": {}}
     skipped = []
@@ -169,10 +173,19 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
                         .pivot_table(index="method", columns="position", values="participant", aggfunc="count",
                                      fill_value=0).reindex(methods).reset_index())
         r["balance"].columns = [str(c) for c in r["balance"].columns]
-    _write_blocks(report, responses, scores, lsd, reference, title, note, settings["ordinal"])
+    _write_blocks(report, responses, scores, lsd, reference, title, note, settings["ordinal"], names)
     if out is not None:
-        _write(report, scores, lsd, reference, Path(out))
+        _write(report, scores, lsd, reference, Path(out), names)
     return report
+
+
+def _in_order(table: pd.DataFrame, order) -> pd.DataFrame:
+    """The rows with the methods of `order` first, in its order (stably): every procedure lists
+    methods in the order they first appear."""
+    if not order:
+        return table
+    rank = table["method"].map({m: i for i, m in enumerate(order)}).fillna(len(order)).to_numpy()
+    return table.iloc[rank.argsort(kind="stable")]
 
 
 def _kept(responses: pd.DataFrame, participants: pd.DataFrame, keep_excluded: bool) -> pd.DataFrame:
@@ -208,8 +221,9 @@ def _exclusions(participants: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([table, total], ignore_index=True)
 
 
-def _write_blocks(report, responses, scores, lsd, reference, title, note, ordinal_settings):
+def _write_blocks(report, responses, scores, lsd, reference, title, note, ordinal_settings, names):
     r, b = report.tables, report.blocks
+    labels, index_names = names["labels"], names["index_names"]
     n_participants = responses["participant"].nunique()
     methods = method_order(scores["method"])
     b.append(("h1", title))
@@ -217,7 +231,7 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
         b.append(("p", note))
     b.append(("p", f"{n_participants} participants, {scores.drop_duplicates(['participant', 'sentence_id', 'method']).shape[0]} "
                    f"ratings of {responses['sentence_id'].nunique()} sentences by {len(methods)} methods "
-                   f"({', '.join(str(METHOD_LABELS.get(m, m)) for m in methods)}); {len(responses)} answered items."))
+                   f"({', '.join(str(labels.get(m, m)) for m in methods)}); {len(responses)} answered items."))
     if "exclusions" in r:
         kept = int(r["exclusions"].loc[r["exclusions"]["reason"] == "kept", "participants"].iloc[0])
         b.append(("h2", "Participants"))
@@ -228,7 +242,7 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
         b.append(("p", "Ratings per method at each position in a participant's session (a balanced design has equal counts)."))
         b.append(("table", r["balance"]))
     b.append(("h2", "Reliability"))
-    sentences = [f"{INDEX_NAMES.get(row['index'], row['index'])} {apa_number(row['alpha'])} "
+    sentences = [f"{index_names.get(row['index'], row['index'])} {apa_number(row['alpha'])} "
                  f"[{apa_number(row['ci_low'])}, {apa_number(row['ci_high'])}]" for _, row in r["alpha"].iterrows()]
     b.append(("p", "Cronbach's alpha (95% CI): " + "; ".join(sentences) + "."))
     b.append(("h2", "Ratings"))
@@ -236,7 +250,7 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
     b.append(("table", r["descriptives"]))
     b.append(("h2", "One-way ANOVA and Fisher's LSD"))
     for _, row in r["anova"].iterrows():
-        name = INDEX_NAMES.get(row["index"], row["index"])
+        name = index_names.get(row["index"], row["index"])
         effect = "a significant" if row["p"] < 0.05 else "no significant"
         text = (f"{name.capitalize()}: {effect} effect of method, F({int(row['df1'])}, {int(row['df2'])}) = "
                 f"{apa_number(row['F'])}, {apa_p(row['p'])}, eta squared = {apa_number(row['eta2'])} "
@@ -246,17 +260,17 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
         parts = []
         for _, pair in versus.iterrows():
             other = pair["B"] if pair["A"] == reference else pair["A"]
-            parts.append(f"{METHOD_LABELS.get(other, other)} {apa_p(pair['p'])}")
+            parts.append(f"{labels.get(other, other)} {apa_p(pair['p'])}")
         if parts:
-            text += f" Fisher's LSD, {METHOD_LABELS.get(reference, reference)} against " + ", ".join(parts) + "."
+            text += f" Fisher's LSD, {labels.get(reference, reference)} against " + ", ".join(parts) + "."
         b.append(("p", text))
     b.append(("table", r["anova"][["index", "F", "df1", "df2", "p", "eta2", "eta2_ci_low", "eta2_ci_high", "mse"]]))
     b.append(("table", r["lsd"][["index", "A", "B", "diff", "se", "t", "df", "p", "lsd", "significant"]]))
     b.append(("h2", "Beyond the paper"))
     b.append(("p", "Linear mixed model with random intercepts for participants and sentences (REML); contrasts against "
-                   f"{METHOD_LABELS.get(reference, reference)}; Wald tests."))
+                   f"{labels.get(reference, reference)}; Wald tests."))
     for _, row in r["mixed_variance"].iterrows():
-        b.append(("p", f"{INDEX_NAMES.get(row['index'], row['index']).capitalize()}: method effect chi2({int(row['wald_df'])}) = "
+        b.append(("p", f"{index_names.get(row['index'], row['index']).capitalize()}: method effect chi2({int(row['wald_df'])}) = "
                        f"{apa_number(row['wald_chi2'])}, {apa_p(row['wald_p'])}; variance participant "
                        f"{apa_number(row['var_participant'])}, sentence {apa_number(row['var_item'])}, residual "
                        f"{apa_number(row['var_residual'])}."))
@@ -264,7 +278,7 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
     b.append(("p", "Cumulative-link (ordinal, logit) model of the item answers, standard errors clustered by participant; "
                    "estimates are log odds of a higher answer than under the reference."))
     for index, settings in ordinal_settings.items():
-        b.append(("p", f"{INDEX_NAMES.get(index, index).capitalize()}: likelihood ratio chi2({settings['lr_df']}) = "
+        b.append(("p", f"{index_names.get(index, index).capitalize()}: likelihood ratio chi2({settings['lr_df']}) = "
                        f"{apa_number(settings['lr_chi2'])}, {apa_p(settings['lr_p'])}."))
     b.append(("table", r["ordinal"].reindex(columns=["index", "term", "estimate", "se", "z", "p", "odds_ratio"])))
     b.append(("p", "Nonparametric: Friedman's test on each participant's mean per method, then Wilcoxon signed-rank tests "
@@ -283,26 +297,26 @@ def _check_out(out: Path) -> None:
     """The output folder can be written: not a file, and its nearest existing folder takes a file
     (a probe, since `os.access` says yes to root on read-only and pseudo file systems)."""
     if out.exists() and not out.is_dir():
-        raise AnalysisError(f"{out} is a file; give a folder for the analysis (--out DIR)")
+        raise AnalysisError(f"{out} is a file; give a folder for the analysis")
     parent = out.parent
     while not parent.exists():
         parent = parent.parent
     if not parent.is_dir():
-        raise AnalysisError(f"{out}: {parent} is a file, not a folder; choose another --out folder")
+        raise AnalysisError(f"{out}: {parent} is a file, not a folder; choose another folder for the analysis")
     try:
         tempfile.TemporaryFile(dir=parent).close()
     except OSError as err:
-        raise AnalysisError(f"{out}: cannot write into {parent} ({err.strerror}); choose another --out folder") from err
+        raise AnalysisError(f"{out}: cannot write into {parent} ({err.strerror}); choose another folder for the analysis") from err
 
 
-def _write(report: Report, scores, lsd, reference, out: Path):
+def _write(report: Report, scores, lsd, reference, out: Path, names: dict):
     _check_out(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".analysis-", dir=out.parent))
     try:
         for name, table in report.tables.items():
             table.to_csv(staging / f"{name}.csv", index=False)
-        save_figure(figure6(scores, lsd, reference=reference), staging / "figure6")
+        save_figure(figure6(scores, lsd, reference=reference, **names), staging / "figure6")
         (staging / "report.md").write_text(report.markdown())
         (staging / "report.html").write_text(report.html())
         out.mkdir(exist_ok=True)

@@ -1,5 +1,7 @@
 """Simulated rating studies, for planning (power by simulation) and for trying the analysis before
-real data exist. The output is the tidy responses table (`analysis.data.RESPONSE_COLUMNS`).
+real data exist. The output is the tidy responses table (`analysis.data`). The study simulated by
+default is shaped like the paper's: its five methods, three indexes of 5, 5 and 3 items
+(`PAPER_LIKE_ITEMS`; the items named by their index and number), effects like its Fig. 6.
 
 Each answer is a latent value rounded to the 1-5 scale: base + method effect (per index) +
 participant offset + sentence offset + the rating's impression (shared by the items of one index in
@@ -16,8 +18,10 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import pandas as pd
 
-from analysis.data import METHODS, QUESTIONNAIRE, AnalysisError, item_name
+from analysis.data import AnalysisError
 
+PAPER_LIKE_METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")
+PAPER_LIKE_ITEMS = {"anthropomorphism": 5, "likeability": 5, "correlation": 3}  # items per index, as Table II
 # Shaped like the paper's Fig. 6 (GT best, then proposed, NN, manual, random), in scale points.
 PAPER_LIKE_EFFECTS = {
     "anthropomorphism": {"ground_truth": 0.35, "proposed": 0.25, "nearest_neighbour": 0.0, "manual": -0.05, "random": -0.3},
@@ -28,7 +32,9 @@ PAPER_LIKE_EFFECTS = {
 
 @dataclass
 class SimulationConfig:
-    methods: tuple = METHODS
+    methods: tuple = PAPER_LIKE_METHODS
+    items: dict = field(default_factory=lambda: dict(PAPER_LIKE_ITEMS))  # index -> its number of items
+    scale: tuple = (1, 5)  # the lowest and highest answer
     participants: int = 46
     sentences: int = 5
     sentences_per_participant: int = 2
@@ -47,9 +53,9 @@ class SimulationConfig:
             raise AnalysisError("a simulated study needs at least one participant and one sentence")
         if not 1 <= self.sentences_per_participant <= self.sentences:
             raise AnalysisError(f"sentences_per_participant must be between 1 and sentences ({self.sentences})")
-        unknown = [index for index in self.effects if index not in QUESTIONNAIRE]
+        unknown = [index for index in self.effects if index not in self.items]
         if unknown:
-            raise AnalysisError(f"effects for unknown index(es) {', '.join(unknown)}; the indexes are {', '.join(QUESTIONNAIRE)}")
+            raise AnalysisError(f"effects for unknown index(es) {', '.join(unknown)}; the indexes are {', '.join(self.items)}")
         if min(self.participant_sd, self.sentence_sd, self.rating_sd, self.item_sd, self.noise_sd) < 0:
             raise AnalysisError("standard deviations cannot be negative")
 
@@ -85,14 +91,16 @@ def simulate_ratings(config: SimulationConfig | None = None, **overrides) -> pd.
     position = np.tile(np.arange(1, per * len(methods) + 1), n_p)
 
     frames = []
-    for index, items in QUESTIONNAIRE.items():
+    low, high = config.scale
+    for index, n_items in config.items.items():
+        items = range(n_items)
         effect = config.effects.get(index, {})
         shift = np.array([effect.get(m, 0.0) for m in methods])
         item_offset = rng.normal(0, config.item_sd, len(items))
         impression = rng.normal(0, config.rating_sd, len(method))
         latent = (config.base + shift[method] + participant_offset[participant] + sentence_offset[sentence] + impression)[:, None]
         latent = latent + item_offset[None, :] + rng.normal(0, config.noise_sd, (len(method), len(items)))
-        score = np.clip(np.rint(latent), 1, 5).astype(int)
+        score = np.clip(np.rint(latent), low, high).astype(int)
         n = len(method)
         frames.append(pd.DataFrame({
             "participant": np.repeat([f"P{p + 1:05d}" for p in range(n_p)], per * len(methods) * len(items)),
@@ -100,7 +108,7 @@ def simulate_ratings(config: SimulationConfig | None = None, **overrides) -> pd.
             "method": np.repeat(np.array(methods)[method], len(items)),
             "position": np.repeat(position, len(items)),
             "index": index,
-            "item": np.tile([item_name(index, i) for i in range(len(items))], n),
+            "item": np.tile([f"{index} {i + 1}" for i in items], n),
             "score": score.ravel(),
             "flipped": rng.random(n * len(items)) < config.flip_probability,
             "batch": "simulated",
@@ -130,11 +138,11 @@ def power_analysis(test: str = "anova", index: str = "anthropomorphism", pair: t
 
     if test not in ("anova", "lsd", "mixed"):
         raise AnalysisError(f"unknown test {test!r}; choose anova, lsd or mixed")
-    if index not in QUESTIONNAIRE:
-        raise AnalysisError(f"unknown index {index!r}; the indexes are {', '.join(QUESTIONNAIRE)}")
     if n_simulations < 1:
         raise AnalysisError("n_simulations must be at least 1")
     config = SimulationConfig(**{**asdict(config or SimulationConfig()), **overrides})
+    if index not in config.items:
+        raise AnalysisError(f"unknown index {index!r}; the indexes are {', '.join(config.items)}")
     hits = 0
     for i in tqdm(range(n_simulations), desc=f"power ({test}, {index})", disable=not progress, leave=False):
         responses = simulate_ratings(config, seed=config.seed + i)

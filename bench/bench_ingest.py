@@ -7,12 +7,12 @@ first ingest in under 10 s on one of these 2-core machines.
 """
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
 
-from study.batch_plan import plan_batch
+from analysis.simulate import SimulationConfig
+from study.batch import plan_batch
 from study.ingest import ingest
 from study.simulate_workers import simulate_results
 from study.study_file import default_study_text, load_study
@@ -40,12 +40,11 @@ def main():
         folder = Path(folder)
         (folder / "paper.toml").write_text(default_study_text())
         study = load_study(folder / "paper.toml")
-        plan = plan_batch(study, fake_manifest(study), n + 1000, "https://example.org/v")
-        plan["batch_id"] = "bench"
+        plan = plan_batch(study, fake_manifest(study), n + 1000, "https://example.org/v", batch_id="bench")
         batch = folder / "batch"
         batch.mkdir()
-        (batch / "batch.json").write_text(json.dumps(plan))
-        simulate_results(plan, n + 1000, folder / "all.csv", inattentive=0.2, seed=1)
+        (batch / "batch.json").write_text(plan.to_json())
+        simulate_results(plan, n + 1000, folder / "all.csv", SimulationConfig(), inattentive=0.2, seed=1)
         lines = (folder / "all.csv").read_text().splitlines(keepends=True)
         (folder / "first.csv").write_text("".join(lines[:n + 1]))
         (folder / "more.csv").write_text(lines[0] + "".join(lines[n + 1:]))

@@ -20,27 +20,31 @@ def add_commands(commands, common) -> None:
                          help="with --participants: analyse the excluded participants too (a sensitivity check)")
     analyze.add_argument("--title", default="Gesture rating study", help="the report's title (default: Gesture rating study)")
     analyze.add_argument("--reference", default="proposed", help="the method the others are compared with (default proposed)")
-    analyze.add_argument("--scale", type=float, nargs=2, default=(1, 5), metavar=("LOW", "HIGH"),
-                         help="the lowest and highest answer of the questionnaire (default 1 5)")
+    analyze.add_argument("--scale", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                         help="the lowest and highest answer (default: the study's, from study.json beside the "
+                              "responses, which ingest writes; without it, not checked)")
     analyze.set_defaults(run=_run_analyze)
 
 
 def _run_analyze(args) -> None:
     import pandas as pd
 
-    from analysis import AnalysisError, analyze, read_responses
+    from analysis import AnalysisError, analyze, read_responses, read_study
 
     check_output_folder(args.out, "--out")
     responses = read_responses(args.responses)
+    study = read_study(args.responses.parent)  # the study's scale, method order, labels and index names
     participants = None
     if args.participants is not None:
         if not args.participants.exists():
             raise AnalysisError(f"{args.participants}: no such file; give the participants table or leave --participants out")
         participants = pd.read_csv(args.participants)
-    if not args.scale[0] < args.scale[1]:
-        raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
+    if args.scale is not None:
+        if not args.scale[0] < args.scale[1]:
+            raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
+        study["scale"] = tuple(args.scale)
     report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference,
-                     scale=tuple(args.scale), keep_excluded=args.keep_excluded)
+                     keep_excluded=args.keep_excluded, **study)
     for line in report.anova_lines():
         print(line)
     print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, figure6.png/.pdf, tables)")

@@ -201,12 +201,13 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
                                 "exclusions": {str(r): int(n) for r, n in reasons.items()}, "top_ups": rounds}
 
     with stage("analysis: reliability, ANOVA, Fisher's LSD and Figure 6 of the simulated ratings"):
-        from analysis import analyze, read_responses
+        from analysis import analyze, read_responses, read_study
 
         report = analyze(read_responses(out / "responses" / "responses.parquet"), out / "analysis",
                          participants=participants, title=f"Analysis of a simulated study ({SIMULATED})",
                          note="The ratings come from simulated workers (gesture-study simulate, effects shaped like "
-                              "the paper's Fig. 6) answering the demo's batch; they show the analysis, not a result.")
+                              "the paper's Fig. 6) answering the demo's batch; they show the analysis, not a result.",
+                         **read_study(out / "responses"))
         for line in report.anova_lines():
             note(line)
         summary["analysis"] = {"report": str(out / "analysis" / "report.html"),

@@ -31,7 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from core.paths import atomic_output, write_text_atomically
-from study.definitions import ASSIGNMENT_COLUMNS, PARTICIPANT_COLUMNS, PROBLEM_COLUMNS, response_columns
+from study.definitions import (ASSIGNMENT_COLUMNS, METHOD_COLOURS, METHOD_LABELS, PARTICIPANT_COLUMNS, PROBLEM_COLUMNS,
+                               response_columns)
 from study.designs import get_design
 from study.plan import load_plan
 from study.platforms import get_platform
@@ -181,7 +182,9 @@ def _write(out: Path, plan, design, responses, assignments: list[dict]) -> None:
     _write_table(out / "assignments.csv", ASSIGNMENT_COLUMNS, assignments)
     _write_table(out / "participants.csv", PARTICIPANT_COLUMNS, list(participants.values()))
     study = {"study": plan.study, "design": plan.design, "scale": list(design.scale) if design.scale else None,
-             "methods": list(plan.methods)}
+             "methods": list(plan.methods), "method_labels": {m: METHOD_LABELS.get(m, m) for m in plan.methods},
+             "method_colours": {m: METHOD_COLOURS[m] for m in plan.methods if m in METHOD_COLOURS},
+             **design.analysis()}
     write_text_atomically(out / "study.json", json.dumps(study, indent=1, ensure_ascii=False))
 
 

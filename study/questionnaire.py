@@ -27,6 +27,8 @@ QUESTIONNAIRE = {
                     ("Gestures are not necessary", "Gestures help to understand content")],
 }
 SCALE = (1, 5)  # the lowest and highest answer: 5-point semantic differentials, 1 = leftmost circle
+INDEX_NAMES = {"anthropomorphism": "anthropomorphism", "likeability": "likeability",
+               "correlation": "speech-gesture correlation"}  # as the paper's text names them
 
 INSTRUCTED_RESPONSE = {"prompt": "To show that you read the questions, choose the second circle from the left.",
                        "answer": 2}

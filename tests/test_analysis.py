@@ -293,7 +293,7 @@ def test_awkward_inputs_a_review_found():
     pairs = wilcoxon_holm(part, reference="proposed")
     assert pairs["p_unc"].notna().all() and pairs["p_holm"].notna().all()
     # integer method codes, and an index with a single item, do not stop the report
-    coded = responses.assign(method=responses["method"].map({m: i for i, m in enumerate(analysis.METHODS, 1)}))
+    coded = responses.assign(method=responses["method"].map({m: i for i, m in enumerate(analysis.PAPER_LIKE_METHODS, 1)}))
     single = pd.concat([coded[coded["index"] != "correlation"],
                         coded[(coded["index"] == "correlation")].groupby(["participant", "sentence_id", "method"]).head(1)])
     report = analyze(single, reference=2)
@@ -332,11 +332,13 @@ def test_scores_outside_the_scale_are_refused(bad, tmp_path, capsys):
     responses.loc[[3, 40], "score"] = bad
     path = tmp_path / "responses.csv"
     responses.to_csv(path, index=False)
-    assert main(["analyze", str(path), "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"2 score(s) outside the scale 1-5: row 3 ({bad!r}), row 40 ({bad!r})" in err
-    assert not (tmp_path / "out").exists()
-    # the study's own scale is taken when given
+    for flags in (["--scale", "1", "5"], []):  # given, or the study's as ingest records it beside the responses
+        assert main(["analyze", str(path), "--out", str(tmp_path / "out"), *flags]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"2 score(s) outside the scale 1-5: row 3 ({bad!r}), row 40 ({bad!r})" in err
+        assert not (tmp_path / "out").exists()
+        (tmp_path / "study.json").write_text('{"design": "likert", "scale": [1, 5], "methods": ["proposed"]}')
+    # the flag wins over the study's record
     if bad in (0, 7):
         assert main(["analyze", str(path), "--out", str(tmp_path / "out"), "--scale", "0", "7"]) == 0
 
@@ -347,8 +349,8 @@ def test_an_unknown_reference_method_is_refused(tmp_path, capsys):
     responses.to_csv(path, index=False)
     assert main(["analyze", str(path), "--out", str(tmp_path / "out"), "--reference", "nosuch"]) == 2
     err = capsys.readouterr().err
-    assert "no method 'nosuch' in the responses to compare with; choose one of ground_truth, proposed, " \
-           "nearest_neighbour, random, manual" in err
+    assert "no method 'nosuch' in the responses to compare with; choose one of ground_truth, manual, " \
+           "nearest_neighbour, proposed, random" in err  # without the study's order (study.json): sorted
     assert not (tmp_path / "out").exists()
     with pytest.raises(AnalysisError, match="no method 'nosuch'"):
         analyze(responses, reference="nosuch")

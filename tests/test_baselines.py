@@ -112,14 +112,15 @@ def test_an_experimenter_adds_a_gesture_by_editing_the_library(tmp_path):
 
 
 def test_one_method_list_across_packages():
-    """analysis may not import baselines, so it keeps its own copy of the method list: the same
-    names in the same (Fig. 6) order, each with a label and a colour; the command line offers them."""
+    """The method registry holds the one list, each with a label and a colour; the command line
+    offers them; analysis (which imports nothing of the toolkit) simulates the paper's by default."""
     import analysis
     from baselines import CORPUS_METHODS, GENERATIVE_METHODS
+    from baselines.registry import METHOD_COLOURS, METHOD_LABELS
     from cli.main import build_parser
 
-    assert analysis.METHODS == METHODS
-    assert set(analysis.data.METHOD_LABELS) == set(analysis.METHOD_COLOURS) == set(METHODS)
+    assert tuple(analysis.PAPER_LIKE_METHODS) == METHODS  # the analysis's example study has the paper's methods
+    assert set(METHOD_LABELS) == set(METHOD_COLOURS) == set(METHODS)
     assert GENERATIVE_METHODS == tuple(m for m in METHODS if m != "ground_truth")
     assert set(CORPUS_METHODS) < set(METHODS)
     generate = build_parser()._subparsers._group_actions[0].choices["generate"]

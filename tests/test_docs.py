@@ -124,7 +124,22 @@ def test_the_analysts_guide_runs_as_written(tmp_path, quick_demo, fresh_cache, m
     assert (tmp_path / "analysis_cli" / "anova.csv").read_text() == (tmp_path / "analysis_mine" / "anova.csv").read_text()
 
 
-@pytest.mark.parametrize("page", ["experimenter.md", "analyst.md"])
-def test_the_guides_links_lead_somewhere(page):
-    for target in re.findall(r"\]\(([^)#]+)\)", (DOCS / page).read_text()):
-        assert (DOCS / target).exists(), target
+PAGES = sorted([*DOCS.glob("*.md"), DOCS.parent / "README.md"])
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_every_pages_links_lead_somewhere(page):
+    targets = [t for t in re.findall(r"\]\(([^)#\s]+)\)", page.read_text()) if not t.startswith("http")]
+    assert targets or page.name != "README.md"
+    for target in targets:
+        assert (page.parent / target).exists(), target
+
+
+def test_the_readme_is_a_readme():
+    """The two commands first, then what it is, what works and where to read on: about 150-250 lines."""
+    text = (DOCS.parent / "README.md").read_text()
+    assert text.splitlines()[3:5] == ["./dev demo      # sets up .venv on first use, then runs the paper's whole "
+                                      "study: open gesture-study-demo/index.html",
+                                      "./dev test      # sets up .venv on first use, then runs the whole test suite"]
+    assert 120 <= text.count("\n") <= 250
+    assert all(f"docs/{page}" in text for page in ("experimenter.md", "analyst.md", "design.md", "model.md"))

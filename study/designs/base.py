@@ -39,6 +39,11 @@ class Design:
     columns: dict[str, str] = {}
     scale: tuple[float, float] | None = None  # the lowest and highest score, for the analysis
 
+    def analysis(self) -> dict:
+        """What the analysis needs to know of this design besides its scale, as data: the
+        `indexes` in order and their `index_names` (written to `responses/study.json`)."""
+        return {}
+
     def settings(self, study) -> dict:
         """What the plan keeps of the study file's design tables (default: its own tables' values
         but [exclusions], flattened)."""

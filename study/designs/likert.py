@@ -32,7 +32,8 @@ from core.errors import UserError
 from core.types import Transcript
 from study.designs.base import Design
 from study.plan import Trial
-from study.questionnaire import INSTRUCTED_RESPONSE, SCALE, presentation, table_ii, unflip, word_question
+from study.questionnaire import (INDEX_NAMES, INSTRUCTED_RESPONSE, QUESTIONNAIRE, SCALE, presentation, table_ii,
+                                 unflip, word_question)
 from study.submissions import Field
 
 ITEMS = {item.field: item for item in table_ii()}
@@ -59,6 +60,9 @@ class Likert(Design):
     }
     columns = {"index": "string", "item": "string", "score": "int64", "flipped": "bool"}
     scale = SCALE
+
+    def analysis(self):
+        return {"indexes": list(QUESTIONNAIRE), "index_names": dict(INDEX_NAMES)}
 
     # the plan -------------------------------------------------------------------------------------
     def trials(self, slot, videos, settings):
