@@ -13,10 +13,10 @@ from scipy import optimize, stats
 from analysis.data import AnalysisError, method_order, require_columns
 
 
-def _groups(data: pd.DataFrame, dv: str, between: str):
+def _groups(data: pd.DataFrame, dv: str, between: str, order=None):
     require_columns(data, (dv, between), "the comparison of groups")
     clean = data[[dv, between]].dropna()
-    order = method_order(clean[between])
+    order = method_order(clean[between], order)
     if len(order) < 2:
         raise AnalysisError(f"{between!r} has {len(order)} level(s); comparing needs at least 2")
     groups = {level: clean.loc[clean[between] == level, dv].to_numpy(float) for level in order}
@@ -26,7 +26,8 @@ def _groups(data: pd.DataFrame, dv: str, between: str):
     return clean, groups, df_error
 
 
-def anova_oneway(data: pd.DataFrame, dv: str = "score", between: str = "method", ci: float = 0.90) -> pd.DataFrame:
+def anova_oneway(data: pd.DataFrame, dv: str = "score", between: str = "method", ci: float = 0.90,
+                 order=None) -> pd.DataFrame:
     """One-way between-groups ANOVA: F, df1, df2, p, eta squared (with a confidence interval),
     and the pooled error mean square that Fisher's LSD uses.
 
@@ -39,7 +40,7 @@ def anova_oneway(data: pd.DataFrame, dv: str = "score", between: str = "method",
     >>> float(r["F"]), int(r["df1"]), int(r["df2"]), round(float(r["eta2"]), 3)
     (13.0, 2, 6, 0.812)
     """
-    clean, groups, df_error = _groups(data, dv, between)
+    clean, groups, df_error = _groups(data, dv, between, order)
     grand = clean[dv].mean()
     ss_between = sum(len(g) * (g.mean() - grand) ** 2 for g in groups.values())
     ss_within = sum(float(((g - g.mean()) ** 2).sum()) for g in groups.values())
@@ -82,7 +83,8 @@ def eta_squared_ci(F: float, df1: int, df2: int, ci: float = 0.90) -> tuple[floa
     return tuple(lam / (lam + n) for lam in (noncentrality(1 - tail), noncentrality(tail)))
 
 
-def fisher_lsd(data: pd.DataFrame, dv: str = "score", between: str = "method", alpha: float = 0.05) -> pd.DataFrame:
+def fisher_lsd(data: pd.DataFrame, dv: str = "score", between: str = "method", alpha: float = 0.05,
+               order=None) -> pd.DataFrame:
     """Fisher's least significant difference: every pair of groups compared with the ANOVA's
     pooled mean square error and error degrees of freedom (R's `pairwise.t.test(pool.sd = TRUE,
     p.adjust.method = "none")`), not with a separate t-test per pair.
@@ -101,7 +103,7 @@ def fisher_lsd(data: pd.DataFrame, dv: str = "score", between: str = "method", a
     """
     if not 0 < alpha < 1:
         raise AnalysisError(f"alpha must lie between 0 and 1, not {alpha}")
-    clean, groups, df_error = _groups(data, dv, between)
+    clean, groups, df_error = _groups(data, dv, between, order)
     ss_within = sum(float(((g - g.mean()) ** 2).sum()) for g in groups.values())
     mse = ss_within / df_error
     t_crit = float(stats.t.ppf(1 - alpha / 2, df_error))
@@ -124,12 +126,12 @@ def fisher_lsd(data: pd.DataFrame, dv: str = "score", between: str = "method", a
 
 
 def pairwise_effect_sizes(data: pd.DataFrame, dv: str = "score", between: str = "method", reference: str | None = None,
-                          ci: float = 0.95) -> pd.DataFrame:
+                          ci: float = 0.95, order=None) -> pd.DataFrame:
     """Hedges' g for every pair (or every group against `reference`), with a confidence interval
     from g's standard error (pingouin's `compute_esci`)."""
     import pingouin
 
-    _, groups, _ = _groups(data, dv, between)
+    _, groups, _ = _groups(data, dv, between, order)
     if reference is not None and reference not in groups:
         raise AnalysisError(f"no group {reference!r} in {between!r}; it has {', '.join(map(str, groups))}")
     pairs = ([(reference, other) for other in groups if other != reference] if reference is not None

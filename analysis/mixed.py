@@ -25,10 +25,10 @@ from analysis.data import AnalysisError, method_order, require_columns
 BOUNDARY = 1e-3  # relative standard deviations below this are tried at zero (lme4's singular fits)
 
 
-def _design(data, dv, between, participant, item, reference):
+def _design(data, dv, between, participant, item, reference, order=None):
     require_columns(data, (dv, between, participant, item), "the mixed model")
     clean = data[[dv, between, participant, item]].dropna()
-    levels = method_order(clean[between])
+    levels = method_order(clean[between], order)
     if reference is None:
         reference = levels[0]
     if reference not in levels:
@@ -107,16 +107,16 @@ class _Profile:
 
 
 def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", participant: str = "participant",
-                item: str = "sentence_id", reference: str | None = None) -> pd.DataFrame:
+                item: str = "sentence_id", reference: str | None = None, order=None) -> pd.DataFrame:
     """REML fit of `dv ~ between + (1 | participant) + (1 | item)`.
 
     Returns the fixed effects (treatment contrasts against `reference`, by default the first
-    method in the paper's order): estimate, se, z, p, ci_low, ci_high. `.attrs["settings"]` holds
+    method of `order`, else the first to appear): estimate, se, z, p, ci_low, ci_high. `.attrs["settings"]` holds
     the variance components (participant, item, residual; exactly 0 at the boundary, with
     `singular` True, as lme4's isSingular), the REML criterion, and the Wald chi-square test that
     every method contrast is zero (chi2, df, p).
     """
-    y, X, p_codes, n_p, s_codes, n_s, names, reference = _design(data, dv, between, participant, item, reference)
+    y, X, p_codes, n_p, s_codes, n_s, names, reference = _design(data, dv, between, participant, item, reference, order)
     profile = _Profile(y, X, p_codes, n_p, s_codes, n_s)
     # The criterion depends on theta only through theta^2, so its slope is zero at theta = 0 and a
     # bounded gradient method that reaches the boundary stays there; a derivative-free search over

@@ -21,10 +21,10 @@ TIE_DECIMALS = 9  # per-participant means are compared rounded to this many deci
 
 
 def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method", reference: str | None = None,
-                  cluster: str | None = "participant", link: str = "logit") -> pd.DataFrame:
+                  cluster: str | None = "participant", link: str = "logit", order=None) -> pd.DataFrame:
     """Cumulative-link model `dv ~ between` (statsmodels' OrderedModel) on the item answers.
 
-    Treatment contrasts against `reference` (default: the first method in the paper's order).
+    Treatment contrasts against `reference` (default: the first method of `order`, else the first to appear).
     Standard errors are clustered by `cluster` (answers of one participant are not independent);
     `cluster=None` gives the model-based ones (what R's `ordinal::clm` reports). Returns the
     contrasts (estimate in log odds, se, z, p, ci, odds_ratio); the thresholds, the likelihood
@@ -35,7 +35,7 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     columns = [dv, between] + ([cluster] if cluster else [])
     require_columns(data, columns, "the ordinal model")
     clean = data[columns].dropna()
-    levels = method_order(clean[between])
+    levels = method_order(clean[between], order)
     reference = levels[0] if reference is None else reference
     if reference not in levels:
         raise AnalysisError(f"no {between} {reference!r} to compare against")
@@ -81,18 +81,20 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     return out
 
 
-def _per_subject(data, dv, within, subject):
+def _per_subject(data, dv, within, subject, order=None):
     require_columns(data, (dv, within, subject), "the nonparametric tests")
     means = data.dropna(subset=[dv]).groupby([subject, within], observed=True)[dv].mean().reset_index()
     # A mean of a few answers is a ratio of small integers; floating point leaves noise (3.4 vs
     # 3.4000000000000004) that would break exact ties and zero differences: compared on a grid.
     means[dv] = means[dv].round(TIE_DECIMALS)
-    levels = method_order(means[within])
+    present = set(means[within])
+    levels = [m for m in method_order(data[within], order) if m in present]  # the data's order, not the groupby's
     complete = means.groupby(subject)[within].transform("nunique") == len(levels)
     return means[complete], levels, int(means.loc[~complete, subject].nunique())
 
 
-def friedman_test(data: pd.DataFrame, dv: str = "score", within: str = "method", subject: str = "participant") -> pd.DataFrame:
+def friedman_test(data: pd.DataFrame, dv: str = "score", within: str = "method", subject: str = "participant",
+                  order=None) -> pd.DataFrame:
     """Friedman's test of the methods on each participant's mean score per method.
 
     Participants who did not rate every method are left out (counted in the settings). Kendall's
@@ -100,7 +102,7 @@ def friedman_test(data: pd.DataFrame, dv: str = "score", within: str = "method",
     """
     import pingouin
 
-    means, levels, left_out = _per_subject(data, dv, within, subject)
+    means, levels, left_out = _per_subject(data, dv, within, subject, order)
     if len(levels) < 2 or means[subject].nunique() < 2:
         raise AnalysisError("Friedman's test needs at least two methods rated by at least two participants")
     table = pingouin.friedman(data=means, dv=dv, within=within, subject=subject)
@@ -114,13 +116,13 @@ def friedman_test(data: pd.DataFrame, dv: str = "score", within: str = "method",
 
 
 def wilcoxon_holm(data: pd.DataFrame, dv: str = "score", within: str = "method", subject: str = "participant",
-                  reference: str | None = None) -> pd.DataFrame:
+                  reference: str | None = None, order=None) -> pd.DataFrame:
     """Wilcoxon signed-rank tests between methods on each participant's mean score per method,
     Holm-corrected; every pair, or every method against `reference`. Effect size: the matched-pairs
     rank-biserial correlation."""
     from statsmodels.stats.multitest import multipletests
 
-    means, levels, left_out = _per_subject(data, dv, within, subject)
+    means, levels, left_out = _per_subject(data, dv, within, subject, order)
     if len(levels) < 2 or means[subject].nunique() < 2:
         raise AnalysisError("Wilcoxon's tests need at least two methods rated by at least two participants")
     wide = means.pivot(index=subject, columns=within, values=dv)

@@ -112,21 +112,20 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     `scale`: the lowest and highest answer (the paper's 1-5); a score outside it stops the
     analysis, naming its rows (None: not checked). How the study names things, as data
     (`read_study(folder)` gives all of them for an ingested study): `order`, the methods' order
-    (every table lists them so: the rows are put in that order, stably); their `labels` and
+    (every table lists them so); their `labels` and
     `colours`; the `indexes` in order and their `index_names`.
     """
     if out is not None:
         _check_out(Path(out))  # before the work
     responses = check_responses(responses, scale=scale)
-    responses = _in_order(responses, order)
     names = {"order": order, "labels": labels or {}, "colours": colours or {}, "indexes": indexes,
              "index_names": index_names or {}, "scale": scale}
     if participants is not None:
         responses = _kept(responses, participants, keep_excluded)
         note = " ".join(filter(None, [note, "Excluded participants are analysed too (keep_excluded)."
                                       if keep_excluded else "Only the kept participants are analysed."]))
-    scores = _in_order(index_scores(responses), order)
-    methods = method_order(scores["method"])
+    scores = index_scores(responses)
+    methods = method_order(scores["method"], order)
     if reference not in methods:
         raise AnalysisError(f"no method {reference!r} in the responses to compare with; choose one of "
                             f"{', '.join(map(str, methods))}")
@@ -140,13 +139,13 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
         items = responses[responses["index"] == index]
         runs = {
             "alpha": lambda: cronbach_alpha(items).drop(columns="index"),
-            "anova": lambda: anova_oneway(part),
-            "lsd": lambda: fisher_lsd(part),
-            "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference),
-            "mixed": lambda: mixed_model(part, reference=reference),
-            "ordinal": lambda: ordinal_model(items, reference=reference),
-            "friedman": lambda: friedman_test(part),
-            "wilcoxon": lambda: wilcoxon_holm(part, reference=reference),
+            "anova": lambda: anova_oneway(part, order=order),
+            "lsd": lambda: fisher_lsd(part, order=order),
+            "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference, order=order),
+            "mixed": lambda: mixed_model(part, reference=reference, order=order),
+            "ordinal": lambda: ordinal_model(items, reference=reference, order=order),
+            "friedman": lambda: friedman_test(part, order=order),
+            "wilcoxon": lambda: wilcoxon_holm(part, reference=reference, order=order),
         }
         for name, run in runs.items():
             try:
@@ -177,15 +176,6 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     if out is not None:
         _write(report, scores, lsd, reference, Path(out), names)
     return report
-
-
-def _in_order(table: pd.DataFrame, order) -> pd.DataFrame:
-    """The rows with the methods of `order` first, in its order (stably): every procedure lists
-    methods in the order they first appear."""
-    if not order:
-        return table
-    rank = table["method"].map({m: i for i, m in enumerate(order)}).fillna(len(order)).to_numpy()
-    return table.iloc[rank.argsort(kind="stable")]
 
 
 def _kept(responses: pd.DataFrame, participants: pd.DataFrame, keep_excluded: bool) -> pd.DataFrame:
@@ -225,7 +215,7 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
     r, b = report.tables, report.blocks
     labels, index_names = names["labels"], names["index_names"]
     n_participants = responses["participant"].nunique()
-    methods = method_order(scores["method"])
+    methods = method_order(scores["method"], names["order"])
     b.append(("h1", title))
     if note:
         b.append(("p", note))
