@@ -143,3 +143,43 @@ def test_the_readme_is_a_readme():
                                       "./dev test      # sets up .venv on first use, then runs the whole test suite"]
     assert 120 <= text.count("\n") <= 250
     assert all(f"docs/{page}" in text for page in ("experimenter.md", "analyst.md", "design.md", "model.md"))
+
+
+def measure_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("measure", DOCS / "measure.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_every_measured_number_on_a_page_is_its_fragment_as_made():
+    """A marked block shows its fragment exactly (edited by hand, or a fragment remade and not
+    included, fails), every fragment is shown somewhere, and each names the command that made it."""
+    measure = measure_module()
+    shown = {}
+    for page in measure.PAGES:
+        for name, block in measure.blocks(page):
+            fragment = measure.MEASURED / f"{name}.md"
+            assert fragment.exists(), f"{page.name} shows {name}, which no fragment holds"
+            assert block == fragment.read_text(), f"{page.name}'s {name} is not docs/measured/{name}.md as made"
+            shown[name] = page
+    made = {path.stem for path in measure.MEASURED.glob("*.md")}
+    assert made == set(shown), f"fragments no page shows: {made - set(shown)}"
+    assert made >= set(measure.MEASUREMENTS)
+    for path in measure.MEASURED.glob("*.md"):
+        assert path.read_text().startswith("*Made by `./dev run python docs/measure.py"), path.name
+        name = path.stem
+        assert name in measure.MEASUREMENTS or name in measure.BENCHMARKS, name
+
+
+@pytest.mark.parametrize("name", ["evaluation", "table_1", "fine_tune_curve", "lifting"])
+def test_the_deterministic_numbers_are_what_the_code_measures_today(name, fresh_cache):
+    """Remeasured now (on the default corpus of a fresh cache, as a new machine has it): a change of
+    the code that moves a figure fails here until the page is remade (`docs/measure.py`)."""
+    from conftest import cache_at
+
+    measure = measure_module()
+    with cache_at(fresh_cache):
+        assert measure.MEASUREMENTS[name]() == (measure.MEASURED / f"{name}.md").read_text()

@@ -53,3 +53,25 @@ def test_light_modules_do_not_import_torch():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
+
+
+def test_the_plan_the_scale_and_the_unflip_each_live_in_one_place():
+    """`batch.json` is named (and so read) by study/plan.py alone; the questionnaire's scale is
+    defined once and the unflip written once (study/questionnaire.py)."""
+    named, scales, unflips = [], [], []
+    for package in sorted(OURS):
+        for path in (ROOT / package).rglob("*.py"):
+            tree = ast.parse(path.read_text())
+            where = str(path.relative_to(ROOT))
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Constant) and node.value == "batch.json":
+                    named.append(where)
+                if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "SCALE" for t in node.targets):
+                    scales.append(where)
+                if isinstance(node, ast.FunctionDef) and "unflip" in node.name:
+                    unflips.append(where)
+                if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Sub) and \
+                        isinstance(node.left, ast.Constant) and node.left.value == 6:  # "6 - answer", by hand
+                    unflips.append(where)
+    assert named == ["study/plan.py"]
+    assert scales == ["study/questionnaire.py"] and unflips == ["study/questionnaire.py"]

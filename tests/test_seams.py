@@ -197,3 +197,72 @@ def test_a_design_declared_as_an_entry_point_is_found_by_the_command_line(tmp_pa
                             text=True, env=env)
     assert result.returncode == 2
     assert "no design 'nope'; the designs are likert, yes_no" in result.stderr
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_the_toy_platforms_page_submits_where_the_platform_says_in_a_real_browser(toys, tmp_path):
+    """The toy design's page on the toy platform, opened as the platform sends participants there
+    (?PID=...&returnTo=...): Chromium posts the form to the platform's own address, with the
+    participant's id the page read from its address; the platform's results then ingest."""
+    import threading
+    import urllib.parse
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    from selenium.webdriver.common.by import By
+
+    study_file = tmp_path / "toy.toml"
+    study_file.write_text('[study]\ndesign = "yes_no"\nsentences_per_participant = 1\n[sentences]\n'
+                          'texts = ["we hold the world", "never give up"]\n[methods]\nnames = ["proposed", "random"]\n'
+                          '[platform]\nname = "jsonl"\n')
+    study = load_study(study_file)
+    folder, _ = fake_stimuli(tmp_path, study, ["we hold the world", "never give up"])
+    plan = build_batch(study, folder, 2, "https://example.org/v", tmp_path / "batch")
+    posted = []
+
+    class Platform(BaseHTTPRequestHandler):  # the platform's side: the batch's pages, and where forms go
+        def log_message(self, *args):
+            pass
+
+        def do_GET(self):
+            body = (tmp_path / "batch" / urllib.parse.urlsplit(self.path).path.lstrip("/")).read_bytes()
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html; charset=utf-8")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def do_POST(self):
+            length = int(self.headers["Content-Length"])
+            posted.append((self.path, dict(urllib.parse.parse_qsl(self.rfile.read(length).decode()))))
+            self.send_response(200)
+            self.end_headers()
+            self.wfile.write(b"<p>finished</p>")
+
+    server = ThreadingHTTPServer(("127.0.0.1", 0), Platform)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    here = f"http://127.0.0.1:{server.server_address[1]}"
+    driver = chromium_driver()
+    try:
+        driver.get(f"{here}/pages/slot1.html")  # no PID: a preview
+        assert driver.find_element(By.ID, "preview").is_displayed()
+        driver.get(f"{here}/pages/slot1.html?PID=W42&returnTo={urllib.parse.quote(here)}")
+        assert not driver.find_element(By.ID, "preview").is_displayed()
+        for section in driver.find_elements(By.CSS_SELECTOR, "section.trial"):
+            section.find_elements(By.CSS_SELECTOR, "input[type=radio]")[0].click()  # yes, yes
+        driver.find_element(By.ID, "send").click()
+        deadline = time.monotonic() + 20
+        while not posted and time.monotonic() < deadline:
+            time.sleep(0.1)
+    finally:
+        driver.quit()
+        server.shutdown()
+        server.server_close()
+    path, form = posted[0]
+    assert path == "/finish" and form == {"slot": "1", "pid": "W42", "v1_fit": "1", "v2_fit": "1"}
+    from study.platforms import get_platform
+    from study.submissions import Submission
+
+    answers = {k: v for k, v in form.items() if k != "pid"}
+    get_platform("jsonl").write_results(plan, [Submission(form["pid"], "S1", answers)], tmp_path / "r.jsonl", [])
+    assert ingest([tmp_path / "r.jsonl"], tmp_path / "batch", tmp_path / "responses").added == ["S1"]
+    rows = pd.read_csv(tmp_path / "responses" / "responses.csv")
+    assert rows["answer"].tolist() == [1, 1] and "W42" not in (tmp_path / "responses" / "responses.csv").read_text()

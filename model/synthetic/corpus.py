@@ -125,7 +125,7 @@ def make_corpus(out_dir: str | Path, config: SyntheticConfig = SyntheticConfig()
         warnings.warn(UserNotice(
             f"the corpus ({n_clips} shots, {total_s / 3600:.2g} h) has no {' and no '.join(missing)} split (the TED rule "
             "puts a video's 9th, 19th, ... shot in val and its 10th, 20th, ... in test); training needs a val split "
-            "and the evaluation a test split: use --hours 0.2 or more"), stacklevel=2)
+            "and the evaluation a test split: make it 0.2 hours or more"), stacklevel=2)
     with atomic_folder(out_dir, record="synthetic.json") as tmp:
         for split in SPLITS:
             _write_pickle(videos[split], tmp / f"ted_gesture_dataset_{split}.pickle")

@@ -1,0 +1,177 @@
+"""The numbers of the README and docs/ that a command measures, made by this script, so that none
+goes stale silently.
+
+Each measurement writes one fragment, `docs/measured/NAME.md` (a table, or a benchmark's printed
+figures), whose first line says what made it. Tables of training runs that take an hour each (the
+experiments of docs/model.md) are records of those runs, each with its command, not remade here. A page shows a fragment between two markers:
+
+    <!-- measured: NAME -->
+    ...the fragment, as this script wrote it...
+    <!-- /measured -->
+
+`tests/test_docs.py` checks that every marked block is its fragment as written, and remeasures the
+deterministic ones (the objective evaluation, Table I), failing when the code's figures have moved
+away from the pages'. Timings (the benchmarks' fragments) cannot be compared on a shared machine:
+only their inclusion is checked.
+
+    ./dev run python docs/measure.py                 # remeasure the deterministic fragments, include all
+    ./dev run python docs/measure.py --bench         # run every benchmark under bench/, include all
+    ./dev run python docs/measure.py --include       # only copy the fragments into the pages
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MEASURED = ROOT / "docs" / "measured"
+BLOCK = re.compile(r"(<!-- measured: ([\w-]+) -->\n)(.*?)(<!-- /measured -->)", re.S)
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+NAMES = {"ground_truth": "ground truth", "proposed": "proposed", "nearest_neighbour": "nearest neighbour",
+         "random": "random training motion", "manual": "manual"}
+
+
+def evaluation_table() -> str:
+    """The shipped checkpoint and every method on the default corpus's test split (`gesture-study
+    evaluate`, seed 0)."""
+    from baselines.evaluation import evaluate_methods
+
+    result = evaluate_methods(None, seed=0, progress=False)
+    rows = ["| method | MAE | accel/GT | jerk/GT | diversity | FGD | semantic |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name, row in result.rows.items():
+        mae = "0" if row["mae"] == 0 else f"{row['mae']:.3f}"
+        fgd = "0" if row["fgd"] == 0 else f"{row['fgd']:.2f}"
+        rows.append(f"| {NAMES.get(name, name)} | {mae} | {row['acceleration_ratio']:.2f} | {row['jerk_ratio']:.2f} | "
+                    f"{row['diversity']:.2f} | {fgd} | {row['semantic']:.3f} |")
+    clips = result.settings.get("clips")
+    return _fragment("`./dev run python docs/measure.py evaluation` (`gesture-study evaluate`: the shipped checkpoint, "
+                     f"the default corpus's test split{f', {clips} clips' if clips else ''}, seed 0)", "\n".join(rows))
+
+
+def table_1() -> str:
+    """The paper's Table I for the default synthetic corpus (`gesture-study corpus stats`)."""
+    from model.corpus.stats import corpus_stats
+    from model.corpus.ted import load_corpus
+    from model.synthetic.corpus import default_corpus
+
+    return _fragment("`./dev run python docs/measure.py table_1` (`gesture-study corpus stats` of the default corpus)",
+                     "```\n" + corpus_stats(load_corpus(default_corpus(progress=False), progress=False)).table() + "\n```")
+
+
+def fine_tune_curve() -> str:
+    """The shipped checkpoint's own training record: each epoch of the run that made it (its second
+    stage, which started from the first stage's epoch 29), as its history holds it."""
+    from model.seq2seq.checkpoint import load_file
+    from model.seq2seq.generate import DEFAULT_CHECKPOINT
+
+    checkpoint = load_file(DEFAULT_CHECKPOINT)
+    history, kept = checkpoint["history"], checkpoint["epoch"]
+    shown = [h for h in history if h["epoch"] in {1, 2, 4, 6, 8, 10, 12, 13, 14, 15, kept}]
+
+    def cells(key, digits):
+        return " | ".join((f"**{h[key]:.{digits}f}**" if h["epoch"] == kept else f"{h[key]:.{digits}f}") for h in shown)
+
+    rows = ["| fine-tune epoch | " + " | ".join(f"**{h['epoch']}**" if h["epoch"] == kept else str(h["epoch"])
+                                                for h in shown) + " |",
+            "|" + " --- |" * (len(shown) + 1),
+            f"| val MSE | {cells('val_mse', 3)} |", f"| clips: FGD | {cells('val_clip_fgd', 2)} |",
+            f"| clips: accel/GT | {cells('val_clip_acceleration_ratio', 2)} |",
+            f"| clips: semantic | {cells('val_clip_semantic', 2)} |"]
+    return _fragment("`./dev run python docs/measure.py fine_tune_curve` (the shipped checkpoint's history; epoch "
+                     f"{kept}, in bold, is the one it keeps)", "\n".join(rows))
+
+
+def lifting_table() -> str:
+    """The shipped lifting network's depth error on the synthetic corpus's held-out 3D truth
+    (`gesture-study robot lift-eval`)."""
+    import json
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-m", "cli.main", "robot", "lift-eval", "--json"], capture_output=True,
+                         text=True, check=True, cwd=ROOT).stdout
+    data = json.loads(out)
+    rows = ["| | mean | 90th percentile |", "| --- | --- | --- |"]
+    rows += [f"| {name} | {row['mean']:.4f} | {row['p90']:.4f} |" for name, row in data["depth_error"].items()]
+    return _fragment(f"`./dev run python docs/measure.py lifting` (`gesture-study robot lift-eval`: "
+                     f"{data['held_out_poses']:,} held-out poses, shoulder widths)", "\n".join(rows))
+
+
+MEASUREMENTS = {"evaluation": evaluation_table, "table_1": table_1, "fine_tune_curve": fine_tune_curve,
+                "lifting": lifting_table}
+# the benchmarks: fragment name -> (script, its arguments); their figures are timings, never compared
+BENCHMARKS = {"bench_demo_full": ("bench_demo.py", ["--full"]), "bench_demo_quick": ("bench_demo.py", []),
+              "bench_corpus": ("bench_corpus.py", ["--hours", "8"]), "bench_bleu": ("bench_bleu.py", []),
+              "bench_video": ("bench_video.py", []),
+              "bench_inference": ("bench_inference.py", []), "bench_training": ("bench_training.py", []),
+              "bench_stimuli": ("bench_stimuli.py", []), "bench_analysis": ("bench_analysis.py", []),
+              "bench_robot": ("bench_robot.py", []), "bench_ingest": ("bench_ingest.py", [])}
+
+
+def run_benchmark(name: str) -> str:
+    """Run one benchmark script and return its printed figures as a fragment."""
+    import subprocess
+
+    script, arguments = BENCHMARKS[name]
+    printed = subprocess.run([sys.executable, str(ROOT / "bench" / script), *arguments], capture_output=True,
+                             text=True, check=True, cwd=ROOT).stdout
+    command = " ".join([f"bench/{script}", *arguments])
+    return _fragment(f"`./dev run python docs/measure.py --bench {name}` (`{command}`, on one of these 2-core machines)",
+                     "```\n" + printed.rstrip() + "\n```")
+
+
+def _fragment(made_by: str, body: str) -> str:
+    return f"*Made by {made_by}; not edited by hand.*\n\n{body.rstrip()}\n"
+
+
+def write_fragment(name: str, text: str) -> Path:
+    """Write `docs/measured/NAME.md` (a benchmark script's figures go through here too)."""
+    MEASURED.mkdir(exist_ok=True)
+    path = MEASURED / f"{name}.md"
+    path.write_text(text)
+    return path
+
+
+def blocks(page: Path) -> list[tuple[str, str]]:
+    """(fragment name, what the page shows between its markers) of every marked block of a page."""
+    return [(m.group(2), m.group(3)) for m in BLOCK.finditer(page.read_text())]
+
+
+def include() -> list[Path]:
+    """Copy every fragment into the pages' marked blocks; returns the pages changed."""
+    changed = []
+    for page in PAGES:
+        text = page.read_text()
+        new = BLOCK.sub(lambda m: m.group(1) + (MEASURED / f"{m.group(2)}.md").read_text() + m.group(4), text)
+        if new != text:
+            page.write_text(new)
+            changed.append(page)
+    return changed
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", help=f"measurements to make (default all: {', '.join(MEASUREMENTS)})")
+    parser.add_argument("--include", action="store_true", help="only copy the fragments into the pages")
+    parser.add_argument("--bench", nargs="*", metavar="NAME", default=None,
+                        help=f"run benchmarks instead (default all: {', '.join(BENCHMARKS)})")
+    args = parser.parse_args(argv)
+    if args.bench is not None:
+        for name in args.bench or BENCHMARKS:
+            if name not in BENCHMARKS:
+                parser.error(f"no benchmark {name!r}; choose from {', '.join(BENCHMARKS)}")
+            print(f"wrote {write_fragment(name, run_benchmark(name))}", flush=True)
+    elif not args.include:
+        for name in args.names or MEASUREMENTS:
+            if name not in MEASUREMENTS:
+                parser.error(f"no measurement {name!r}; choose from {', '.join(MEASUREMENTS)}")
+            print(f"wrote {write_fragment(name, MEASUREMENTS[name]())}")
+    for page in include():
+        print(f"included the fragments in {page.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
