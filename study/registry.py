@@ -38,7 +38,8 @@ class Registry:
             target = next((e.value for e in metadata.entry_points(group=self.group) if e.name == name), None)
         if target is None:
             raise UserError(f"{where + ': ' if where else ''}no {self.kind} {name!r}; the {self.kind}s are "
-                            f"{', '.join(self.names())}")
+                            f"{', '.join(self.names())} (one another package provides is found once that package "
+                            "is installed)")
         module, _, attribute = target.partition(":")
         thing = getattr(importlib.import_module(module), attribute)
         thing = thing() if isinstance(thing, type) else thing
