@@ -147,12 +147,22 @@ def load_plan(folder: str | Path) -> Plan:
 
 
 def _plan(data: dict, folder: Path | None) -> Plan:
-    def sentences(items):
-        return tuple(Sentence(s["id"], s["text"]) for s in items)
+    # Slots repeat the same few videos, sentences and trials in other orders: each is made once and
+    # shared (frozen, so safely), which makes reading a plan of 10,000 slots about as quick as its JSON.
+    made: dict[tuple, object] = {}
 
-    slots = tuple(Slot(s["number"], sentences(s["sentences"]),
-                       tuple(Trial(t["position"], t["sentence_id"], tuple(Shown(**v) for v in t["shown"]))
-                             for t in s["trials"]), dict(s["design"])) for s in data["slots"])
+    def once(kind, *fields):
+        return made.get((kind, *fields)) or made.setdefault((kind, *fields), kind(*fields))
+
+    def sentences(items):
+        return tuple(once(Sentence, s["id"], s["text"]) for s in items)
+
+    def trial(t):
+        shown = tuple(once(Shown, v["method"], v["video"], v["url"], v["duration"]) for v in t["shown"])
+        return once(Trial, t["position"], t["sentence_id"], shown)
+
+    slots = tuple(Slot(s["number"], sentences(s["sentences"]), tuple(trial(t) for t in s["trials"]), dict(s["design"]))
+                  for s in data["slots"])
     open_slots = data.get("open_slots")
     return Plan(study=data["study"], study_sha256=data["study_sha256"], batch_id=data["batch_id"],
                 design=data["design"], platform=data["platform"], methods=tuple(data["methods"]),
