@@ -117,9 +117,18 @@ def read_study(folder: str | Path) -> dict:
         return {}
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as err:
+        scale = data.get("scale")
+        if scale is not None and not (len(scale) == 2 and all(isinstance(x, (int, float)) for x in scale)):
+            raise ValueError(f"scale {scale!r} is not [lowest, highest]")
+        options = {"scale": tuple(scale) if scale else None, "order": data.get("methods"),
+                   "labels": data.get("method_labels"), "colours": data.get("method_colours"),
+                   "indexes": data.get("indexes"), "index_names": data.get("index_names")}
+        for key in ("order", "indexes"):
+            if options[key] is not None and not isinstance(options[key], list):
+                raise ValueError(f"{key} is not a list")
+        for key in ("labels", "colours", "index_names"):
+            if options[key] is not None and not isinstance(options[key], dict):
+                raise ValueError(f"{key} is not an object")
+    except (OSError, ValueError, TypeError, AttributeError) as err:
         raise AnalysisError(f"{path}: not a readable study record ({err}); ingest the results again") from err
-    options = {"scale": tuple(data["scale"]) if data.get("scale") else None, "order": data.get("methods"),
-               "labels": data.get("method_labels"), "colours": data.get("method_colours"),
-               "indexes": data.get("indexes"), "index_names": data.get("index_names")}
     return {k: v for k, v in options.items() if v is not None}

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
-from core.errors import UserError
+from core.errors import UserError, UserNotice
 from core.paths import check_output_folder
 
 
@@ -34,6 +35,10 @@ def _run_analyze(args) -> None:
     check_output_folder(args.out, "--out")
     responses = read_responses(args.responses)
     study = read_study(args.responses.parent)  # the study's scale, method order, labels and index names
+    if not study and args.scale is None:
+        warnings.warn(UserNotice(f"no study.json beside {args.responses} (ingest writes it): the scores are not "
+                                 "checked against a scale and the methods come in the data's order; give --scale LOW "
+                                 "HIGH, or ingest the results again"))
     participants = None
     if args.participants is not None:
         if not args.participants.exists():

@@ -117,10 +117,13 @@ def _run_simulate(args) -> None:
     from study.simulate_workers import parse_effects, simulate_results
 
     check_output_file(args.out, "--out", (".csv",))
+    from study.designs import get_design
+
     plan = load_plan(args.batch)
     config = SimulationConfig()
-    if args.effects is not None:
-        config.effects = parse_effects(args.effects, list(plan.methods), list(config.effects))
+    if args.effects is not None:  # the indexes the design asks about (the Likert design: Table II's)
+        indexes = get_design(plan.design).analysis().get("indexes") or list(config.effects)
+        config.effects = parse_effects(args.effects, list(plan.methods), indexes)
     if args.noise is not None:
         if not 0 <= args.noise <= 10:
             raise UserError(f"--noise is a standard deviation in scale points, 0 to 10, not {args.noise}")

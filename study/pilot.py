@@ -6,7 +6,9 @@ Only the batch's own files are served: a slot's page (`/slot/N`, with the videos
 server and the form posting back to it, `/submit`) and the videos the plan names (`/videos/NAME`);
 any other path is 404, so nothing escapes the batch folder. A submission's body is size-limited and
 checked against the slot's fields (`Design.fields`: every answer present and in range); a broken
-one is answered with an error and kept aside in `rejected/`, never lost.
+one is answered with an error and kept aside in `rejected/`, never lost. Answers are plain text
+(nothing a form sent is echoed as HTML), and a form posted from another site's page (its browser
+says so in `Origin`) is refused, so no page elsewhere can add rows to the results.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import parse_qs, urlsplit
 
+from core.errors import UserError
 from core.paths import write_text_atomically
 from study.designs import encode_page_data, get_design, page_html
 from study.plan import load_plan
@@ -28,6 +31,7 @@ from study.platforms import Pages, get_platform
 from study.submissions import Submission, check_answers, whole_number
 
 MAX_BODY = 512 * 1024  # bytes: a full session's answers are a few kilobytes
+PLAIN = "text/plain; charset=utf-8"  # what the pilot answers a form with: nothing it sent is read as HTML
 SUBMIT = {"action": "/submit", "fields": {"assignmentId": "assignmentId"}, "preview": {"assignmentId": [""]}}
 TIME_FORMAT = "%a %b %d %H:%M:%S %Z %Y"
 
@@ -45,14 +49,16 @@ class Pilot:
         self.started: dict[str, float] = {}  # assignment -> when its page was first served
         slots = self.plan.published_slots()
         self.fields = list(self.design.fields(self.plan, slots[0])) if slots else []
+        if self.results.exists():  # results of another version (other columns) are not appended to
+            try:
+                self.platform.write_results(self.plan, [], self.results, self.fields, append=True)
+            except ValueError as err:
+                raise UserError(f"{self.results}: {err}; ingest it and move it aside, then pilot again") from err
 
     def page(self, number: int) -> str:
         slot = self.plan.slots[number]
         data = {**Pages(self.plan, self.design).data(slot), "submit": SUBMIT}  # posted back here
-        for trial in data.get("trials", []):  # the videos from this server, not from the batch's base URL
-            if "url" in trial:
-                trial["url"] = "/videos/" + trial["url"].rsplit("/", 1)[-1]
-        return page_html(self.design, encode_page_data(data))
+        return page_html(self.design, encode_page_data(_local_videos(data, self.plan.base_url + "/")))
 
     def record(self, form: dict[str, str]) -> str:
         """Append a checked submission to results.csv; returns its assignment id."""
@@ -76,6 +82,17 @@ class Pilot:
         path = self.rejected / f"{datetime.now(timezone.utc):%Y%m%dT%H%M%S}-{uuid.uuid4().hex[:8]}.json"
         return write_text_atomically(path, json.dumps({"reason": reason, "body": body.decode("utf-8", "replace")},
                                                       ensure_ascii=False))
+
+
+def _local_videos(data, base: str):
+    """The page data with every video address of the batch's base URL pointed at this server."""
+    if isinstance(data, dict):
+        return {k: _local_videos(v, base) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_local_videos(v, base) for v in data]
+    if isinstance(data, str) and data.startswith(base):
+        return "/videos/" + data[len(base):]
+    return data
 
 
 def make_server(pilot: Pilot, port: int = 0) -> ThreadingHTTPServer:
@@ -106,26 +123,29 @@ def make_server(pilot: Pilot, port: int = 0) -> ThreadingHTTPServer:
             name = path[len("/videos/"):] if path.startswith("/videos/") else None
             if name in pilot.plan.videos and (pilot.batch / "videos" / name).is_file():  # the plan's own only
                 return self.send(HTTPStatus.OK, (pilot.batch / "videos" / name).read_bytes(), "video/mp4")
-            self.send(HTTPStatus.NOT_FOUND, b"not found")
+            self.send(HTTPStatus.NOT_FOUND, b"not found", PLAIN)
 
         def do_POST(self):
             if urlsplit(self.path).path != SUBMIT["action"]:
                 return self.send(HTTPStatus.NOT_FOUND, b"not found")
+            origin = self.headers.get("Origin")
+            own = {f"http://127.0.0.1:{self.server.server_address[1]}", f"http://localhost:{self.server.server_address[1]}"}
+            if origin not in (None, "null", *own):  # a form on another site's page, posted through the browser
+                return self.send(HTTPStatus.FORBIDDEN, b"submissions come from this pilot's own pages", PLAIN)
             text = self.headers.get("Content-Length", "")
             if not (text.isascii() and text.isdigit()):  # no sign: a negative length would read without end
-                return self.send(HTTPStatus.LENGTH_REQUIRED, b"a submission needs its length")
+                return self.send(HTTPStatus.LENGTH_REQUIRED, b"a submission needs its length", PLAIN)
             length = int(text)
             if length > MAX_BODY:
                 pilot.keep_aside(self.rfile.read(min(length, MAX_BODY)), f"body of {length} bytes, over {MAX_BODY}")
-                return self.send(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, b"too large; kept aside")
+                return self.send(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, b"too large; kept aside", PLAIN)
             body = self.rfile.read(length)
             try:
                 form = {k: v[0] for k, v in parse_qs(body.decode("utf-8"), keep_blank_values=True).items()}
                 assignment = pilot.record(form)
             except (ValueError, UnicodeDecodeError) as err:
                 kept = pilot.keep_aside(body, str(err))
-                return self.send(HTTPStatus.BAD_REQUEST, f"not recorded: {err}; kept as {kept.name}".encode())
-            self.send(HTTPStatus.OK, f"<!DOCTYPE html><title>thank you</title><p>Thank you: recorded as "
-                                     f"{assignment}.</p>".encode())
+                return self.send(HTTPStatus.BAD_REQUEST, f"not recorded: {err}; kept as {kept.name}".encode(), PLAIN)
+            self.send(HTTPStatus.OK, f"Thank you: recorded as {assignment}.".encode(), PLAIN)
 
     return ThreadingHTTPServer(("127.0.0.1", port), Handler)

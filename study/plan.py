@@ -135,13 +135,11 @@ def load_plan(folder: str | Path) -> Plan:
     except (OSError, UnicodeDecodeError, ValueError) as err:
         raise UserError(f"{path}: not a readable batch plan ({err}); build the batch again") from err
     version = data.get("plan_version") if isinstance(data, dict) else None
-    if version == 1:
-        data = _from_version_1(data)
-    elif version != PLAN_VERSION:
+    if version not in (1, PLAN_VERSION):
         raise UserError(f"{path}: plan version {version!r}, which this gesture-study (plan version {PLAN_VERSION}) "
                         "does not know; read it with the version that built it, or build the batch again")
     try:
-        return _plan(data, folder)
+        return _plan(_from_version_1(data) if version == 1 else data, folder)
     except (KeyError, TypeError, ValueError) as err:
         raise UserError(f"{path}: not a complete batch plan ({type(err).__name__}: {err}); build the batch again") from err
 
@@ -182,7 +180,8 @@ def _from_version_1(old: dict) -> dict:
                                      "duration": t["duration"]}]} for t in s["trials"]],
               "design": {"items": s["items"], "flipped": s["flipped"], "checks": s["checks"]}} for s in old["slots"]]
     return {**{k: v for k, v in old.items() if k not in ("slots", "hit", "impressions")},
-            "batch_id": old.get("batch_id") or old["study_sha256"][:20], "platform": "mturk",
+            # the id its responses carry: ingestion named a batch without one by its study
+            "batch_id": old.get("batch_id") or old["study"], "platform": "mturk",
             "settings": {"impressions": old.get("impressions", True),
                          "attention_checks": any("words" in s["checks"] for s in old["slots"])},
             "platform_settings": dict(old.get("hit", {})), "slots": slots}

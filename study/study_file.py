@@ -142,7 +142,8 @@ def _renamed_hit(data: dict, where) -> dict:
     if not isinstance(data["hit"], dict):
         raise UserError(f"{where('hit')}: hit must be a table ([hit])")
     warnings.warn(UserNotice(f"{where('hit')}: [hit] is now [platform] (with name = \"mturk\"); it was read as "
-                             "MTurk's settings: rename it"), stacklevel=3)
+                             "MTurk's settings; rename it before your next study (the file's text keys its stimuli "
+                             "and batches, so a renamed file builds them anew)"), stacklevel=3)
     return {**{k: v for k, v in data.items() if k != "hit"}, "platform": {"name": "mturk", **data["hit"]}}
 
 

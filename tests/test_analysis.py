@@ -341,6 +341,23 @@ def test_scores_outside_the_scale_are_refused(bad, tmp_path, capsys):
     # the flag wins over the study's record
     if bad in (0, 7):
         assert main(["analyze", str(path), "--out", str(tmp_path / "out"), "--scale", "0", "7"]) == 0
+    # neither: analysed unchecked, and said so
+    (tmp_path / "study.json").unlink()
+    capsys.readouterr()
+    assert main(["analyze", str(path), "--out", str(tmp_path / "unchecked")]) == 0
+    warned = capsys.readouterr().err
+    assert "warning: no study.json beside" in warned and "are not checked against a scale" in warned
+
+
+@pytest.mark.parametrize("record, reason", [("[]", "not a readable study record"),
+                                            ('{"scale": 5}', "not a readable study record"),
+                                            ('{"scale": [1, "high"]}', "is not \\[lowest, highest\\]"),
+                                            ('{"methods": "proposed"}', "order is not a list"),
+                                            ("{broken", "not a readable study record")])
+def test_a_damaged_study_record_is_one_line(record, reason, tmp_path):
+    (tmp_path / "study.json").write_text(record)
+    with pytest.raises(AnalysisError, match=reason):
+        analysis.read_study(tmp_path)
 
 
 def test_an_unknown_reference_method_is_refused(tmp_path, capsys):

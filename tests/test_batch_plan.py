@@ -155,3 +155,17 @@ def test_a_plan_of_version_1_reads_as_the_same_plan_made_today(tmp_path):
     manifest = json.loads((data / "manifest.json").read_text())
     today = plan_batch(study, manifest, old.participants, old.base_url, batch_id=old.batch_id)
     assert today.replace(folder=tmp_path) == old  # every slot, order, flip and check as the old toolkit planned them
+
+
+def test_a_damaged_or_older_version_1_plan(tmp_path):
+    from study.plan import load_plan
+
+    data = json.loads((__import__("pathlib").Path(__file__).parent / "data" / "v1" / "batch.json").read_text())
+    del data["slots"][1]["items"]
+    (tmp_path / "batch.json").write_text(json.dumps(data))
+    with pytest.raises(UserError, match="not a complete batch plan \\(KeyError: 'items'\\); build the batch again"):
+        load_plan(tmp_path)
+    data = json.loads((__import__("pathlib").Path(__file__).parent / "data" / "v1" / "batch.json").read_text())
+    del data["batch_id"]  # the first plans had none: their responses carry the study's name
+    (tmp_path / "batch.json").write_text(json.dumps(data))
+    assert load_plan(tmp_path).batch_id == data["study"]

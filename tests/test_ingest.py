@@ -102,6 +102,10 @@ def test_every_bad_row_is_reported_never_dropped(tmp_path, capsys):
     broken = results_file(tmp_path / "e.csv", [{"assignment": "B", "worker": "W6", "answers": {}, "raw": "{not json"}],
                           task_answers=True)
     assert ingest([broken], batch, tmp_path / "out").problems[0]["reason"].startswith("Answer.taskAnswers is not")
+    watched = results_file(tmp_path / "g.csv", [{"assignment": "V", "worker": "W8",
+                                                 "answers": {**answers(plan, 1), "v3_seconds": "abc"}}])
+    problem = ingest([watched], batch, tmp_path / "out").problems[0]
+    assert problem["column"] == "v3_seconds" and "'abc' is not a number of seconds" in problem["reason"]
     slow = results_file(tmp_path / "f.csv", [{"assignment": "T", "worker": "W7", "answers": answers(plan, 1)}])
     slow.write_text(slow.read_text().replace(",600,", ",12 minutes,"))
     problem = ingest([slow], batch, tmp_path / "out").problems[0]

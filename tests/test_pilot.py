@@ -217,3 +217,33 @@ def test_the_pilots_results_go_through_ingest_unflipped(server, tmp_path, capsys
 
     responses = analysis.read_responses(out / "responses.parquet")
     assert set(responses["method"]) == set(pilot.plan.methods) and responses["score"].between(1, 5).all()
+
+
+def test_answers_are_plain_text_and_other_sites_cannot_post(server):
+    """Nothing a form sent comes back as HTML, and a form on another site's page (the browser says
+    so in Origin) is refused: no page elsewhere adds rows to the results."""
+    pilot, url = server
+    script = "<script>alert(1)</script>"
+    request = urllib.request.Request(url + "/submit", data=urllib.parse.urlencode({"slot": script}).encode(),
+                                     method="POST")
+    try:
+        urllib.request.urlopen(request, timeout=10)
+    except urllib.error.HTTPError as err:
+        assert err.code == 400 and err.headers["Content-Type"].startswith("text/plain")
+    forged = urllib.request.Request(url + "/submit", data=urllib.parse.urlencode(full_answers(pilot)).encode(),
+                                    method="POST", headers={"Origin": "https://elsewhere.example"})
+    assert get(forged) == (403, b"submissions come from this pilot's own pages")
+    own = urllib.request.Request(url + "/submit", data=urllib.parse.urlencode(full_answers(pilot)).encode(),
+                                 method="POST", headers={"Origin": url})
+    with urllib.request.urlopen(own, timeout=10) as answer:
+        assert answer.headers["Content-Type"].startswith("text/plain") and b"recorded as A-TEST-1" in answer.read()
+    assert len(list(csv.DictReader(open(pilot.results, newline="")))) == 1
+
+
+def test_results_of_another_version_are_not_appended_to(server):
+    from core import UserError
+
+    pilot, _ = server
+    pilot.results.write_text("HITId,AssignmentId,WorkerId,Input.page,Answer.slot\nH,A,W,x,0\n")
+    with pytest.raises(UserError, match="results.csv: it has other columns than this batch's results .*move it aside"):
+        Pilot(pilot.batch)

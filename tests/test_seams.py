@@ -244,6 +244,10 @@ def test_the_toy_platforms_page_submits_where_the_platform_says_in_a_real_browse
     try:
         driver.get(f"{here}/pages/slot1.html")  # no PID: a preview
         assert driver.find_element(By.ID, "preview").is_displayed()
+        crafted = urllib.parse.quote("javascript:alert(1)//")  # a link that would make the form run script
+        driver.get(f"{here}/pages/slot1.html?PID=W42&returnTo={crafted}")
+        assert driver.find_element(By.ID, "preview").is_displayed()
+        assert driver.execute_script("return document.getElementById('answers').getAttribute('action')") == ""
         driver.get(f"{here}/pages/slot1.html?PID=W42&returnTo={urllib.parse.quote(here)}")
         assert not driver.find_element(By.ID, "preview").is_displayed()
         for section in driver.find_elements(By.CSS_SELECTOR, "section.trial"):

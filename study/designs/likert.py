@@ -34,7 +34,7 @@ from study.designs.base import Design
 from study.plan import Trial
 from study.questionnaire import (INDEX_NAMES, INSTRUCTED_RESPONSE, QUESTIONNAIRE, SCALE, presentation, table_ii,
                                  unflip, word_question)
-from study.submissions import Field
+from study.submissions import Field, seconds_of
 
 ITEMS = {item.field: item for item in table_ii()}
 ANSWERS = {str(a): a for a in range(SCALE[0], SCALE[1] + 1)}  # a form's answer on the scale, exactly
@@ -128,6 +128,11 @@ class Likert(Design):
                     raise ValueError(f"{name}: no answer" if value == "" else
                                      f"{name}: {value!r} is not an answer on the {SCALE[0]}-{SCALE[1]} scale")
                 scores.append(unflip(ANSWERS[value], flipped))
+            seconds = answers.get(f"v{trial.position}_seconds", "")
+            try:
+                seconds_of(seconds)  # the too-fast rule reads it: a number or nothing
+            except ValueError as err:
+                raise ValueError(f"v{trial.position}_seconds: {err}") from err
         k = len(items)
         return {"sentence_id": [t.sentence_id for t in slot.trials for _ in range(k)],
                 "method": [t.method for t in slot.trials for _ in range(k)],

@@ -1,12 +1,17 @@
   // Where the form goes, from the platform's submit target in the page data (`submit`):
   // `action` with {NAME} taken from the page address's parameter NAME (else `defaults`), the
   // form's hidden `fields` copied from the address's parameters, and `preview`: the parameters
-  // whose value (none counts as "") means the page is only a preview.
+  // whose value (none counts as "") means the page is only a preview. An address from the page's
+  // parameters goes nowhere but https, this page's own server, or this machine (a pilot): a
+  // crafted link cannot make the form run script or post elsewhere in the clear.
   function setUpSubmission(form, submit) {
     var params = new URLSearchParams(window.location.search);
-    form.action = submit.action.replace(/\{(\w+)\}/g, function (_, name) {
+    var action = submit.action.replace(/\{(\w+)\}/g, function (_, name) {
       return (params.get(name) || (submit.defaults || {})[name] || "").replace(/\/$/, "");
     });
+    var safe = /^(https:\/\/|\/(?!\/)|http:\/\/(127\.0\.0\.1|localhost)(:\d+)?\/)/.test(action);
+    form.action = safe ? action : "";
+    if (!safe) { return true; }  // no safe place to send it: a preview
     Object.keys(submit.fields || {}).forEach(function (name) {
       var input = document.createElement("input");
       input.type = "hidden";

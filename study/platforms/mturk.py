@@ -106,6 +106,11 @@ class MTurk(Platform):
             rows.append(row)
         if append:  # a line at a time (the pilot's): the header when the file is new
             new = not path.exists()
+            if not new:
+                with open(path, newline="", encoding="utf-8-sig") as f:
+                    header = next(csv.reader(f), [])
+                if header != columns:
+                    raise ValueError("it has other columns than this batch's results (another version wrote it)")
             with open(path, "a", newline="", encoding="utf-8") as f:
                 writer = csv.DictWriter(f, fieldnames=columns)
                 if new:
