@@ -16,7 +16,8 @@ and no participant id.
       responses.csv, responses.parquet   the tidy table (the same rows)
       participants.csv                   who is excluded and why (`study.exclusions`)
       assignments.csv                    each assignment's slot and the answers the exclusions read
-      problems.csv                       the records that could not be used
+      problems.csv                       the records that could not be used (of every file ingested, kept
+                                         until that file is ingested again)
       study.json                         what the analysis needs to know of the study, as data
 """
 
@@ -26,6 +27,7 @@ import csv
 import hashlib
 import hmac
 import json
+import re
 import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,10 +63,24 @@ def pseudonymiser(batch: Path):
     return lambda person: "P" + hmac.new(key, person.encode(), hashlib.sha256).hexdigest()[:12]
 
 
+def people_text(people) -> str:
+    """Platform ids one per line: as they are when plain, JSON-quoted when they hold anything else
+    (spaces, quotes, line breaks, a leading quote), so every id comes back as it was."""
+    plain = re.compile(r'[^\s"]+')
+    return "".join((p if plain.fullmatch(p) else json.dumps(p, ensure_ascii=False)) + "\n" for p in sorted(people))
+
+
+def read_people(path: Path) -> list[str]:
+    """The ids of a list `people_text` wrote (empty when there is none)."""
+    if not path.exists():
+        return []
+    return [json.loads(line) if line.startswith('"') else line for line in path.read_text(encoding="utf-8").splitlines()
+            if line]
+
+
 def past_participants(batch: Path) -> set[str]:
     """The platform ids that took part in this batch (and, for a top-up, in the batches before it)."""
-    path = batch / PARTICIPANTS_FILE
-    return set(path.read_text().split()) if path.exists() else set()
+    return set(read_people(batch / PARTICIPANTS_FILE))
 
 
 def record_participants(batch: Path, people: set[str]) -> None:
@@ -72,7 +88,7 @@ def record_participants(batch: Path, people: set[str]) -> None:
     known = past_participants(batch)
     if people <= known:
         return
-    write_text_atomically(batch / PARTICIPANTS_FILE, "".join(p + "\n" for p in sorted(known | people)), private=True)
+    write_text_atomically(batch / PARTICIPANTS_FILE, people_text(known | people), private=True)
 
 
 def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ingested:
@@ -91,7 +107,7 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
     new_assignments, people = [], set()
     for sub in submissions:
         where = {"file": sub.source[0], "row": sub.source[1]}
-        if sub.participant.isascii() and sub.participant.isalnum():  # took part, even if their answers are unusable
+        if sub.participant:  # took part, even if their answers are unusable: kept out of a top-up, whatever the id
             people.add(sub.participant)
         if sub.problem is not None:
             done.problems.append({**where, "column": sub.problem[0], "reason": sub.problem[1]})
@@ -123,7 +139,9 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
         done.added.append(sub.assignment)
     if done.added:
         _write(out, plan, design, _read_responses(out, new, columns), known + new_assignments)
-    _write_table(out / "problems.csv", PROBLEM_COLUMNS, done.problems)
+    read_now = {Path(p).name for p in results}  # a file read again has its problems found again
+    earlier = [p for p in _read_csv(out / "problems.csv") if p["file"] not in read_now]
+    _write_table(out / "problems.csv", PROBLEM_COLUMNS, earlier + done.problems)
     record_participants(batch, people)
     return done
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from study.ingest import KEEP_OUT_FILE
+from study.ingest import KEEP_OUT_FILE, read_people
 from study.plan import load_plan
 from study.platforms import get_platform
 
@@ -15,6 +15,5 @@ def publish(batch: str | Path, live: bool = False, client=None, log=print) -> di
     """Publish the batch's tasks not yet published; returns the platform's record of them."""
     batch = Path(batch)
     plan = load_plan(batch)
-    keep_out = batch / KEEP_OUT_FILE
-    people = keep_out.read_text().split() if keep_out.exists() else []  # fixed when the top-up was made
+    people = read_people(batch / KEEP_OUT_FILE)  # fixed when the top-up was made
     return get_platform(plan.platform).publish(batch, plan, live, client, log, people)

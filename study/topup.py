@@ -26,7 +26,7 @@ from pathlib import Path
 
 from core.errors import UserError
 from study.batch import new_batch_id, write_batch
-from study.ingest import KEEP_OUT_FILE, KEY_FILE, PARTICIPANTS_FILE, past_participants
+from study.ingest import KEEP_OUT_FILE, KEY_FILE, PARTICIPANTS_FILE, past_participants, people_text
 from study.plan import Plan, load_plan
 
 
@@ -81,7 +81,7 @@ def top_up(batch: str | Path, responses: str | Path, out: str | Path) -> tuple[P
                           open_slots=tuple(s.number for s in parent.slots if kept[s.number] == 0), folder=None)
     if plan.open_slots:
         used = {v.video for s in plan.published_slots() for t in s.trials for v in t.shown}
-        people = "".join(p + "\n" for p in sorted(past_participants(batch)))
+        people = people_text(past_participants(batch))
         private = {KEY_FILE: (batch / KEY_FILE).read_text(), PARTICIPANTS_FILE: people, KEEP_OUT_FILE: people}
         write_batch(plan, {v: batch / "videos" / v for v in sorted(used)}, out, private=private)
     return plan, kept

@@ -157,3 +157,34 @@ def test_the_exclusion_rules(tmp_path):
     assert people["opposed"]["reason"] == "inconsistent answers in 40% of ratings"
     assert people["keep"]["reason"] == "took part 2 times" and people["keep"]["assignments"] == "keep twice"
     assert all(p["excluded"] == "True" for p in people.values())
+
+
+def test_a_ragged_or_huge_row_is_that_rows_problem_and_the_rest_is_ingested(tmp_path):
+    batch, plan = a_batch(tmp_path)
+    path = results_file(tmp_path / "h.csv", [{"assignment": f"A{k}", "worker": f"W{k}", "answers": answers(plan, k)}
+                                             for k in range(3)])
+    lines = path.read_text().splitlines()
+    lines[1] += ",one,two"  # more cells than the header
+    cells = lines[2].split(",")
+    cells[-1] = "x" * 200_000  # over csv's default field limit, which made the whole file unreadable
+    lines[2] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    done = ingest([path], batch, tmp_path / "out")
+    assert done.added == ["A2"]
+    reasons = {p["row"]: (p["column"], p["reason"]) for p in done.problems}
+    assert reasons[2] == ("row", "2 more cell(s) than the header has columns")
+    assert reasons[3][1].endswith("a cell of 200,000 characters, over the 131,072 a page sends")
+
+
+def test_problems_stay_with_the_file_they_came_from(tmp_path):
+    batch, plan = a_batch(tmp_path)
+    bad = results_file(tmp_path / "bad.csv", [{"assignment": "B", "worker": "W1",
+                                               "answers": {**answers(plan, 0), "v1_likeability_0": "9"}}])
+    good = results_file(tmp_path / "good.csv", [{"assignment": "G", "worker": "W2", "answers": answers(plan, 1)}])
+    assert len(ingest([bad], batch, tmp_path / "out").problems) == 1
+    ingest([good], batch, tmp_path / "out")  # a later, clean file: the earlier problem is still reported
+    problems = list(csv.DictReader(open(tmp_path / "out" / "problems.csv")))
+    assert [(p["file"], p["column"]) for p in problems] == [("bad.csv", "v1_likeability_0")]
+    fixed = results_file(tmp_path / "bad.csv", [{"assignment": "B", "worker": "W1", "answers": answers(plan, 0)}])
+    assert ingest([fixed], batch, tmp_path / "out").added == ["B"]  # the file again, corrected: its problem goes
+    assert list(csv.DictReader(open(tmp_path / "out" / "problems.csv"))) == []

@@ -184,3 +184,25 @@ def test_a_qualification_made_by_a_run_that_died_is_found_by_its_name(tmp_path):
     with stubber:
         record = publish(topup, client=client, log=lambda *a: None)
     assert record["keep_out"]["qualification"] == "QUAL9" and record["hits"]["9"]["HITId"] == "HIT9"
+
+
+def test_every_id_that_took_part_is_kept_out_as_it_was(tmp_path, monkeypatch):
+    """Ids a platform may give (or a pilot's participant type): markup, spaces, accents and CJK, a
+    leading '=', quotes and separators, very long ones, all reach the keep-out list unchanged."""
+    from study.ingest import ingest, past_participants, read_people
+    from study.topup import top_up
+    from test_ingest import answers, results_file
+
+    batch, plan = a_batch(tmp_path, participants=10)
+    ids = ["<script>", "two words", "CAFÉ日本", "=SUM(A1)", ';,"', "W" * 302, "PLAIN1"]
+    rows = [{"assignment": f"A{k}", "worker": worker, "answers": answers(plan, k)} for k, worker in enumerate(ids)]
+    ingest([results_file(tmp_path / "r.csv", rows)], batch, tmp_path / "responses")
+    assert past_participants(batch) == set(ids)
+    top, _ = top_up(batch, tmp_path / "responses", tmp_path / "topup")
+    assert sorted(read_people(tmp_path / "topup" / ".keep_out")) == sorted(ids)
+    sent = []  # what the platform is asked to keep out when the top-up is published
+    from study.platforms.mturk import MTurk
+
+    monkeypatch.setattr(MTurk, "publish", lambda self, batch, plan, live, client, log, keep_out: sent.append(keep_out))
+    publish(tmp_path / "topup", log=lambda *a: None)
+    assert sorted(sent[0]) == sorted(ids)

@@ -46,6 +46,7 @@ RESULT_COLUMNS = ["HITId", "HITTypeId", "Title", "Description", "Keywords", "Rew
 NO_CREDENTIALS = ("no AWS credentials: give them as boto3 reads them (AWS_ACCESS_KEY_ID and AWS_SECRET_ACCESS_KEY, "
                   "~/.aws/credentials or AWS_PROFILE)")
 TIME_FORMAT = "%a %b %d %H:%M:%S %Z %Y"  # MTurk's, e.g. "Thu Dec 17 14:51:35 UTC 2026"
+MAX_CELL = 131072  # characters: more than any field of a page (its text areas hold 2,000), and csv's own default
 
 
 class MTurk(Platform):
@@ -78,6 +79,7 @@ class MTurk(Platform):
     # results ----------------------------------------------------------------------------------------
     def read_results(self, paths):
         out = []
+        csv.field_size_limit(1 << 30)  # a huge cell is one row's problem (`_submission`), not the whole file's
         for path in paths:
             try:
                 with open(path, newline="", encoding="utf-8-sig") as f:
@@ -171,9 +173,17 @@ class MTurk(Platform):
 
 def _submission(row: dict, source: tuple[str, int]) -> Submission:
     """One row of a batch-results CSV as a Submission (with its problem, when it has one)."""
+    extra = row.pop(None, None)  # cells past the header's columns
     sub = Submission(participant=row.get("WorkerId") or "", assignment=row.get("AssignmentId") or "",
                      task=row.get("HITId") or "", started=row.get("AcceptTime") or "",
                      submitted=row.get("SubmitTime") or "", source=source)
+    if extra:
+        sub.problem = ("row", f"{len(extra)} more cell(s) than the header has columns")
+        return sub
+    huge = next((k for k, v in row.items() if v is not None and len(v) > MAX_CELL), None)
+    if huge is not None:
+        sub.problem = (huge, f"{huge}: a cell of {len(row[huge]):,} characters, over the {MAX_CELL:,} a page sends")
+        return sub
     if not sub.assignment or not sub.participant:
         sub.problem = ("AssignmentId" if not sub.assignment else "WorkerId", "empty")
         return sub
