@@ -149,18 +149,29 @@ def write_text_atomically(path: str | Path, text: str, private: bool = False) ->
     return Path(path)
 
 
+STALE_SECONDS = 3600  # a hidden partial folder this old was left by a build that died
+
+
 @contextmanager
 def atomic_folder(path: str | Path, record: str | None = None) -> Iterator[Path]:
     """A folder built whole under a hidden sibling (`.NAME.partial-XXXX`, unique, so two builds never
     share it) and renamed to `path` when the block ends; removed on any failure. `path` must be
     new or an empty folder (checked by the caller before the work); an empty folder that is there
     (the working folder, say) is filled entry by entry instead, `record` (the file that says the
-    folder is complete) last."""
+    folder is complete) last. Siblings left by a build killed over an hour ago (kill -9 leaves
+    them; another build's, still running, is younger) are removed first."""
     import shutil
+    import time
     import uuid
 
     final = Path(path).resolve()  # "." has no name to build beside
     final.parent.mkdir(parents=True, exist_ok=True)
+    for stale in final.parent.glob(f".{final.name}.partial-*"):
+        try:
+            if time.time() - stale.stat().st_mtime > STALE_SECONDS:
+                shutil.rmtree(stale, ignore_errors=True)
+        except OSError:
+            pass  # removed by another build meanwhile
     tmp = final.parent / f".{final.name}.partial-{uuid.uuid4().hex[:12]}"
     tmp.mkdir()
     try:

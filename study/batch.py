@@ -83,8 +83,8 @@ def write_batch(plan: Plan, videos: dict[str, Path], out: str | Path, private: d
     """The batch folder of `plan`: the plan, the videos (opaque name -> source file), the platform's
     files for its published slots and `private` files (mode 0600: the pseudonym key, past
     participants), built in a hidden sibling and renamed into place (`out` must be empty or new)."""
-    pages = Pages(plan, get_design(plan.design))
-    files = get_platform(plan.platform).batch_files(plan, pages)
+    platform = get_platform(plan.platform)
+    files = platform.batch_files(plan, Pages(plan, get_design(plan.design), platform))
     with atomic_folder(out, record=PLAN_FILE) as tmp:
         (tmp / "videos").mkdir()
         for opaque, source in videos.items():

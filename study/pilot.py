@@ -33,7 +33,6 @@ from study.submissions import Submission, check_answers, whole_number
 MAX_BODY = 512 * 1024  # bytes: a full session's answers are a few kilobytes
 PLAIN = "text/plain; charset=utf-8"  # what the pilot answers a form with: nothing it sent is read as HTML
 SUBMIT = {"action": "/submit", "fields": {"assignmentId": "assignmentId"}, "preview": {"assignmentId": [""]}}
-TIME_FORMAT = "%a %b %d %H:%M:%S %Z %Y"
 
 
 class Pilot:
@@ -57,7 +56,7 @@ class Pilot:
 
     def page(self, number: int) -> str:
         slot = self.plan.slots[number]
-        data = {**Pages(self.plan, self.design).data(slot), "submit": SUBMIT}  # posted back here
+        data = {**Pages(self.plan, self.design, self.platform).data(slot), "submit": SUBMIT}  # posted back here
         return page_html(self.design, encode_page_data(_local_videos(data, self.plan.base_url + "/")))
 
     def record(self, form: dict[str, str]) -> str:
@@ -70,8 +69,8 @@ class Pilot:
         submission = Submission(
             participant=form.get("workerId") or f"PILOT-{assignment[-6:]}", assignment=assignment, answers=answers,
             seconds=float(round(time.time() - accepted)), task=f"PILOT-{self.plan.study}-{slot.number:04d}",
-            started=datetime.fromtimestamp(accepted, timezone.utc).strftime(TIME_FORMAT),
-            submitted=datetime.now(timezone.utc).strftime(TIME_FORMAT))
+            started=datetime.fromtimestamp(accepted, timezone.utc).isoformat(timespec="seconds"),
+            submitted=datetime.now(timezone.utc).isoformat(timespec="seconds"))
         with self.lock:
             self.platform.write_results(self.plan, [submission], self.results, self.fields, append=True)
         return assignment

@@ -24,8 +24,8 @@ class Submission:
     answers: dict[str, str] = field(default_factory=dict)  # the form's fields as sent, `slot` among them
     seconds: float | None = None  # from accepting the task to submitting it
     task: str = ""  # the platform's id of the task answered (an MTurk HIT)
-    started: str = ""  # when it was accepted and submitted, as the platform writes times
-    submitted: str = ""
+    started: str = ""  # when it was accepted and submitted: ISO 8601 when the toolkit made the record
+    submitted: str = ""  # (the pilot), the platform's own text when read from its file
     source: tuple[str, int] = ("", 0)  # the file and row it was read from
     problem: tuple[str, str] | None = None  # (column, reason) when the reader could not use the record
 

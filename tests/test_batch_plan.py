@@ -18,11 +18,11 @@ from study.study_file import load_study
 
 
 def page_data(slot, plan):
-    return Pages(plan, get_design(plan.design)).data(slot)
+    return Pages(plan, get_design(plan.design), MTURK).data(slot)
 
 
 def input_csv(plan):
-    return MTURK.batch_files(plan, Pages(plan, get_design(plan.design)))["input.csv"]
+    return MTURK.batch_files(plan, Pages(plan, get_design(plan.design), MTURK))["input.csv"]
 
 METHODS = ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]
 TEXTS = ['she said "no" & left <fast>', "we can hold the whole world, in our hands", "never give up on big ideas today",

@@ -100,3 +100,25 @@ def test_an_unwritable_cache_is_one_line_before_the_work(tmp_path, monkeypatch, 
     assert "the speech cache /proc/no-cache/speech cannot be written" in capsys.readouterr().err
     assert main(["corpus", "sentences"]) == 2
     assert "the cache ($GESTURE_STUDY_CACHE) /proc/no-cache: cannot write into /proc" in capsys.readouterr().err
+
+
+def test_a_folder_is_written_whole_and_what_killed_builds_left_is_cleared(tmp_path):
+    """atomic_folder: a failure leaves nothing under the final name; a hidden partial folder older
+    than an hour (a build killed with kill -9) goes at the next build; a younger one (another build,
+    running) is left alone."""
+    from core.paths import STALE_SECONDS, atomic_folder
+
+    out = tmp_path / "batch"
+    with pytest.raises(RuntimeError):
+        with atomic_folder(out) as tmp:
+            (tmp / "half.txt").write_text("half")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+    old, young = tmp_path / ".batch.partial-killed", tmp_path / ".batch.partial-running"
+    old.mkdir(), young.mkdir()
+    os.utime(old, (time.time() - STALE_SECONDS - 60,) * 2)
+    with atomic_folder(out, record="done") as tmp:
+        (tmp / "a").write_text("a")
+        (tmp / "done").write_text("")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".batch.partial-running", "batch"]
+    assert sorted(p.name for p in out.iterdir()) == ["a", "done"]

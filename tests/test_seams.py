@@ -7,7 +7,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -121,9 +120,9 @@ def test_the_toy_designs_page_in_a_real_browser(toys, small_corpus, tmp_path, mo
         for k, section in enumerate(sections):  # yes to the first video, no to the second
             section.find_elements(By.CSS_SELECTOR, "input[type=radio]")[k].click()
         driver.find_element(By.ID, "send").click()
-        deadline = time.monotonic() + 20
-        while "recorded as" not in driver.page_source and time.monotonic() < deadline:
-            time.sleep(0.1)
+        from selenium.webdriver.support.ui import WebDriverWait
+
+        WebDriverWait(driver, 60).until(lambda d: "recorded as" in d.page_source)  # the browser's load, not a clock
         assert "recorded as A-TOY" in driver.page_source
     finally:
         driver.quit()
@@ -217,7 +216,7 @@ def test_the_toy_platforms_page_submits_where_the_platform_says_in_a_real_browse
     study = load_study(study_file)
     folder, _ = fake_stimuli(tmp_path, study, ["we hold the world", "never give up"])
     plan = build_batch(study, folder, 2, "https://example.org/v", tmp_path / "batch")
-    posted = []
+    posted, arrived = [], threading.Event()
 
     class Platform(BaseHTTPRequestHandler):  # the platform's side: the batch's pages, and where forms go
         def log_message(self, *args):
@@ -233,6 +232,7 @@ def test_the_toy_platforms_page_submits_where_the_platform_says_in_a_real_browse
         def do_POST(self):
             length = int(self.headers["Content-Length"])
             posted.append((self.path, dict(urllib.parse.parse_qsl(self.rfile.read(length).decode()))))
+            arrived.set()
             self.send_response(200)
             self.end_headers()
             self.wfile.write(b"<p>finished</p>")
@@ -253,9 +253,7 @@ def test_the_toy_platforms_page_submits_where_the_platform_says_in_a_real_browse
         for section in driver.find_elements(By.CSS_SELECTOR, "section.trial"):
             section.find_elements(By.CSS_SELECTOR, "input[type=radio]")[0].click()  # yes, yes
         driver.find_element(By.ID, "send").click()
-        deadline = time.monotonic() + 20
-        while not posted and time.monotonic() < deadline:
-            time.sleep(0.1)
+        assert arrived.wait(60), "the form never reached the platform"
     finally:
         driver.quit()
         server.shutdown()
@@ -270,3 +268,21 @@ def test_the_toy_platforms_page_submits_where_the_platform_says_in_a_real_browse
     assert ingest([tmp_path / "r.jsonl"], tmp_path / "batch", tmp_path / "responses").added == ["S1"]
     rows = pd.read_csv(tmp_path / "responses" / "responses.csv")
     assert rows["answer"].tolist() == [1, 1] and "W42" not in (tmp_path / "responses" / "responses.csv").read_text()
+
+
+def test_a_design_or_platform_lacking_a_method_cannot_be_registered():
+    from study.designs import Design
+    from study.platforms import Platform
+
+    class Half(Design):  # no score, simulate, ...
+        name = "half"
+
+        def trials(self, slot, videos, settings):
+            return []
+
+    with pytest.raises(TypeError, match="abstract method.*(fields|page_data|score|simulate)"):
+        register_design(Half)
+    with pytest.raises(TypeError, match="abstract method.*publish"):
+        register_platform(type("NoPublish", (Platform,), {"name": "nopub", "read_results": lambda self, p: [],
+                                                          "write_results": lambda self, *a, **k: None}))
+    assert "half" not in DESIGNS.names() and "nopub" not in PLATFORMS.names()

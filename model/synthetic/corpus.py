@@ -13,8 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import pickle
-import shutil
-import time
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -284,9 +282,6 @@ def default_corpus(config: SyntheticConfig = SyntheticConfig(), progress: bool =
     from core.paths import check_output_folder
 
     check_output_folder(path.parent, "the cache ($GESTURE_STUDY_CACHE)")  # before minutes of work
-    for stale in path.parent.glob(f".{path.name}.partial-*"):  # left by a build killed long ago
-        if time.time() - stale.stat().st_mtime > 3600:
-            shutil.rmtree(stale, ignore_errors=True)
     try:
         make_corpus(path, config, progress=progress)  # built aside and renamed: never half there
     except (OSError, UserError):

@@ -20,14 +20,16 @@ from __future__ import annotations
 import base64
 import html
 import json
+from abc import ABC, abstractmethod
 from importlib import resources
 from pathlib import Path
 
 from study.submissions import Field
 
 
-class Design:
-    """A study design; subclass it, set the class attributes, implement the methods."""
+class Design(ABC):
+    """A study design; subclass it, set the class attributes, implement the abstract methods (a
+    design lacking one cannot be made: Python names the methods it lacks)."""
 
     name: str = ""
     template: tuple[str, str] | Path = ("", "")  # the page template: (package, file), or a file's path
@@ -53,33 +55,33 @@ class Design:
     def check_study(self, study, where) -> None:
         """Refuse a study file this design cannot run (a UserError naming the key, `where(table, key)`)."""
 
+    @abstractmethod
     def trials(self, slot, videos: dict, settings: dict) -> list:
         """The trials (`study.plan.Trial`) of counterbalance slot `slot` (`study.counterbalance.Slot`);
         `videos`: (sentence id, method) -> `study.plan.Shown`."""
-        raise NotImplementedError
 
     def slot_data(self, study, slot, trials: list, texts: dict[str, str]) -> dict:
         """The design's own data of a slot (kept in the plan, JSON-able): orders, flips, checks
         with their right answers. `texts`: sentence id -> text, for every sentence of the study."""
         return {}
 
+    @abstractmethod
     def page_data(self, plan, slot) -> dict:
         """What the slot's page needs, and no more: no method names, no right answers."""
-        raise NotImplementedError
 
     def page_values(self) -> dict[str, str]:
         """The template's own placeholders (`{{NAME}}` -> text) besides PAGE_DATA and SUBMIT_SCRIPT."""
         return {}
 
+    @abstractmethod
     def fields(self, plan, slot) -> dict[str, Field]:
         """The form fields the slot's page submits, in order (`slot` among them)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def score(self, plan, slot, answers: dict[str, str]) -> dict[str, list]:
         """One submission's rows of the tidy responses table, column by column (`sentence_id`,
         `method`, `position` and the design's `columns`); a ValueError "FIELD: reason" for an
         answer that cannot be scored."""
-        raise NotImplementedError
 
     def kept_answers(self, answers: dict[str, str]) -> dict[str, str]:
         """The answers the exclusion rules need besides the scores (kept in assignments.csv)."""
@@ -89,11 +91,11 @@ class Design:
         """What simulated participants share (offsets drawn once per batch), before any answers."""
         return None
 
+    @abstractmethod
     def simulate(self, plan, slot, model, rng, careless: bool, shared) -> tuple[dict[str, str], float]:
         """A simulated participant's answers to `slot` (the page's fields, `slot` among them) and
         their seconds on the task; `model`: the answer model (`analysis.SimulationConfig` or
         anything with its fields), `careless`: answering at random, rushing."""
-        raise NotImplementedError
 
     def exclusion_reasons(self, plan, records: list[dict], responses, rules: dict) -> dict[str, list[str]]:
         """participant -> the reasons this design's rules exclude them. `records`: assignments.csv's

@@ -10,6 +10,8 @@ participants out of a top-up batch. The rest of the study code never names a pla
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 from pathlib import Path
 
 
@@ -17,20 +19,14 @@ class Pages:
     """A batch's pages as a platform asks for them: a slot's page, its data alone (base64), or the
     page with a placeholder where the data goes (a platform's layout template)."""
 
-    def __init__(self, plan, design):
+    def __init__(self, plan, design, platform):
         from study.designs.base import encode_page_data, page_html
 
-        self.plan, self.design = plan, design
+        self.plan, self.design, self.submit = plan, design, platform.submit
         self._encode, self._html = encode_page_data, page_html
 
     def data(self, slot) -> dict:
         return {**self.design.page_data(self.plan, slot), "submit": self.submit}
-
-    @property
-    def submit(self) -> dict:
-        from study.platforms import get_platform
-
-        return get_platform(self.plan.platform).submit
 
     def encoded(self, slot) -> str:
         return self._encode(self.data(slot))
@@ -42,8 +38,9 @@ class Pages:
         return self._html(self.design, placeholder)
 
 
-class Platform:
-    """A crowd platform; subclass it, set the class attributes, implement the methods."""
+class Platform(ABC):
+    """A crowd platform; subclass it, set the class attributes, implement the abstract methods (a
+    platform lacking one cannot be made: Python names the methods it lacks)."""
 
     name: str = ""
     description: str = ""
@@ -58,21 +55,21 @@ class Platform:
         """The files the batch needs on the platform: relative path -> text."""
         return {}
 
+    @abstractmethod
     def read_results(self, paths: list[Path]) -> list:
         """Every record of the platform's results files as Submissions (in file and row order; a
         record it cannot use carries its `problem`); a file that is not its results file is a UserError."""
-        raise NotImplementedError
 
+    @abstractmethod
     def write_results(self, plan, submissions: list, path: Path, fields: list[str], append: bool = False) -> Path:
         """Submissions in the platform's results format (`fields`: the page's fields, the columns'
         order); `append`: added to the file (made when missing), else the file written whole."""
-        raise NotImplementedError
 
     def confirm(self, plan, count: int) -> str:
         """The question asked before publishing `count` tasks live (what they cost)."""
         return f"Publish {count} tasks live on {self.name}? Type yes: "
 
+    @abstractmethod
     def publish(self, batch: Path, plan, live: bool, client, log, keep_out: list[str]) -> dict:
         """Publish the batch's tasks that its record (`published.json`) does not hold yet, keeping
         the participants of `keep_out` out; returns the record."""
-        raise NotImplementedError

@@ -25,7 +25,7 @@ import csv
 import io
 import json
 import re
-from datetime import datetime, timezone
+from datetime import datetime
 from pathlib import Path
 
 from core.errors import UserError
@@ -102,7 +102,8 @@ class MTurk(Platform):
         for sub in submissions:
             row = dict.fromkeys(columns, "")
             row.update({"HITId": sub.task, "AssignmentId": sub.assignment, "WorkerId": sub.participant,
-                        "AssignmentStatus": "Submitted", "AcceptTime": sub.started, "SubmitTime": sub.submitted,
+                        "AssignmentStatus": "Submitted", "AcceptTime": _mturk_time(sub.started),
+                        "SubmitTime": _mturk_time(sub.submitted),
                         "WorkTimeInSeconds": "" if sub.seconds is None else str(round(sub.seconds)),
                         "Input.slot": sub.slot, **{f"Answer.{f}": sub.answers.get(f, "") for f in fields}})
             rows.append(row)
@@ -220,9 +221,13 @@ def answers_of(row: dict) -> dict[str, str]:
     return answers
 
 
-def mturk_time(when: datetime | None = None) -> str:
-    """A time as MTurk's results files write it."""
-    return (when or datetime.now(timezone.utc)).strftime(TIME_FORMAT)
+def _mturk_time(when: str) -> str:
+    """A time of a Submission (ISO 8601 when the toolkit made it) as MTurk's results write times;
+    a time read from MTurk's own file is kept as it is."""
+    try:
+        return datetime.fromisoformat(when).strftime(TIME_FORMAT)
+    except ValueError:
+        return when
 
 
 def html_question(page: str) -> str:
