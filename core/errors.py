@@ -20,6 +20,9 @@ class UserError(Exception):
         self.template, self.param = message, param
         super().__init__(self.render())
 
+    def __reduce__(self):  # raised in a worker process, it reaches the build whole
+        return type(self), (self.template, self.param)
+
     def render(self, flag: str | None = None) -> str:
         """The message, naming the parameter as `flag` (the command line's) or by its own name."""
         if self.param is None:

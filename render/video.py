@@ -1,7 +1,9 @@
 """Stimulus videos: stick-figure frames streamed into ffmpeg (H.264 + AAC mp4) with the speech.
 
-The 12 fps motion is fitted to the speech duration and interpolated to the video's frame rate, so
-audio and video are equally long. The file is written to a temporary name and renamed when
+The 12 fps motion is fitted to the speech duration and interpolated to the video's frame rate. The
+whole speech is in the file: the video has ceil(duration x fps) frames, its last one shown until the
+audio ends, and the audio is not cut to the video (ffmpeg's `-shortest`, used before, cut the last
+AAC frames: 34-83 ms of every demo stimulus's speech, the end of its last word). The file is written to a temporary name and renamed when
 complete. Encoder: libx264, preset "ultrafast", CRF 23, yuv420p. The frames are painted in
 yuv420p, so ffmpeg neither converts them nor reads twice the bytes: measured on a 2-core machine
 for 557 frames at 640x480, feeding RGB took 0.87 s to encode and yuv420p 0.35 s. "ultrafast"
@@ -14,16 +16,20 @@ encoder thread: the painter has the other core, and x264's own threads only foug
 
 from __future__ import annotations
 
+import math
+import subprocess
 from pathlib import Path
 
 import numpy as np
 
 from core.errors import UserError
 from core.paths import atomic_output, check_output_file
+from core.processes import CHILD_SETUP
 from core.types import Motion, Speech
 from render.stick import StickPainter, StickStyle, render_frames, rgb_to_ycbcr, to_pixels
 
 PRESET, CRF = "ultrafast", 23
+FORMAT_VERSION = 2  # raised whenever the files this module writes change (2: the whole speech kept)
 
 
 def ffmpeg_binary() -> str:
@@ -88,8 +94,12 @@ def fit_to_speech(motion: Motion, speech: Speech | None, fps: float):
     """The motion fitted to the speech (when given) at the video's rate: (poses, frames)."""
     duration = speech.duration if speech is not None else motion.duration
     fitted = motion.time_stretch(duration).resample(fps) if speech is not None else motion.resample(fps)
-    n_frames = max(1, int(duration * fps))  # whole frames within the audio
-    return fitted.poses[:n_frames], n_frames
+    # enough frames to cover the whole speech: the last one is shown until the audio ends
+    n_frames = max(1, math.ceil(duration * fps - 1e-6))
+    poses = fitted.poses[:n_frames]
+    if len(poses) < n_frames:
+        poses = np.concatenate([poses, np.repeat(poses[-1:], n_frames - len(poses), axis=0)])
+    return poses, n_frames
 
 
 def encode_frames(frames, size: tuple[int, int], fps: float, speech: Speech | None, path: str | Path,
@@ -111,9 +121,10 @@ def encode_frames(frames, size: tuple[int, int], fps: float, speech: Speech | No
         # absolute paths: ffmpeg would read a relative "take:1.mp4" as the protocol "take"
         out = ffmpeg.output(*streams, str(tmp.resolve()), format="mp4", vcodec="libx264", preset=PRESET, crf=CRF,
                             pix_fmt="yuv420p", threads=1, movflags="+faststart",
-                            **({"acodec": "aac", "aac_coder": "fast", "shortest": None} if speech is not None else {}))
-        process = ffmpeg.run_async(out.overwrite_output().global_args("-loglevel", "error"), cmd=binary,
-                                   pipe_stdin=True, pipe_stderr=True)
+                            **({"acodec": "aac", "aac_coder": "fast"} if speech is not None else {}))
+        # it dies with this process: an orphan would go on writing NAME.mp4.part into the set
+        process = subprocess.Popen(out.overwrite_output().global_args("-loglevel", "error").compile(cmd=binary),
+                                   stdin=subprocess.PIPE, stderr=subprocess.PIPE, **CHILD_SETUP)
         try:
             try:
                 for frame in frames:

@@ -8,12 +8,16 @@ made in this process (the corpus is loaded once); the videos, most of the time, 
 the manifest, rewritten atomically after each one, names only finished files with their sha256;
 a rerun keeps every entry whose file still matches and makes the rest. Interrupted anywhere (Ctrl-C
 or kill -9), nothing half-written has a final name and nothing the manifest names is incomplete.
+The workers and their encoders die with the build, however it dies, and one build at a time
+writes into a folder (`core.processes`): a second is refused while the first, or any of its
+workers, lives.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -25,6 +29,7 @@ import numpy as np
 from core.cache import sha256
 from core.errors import UserError
 from core.paths import write_text_atomically
+from core.processes import die_with_parent, folder_lock
 
 MANIFEST = "manifest.json"
 
@@ -79,14 +84,19 @@ def read_manifest(folder: Path) -> dict:
 
 def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = True, log=print, corpus=None) -> dict:
     """Every video of the study in `out`, with `manifest.json`; returns the manifest. `corpus`:
-    the study's corpus when it is already loaded."""
+    the study's corpus when it is already loaded. Another build writing into `out` is refused."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out, "stimulus build"):  # one build per folder; its workers share the lock
+        return _build_locked(study, out, workers, progress, log, corpus)
+
+
+def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -> dict:
     from tqdm import tqdm
 
     from model.corpus.source import CorpusSource
     from study.stimuli import Methods, make_stimulus
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     for leftover in out.glob("*.part"):  # an interrupted video: never a stimulus
         leftover.unlink()
     source = CorpusSource(study.corpus, study.source_fps, study.word_times)
@@ -108,7 +118,8 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
     entries = dict(done)
     _write_manifest(out, header, entries, wanted, study.renderer)
     bar = tqdm(total=len(todo), desc="stimuli", unit="video", disable=not progress)
-    pool = ProcessPoolExecutor(workers) if workers > 1 else None
+    # the workers die with this process, however it dies: no orphan goes on writing into the set
+    pool = ProcessPoolExecutor(workers, initializer=die_with_parent, initargs=(os.getpid(),)) if workers > 1 else None
     pending = {}
 
     def collect(future) -> None:  # a finished video into the manifest
@@ -134,7 +145,10 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
         for future in as_completed(list(pending)):
             collect(future)
     except BaseException:
-        # interrupted, or one video failed: what did finish is recorded before leaving
+        # interrupted, or one video failed: the videos not begun are dropped, those being encoded
+        # end, and every one that finished is recorded before leaving
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
         for future in [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]:
             collect(future)
         raise
@@ -173,7 +187,9 @@ def _inputs_fingerprint(study, source) -> str:
     checkpoint (its content) and the corpus (its files' names, sizes and times)."""
     from model.seq2seq.generate import DEFAULT_CHECKPOINT
 
-    parts = [tool_version()]
+    from render.video import FORMAT_VERSION
+
+    parts = [tool_version(), FORMAT_VERSION]
     if study.renderer == "nao":  # the robot's look and the lifting weights shape its videos
         from robot_sim.lifting import DEFAULT_WEIGHTS
         from robot_sim.mjcf import nao_mjcf

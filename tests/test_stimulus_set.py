@@ -12,6 +12,8 @@ from core import UserError
 from cli.main import main
 from study.stimulus_set import build_stimuli, read_manifest, sha256
 from study.study_file import load_study
+from study.stimulus_set import _encode_one as encode_one
+from tests_helpers import alive, living_descendants, wait_for
 
 
 def make_study(small_corpus, name, methods=("ground_truth", "proposed", "manual"), sentences="draw = 2", extra="",
@@ -76,6 +78,34 @@ def test_killed_mid_build_a_rerun_finishes_the_rest(small_corpus, tmp_path):
     assert all((out / name).stat().st_mtime_ns == stamp for name, stamp in stamps.items())  # not redone
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the process tree from Linux's /proc")
+def test_killed_with_workers_no_orphan_goes_on_and_one_build_at_a_time(small_corpus, tmp_path, capsys):
+    """kill -9 of a build with two workers: the workers and their encoders die with it (they went
+    on writing into the set before), and a second build of a folder in use is refused."""
+    study = make_study(small_corpus, "set_orphans", methods=("proposed", "nearest_neighbour", "random", "manual"))
+    out = tmp_path / "set"
+    env = {**os.environ, "GESTURE_STUDY_CACHE": str(tmp_path / "cache")}
+    command = [sys.executable, "-m", "cli.main", "stimuli", "build", str(study.path), "--out", str(out),
+               "--workers", "2"]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        wait_for(lambda: list(out.glob("*.mp4.part")) or process.poll() is not None, "a video being encoded")
+        assert process.poll() is None, "the build ended before it could be killed"
+        family = living_descendants(process.pid)
+        assert len(family) >= 2  # the workers (and an encoder)
+        # meanwhile, another build of the same folder is one line, before any work
+        assert main(["stimuli", "build", str(study.path), "--out", str(out)]) == 2
+        assert f"--out {out}: another stimulus build is writing into this folder" in capsys.readouterr().err
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+    wait_for(lambda: not any(alive(pid) for pid in family), "the workers' end", limit=60)
+    # the lock went with them: a rerun builds the rest
+    assert subprocess.run(command, env=env, capture_output=True).returncode == 0
+    after = read_manifest(out)
+    assert after["complete"] and len(after["stimuli"]) == 8 and not list(out.glob("*.part"))
+
+
 def test_texts_without_ground_truth_and_study_mistakes(small_corpus, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
     study = make_study(small_corpus, "set_texts", methods=("proposed", "manual"),
@@ -111,30 +141,56 @@ def test_a_robot_set_is_filmed_on_the_simulated_nao(small_corpus, tmp_path, monk
 
 
 def test_interrupted_with_workers_what_finished_is_recorded(small_corpus, tmp_path, monkeypatch):
-    """Ctrl-C while two workers encode: the videos already made are in the manifest."""
+    """Ctrl-C while two workers encode: every video that was finished is in the manifest."""
     import study.stimulus_set as stimulus_set
     import study.stimuli as stimuli
 
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
     study = make_study(small_corpus, "set_workers", methods=("proposed", "manual", "random", "nearest_neighbour"))
+    out = tmp_path / "set"
     made = []
     original = stimuli.make_stimulus
 
-    def slow_then_stop(*args, **kwargs):
+    def stop_when_five_are_written(*args, **kwargs):
         if len(made) == 5:
-            time.sleep(3)  # the workers finish what they have
+            wait_for(lambda: len(list(out.glob("*.mp4"))) == 5)  # the workers finish what they have
             raise KeyboardInterrupt
         made.append(args[1])
         return original(*args, **kwargs)
 
-    monkeypatch.setattr(stimulus_set, "make_stimulus", slow_then_stop, raising=False)
-    monkeypatch.setattr(stimuli, "make_stimulus", slow_then_stop)
+    monkeypatch.setattr(stimulus_set, "make_stimulus", stop_when_five_are_written, raising=False)
+    monkeypatch.setattr(stimuli, "make_stimulus", stop_when_five_are_written)
     with pytest.raises(KeyboardInterrupt):
-        build_stimuli(study, tmp_path / "set", workers=2, progress=False, log=lambda *a: None)
-    manifest = read_manifest(tmp_path / "set")
+        build_stimuli(study, out, workers=2, progress=False, log=lambda *a: None)
+    manifest = read_manifest(out)
     assert len(manifest["stimuli"]) == 5 and not manifest["complete"]
     for entry in manifest["stimuli"]:
-        assert sha256(tmp_path / "set" / entry["video"]) == entry["sha256"]
+        assert sha256(out / entry["video"]) == entry["sha256"]
+
+
+def test_a_failed_video_stops_the_build_and_the_finished_ones_are_kept(small_corpus, tmp_path, monkeypatch):
+    """One video fails in a worker: the build says so, keeps what the other workers finished and
+    drops what had not begun; a rerun makes the rest."""
+    import study.stimulus_set as stimulus_set
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    study = make_study(small_corpus, "set_fail", methods=("proposed", "manual", "random", "nearest_neighbour"))
+    out = tmp_path / "set"
+    monkeypatch.setattr(stimulus_set, "_encode_one", _encode_or_fail_on_random)
+    with pytest.raises(UserError, match="no video for random"):
+        build_stimuli(study, out, workers=2, progress=False, log=lambda *a: None)
+    manifest = read_manifest(out)
+    assert sorted(p.name for p in out.glob("*.mp4")) == sorted(e["video"] for e in manifest["stimuli"])
+    assert "random" not in {e["method"] for e in manifest["stimuli"]} and not list(out.glob("*.part"))
+    monkeypatch.undo()
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    assert build_stimuli(study, out, workers=2, progress=False, log=lambda *a: None)["complete"]
+
+
+def _encode_or_fail_on_random(job):  # at module level: a worker process runs it
+    if "__random__" in job[1]:
+        raise UserError("no video for random")
+    return encode_one(job)
 
 
 def test_another_checkpoint_remakes_the_set(small_corpus, tmp_path, monkeypatch):

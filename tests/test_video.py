@@ -1,5 +1,7 @@
+import math
 import os
 import subprocess
+import wave
 
 import imageio_ffmpeg
 import numpy as np
@@ -38,10 +40,29 @@ def test_video_has_the_speech_length_fps_and_audio(tmp_path):
     path = write_video(motion, speech, tmp_path / "v.mp4", fps=30)
     meta, frames, info = decode(path)
     assert meta["fps"] == 30 and meta["size"] == (640, 480) and meta["codec"] == "h264"
-    assert len(frames) == int(speech.duration * 30)
+    assert len(frames) == math.ceil(speech.duration * 30)  # the last frame stays until the speech ends
     assert "Audio: aac" in info and meta["audio_codec"] == "aac"
     assert abs(meta["duration"] - speech.duration) < 0.1
     assert not list(tmp_path.glob("*.part*"))
+
+
+@pytest.mark.parametrize("text", ["peace", "we can hold the whole world"])
+def test_the_whole_speech_is_in_the_video(text, tmp_path):
+    """The last sound of the speech (the end of "peace") is in the file, sample for sample."""
+    speech = synthesize(text, cache=tmp_path / "tts")
+    with wave.open(str(speech.wav_path)) as w:
+        spoken = np.frombuffer(w.readframes(w.getnframes()), np.int16).astype(float)
+    path = write_video(still_with_right_wrist_at(-0.6, -1.2, n=10), speech, tmp_path / "v.mp4", fps=30)
+    heard = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(path), "-map", "0:a", "-f",
+                            "s16le", "-ac", "1", "-ar", str(speech.sample_rate), "-"], capture_output=True, check=True)
+    heard = np.frombuffer(heard.stdout, np.int16).astype(float)
+    assert len(heard) >= len(spoken)
+    last_sound = np.nonzero(np.abs(spoken) > 300)[0][-1]
+    assert np.nonzero(np.abs(heard) > 300)[0][-1] >= last_sound - speech.sample_rate // 500  # within 2 ms
+    tail = slice(last_sound - speech.sample_rate // 20, last_sound)  # its last 50 ms, as spoken
+    assert np.corrcoef(spoken[tail], heard[tail])[0, 1] > 0.9
+    meta, frames, _ = decode(path)
+    assert len(frames) / 30 >= speech.duration  # and the picture lasts as long
 
 
 def test_the_figure_is_where_the_motion_says(tmp_path):

@@ -49,3 +49,45 @@ def decoded_seconds(path) -> dict[str, float]:
             h, m, s = times[-1]
             lengths[kind] = 3600 * int(h) + 60 * int(m) + float(s)
     return lengths
+
+
+def wait_for(event, what: str = "the event", limit: float = 300.0) -> None:
+    """Wait until `event()` is true: an event, not a time, decides (`limit` only keeps a broken
+    build from hanging the suite; a loaded machine is slow, never wrong)."""
+    import time
+
+    deadline = time.monotonic() + limit
+    while not event():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{what} did not happen within {limit:.0f} s")
+        time.sleep(0.02)
+
+
+def living_descendants(pid: int) -> set[int]:
+    """The processes below `pid` that still run (Linux's /proc; zombies, dead but not yet reaped,
+    do not count)."""
+    from pathlib import Path
+
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # ended while being read
+        if fields[0] != "Z":
+            parents[int(stat.parent.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def alive(pid: int) -> bool:
+    """Whether `pid` runs (a zombie does not)."""
+    from pathlib import Path
+
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
