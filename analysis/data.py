@@ -34,11 +34,24 @@ def read_responses(path: str | Path) -> pd.DataFrame:
     if not path.exists():
         raise AnalysisError(f"{path}: no such file; give the tidy responses table (CSV or Parquet)")
     try:
-        data = pd.read_parquet(path) if path.suffix.lower() in (".parquet", ".pq") else pd.read_csv(path)
+        data = pd.read_parquet(path) if path.suffix.lower() in (".parquet", ".pq") else _spreadsheet_text(pd.read_csv(path))
     except Exception as err:  # noqa: BLE001 - any reader failure is the file's fault here
         raise AnalysisError(f"{path}: cannot read it as {'Parquet' if path.suffix == '.parquet' else 'CSV'} "
                             f"({str(err).splitlines()[0] if str(err) else type(err).__name__})") from err
     return check_responses(data, str(path))
+
+
+def _spreadsheet_text(data: pd.DataFrame) -> pd.DataFrame:
+    """The text of a CSV the toolkit wrote, its cells as they were: a cell a spreadsheet would run
+    as a formula (`=...`, `-x`) was written with one leading `'`, taken off here (the rule of
+    `core.spreadsheet`, repeated: the analysis imports nothing of the toolkit)."""
+    for column in data.columns:
+        text = data[column]
+        if not pd.api.types.is_string_dtype(text):
+            continue
+        marked = text.str.match(r"'[=+@\t\r'-]", na=False)
+        data.loc[marked, column] = text[marked].str[1:]
+    return data
 
 
 def check_responses(data: pd.DataFrame, source: str = "responses", scale: tuple[float, float] | None = None) -> pd.DataFrame:

@@ -106,6 +106,9 @@ def _run_responses_ingest(args) -> int:
 
     check_output_folder(args.out, "--out")
     done = ingest(args.results, args.batch, args.out)
+    if done.recovered:  # an ingest interrupted before this one
+        print({"finished": "an interrupted ingest had written everything: it was put in place first",
+               "discarded": "an interrupted ingest had not finished: what it wrote was discarded first"}[done.recovered])
     print(f"{len(done.added)} assignments added, {len(done.already)} already there; "
           f"{len(done.problems)} rows with problems" + (f" (see {args.out / 'problems.csv'})" if done.problems else ""))
     return 3 if done.problems else 0  # 3: done, but some rows could not be used

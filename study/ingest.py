@@ -7,7 +7,14 @@ position, the design's columns (index, item, score, flipped), batch, assignment.
 appear only as keyed pseudonyms (HMAC-SHA256 with a secret made on the first ingest and kept in
 the batch folder, never in an output), the same on every ingest, so a returning participant is
 recognised. Ingesting is idempotent: assignments already in the output are left as they are and
-counted; only new ones are added. A record that cannot be used (a missing column, broken answer
+counted; only new ones are added. And all or nothing: a run's tables, problems and list of
+participants replace the old ones together (`core.file_sets`), so an ingest interrupted anywhere
+(Ctrl-C, kill -9, a full disk) and run again adds every assignment once; one ingest at a time
+writes into a folder. Each submission is held to its page's fields as the pilot holds a form
+(`check_submission`): a column missing from the file is every row's problem (not a failed check
+of each person), a value no page sends ("03") is refused, as are rows of another batch (every page
+says its batch) and rows whose page says another slot than its HIT was made for (`Input.slot`).
+Cells a spreadsheet would run as formulas are written as text (`core.spreadsheet`). A record that cannot be used (a missing column, broken answer
 JSON, a score off the scale, an unknown slot, a duplicate assignment with other answers, an empty
 answer) is never dropped silently: it goes to `problems.csv` with its file, row, column and reason,
 and no participant id.
@@ -27,22 +34,29 @@ import csv
 import hashlib
 import hmac
 import json
+import os
 import re
 import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from core.paths import atomic_output, write_text_atomically
+from core.errors import UserError
+from core.file_sets import recover, replaced_together
+from core.paths import write_text_atomically
+from core.processes import folder_lock
+from core.spreadsheet import spreadsheet_safe_row, spreadsheet_safe_table, spreadsheet_unsafe_row
 from study.definitions import (ASSIGNMENT_COLUMNS, METHOD_COLOURS, METHOD_LABELS, PARTICIPANT_COLUMNS, PROBLEM_COLUMNS,
                                response_columns)
 from study.designs import get_design
 from study.plan import load_plan
 from study.platforms import get_platform
-from study.submissions import answers_digest
+from study.submissions import answers_digest, check_submission
 
 KEY_FILE = ".pseudonym_key"  # in the batch folder; outputs never hold it
 PARTICIPANTS_FILE = ".past_workers"  # in the batch folder: the platform ids that took part (this batch and before)
 KEEP_OUT_FILE = ".keep_out"  # in a top-up's folder: the ids it keeps out, fixed when it is made
+JOURNAL = ".ingest-journal"  # in the responses folder while an ingest replaces its tables (`core.file_sets`)
+OUTPUTS = ("responses.csv", "responses.parquet", "assignments.csv", "participants.csv", "problems.csv", "study.json")
 
 
 @dataclass
@@ -52,6 +66,7 @@ class Ingested:
     added: list[str] = field(default_factory=list)
     already: list[str] = field(default_factory=list)
     problems: list[dict] = field(default_factory=list)
+    recovered: str | None = None  # what an interrupted ingest before it left: "finished" or "discarded"
 
 
 def pseudonymiser(batch: Path):
@@ -83,21 +98,43 @@ def past_participants(batch: Path) -> set[str]:
     return set(read_people(batch / PARTICIPANTS_FILE))
 
 
-def record_participants(batch: Path, people: set[str]) -> None:
-    """Add `people` to the batch's private list (mode 0600, rewritten atomically)."""
+def record_participants(batch: Path, people: set[str], stage=None) -> None:
+    """Add `people` to the batch's private list (mode 0600, rewritten whole; `stage`: a
+    `replaced_together` run it is part of)."""
     known = past_participants(batch)
     if people <= known:
         return
-    write_text_atomically(batch / PARTICIPANTS_FILE, people_text(known | people), private=True)
+    if stage is None:
+        write_text_atomically(batch / PARTICIPANTS_FILE, people_text(known | people), private=True)
+        return
+    path = stage(batch / PARTICIPANTS_FILE)
+    os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))  # private before anything is in it
+    path.write_text(people_text(known | people), encoding="utf-8")
 
 
 def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ingested:
-    """Add the results' new assignments to the tidy responses in `out`; returns what was done."""
+    """Add the results' new assignments to the tidy responses in `out`; returns what was done.
+
+    All or nothing per run: the tables, the problems and the batch's list of participants change
+    together (`core.file_sets`), so an ingest interrupted anywhere, run again, adds every
+    assignment once. One ingest at a time writes into `out` and the batch folder."""
     batch, out = Path(batch), Path(out)
     plan = load_plan(batch)
     design, platform = get_design(plan.design), get_platform(plan.platform)
-    submissions = platform.read_results([Path(p) for p in results])
+    for name in OUTPUTS:  # before any work: a folder where a table goes
+        if (out / name).is_dir():
+            raise UserError(f"{{param}} {out}: {out / name} is a folder where the {name} table goes; move it away",
+                            param="out")
     out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out, "ingest", "out"), folder_lock(batch, "ingest", "batch"):
+        recovered = recover(out / JOURNAL)  # what an interrupted ingest left: finished, or undone
+        submissions = platform.read_results([Path(p) for p in results])
+        done = _ingest_locked(submissions, results, plan, design, batch, out)
+        done.recovered = recovered
+    return done
+
+
+def _ingest_locked(submissions, results, plan, design, batch: Path, out: Path) -> Ingested:
     pseudonym = pseudonymiser(batch)
     known = _read_csv(out / "assignments.csv")
     seen = {r["assignment"]: r["answers_sha256"] for r in known}  # assignment -> the hash of its answers
@@ -120,7 +157,8 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
                 done.already.append(sub.assignment)
                 continue
             slot = plan.slot_of(sub.slot)
-            rows = design.score(plan, slot, sub.answers)
+            rows = design.score(plan, slot, sub.answers)  # its own words for an answer it cannot score
+            check_submission(plan, design, slot, sub.answers, also=tuple(sub.answers))
         except ValueError as err:
             column = str(err).split(": ")[0] if ": " in str(err) else "Answer"
             done.problems.append({**where, "column": column, "reason": str(err)})
@@ -137,12 +175,14 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path) -> Ing
                                 "answers_sha256": digest,
                                 "answers": json.dumps(design.kept_answers(sub.answers), ensure_ascii=False)})
         done.added.append(sub.assignment)
-    if done.added:
-        _write(out, plan, design, _read_responses(out, new, columns), known + new_assignments)
     read_now = {Path(p).name for p in results}  # a file read again has its problems found again
     earlier = [p for p in _read_csv(out / "problems.csv") if p["file"] not in read_now]
-    _write_table(out / "problems.csv", PROBLEM_COLUMNS, earlier + done.problems)
-    record_participants(batch, people)
+    responses = _read_responses(out, new, columns) if done.added else None
+    with replaced_together(out / JOURNAL) as stage:
+        if done.added:
+            _write(stage, out, plan, design, responses, known + new_assignments)
+        _write_table(stage(out / "problems.csv"), PROBLEM_COLUMNS, earlier + done.problems)
+        record_participants(batch, people, stage)
     return done
 
 
@@ -169,13 +209,13 @@ def _read_csv(path: Path) -> list[dict]:
     if not path.exists():
         return []
     with open(path, newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))
+        return [spreadsheet_unsafe_row(row) for row in csv.DictReader(f)]
 
 
-def _write(out: Path, plan, design, responses, assignments: list[dict]) -> None:  # responses: an arrow table
-    """The responses (CSV and Parquet), assignments, participants and study tables, each under a
-    temporary name, renamed when complete. The participants table says who is excluded and why
-    (`study.exclusions`)."""
+def _write(stage, out: Path, plan, design, responses, assignments: list[dict]) -> None:  # responses: an arrow table
+    """The responses (CSV and Parquet), assignments, participants and study tables, staged
+    (`stage`) to replace the old ones together. The participants table says who is excluded and
+    why (`study.exclusions`)."""
     import pyarrow.csv
     import pyarrow.parquet
 
@@ -194,20 +234,19 @@ def _write(out: Path, plan, design, responses, assignments: list[dict]) -> None:
         entry["assignments"], entry["slots"] = " ".join(entry["assignments"]), " ".join(entry["slots"])
         entry["reason"] = "; ".join(reasons.get(entry["participant"], []))
         entry["excluded"] = bool(entry["reason"])
-    for name, write in (("responses.csv", pyarrow.csv.write_csv), ("responses.parquet", pyarrow.parquet.write_table)):
-        with atomic_output(out / name) as tmp:
-            write(responses, tmp)  # arrow writes the CSV 7x faster than pandas
-    _write_table(out / "assignments.csv", ASSIGNMENT_COLUMNS, assignments)
-    _write_table(out / "participants.csv", PARTICIPANT_COLUMNS, list(participants.values()))
+    pyarrow.csv.write_csv(spreadsheet_safe_table(responses), stage(out / "responses.csv"))  # 7x pandas' speed
+    pyarrow.parquet.write_table(responses, stage(out / "responses.parquet"))
+    _write_table(stage(out / "assignments.csv"), ASSIGNMENT_COLUMNS, assignments)
+    _write_table(stage(out / "participants.csv"), PARTICIPANT_COLUMNS, list(participants.values()))
     study = {"study": plan.study, "design": plan.design, "scale": list(design.scale) if design.scale else None,
              "methods": list(plan.methods), "method_labels": {m: METHOD_LABELS.get(m, m) for m in plan.methods},
              "method_colours": {m: METHOD_COLOURS[m] for m in plan.methods if m in METHOD_COLOURS},
              **design.analysis()}
-    write_text_atomically(out / "study.json", json.dumps(study, indent=1, ensure_ascii=False))
+    stage(out / "study.json").write_text(json.dumps(study, indent=1, ensure_ascii=False), encoding="utf-8")
 
 
 def _write_table(path: Path, columns: list[str], rows: list[dict]) -> None:
-    with atomic_output(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+    with open(path, "w", newline="", encoding="utf-8") as f:
         writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows(spreadsheet_safe_row(row) for row in rows)

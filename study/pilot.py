@@ -28,7 +28,7 @@ from core.paths import write_text_atomically
 from study.designs import encode_page_data, get_design, page_html
 from study.plan import load_plan
 from study.platforms import Pages, get_platform
-from study.submissions import Submission, check_answers, whole_number
+from study.submissions import Submission, check_submission, page_fields, whole_number
 
 MAX_BODY = 512 * 1024  # bytes: a full session's answers are a few kilobytes
 PLAIN = "text/plain; charset=utf-8"  # what the pilot answers a form with: nothing it sent is read as HTML
@@ -47,7 +47,7 @@ class Pilot:
         self.lock = threading.Lock()
         self.started: dict[str, float] = {}  # assignment -> when its page was first served
         slots = self.plan.published_slots()
-        self.fields = list(self.design.fields(self.plan, slots[0])) if slots else []
+        self.fields = page_fields(self.plan, self.design, slots[0]) if slots else []
         if self.results.exists():  # results of another version (other columns) are not appended to
             try:
                 self.platform.write_results(self.plan, [], self.results, self.fields, append=True)
@@ -56,13 +56,14 @@ class Pilot:
 
     def page(self, number: int) -> str:
         slot = self.plan.slots[number]
-        data = {**Pages(self.plan, self.design, self.platform).data(slot), "submit": SUBMIT}  # posted back here
+        data = Pages(self.plan, self.design, self.platform).data(slot)
+        data["submit"] = {**SUBMIT, "values": data["submit"]["values"]}  # posted back here
         return page_html(self.design, encode_page_data(_local_videos(data, self.plan.base_url + "/")))
 
     def record(self, form: dict[str, str]) -> str:
         """Append a checked submission to results.csv; returns its assignment id."""
         slot = self.plan.slot_of(form.get("slot", ""))
-        check_answers(self.design.fields(self.plan, slot), form, also=("assignmentId", "workerId"))
+        check_submission(self.plan, self.design, slot, form, also=("assignmentId", "workerId"))
         assignment = form.get("assignmentId") or f"PILOT-{uuid.uuid4().hex[:12]}"
         accepted = self.started.get(assignment, time.time())
         answers = {k: v for k, v in form.items() if k not in ("assignmentId", "workerId")}

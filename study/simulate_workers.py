@@ -18,7 +18,7 @@ import numpy as np
 from core.errors import UserError
 from study.designs import get_design
 from study.platforms import get_platform
-from study.submissions import Submission
+from study.submissions import BATCH_FIELD, Submission, page_fields
 
 
 def simulate_results(plan, participants: int, out: str | Path, model, inattentive: float = 0.0,
@@ -39,9 +39,10 @@ def simulate_results(plan, participants: int, out: str | Path, model, inattentiv
         slot = slots[k]
         careless = rng.random() < inattentive
         answers, seconds = design.simulate(plan, slot, model, rng, careless, shared)
+        answers[BATCH_FIELD] = plan.batch_id  # as the page sends it
         submissions.append(Submission(participant=f"SIM{tag}W{k:05d}", assignment=f"SIM{tag}A{k:05d}", answers=answers,
                                       seconds=float(round(seconds)), task=f"SIM{tag}H{slot.number:05d}"))
-    return platform.write_results(plan, submissions, Path(out), list(design.fields(plan, slots[0])))
+    return platform.write_results(plan, submissions, Path(out), page_fields(plan, design, slots[0]))
 
 
 def parse_effects(texts: list[str], methods: list[str], indexes: list[str]) -> dict[str, dict[str, float]]:

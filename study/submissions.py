@@ -10,9 +10,13 @@ study server refuse a form that does not fit, ingestion scores what fits).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import re
 from dataclasses import dataclass, field
+
+
+BATCH_FIELD = "batch"  # every page submits the id of its batch (`submit.js`): results of another batch are refused
 
 
 @dataclass
@@ -45,8 +49,16 @@ class Field:
 
 
 def whole_number(text: str) -> bool:
-    """A plain whole number as a form sends it: digits only, no sign, no exponent, not huge."""
-    return text.isascii() and text.isdigit() and len(text) < 10
+    """A whole number written as a page writes it: digits only, no sign, space, leading zero or
+    exponent, not huge. The pilot and ingestion hold answers to this alike: "3" is 3, and "03" or
+    " 3", which no page sends, are refused by both."""
+    return text.isascii() and text.isdigit() and len(text) < 10 and (text == "0" or not text.startswith("0"))
+
+
+@functools.lru_cache(maxsize=64)
+def _choices(allowed: range) -> frozenset[str]:
+    """The answers of a choice as a page writes them ("1", "2", ...)."""
+    return frozenset(str(value) for value in allowed)
 
 
 def check_answers(fields: dict[str, Field], form: dict[str, str], also: tuple[str, ...] = ()) -> None:
@@ -60,21 +72,40 @@ def check_answers(fields: dict[str, Field], form: dict[str, str], also: tuple[st
     """
     missing = [name for name in fields if name not in form]
     if missing:
-        raise ValueError(f"missing answers: {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}")
+        raise ValueError(f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}: missing (no answer sent, "
+                         "or no such column)")
     for name, spec in fields.items():
         value = form[name]
-        whole = whole_number(value)
-        if spec.kind == "choice" and not (whole and int(value) in spec.allowed):
-            raise ValueError(f"{name}: {value!r} is not one of the choices")
-        if spec.kind == "int" and not whole:
+        if spec.kind == "choice":
+            if value not in _choices(spec.allowed):
+                raise ValueError(f"{name}: {value!r} is not one of the choices")
+            continue
+        if spec.kind == "int" and not whole_number(value):
             raise ValueError(f"{name}: {value!r} is not a whole number")
-        if spec.kind == "number" and not re.fullmatch(r"\d{1,7}(\.\d{1,3})?", value):  # seconds, e.g. 12.5
+        if spec.kind == "number" and not re.fullmatch(r"(0|[1-9]\d{0,6})(\.\d{1,3})?", value):  # seconds, e.g. 12.5
             raise ValueError(f"{name}: {value!r} is not a number of seconds")
         if spec.kind == "text" and not value.strip():
             raise ValueError(f"{name}: empty")
     unknown = [name for name in form if name not in fields and name not in also]
     if unknown:
         raise ValueError(f"unknown fields: {', '.join(unknown[:5])}")
+
+
+def check_submission(plan, design, slot, answers: dict[str, str], also: tuple[str, ...] = ()) -> None:
+    """A submission held to its page: the design's fields (`check_answers`: a column missing from a
+    results file is every row's problem, a value no page sends is refused) and, when the page said
+    which batch it belongs to, this batch. `also`: other fields allowed (the platform's own)."""
+    check_answers(design.fields(plan, slot), answers, also=also + (BATCH_FIELD,))
+    batch = answers.get(BATCH_FIELD, "")  # empty: a page made before pages said it
+    if batch and batch != plan.batch_id:
+        raise ValueError(f"{BATCH_FIELD}: the page of batch {batch!r}, not of this batch ({plan.batch_id}); "
+                         "ingest it with its own batch folder")
+
+
+def page_fields(plan, design, slot) -> list[str]:
+    """The fields a slot's page submits, in order: the design's and the batch's id (the columns of
+    a results file)."""
+    return [*design.fields(plan, slot), BATCH_FIELD]
 
 
 def answers_digest(answers: dict[str, str]) -> str:

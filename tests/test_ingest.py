@@ -22,6 +22,7 @@ def a_batch(tmp_path):
 def answers(plan, slot, value="2"):
     s = plan.slots[slot]
     out = {"slot": str(slot), "check_instructed": "2"}
+    out.update({f"check_word_{k}": str(q["answer"]) for k, q in enumerate(s.design["checks"].get("words", []))})
     for trial in s.trials:
         out.update({f"v{trial.position}_{f}": value for f in s.design["items"]})
         out.update({f"v{trial.position}_impression": "fine", f"v{trial.position}_seconds": "6.0",

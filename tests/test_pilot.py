@@ -107,7 +107,7 @@ def test_submissions_are_checked_recorded_or_kept_aside(server):
     reasons = sorted(json.loads(p.read_text())["reason"] for p in pilot.rejected.iterdir())
     assert len(reasons) == 3 + len(odd) and any("is not one of the choices" in r for r in reasons)
     assert any("slot: '-1' is no slot of this batch" in r for r in reasons)
-    assert any("missing answers: v2_correlation_1" in r for r in reasons) and any("over" in r for r in reasons)
+    assert any("v2_correlation_1: missing" in r for r in reasons) and any("over" in r for r in reasons)
     assert len(list(csv.DictReader(open(pilot.results, newline="")))) == 1  # nothing broken in the results
 
 

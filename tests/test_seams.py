@@ -259,7 +259,8 @@ def test_the_toy_platforms_page_submits_where_the_platform_says_in_a_real_browse
         server.shutdown()
         server.server_close()
     path, form = posted[0]
-    assert path == "/finish" and form == {"slot": "1", "pid": "W42", "v1_fit": "1", "v2_fit": "1"}
+    batch_id = load_plan(tmp_path / "batch").batch_id  # every page says which batch it belongs to
+    assert path == "/finish" and form == {"slot": "1", "pid": "W42", "batch": batch_id, "v1_fit": "1", "v2_fit": "1"}
     from study.platforms import get_platform
     from study.submissions import Submission
 

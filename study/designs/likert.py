@@ -38,6 +38,8 @@ from study.submissions import Field, seconds_of
 
 ITEMS = {item.field: item for item in table_ii()}
 ANSWERS = {str(a): a for a in range(SCALE[0], SCALE[1] + 1)}  # a form's answer on the scale, exactly
+ON_SCALE = Field("choice", range(SCALE[0], SCALE[1] + 1))  # one of each, shared by every slot's fields
+WHOLE, SECONDS, TEXT = Field("int"), Field("number"), Field("text")
 IMPRESSION_WORDS = ("natural and timed with the words", "a little stiff but matching the speech",
                     "lively, with the stress", "calm and human", "somewhat random against the words",
                     "smooth and fitting")  # what attentive simulated participants write
@@ -101,16 +103,15 @@ class Likert(Design):
         return {"ANCHORS": json.dumps(anchors).replace("</", "<\\/"), "SCALE_POINTS": str(SCALE[1] - SCALE[0] + 1)}
 
     def fields(self, plan, slot):
-        fields = {"slot": Field("int")}
-        scale = range(SCALE[0], SCALE[1] + 1)
+        fields = {"slot": WHOLE}
         for trial in slot.trials:
             prefix = f"v{trial.position}_"
-            fields.update({prefix + item: Field("choice", scale) for item in slot.design["items"]})
-            fields[prefix + "seconds"] = Field("number")
-            fields[prefix + "plays"] = Field("int")
+            fields.update({prefix + item: ON_SCALE for item in slot.design["items"]})
+            fields[prefix + "seconds"] = SECONDS
+            fields[prefix + "plays"] = WHOLE
             if plan.settings["impressions"]:
-                fields[prefix + "impression"] = Field("text")
-        fields["check_instructed"] = Field("choice", scale)
+                fields[prefix + "impression"] = TEXT
+        fields["check_instructed"] = ON_SCALE
         for k, question in enumerate(slot.design["checks"].get("words", [])):
             fields[f"check_word_{k}"] = Field("choice", range(len(question["options"])))
         return fields

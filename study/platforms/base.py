@@ -26,7 +26,11 @@ class Pages:
         self._encode, self._html = encode_page_data, page_html
 
     def data(self, slot) -> dict:
-        return {**self.design.page_data(self.plan, slot), "submit": self.submit}
+        from study.submissions import BATCH_FIELD
+
+        # the form's fixed fields: the batch's id, so results reaching another batch are refused
+        submit = {**self.submit, "values": {BATCH_FIELD: self.plan.batch_id}}
+        return {**self.design.page_data(self.plan, slot), "submit": submit}
 
     def encoded(self, slot) -> str:
         return self._encode(self.data(slot))

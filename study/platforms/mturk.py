@@ -30,6 +30,7 @@ from pathlib import Path
 
 from core.errors import UserError
 from core.paths import atomic_output, write_text_atomically
+from core.spreadsheet import spreadsheet_safe_row, spreadsheet_unsafe_row
 from study.platforms.base import Platform
 from study.submissions import Submission, seconds_of
 
@@ -106,7 +107,7 @@ class MTurk(Platform):
                         "SubmitTime": _mturk_time(sub.submitted),
                         "WorkTimeInSeconds": "" if sub.seconds is None else str(round(sub.seconds)),
                         "Input.slot": sub.slot, **{f"Answer.{f}": sub.answers.get(f, "") for f in fields}})
-            rows.append(row)
+            rows.append(spreadsheet_safe_row(row))  # an id or impression such as "=HYPERLINK(...)" stays text
         if append:  # a line at a time (the pilot's): the header when the file is new
             new = not path.exists()
             if not new:
@@ -175,6 +176,7 @@ class MTurk(Platform):
 def _submission(row: dict, source: tuple[str, int]) -> Submission:
     """One row of a batch-results CSV as a Submission (with its problem, when it has one)."""
     extra = row.pop(None, None)  # cells past the header's columns
+    row = spreadsheet_unsafe_row(row)  # as the pilot and simulated participants wrote them
     sub = Submission(participant=row.get("WorkerId") or "", assignment=row.get("AssignmentId") or "",
                      task=row.get("HITId") or "", started=row.get("AcceptTime") or "",
                      submitted=row.get("SubmitTime") or "", source=source)
@@ -192,6 +194,11 @@ def _submission(row: dict, source: tuple[str, int]) -> Submission:
         sub.answers = answers_of(row)
     except ValueError as err:
         sub.problem = ("Answer.taskAnswers", str(err))
+        return sub
+    made_for, says = row.get("Input.slot") or "", sub.answers.get("slot", "")
+    if made_for and says and made_for != says:  # a page edited, or another HIT's answers
+        sub.problem = ("Answer.slot", f"Answer.slot: the page says slot {says!r}, its HIT was made for slot "
+                                      f"{made_for!r} (Input.slot)")
         return sub
     try:
         sub.seconds = seconds_of(row.get("WorkTimeInSeconds", ""))
