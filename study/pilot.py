@@ -6,9 +6,12 @@ Only the batch's own files are served: a slot's page (`/slot/N`, with the videos
 server and the form posting back to it, `/submit`) and the videos the plan names (`/videos/NAME`);
 any other path is 404, so nothing escapes the batch folder. A submission's body is size-limited and
 checked against the slot's fields (`Design.fields`: every answer present and in range); a broken
-one is answered with an error and kept aside in `rejected/`, never lost. Answers are plain text
-(nothing a form sent is echoed as HTML), and a form posted from another site's page (its browser
-says so in `Origin`) is refused, so no page elsewhere can add rows to the results.
+one is answered with an error and kept aside in `rejected/`, never lost. Errors are plain text
+(nothing a form sent is echoed as HTML; the end page escapes the one id it shows), and a form
+posted from another site's page (its browser says so in `Origin`) is refused, so no page elsewhere
+can add rows to the results. Videos are served with byte ranges (206), as S3 serves MTurk's, so a
+page behaves the same in a pilot and on the platform (seeking back works, a jump ahead is pulled
+back); the end page thanks the participant and says what comes next.
 """
 
 from __future__ import annotations
@@ -95,6 +98,44 @@ def _local_videos(data, base: str):
     return data
 
 
+def byte_range(header: str | None, size: int):
+    """A Range header's one byte range as (first, last), None (no header, or one this server does
+    not serve: the whole file is sent) or "unsatisfiable" (416). `bytes=0-99`, `bytes=100-`, `bytes=-500`.
+
+    >>> byte_range("bytes=100-", 1000), byte_range("bytes=-10", 1000), byte_range("bytes=2000-", 1000)
+    ((100, 999), (990, 999), 'unsatisfiable')
+    """
+    import re
+
+    match = re.fullmatch(r"bytes=(\d*)-(\d*)", (header or "").strip())
+    if match is None or match.groups() == ("", ""):
+        return None  # none, several ranges or another unit: the whole file (allowed by RFC 9110)
+    first, last = match.groups()
+    if first == "":  # the last N bytes
+        n = int(last)
+        return (max(0, size - n), size - 1) if n and size else "unsatisfiable"
+    first, last = int(first), min(int(last) if last else size - 1, size - 1)
+    if first >= size or last < first:
+        return "unsatisfiable"
+    return first, last
+
+
+END_PAGE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
+<title>Thank you</title>
+<style>body {{ font-family: sans-serif; max-width: 640px; margin: 3em auto; padding: 0 1em; color: #222;
+line-height: 1.5; }}</style>
+</head><body><h1>Thank you</h1><p>Your answers are recorded as {assignment}.</p>
+<p>That is the whole task: you can close this tab now.</p></body></html>"""
+
+
+def end_page(assignment: str) -> str:
+    """What a participant sees once their answers are recorded: thanks, the record's id, the next step."""
+    import html
+
+    return END_PAGE.format(assignment=html.escape(assignment))
+
+
 def make_server(pilot: Pilot, port: int = 0) -> ThreadingHTTPServer:
     """The pilot's server on 127.0.0.1 (port 0: any free one)."""
 
@@ -122,8 +163,32 @@ def make_server(pilot: Pilot, port: int = 0) -> ThreadingHTTPServer:
                 return self.send(HTTPStatus.OK, pilot.page(int(path[6:])).encode())
             name = path[len("/videos/"):] if path.startswith("/videos/") else None
             if name in pilot.plan.videos and (pilot.batch / "videos" / name).is_file():  # the plan's own only
-                return self.send(HTTPStatus.OK, (pilot.batch / "videos" / name).read_bytes(), "video/mp4")
+                return self.send_video(pilot.batch / "videos" / name)
             self.send(HTTPStatus.NOT_FOUND, b"not found", PLAIN)
+
+        def send_video(self, path: Path):
+            """The video, or the part a Range header asks for (206), as S3 serves MTurk's videos:
+            without it a browser cannot seek, and the page's pull-back snaps to the start."""
+            body = path.read_bytes()
+            wanted = byte_range(self.headers.get("Range"), len(body))
+            if wanted is None:
+                self.send_response(HTTPStatus.OK)
+            elif wanted == "unsatisfiable":
+                self.send_response(HTTPStatus.REQUESTED_RANGE_NOT_SATISFIABLE)
+                self.send_header("Content-Range", f"bytes */{len(body)}")
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+                return
+            else:
+                start, end = wanted
+                self.send_response(HTTPStatus.PARTIAL_CONTENT)
+                self.send_header("Content-Range", f"bytes {start}-{end}/{len(body)}")
+                body = body[start:end + 1]
+            self.send_header("Content-Type", "video/mp4")
+            self.send_header("Accept-Ranges", "bytes")
+            self.send_header("Content-Length", str(len(body)))
+            self.end_headers()
+            self.wfile.write(body)
 
         def do_POST(self):
             if urlsplit(self.path).path != SUBMIT["action"]:
@@ -146,6 +211,6 @@ def make_server(pilot: Pilot, port: int = 0) -> ThreadingHTTPServer:
             except (ValueError, UnicodeDecodeError) as err:
                 kept = pilot.keep_aside(body, str(err))
                 return self.send(HTTPStatus.BAD_REQUEST, f"not recorded: {err}; kept as {kept.name}".encode(), PLAIN)
-            self.send(HTTPStatus.OK, f"Thank you: recorded as {assignment}.".encode(), PLAIN)
+            self.send(HTTPStatus.OK, end_page(assignment).encode())
 
     return ThreadingHTTPServer(("127.0.0.1", port), Handler)

@@ -42,10 +42,11 @@ class Submission:
 @dataclass(frozen=True)
 class Field:
     """A form field a page submits: "choice" (a whole number in `allowed`), "int" (a whole number),
-    "number" (seconds, e.g. 12.5) or "text" (not empty)."""
+    "number" (seconds, e.g. 12.5) or "text" (not empty); `required`: every page sends it."""
 
     kind: str
     allowed: range | None = None
+    required: bool = True  # False: a field pages made before it was added do not send
 
 
 def whole_number(text: str) -> bool:
@@ -70,12 +71,14 @@ def check_answers(fields: dict[str, Field], form: dict[str, str], also: tuple[st
     ...
     ValueError: q1: '7' is not one of the choices
     """
-    missing = [name for name in fields if name not in form]
+    missing = [name for name, spec in fields.items() if name not in form and spec.required]
     if missing:
         raise ValueError(f"{', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''}: missing (no answer sent, "
                          "or no such column)")
     for name, spec in fields.items():
-        value = form[name]
+        value = form.get(name)
+        if value is None or (value == "" and not spec.required):  # an optional field not sent
+            continue
         if spec.kind == "choice":
             if value not in _choices(spec.allowed):
                 raise ValueError(f"{name}: {value!r} is not one of the choices")

@@ -137,6 +137,10 @@ def test_the_exclusion_rules(tmp_path):
     vague = {**keep, "v1_impression": "ok"}
     same = {**keep, **{f"v{t.position}_impression": "it was fine i guess" for t in slot0.trials}}
     fast = {**keep, "v3_seconds": "0.5"}
+    # a speed-watcher: long on the page, the video played 0.4 s at normal speed (the page records it)
+    speed_watcher = {**keep, "v2_seconds": "600", "v2_watched": "0.4"}
+    whole = {**attentive(2), **{f"v{t.position}_watched": f"{t.duration:.1f}" for t in plan.slots[2].trials},
+             **{f"v{t.position}_seconds": "0.5" for t in plan.slots[2].trials}}  # its own record wins over time on page
     opposed = dict(keep)
     flipped = dict(zip(slot0.design["items"], slot0.design["flipped"]))
     raw = lambda field, score: str(6 - score if flipped[field] else score)  # noqa: E731 - the answer that scores so
@@ -145,7 +149,7 @@ def test_the_exclusion_rules(tmp_path):
         opposed[f"v{trial.position}_{first}"] = raw(first, 1)
         opposed[f"v{trial.position}_{second}"] = raw(second, 5)
     cases = {"keep": keep, "careless": careless, "wrong_word": wrong_word, "vague": vague, "same": same, "fast": fast,
-             "opposed": opposed}
+             "opposed": opposed, "speed_watcher": speed_watcher, "whole": whole}
     rows = [{"assignment": name, "worker": f"W-{name}", "answers": a} for name, a in cases.items()]
     rows.append({"assignment": "twice", "worker": "W-keep", "answers": attentive(1)})
     ingest([results_file(tmp_path / "r.csv", rows)], batch, tmp_path / "out")
@@ -156,6 +160,9 @@ def test_the_exclusion_rules(tmp_path):
     assert people["same"]["reason"] == "the same impression for 10 of 10 videos"
     assert people["fast"]["reason"] == "too fast on 1 video(s)"
     assert people["opposed"]["reason"] == "inconsistent answers in 40% of ratings"
+    assert people["speed_watcher"]["reason"] == "too fast on 1 video(s)"
+    assert people["whole"]["reason"] == "" and people["whole"]["excluded"] == "False"
+    del people["whole"]
     assert people["keep"]["reason"] == "took part 2 times" and people["keep"]["assignments"] == "keep twice"
     assert all(p["excluded"] == "True" for p in people.values())
 

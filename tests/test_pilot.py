@@ -14,7 +14,7 @@ import urllib.request
 import pytest
 
 from study.pilot import MAX_BODY, Pilot, make_server
-from tests_helpers import chromium_driver, chromium_missing
+from tests_helpers import chromium_driver, chromium_missing, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -113,47 +113,62 @@ def test_submissions_are_checked_recorded_or_kept_aside(server):
 
 @pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 def test_a_participant_in_a_real_browser(server):
-    """Open the page, find the questions locked, play every video to its end, answer, submit, and
-    find the row in results.csv."""
+    """A participant's whole task: the questions locked until the video has played to its end at
+    its normal speed (a 16x rate is undone), points chosen by their numbers and by the words beside
+    them, the open row named and marked until it is answered, the end page; then the row in
+    results.csv with the seconds each video played."""
     from selenium.webdriver.common.by import By
 
     pilot, url = server
     driver = chromium_driver()
+    script = lambda code, *args: driver.execute_script(code, *args)  # noqa: E731
     try:
         driver.get(url + "/slot/1?assignmentId=A-BROWSER")
+        shown = driver.find_element(By.CSS_SELECTOR, "section.step.current .sentence").text
+        assert shown[0].isupper() and shown.endswith(".")  # the corpus's lowercase text, as a sentence
         videos_seen = 0
         for _ in range(60):
             page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
             kind = page.get_attribute("data-kind")
             if kind == "video":
                 fieldset = page.find_element(By.TAG_NAME, "fieldset")
+                video = page.find_element(By.TAG_NAME, "video")
+                instruction = page.find_element(By.CLASS_NAME, "instruction")
+                assert instruction.rect["y"] < video.rect["y"]  # said before the video, not under it
+                assert video.rect["y"] + video.rect["height"] <= script("return window.innerHeight")
                 assert fieldset.get_attribute("disabled") is not None  # locked before the video has played
                 driver.find_element(By.ID, "next").click()
-                assert "play the video to its end" in driver.find_element(By.ID, "error").text
-                video = page.find_element(By.TAG_NAME, "video")
-                driver.execute_script("arguments[0].currentTime = arguments[0].duration - 0.5;", video)  # no skipping
-                driver.execute_script("arguments[0].muted = true; arguments[0].playbackRate = 4; arguments[0].play();",
-                                      video)
-                deadline = time.monotonic() + 60
-                while page.get_attribute("data-ended") != "1" and time.monotonic() < deadline:
-                    time.sleep(0.1)
-                assert page.get_attribute("data-ended") == "1" and fieldset.get_attribute("disabled") is None
+                below = page.find_element(By.CLASS_NAME, "video-error")
+                assert below.text == "Please play the video to its end first."
+                assert 0 <= below.rect["y"] - (video.rect["y"] + video.rect["height"]) < 60  # beside the video
+                script("arguments[0].currentTime = arguments[0].duration - 0.5;", video)  # no skipping
+                script("arguments[0].muted = true; arguments[0].playbackRate = 16; arguments[0].play();", video)
+                wait_for(lambda: page.get_attribute("data-ended") == "1", "the video's end")
+                assert script("return arguments[0].playbackRate", video) == 1 and fieldset.get_attribute("disabled") is None
+                assert not below.text  # the message went with what it asked for
                 videos_seen += 1
-                for row in page.find_elements(By.CSS_SELECTOR, "table.items tr"):
-                    row.find_elements(By.CSS_SELECTOR, "input[type=radio]")[videos_seen % 5].click()
+                rows = page.find_elements(By.CSS_SELECTOR, "div.item")
+                assert len(rows) == 13
+                rows[0].find_element(By.CSS_SELECTOR, "label.anchor.low").click()  # the words choose their point
+                for k, row in enumerate(rows[1:], start=2):
+                    if k != 4:
+                        row.find_elements(By.CSS_SELECTOR, "label.point span")[videos_seen % 5].click()  # the number
                 page.find_element(By.TAG_NAME, "textarea").send_keys("natural, with the words")
+                driver.find_element(By.ID, "next").click()
+                assert driver.find_element(By.ID, "error").text == "Please answer row 4 (marked in red)."
+                assert "open" in rows[3].get_attribute("class") and rows[3].find_element(By.CLASS_NAME, "row-error")
+                rows[3].find_elements(By.CSS_SELECTOR, "label.point")[2].click()
+                assert driver.find_element(By.ID, "error").text == "" and "open" not in rows[3].get_attribute("class")
             elif kind == "check":
-                page.find_elements(By.CSS_SELECTOR, "input[type=radio]")[1].click()
+                page.find_elements(By.CSS_SELECTOR, "label.point, label.option")[1].click()
             next_button = driver.find_element(By.ID, "next")
             last = next_button.text == "Submit"
             next_button.click()
             if last:
                 break
-        deadline = time.monotonic() + 20  # the form posts and the browser loads the answer: wait for it
-        while "recorded as" not in driver.page_source and time.monotonic() < deadline:
-            time.sleep(0.1)
-        kept = [json.loads(p.read_text())["reason"] for p in pilot.rejected.glob("*.json")]
-        assert "recorded as A-BROWSER" in driver.page_source, kept
+        wait_for(lambda: "recorded as" in driver.page_source, "the end page")  # the form posts, the browser loads
+        assert driver.find_element(By.TAG_NAME, "h1").text == "Thank you"
+        assert "you can close this tab now" in driver.page_source and "A-BROWSER" in driver.page_source
     finally:
         driver.quit()
     rows = list(csv.DictReader(open(pilot.results, newline="")))
@@ -161,8 +176,77 @@ def test_a_participant_in_a_real_browser(server):
     slot = pilot.plan.slots[1]
     assert videos_seen == len(slot.trials) == 2
     assert rows[0]["Answer.check_instructed"] == "2" and rows[0]["Answer.v1_impression"] == "natural, with the words"
-    assert all(float(rows[0][f"Answer.v{t.position}_seconds"]) > 0 for t in slot.trials)
-    assert all(rows[0][f"Answer.v{t.position}_plays"] == "1" for t in slot.trials)
+    for trial in slot.trials:
+        answers = {k[len("Answer."):]: v for k, v in rows[0].items() if k.startswith("Answer.")}
+        assert answers[f"v{trial.position}_{slot.design['items'][0]}"] == "1"  # the left words' point
+        assert answers[f"v{trial.position}_{slot.design['items'][3]}"] == "3"
+        # played at 1x from start to end: its whole length, not the 1/16 a speed-watcher would take
+        assert trial.duration - 0.6 <= float(answers[f"v{trial.position}_watched"]) <= trial.duration + 0.1
+        assert float(answers[f"v{trial.position}_seconds"]) >= float(answers[f"v{trial.position}_watched"])
+        assert answers[f"v{trial.position}_plays"] == "1"
+    assert rows[0]["Answer.batch"] == pilot.plan.batch_id
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_on_a_phone_every_target_is_large_and_nothing_overflows(server):
+    """390x844, touch: every point at least 44 px square, the words above their row, no sideways
+    scrolling; the flip notice on every video page."""
+    from selenium.webdriver.common.by import By
+
+    pilot, url = server
+    driver = chromium_driver()
+    try:
+        driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                               {"width": 390, "height": 844, "deviceScaleFactor": 3, "mobile": True})
+        driver.execute_cdp_cmd("Emulation.setTouchEmulationEnabled", {"enabled": True, "maxTouchPoints": 5})
+        driver.get(url + "/slot/1?assignmentId=A-PHONE")
+        driver.execute_script("document.querySelectorAll('section.step').forEach(function (s) {"
+                              "s.classList.add('current'); });"
+                              "document.querySelectorAll('fieldset').forEach(function (f) { f.disabled = false; });")
+        points = driver.find_elements(By.CSS_SELECTOR, "label.point, label.option")
+        assert len(points) >= 2 * 13 * 5
+        sizes = [(p.rect["width"], p.rect["height"]) for p in points]
+        assert min(w for w, _ in sizes) >= 44 and min(h for _, h in sizes) >= 44, min(sizes)
+        assert driver.execute_script("return document.documentElement.scrollWidth") <= 390
+        row = driver.find_element(By.CSS_SELECTOR, "div.item")
+        low, high = row.find_element(By.CSS_SELECTOR, ".anchor.low"), row.find_element(By.CSS_SELECTOR, ".anchor.high")
+        first = row.find_elements(By.CSS_SELECTOR, "label.point")[0]
+        assert low.rect["y"] + low.rect["height"] <= first.rect["y"] + 1 and high.rect["y"] == low.rect["y"]
+        notices = driver.find_elements(By.CSS_SELECTOR, "section[data-kind=video] .notice")
+        assert len(notices) == 2 and all("change sides" in n.text for n in notices)
+    finally:
+        driver.quit()
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_seeking_back_works_as_behind_a_range_capable_server(server):
+    """The pilot serves byte ranges, so a participant who seeks back lands where they asked (a
+    server without them snaps every seek to 0)."""
+    from selenium.webdriver.common.by import By
+
+    pilot, url = server
+    video = next(iter(pilot.plan.videos))
+    whole = (pilot.batch / "videos" / video).read_bytes()
+    request = urllib.request.Request(f"{url}/videos/{video}", headers={"Range": "bytes=100-199"})
+    with urllib.request.urlopen(request, timeout=10) as answer:
+        assert answer.status == 206 and answer.read() == whole[100:200]
+        assert answer.headers["Content-Range"] == f"bytes 100-199/{len(whole)}"
+    request = urllib.request.Request(f"{url}/videos/{video}", headers={"Range": f"bytes={len(whole)}-"})
+    assert get(request)[0] == 416
+    driver = chromium_driver()
+    try:
+        driver.get(url + "/slot/1?assignmentId=A-SEEK")
+        driver.find_element(By.ID, "next").click()
+        element = driver.find_element(By.CSS_SELECTOR, "section.step.current video")
+        driver.execute_script("arguments[0].muted = true; arguments[0].play();", element)
+        wait_for(lambda: driver.execute_script("return arguments[0].currentTime", element) > 1.2, "a second played")
+        driver.execute_script("arguments[0].pause(); window.seekedTo = null; arguments[0].addEventListener('seeked',"
+                              "function () { window.seekedTo = arguments[0].target.currentTime; });"
+                              "arguments[0].currentTime = 0.6;", element)
+        wait_for(lambda: driver.execute_script("return window.seekedTo") is not None, "the seek")
+        assert abs(driver.execute_script("return window.seekedTo") - 0.6) < 0.1
+    finally:
+        driver.quit()
 
 
 def test_a_negative_length_is_refused_at_once(server):
@@ -233,10 +317,13 @@ def test_answers_are_plain_text_and_other_sites_cannot_post(server):
     forged = urllib.request.Request(url + "/submit", data=urllib.parse.urlencode(full_answers(pilot)).encode(),
                                     method="POST", headers={"Origin": "https://elsewhere.example"})
     assert get(forged) == (403, b"submissions come from this pilot's own pages")
-    own = urllib.request.Request(url + "/submit", data=urllib.parse.urlencode(full_answers(pilot)).encode(),
+    named = {**full_answers(pilot), "assignmentId": script}  # the one value the end page shows, escaped
+    own = urllib.request.Request(url + "/submit", data=urllib.parse.urlencode(named).encode(),
                                  method="POST", headers={"Origin": url})
     with urllib.request.urlopen(own, timeout=10) as answer:
-        assert answer.headers["Content-Type"].startswith("text/plain") and b"recorded as A-TEST-1" in answer.read()
+        page = answer.read().decode()
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in page and "<script>" not in page
+    assert "<h1>Thank you</h1>" in page and "you can close this tab now" in page
     assert len(list(csv.DictReader(open(pilot.results, newline="")))) == 1
 
 

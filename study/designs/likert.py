@@ -17,7 +17,10 @@ Exclusion rules (`[exclusions]`, per participant, all their assignments together
   ratings are;
 - vague: an impression of fewer than `min_impression_words` words, one that repeats an anchor of
   the questionnaire, or the same impression for more than `repeated_impressions` of the videos;
-- too fast: time on some video below `min_watch_share` of its length.
+- too fast: the time some video played below `min_watch_share` of its length. The page holds
+  the speed at 1x (a 16x speed-watcher's rate is undone at once), pulls a jump ahead back, and
+  records per video the seconds it played at normal speed (`vN_watched`) beside the time on the
+  page (`vN_seconds`); the rule reads the first (the second for pages made before it existed).
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ ITEMS = {item.field: item for item in table_ii()}
 ANSWERS = {str(a): a for a in range(SCALE[0], SCALE[1] + 1)}  # a form's answer on the scale, exactly
 ON_SCALE = Field("choice", range(SCALE[0], SCALE[1] + 1))  # one of each, shared by every slot's fields
 WHOLE, SECONDS, TEXT = Field("int"), Field("number"), Field("text")
+WATCHED = Field("number", required=False)  # pages made before it was recorded do not send it
 IMPRESSION_WORDS = ("natural and timed with the words", "a little stiff but matching the speech",
                     "lively, with the stress", "calm and human", "somewhat random against the words",
                     "smooth and fitting")  # what attentive simulated participants write
@@ -108,6 +112,7 @@ class Likert(Design):
             prefix = f"v{trial.position}_"
             fields.update({prefix + item: ON_SCALE for item in slot.design["items"]})
             fields[prefix + "seconds"] = SECONDS
+            fields[prefix + "watched"] = WATCHED
             fields[prefix + "plays"] = WHOLE
             if plan.settings["impressions"]:
                 fields[prefix + "impression"] = TEXT
@@ -129,11 +134,11 @@ class Likert(Design):
                     raise ValueError(f"{name}: no answer" if value == "" else
                                      f"{name}: {value!r} is not an answer on the {SCALE[0]}-{SCALE[1]} scale")
                 scores.append(unflip(ANSWERS[value], flipped))
-            seconds = answers.get(f"v{trial.position}_seconds", "")
-            try:
-                seconds_of(seconds)  # the too-fast rule reads it: a number or nothing
-            except ValueError as err:
-                raise ValueError(f"v{trial.position}_seconds: {err}") from err
+            for kind in ("seconds", "watched"):  # the too-fast rule reads them: a number or nothing
+                try:
+                    seconds_of(answers.get(f"v{trial.position}_{kind}", ""))
+                except ValueError as err:
+                    raise ValueError(f"v{trial.position}_{kind}: {err}") from err
         k = len(items)
         return {"sentence_id": [t.sentence_id for t in slot.trials for _ in range(k)],
                 "method": [t.method for t in slot.trials for _ in range(k)],
@@ -144,7 +149,7 @@ class Likert(Design):
 
     def kept_answers(self, answers):
         return {k: v for k, v in answers.items()
-                if k.startswith("check_") or k.endswith(("_impression", "_seconds", "_plays"))}
+                if k.startswith("check_") or k.endswith(("_impression", "_seconds", "_watched", "_plays"))}
 
     # simulated participants -----------------------------------------------------------------------
     def simulation(self, plan, model, rng):
@@ -168,8 +173,9 @@ class Likert(Design):
                               + rng.normal(0, model.noise_sd))
                     score = int(np.clip(np.rint(latent), low, high))
                 answers[f"v{trial.position}_{field_name}"] = str(unflip(score, flipped))  # as the page shows it
-            watched = trial.duration * (rng.uniform(0.2, 0.6) if careless else rng.uniform(1.05, 1.6))
-            answers[f"v{trial.position}_seconds"] = f"{watched:.1f}"
+            on_page = trial.duration * (rng.uniform(0.2, 0.6) if careless else rng.uniform(1.05, 1.6))
+            answers[f"v{trial.position}_seconds"] = f"{on_page:.1f}"
+            answers[f"v{trial.position}_watched"] = f"{min(on_page, trial.duration):.1f}"
             answers[f"v{trial.position}_plays"] = "1"
             if plan.settings["impressions"]:
                 answers[f"v{trial.position}_impression"] = (
@@ -204,7 +210,8 @@ class Likert(Design):
                     text = answers.get(f"v{trial.position}_impression")
                     if text is not None:
                         impressions.append(" ".join(text.lower().split()))
-                    seconds = answers.get(f"v{trial.position}_seconds")
+                    # the time the video played at normal speed; pages before it was recorded: time on the page
+                    seconds = answers.get(f"v{trial.position}_watched") or answers.get(f"v{trial.position}_seconds")
                     if rules["min_watch_share"] and seconds not in (None, "") and \
                             float(seconds) < rules["min_watch_share"] * trial.duration:
                         fast.append(trial.position)
