@@ -178,3 +178,26 @@ def test_no_cell_a_spreadsheet_would_run_and_every_id_comes_back(tmp_path):
     import analysis
 
     assert set(analysis.read_responses(out / "responses.csv")["assignment"]) == {"-A1", "A2"}
+
+
+def test_a_failed_write_changes_nothing_and_says_so_in_one_line(tmp_path, monkeypatch, capsys):
+    """The disk fills while the tables are written: one line naming the fix, exit 2, the tables as
+    they were, nothing staged left behind; once there is room, the rerun adds each assignment once."""
+    import pyarrow.parquet as parquet
+
+    batch, results = world(tmp_path)
+    out = tmp_path / "out"
+    real = parquet.write_table
+
+    def full_disk(table, where, *args, **kwargs):
+        raise OSError(28, "No space left on device", str(where))
+
+    monkeypatch.setattr(parquet, "write_table", full_disk)
+    assert main(["responses", "ingest", str(results), "--batch", str(batch), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("gesture-study: error: could not write ") and err.endswith(
+        "(No space left on device); nothing was changed: make room or fix the permissions and run again")
+    assert "\n" not in err and sorted(p.name for p in out.iterdir()) == [] and not past_participants(batch)
+    monkeypatch.setattr(parquet, "write_table", real)
+    assert main(["responses", "ingest", str(results), "--batch", str(batch), "--out", str(out)]) == 3
+    assert "12 assignments added, 0 already there; 1 rows with problems" in capsys.readouterr().out

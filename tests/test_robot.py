@@ -1,6 +1,7 @@
 """The robot: NAO kinematics and retargeting, the lifting network, the simulated NAO, its videos."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -237,7 +238,7 @@ def test_a_robot_video_has_the_speech_and_moves_only_the_arms(tmp_path):
     video = write_robot_video(waving(), speech, tmp_path / "nao.mp4")
     meta, frames, info = decode(video.path)
     assert meta["size"] == (640, 480) and meta["fps"] == 30 and "Audio: aac" in info
-    assert len(frames) == int(speech.duration * 30) and abs(meta["duration"] - speech.duration) < 0.1
+    assert len(frames) == math.ceil(speech.duration * 30) and abs(meta["duration"] - speech.duration) < 0.1
     assert not list(tmp_path.glob("*.part"))
     frames = np.array(frames, dtype=np.int16)
     change = np.abs(np.diff(frames, axis=0)).max(axis=3)  # per pixel and frame pair
