@@ -48,3 +48,12 @@ def speech_options(p: argparse.ArgumentParser, what: str = "speech engine") -> N
 
 def checkpoint_option(p: argparse.ArgumentParser, what: str = "the proposed model") -> None:
     p.add_argument("--checkpoint", type=Path, default=None, help=f"{what}: default the shipped checkpoint")
+
+
+def retarget_option(p: argparse.ArgumentParser) -> None:
+    """`--retarget`, wherever NAO's angles are found."""
+    from robot_sim.nao import HOWS
+
+    p.add_argument("--retarget", default="ik", choices=HOWS,
+                   help="NAO's angles: ik (elbow and wrist placed within its ranges and speeds, outside its body; "
+                        "default) or direction (the paper's: the arm's directions copied, each angle clamped)")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from cli.options import checkpoint_option, corpus_options, speech_options
+from cli.options import checkpoint_option, corpus_options, retarget_option, speech_options
 from core.errors import UserError
 from core.paths import check_output_file
 
@@ -43,6 +43,7 @@ def add_commands(commands, common) -> None:
     speak.add_argument("text", help="what the robot says")
     checkpoint_option(speak)
     speech_options(speak)
+    retarget_option(speak)
     speak.add_argument("--export", type=Path, default=None,
                        help="write ALMotion.angleInterpolation's arguments as JSON (and play_on_nao.py beside it)")
     speak.add_argument("--video", type=Path, default=None, help="write the simulated run as an mp4 with the speech")
@@ -109,7 +110,8 @@ def _run_speak(args) -> None:
         check_output_file(args.video, "--video", (".mp4",))
         if args.no_play:
             raise UserError("--video films the simulated run: leave --no-play out")
-    plan = plan_speech(args.text, GestureGenerator(args.checkpoint), tts=args.tts, voice=args.voice)
+    plan = plan_speech(args.text, GestureGenerator(args.checkpoint), tts=args.tts, voice=args.voice,
+                       retarget=args.retarget)
     t = plan.timings
     print(f"planned {plan.speech.duration:.2f} s of speech: {len(plan.times)} keys at 12 Hz; first command after "
           f"{1000 * t['first_command']:.0f} ms (speech {1000 * t['tts']:.0f}, inference {1000 * t['inference']:.0f}, "

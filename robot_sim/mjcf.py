@@ -13,8 +13,9 @@ the top and the shoulders a third of the height apart.
 
 from __future__ import annotations
 
-from robot_sim.nao import (ELBOW_OFFSET_Y, HAND_OFFSET_X, HAND_OFFSET_Z, LIMITS, LOWER_ARM, NECK_OFFSET_Z,
-                           SHOULDER_OFFSET_Y, SHOULDER_OFFSET_Z, UPPER_ARM)
+from robot_sim.nao import (ELBOW_OFFSET_Y, FOREARM_RADIUS, HAND_OFFSET_X, HAND_OFFSET_Z, HAND_RADIUS, HEAD_CENTRE,
+                           HEAD_RADIUS, LIMITS, LOWER_ARM, NECK_OFFSET_Z, SHOULDER_OFFSET_Y, SHOULDER_OFFSET_Z,
+                           TORSO_CENTRE, TORSO_HALF, UPPER_ARM, UPPER_ARM_RADIUS)
 
 TIMESTEP = 1 / 600  # s: 20 steps a frame at 30 fps
 CAMERA_DISTANCE = 1.0  # m
@@ -25,6 +26,10 @@ SHADOW_MAP = 512  # texels: bench/bench_robot.py measures the render time at thi
 HIP_Z, THIGH, TIBIA, FOOT = -0.085, 0.100, 0.1029, 0.04519  # NAO's legs (m), static here
 LINK = '<inertial pos="0 0 0" mass="0.02" diaginertia="2e-6 2e-6 2e-6"/>'  # a joint's housing between two joints
 STIFFNESS, DAMPING, ARMATURE = 8.0, 0.2, 0.005  # N m / rad, N m s / rad, kg m^2: stiff, well damped
+
+
+def _xyz(v) -> str:
+    return " ".join(f"{x:.4f}" for x in v)
 
 
 def _range(joint: str) -> str:
@@ -46,16 +51,16 @@ def _arm(side: str) -> str:
     y = 1.0 if side == "L" else -1.0
     elbow = f"{UPPER_ARM:.4f} {y * ELBOW_OFFSET_Y:.4f} 0"
     hand = (f'<geom type="capsule" fromto="0.008 0 {-HAND_OFFSET_Z / 2:.4f} {HAND_OFFSET_X - 0.012:.4f} 0 '
-            f'{-HAND_OFFSET_Z:.4f}" size="0.016" material="joint"/>')
+            f'{-HAND_OFFSET_Z:.4f}" size="{HAND_RADIUS}" material="joint"/>')
     return _chain([
         (f"{side}_shoulder", f"0 {y * SHOULDER_OFFSET_Y:.4f} {SHOULDER_OFFSET_Z:.4f}", side + "ShoulderPitch", "0 1 0", []),
         (f"{side}_upper_arm", "0 0 0", side + "ShoulderRoll", "0 0 1",
          ['<geom type="sphere" size="0.032" material="joint"/>',
-          f'<geom type="capsule" fromto="0 0 0 {elbow}" size="0.024" material="shell"/>']),
+          f'<geom type="capsule" fromto="0 0 0 {elbow}" size="{UPPER_ARM_RADIUS}" material="shell"/>']),
         (f"{side}_elbow", elbow, side + "ElbowYaw", "1 0 0", []),
         (f"{side}_forearm", "0 0 0", side + "ElbowRoll", "0 0 1",
          ['<geom type="sphere" size="0.028" material="joint"/>',
-          f'<geom type="capsule" fromto="0 0 0 {LOWER_ARM:.4f} 0 0" size="0.021" material="shell"/>']),
+          f'<geom type="capsule" fromto="0 0 0 {LOWER_ARM:.4f} 0 0" size="{FOREARM_RADIUS}" material="shell"/>']),
         (f"{side}_hand", f"{LOWER_ARM:.4f} 0 0", side + "WristYaw", "1 0 0", [hand]),
     ])
 
@@ -95,7 +100,7 @@ def nao_mjcf(width: int = 640, height: int = 480, shadow_map: int = SHADOW_MAP, 
            diffuse="0.6 0.6 0.6" specular="0.15 0.15 0.15" cutoff="24" exponent="2"/>
     <camera name="front" pos="{CAMERA_DISTANCE} 0 {CAMERA_HEIGHT:.4f}" xyaxes="0 1 0 0 0 1" fovy="{CAMERA_FOVY}"/>
     <body name="torso">
-      <geom type="box" pos="-0.005 0 0.0025" size="0.048 0.072 0.1125" material="shell"/>
+      <geom type="box" pos="{_xyz(TORSO_CENTRE)}" size="{_xyz(TORSO_HALF)}" material="shell"/>
       <geom type="cylinder" pos="0.043 0 0.045" euler="0 1.5708 0" size="0.022 0.006" material="joint"/>
       <body name="head" pos="0 0 {NECK_OFFSET_Z:.4f}">
         <joint name="HeadYaw" type="hinge" axis="0 0 1" range="{_range("HeadYaw")}" limited="true"/>
@@ -103,7 +108,7 @@ def nao_mjcf(width: int = 640, height: int = 480, shadow_map: int = SHADOW_MAP, 
         <body name="head_pitch">
           <joint name="HeadPitch" type="hinge" axis="0 1 0" range="{_range("HeadPitch")}" limited="true"/>
           <geom type="cylinder" pos="0 0 0.012" size="0.02 0.015" material="joint"/>
-          <geom type="sphere" pos="0 0 0.065" size="0.058" material="shell"/>
+          <geom type="sphere" pos="0 0 {HEAD_CENTRE[2] - NECK_OFFSET_Z:.4f}" size="{HEAD_RADIUS}" material="shell"/>
           <geom type="sphere" pos="0.05 0.022 0.072" size="0.011" material="eye"/>
           <geom type="sphere" pos="0.05 -0.022 0.072" size="0.011" material="eye"/>
         </body>

@@ -12,11 +12,13 @@ arm to the robot's left), the upper arm along X with ElbowOffsetY to the side, E
 upper arm, ElbowRoll about Z (the left arm bends with negative roll, the right with positive),
 the forearm along X, WristYaw about the forearm, then the hand offset.
 
-Retargeting is analytic: the upper arm's direction gives pitch and roll, the forearm's direction in
-the upper arm's frame gives elbow yaw and roll. Only directions are used, so the human's and the
-robot's arm lengths need not match. Head yaw comes from the nose's sideways offset; head pitch and
-wrist yaw are 0, as in the paper. Every angle is clamped to its range, and how often each range
-binds is counted. Where a direction is undefined (a bone of zero length, an arm straight out to
+Two ways to retarget (`retarget(how=...)`). The default, "ik" (`robot_sim.ik`), places the elbow
+and wrist where the human arm points within the joints' ranges, the motors' speeds and outside the
+body. "direction", the paper's, is analytic: the upper arm's direction gives pitch and roll, the
+forearm's direction in the upper arm's frame gives elbow yaw and roll, and each angle is clamped
+to its range. Only directions are used either way, so the human's and the robot's arm lengths
+need not match. Head yaw comes from the nose's sideways offset; head pitch and wrist yaw are 0, as
+in the paper. How often the human pose passes each range is counted (`Retargeted.clamped`). Where a direction is undefined (a bone of zero length, an arm straight out to
 the side for pitch, a straight elbow for elbow yaw) the previous frame's angle is kept (the rest
 posture's on the first frame), so the result is always defined and inside the ranges.
 """
@@ -47,6 +49,11 @@ SHOULDER_OFFSET_Y, SHOULDER_OFFSET_Z = 0.098, 0.100
 UPPER_ARM, ELBOW_OFFSET_Y, LOWER_ARM = 0.105, 0.015, 0.05595
 HAND_OFFSET_X, HAND_OFFSET_Z = 0.05775, 0.01231
 NECK_OFFSET_Z = 0.1265
+# the body the arms must not pass through (the simulated NAO's shapes, `robot_sim.mjcf`): the torso
+# as a box (centre, half sizes), the head as a sphere (centre, radius), the arm links' radii
+TORSO_CENTRE, TORSO_HALF = np.array([-0.005, 0.0, 0.0025]), np.array([0.048, 0.072, 0.1125])
+HEAD_CENTRE, HEAD_RADIUS = np.array([0.0, 0.0, NECK_OFFSET_Z + 0.065]), 0.058
+UPPER_ARM_RADIUS, FOREARM_RADIUS, HAND_RADIUS = 0.024, 0.021, 0.016
 # the rest posture: arms hanging, elbows slightly bent, palms in (NAO's usual stand, upper body)
 REST = np.array([0.0, 0.0, 1.45, 0.15, -1.2, -0.5, 0.0, 1.45, -0.15, 1.2, 0.5, 0.0])
 HEAD_REACH = 0.45  # shoulder widths: the nose's distance from the neck's vertical axis for head yaw
@@ -59,25 +66,40 @@ def to_nao_axes(poses: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Retargeted:
-    """Joint angles (T, 12) in JOINTS' order, and how often each joint's range bound."""
+    """Joint angles (T, 12) in JOINTS' order, and how often each joint's range bound (copying
+    directions: the frames where the human pose asks for more than the range)."""
 
     angles: np.ndarray
     clamped: dict = field(default_factory=dict)  # joint name -> frames where its range bound
+    beyond: np.ndarray | None = None  # (T, 12) bool: copying directions would pass the range here
+    how: str = "direction"
 
     def summary(self) -> str:
         bound = {k: v for k, v in self.clamped.items() if v}
         if not bound:
-            return f"{len(self.angles)} frames, no joint range bound"
-        return f"{len(self.angles)} frames; ranges bound: " + ", ".join(f"{k} {v}" for k, v in bound.items())
+            return f"{len(self.angles)} poses, all within NAO's ranges"
+        listed = ", ".join(f"{k} {v}" for k, v in bound.items())
+        if self.how == "direction":
+            return f"{len(self.angles)} poses; ranges bound: {listed}"
+        return f"{len(self.angles)} poses; past NAO's ranges (placed as near as its arm allows): {listed}"
 
 
-def retarget(poses3d: np.ndarray) -> Retargeted:
+HOWS = ("ik", "direction")
+
+
+def retarget(poses3d: np.ndarray, how: str = "ik", fps: float | None = None) -> Retargeted:
     """3D poses (T, 8, 3) in body coordinates -> NAO's 12 angles (T, 12), inside the ranges.
+
+    `how`: "ik" (default) places elbow and wrist within the ranges, the motors' speeds (at `fps`,
+    the poses' rate; None: no speed bound) and outside the body (`robot_sim.ik`); "direction"
+    copies the arm's directions and clamps each angle (the paper's way).
 
     >>> pose = np.zeros((1, 8, 3)); pose[0, :, 1] = [0.45, 0, 0, -0.8, -1.5, 0, -0.8, -1.5]
     >>> pose[0, :, 0] = [0, 0, -0.5, -0.5, -0.5, 0.5, 0.5, 0.5]
-    >>> np.round(retarget(pose).angles[0, [2, 3, 7, 8]], 3)  # arms straight down: pitch pi/2, roll 0
+    >>> np.round(retarget(pose, how="direction").angles[0, [2, 3, 7, 8]], 3)  # arms down: pitch pi/2, roll 0
     array([1.571, 0.   , 1.571, 0.   ])
+    >>> retarget(pose).summary()  # a straight elbow is 2 degrees past NAO's: the shoulder makes up for it
+    "1 poses; past NAO's ranges (placed as near as its arm allows): LElbowRoll 1, RElbowRoll 1"
     """
     poses3d = np.asarray(poses3d, dtype=np.float64)
     if poses3d.ndim != 3 or poses3d.shape[1:] != (8, 3):
@@ -98,9 +120,15 @@ def retarget(poses3d: np.ndarray) -> Retargeted:
             angles[first + 4] = 0.0  # wrist yaw, as in the paper
         raw[t] = angles
         previous = np.clip(angles, LOW, HIGH)
-    clipped = np.clip(raw, LOW, HIGH)
     bound = (raw < LOW - 1e-9) | (raw > HIGH + 1e-9)
-    return Retargeted(clipped, {name: int(bound[:, j].sum()) for j, name in enumerate(JOINTS)})
+    clamped = {name: int(bound[:, j].sum()) for j, name in enumerate(JOINTS)}
+    if how == "direction":
+        return Retargeted(np.clip(raw, LOW, HIGH), clamped, bound, how)
+    if how != "ik":
+        raise ValueError(f"how = {how!r}; choose one of: {', '.join(HOWS)}")
+    from robot_sim.ik import retarget_ik
+
+    return Retargeted(retarget_ik(p, fps, REST.copy()), clamped, bound, how)
 
 
 def _unit(v: np.ndarray) -> np.ndarray | None:

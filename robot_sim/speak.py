@@ -53,8 +53,9 @@ class SpeechPlan:
         return np.array([np.interp(t, self.times, self.angles[:, j]) for j in range(len(JOINTS))])
 
 
-def plan_speech(text: str, generator=None, tts: str = "espeak", voice: str = "en-us") -> SpeechPlan:
-    """Algorithm 1's plan for `text`: speech, one inference per chunk, lifting and retargeting."""
+def plan_speech(text: str, generator=None, tts: str = "espeak", voice: str = "en-us", retarget: str = "ik") -> SpeechPlan:
+    """Algorithm 1's plan for `text`: speech, one inference per chunk, lifting and retargeting
+    (`retarget`: how, `robot_sim.nao.retarget`)."""
     from model.seq2seq.generate import GestureGenerator
     from render.speech import synthesize
     from robot_sim.video import robot_angles
@@ -66,7 +67,7 @@ def plan_speech(text: str, generator=None, tts: str = "espeak", voice: str = "en
     inferred_start = time.perf_counter()
     motion = generator.generate(speech.transcript, speech.duration)
     inferred = time.perf_counter()
-    retargeted = robot_angles(motion)
+    retargeted, _ = robot_angles(motion, retarget)
     done = time.perf_counter()
     n = len(retargeted.angles)
     times = (np.arange(n) + 1) / FPS  # NAOqi wants each time after the call, so the first key is 1/12 s in

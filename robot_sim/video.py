@@ -1,10 +1,12 @@
 """Robot stimuli: a motion played by the simulated NAO, filmed, with the speech.
 
-The same path as the stick-figure videos up to the poses: the 12 fps motion is fitted to the
-speech and interpolated to the video's rate (`render.video.fit_to_speech`); then each frame is
-lifted to 3D (`robot_sim.lifting`), retargeted to NAO's joints (`robot_sim.nao`), commanded to
-the simulator for one frame's time, and the camera's view is encoded with the audio
-(`render.video.encode_frames`, under a temporary name, renamed when complete). Measured here
+The motion is fitted to the speech at its own rate (12 fps), lifted to 3D (`robot_sim.lifting`)
+and retargeted to NAO's joints pose by pose (`robot_sim.nao`: by default within the joints'
+ranges, the motors' speeds and outside the body, `robot_sim.ik`); the angles are interpolated to
+the video's rate and commanded to the simulator one frame's time each, and the camera's view is
+encoded with the audio (`render.video.encode_frames`, under a temporary name, renamed when
+complete). How faithfully the robot plays the motion (limits, position error, penetration) is
+returned with the video (`RobotVideo.quality`) and kept in a stimulus set's manifest. Measured here
 (bench/bench_robot.py): the render dominates, about 20 ms a frame at 640x480 with the 512-texel
 shadow map and no multisampling (4x multisampling doubles it; the shadow map costs about 12 ms
 whatever its size once a wall behind the robot receives it, so the backdrop is a sky box, which
@@ -13,6 +15,7 @@ takes no shadow, and the shadow falls on the robot itself).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,30 +28,47 @@ from robot_sim.nao import Retargeted, retarget
 
 @dataclass
 class RobotVideo:
-    """A robot stimulus: its file, the angles commanded and reached, and the tracking error."""
+    """A robot stimulus: its file, the angles commanded and reached, the tracking error, and how
+    faithfully the angles play the motion (`robot_sim.ik.quality`)."""
 
     path: Path
     commanded: np.ndarray  # (frames, 12) rad
     simulated: np.ndarray  # (frames, 12) rad
     retargeted: Retargeted
     tracking: dict = field(default_factory=dict)
+    quality: dict = field(default_factory=dict)
 
 
-def robot_angles(motion: Motion) -> Retargeted:
-    """A 2D (or 3D) motion's NAO joint angles, frame by frame."""
+def robot_angles(motion: Motion, how: str = "ik") -> tuple[Retargeted, np.ndarray]:
+    """A 2D (or 3D) motion's NAO joint angles frame by frame at its own rate (the motors' speed
+    bound at that rate), and the 3D poses they were made from."""
     poses = motion.poses if motion.poses.shape[2] == 3 else lift(motion.poses)
-    return retarget(poses)
+    return retarget(poses, how=how, fps=motion.fps), poses
+
+
+def video_angles(motion: Motion, speech: Speech | None, fps: float, how: str = "ik"):
+    """The commanded angles of each video frame: the motion fitted to the speech at its own rate
+    (12 fps: a solve per pose, not per interpolated frame), retargeted, then interpolated linearly
+    to the video's rate (so no frame asks more than a motor's speed); as many frames as
+    `render.video.fit_to_speech` gives. Returns (angles, Retargeted, 3D poses and their rate)."""
+    duration = speech.duration if speech is not None else motion.duration
+    fitted = motion.time_stretch(duration) if speech is not None else motion
+    retargeted, poses3d = robot_angles(fitted, how)
+    n_frames = max(1, math.ceil(duration * fps - 1e-6))
+    at = np.minimum(np.arange(n_frames) / fps * fitted.fps, len(fitted) - 1)
+    angles = np.stack([np.interp(at, np.arange(len(fitted)), retargeted.angles[:, j])
+                       for j in range(retargeted.angles.shape[1])], axis=1)
+    return angles, retargeted, poses3d, fitted.fps
 
 
 def write_robot_video(motion: Motion, speech: Speech | None, path: str | Path, fps: float = 30,
-                      size: tuple[int, int] = (640, 480)) -> RobotVideo:
+                      size: tuple[int, int] = (640, 480), how: str = "ik") -> RobotVideo:
     """Write an mp4 of the simulated NAO moving as `motion`, with `speech`'s audio when given."""
-    from render.video import encode_frames, fit_to_speech
+    from render.video import encode_frames
+    from robot_sim.ik import quality
     from robot_sim.simulator import NaoSimulator, tracking_error
 
-    poses, _ = fit_to_speech(motion, speech, fps)
-    retargeted = robot_angles(Motion(poses, fps))
-    commanded = retargeted.angles
+    commanded, retargeted, poses3d, rate = video_angles(motion, speech, fps, how)
     simulator = NaoSimulator(*size)
     simulator.reset(commanded[0])
     simulated = np.empty_like(commanded)
@@ -63,4 +83,5 @@ def write_robot_video(motion: Motion, speech: Speech | None, path: str | Path, f
         written = encode_frames(frames(), size, fps, speech, path, "rgb24")
     finally:
         simulator.close()
-    return RobotVideo(written, commanded, simulated, retargeted, tracking_error(commanded, simulated))
+    return RobotVideo(written, commanded, simulated, retargeted, tracking_error(commanded, simulated),
+                      quality(poses3d, retargeted.angles, rate))

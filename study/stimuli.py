@@ -86,13 +86,14 @@ def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: 
     return Stimulus(text, method, motion, speech)
 
 
-def write_stimulus_video(stimulus: Stimulus, path: str | Path, renderer: str = "stick"):
+def write_stimulus_video(stimulus: Stimulus, path: str | Path, renderer: str = "stick", retarget: str = "ik"):
     """The stimulus as an mp4 with its speech: the stick figure (returns the path), or the
-    simulated NAO (returns `robot_sim.video.RobotVideo`, with the tracking error)."""
+    simulated NAO (returns `robot_sim.video.RobotVideo`, with the tracking error and how faithfully
+    it plays the motion); `retarget`: how the NAO's angles are found (`robot_sim.nao.retarget`)."""
     if renderer == "nao":
         from robot_sim.video import write_robot_video
 
-        return write_robot_video(stimulus.motion, stimulus.speech, path)
+        return write_robot_video(stimulus.motion, stimulus.speech, path, how=retarget)
     if renderer != "stick":
         raise UserError(f"unknown renderer {renderer!r}; choose one of: {', '.join(RENDERERS)}")
     from render.video import write_video

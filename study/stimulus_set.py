@@ -104,7 +104,7 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     sentences = study_sentences(study, None if study.texts else methods.corpus)
     header = {"study": study.name, "study_sha256": hashlib.sha256(study.text.encode()).hexdigest(),
               "inputs_sha256": _inputs_fingerprint(study, source), "tool_version": tool_version(), "seed": study.seed,
-              "renderer": study.renderer, "tts": study.tts, "voice": study.voice,
+              "renderer": study.renderer, "retarget": study.retarget, "tts": study.tts, "voice": study.voice,
               "sentences": [vars(s) for s in sentences]}
     previous = read_manifest(out)
     # another study file, corpus, checkpoint or tool version: every video is made anew
@@ -123,20 +123,22 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     pending = {}
 
     def collect(future) -> None:  # a finished video into the manifest
-        future.result()
-        _finish(out, pending.pop(future), entries, header, wanted, study.renderer, bar)
+        fidelity = future.result()
+        entry = pending.pop(future)
+        entry["fidelity"] = fidelity
+        _finish(out, entry, entries, header, wanted, study.renderer, bar)
 
     try:
         for sentence, method in todo:
             stimulus = make_stimulus(sentence.text, method, methods, seed=study.seed, tts=study.tts, voice=study.voice,
                                      sentence=sentence.id if method == "ground_truth" else None)
             name = stimulus_name(sentence, method, study.renderer)
-            job = (stimulus, str(out / name), study.renderer)
+            job = (stimulus, str(out / name), study.renderer, study.retarget)
             entry = {"sentence_id": sentence.id, "text": sentence.text, "method": method, "renderer": study.renderer,
                      "seed": study.seed, "video": name, "duration": round(stimulus.speech.duration, 4),
                      "tts": study.tts, "voice": study.voice}
             if pool is None:
-                _encode_one(job)
+                entry["fidelity"] = _encode_one(job)
                 _finish(out, entry, entries, header, wanted, study.renderer, bar)
             else:
                 pending[pool.submit(_encode_one, job)] = entry
@@ -156,16 +158,52 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
         bar.close()
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
-    return read_manifest(out)
+    manifest = read_manifest(out)
+    notice = unequal_distortion(manifest["stimuli"])
+    if notice:
+        log(notice)
+    return manifest
 
 
-def _encode_one(job) -> str:
-    """One video (in a worker process or this one)."""
+def _encode_one(job) -> dict | None:
+    """One video (in a worker process or this one); a robot video's fidelity (`robot_sim.ik.quality`),
+    rounded for the manifest."""
     from study.stimuli import write_stimulus_video
 
-    stimulus, path, renderer = job
-    write_stimulus_video(stimulus, path, renderer)
-    return path
+    stimulus, path, renderer, retarget = job
+    made = write_stimulus_video(stimulus, path, renderer, retarget)
+    quality = getattr(made, "quality", None)
+    if not quality:
+        return None
+    return {k: ({j: round(v, 4) for j, v in value.items()} if isinstance(value, dict) else round(value, 4))
+            for k, value in quality.items()}
+
+
+DISTORTION_MARGIN = {"at_limit": 0.10, "wrist_error": 0.01}  # share of frames, metres
+
+
+def unequal_distortion(entries: list[dict], margin: dict = DISTORTION_MARGIN) -> str | None:
+    """A warning when the robot plays the methods unequally: the methods' mean share of frames at a
+    joint limit, or their mean wrist error, further apart than `margin` (the retargeting, not the
+    method, would then differ between the videos participants compare); None when they agree."""
+    by_method: dict[str, list[dict]] = {}
+    for entry in entries:
+        if entry.get("fidelity"):
+            by_method.setdefault(entry["method"], []).append(entry["fidelity"])
+    if len(by_method) < 2:
+        return None
+    said = []
+    for key, limit in margin.items():
+        means = {m: float(np.mean([f[key] for f in found])) for m, found in by_method.items()}
+        low, high = min(means, key=means.get), max(means, key=means.get)
+        if means[high] - means[low] > limit:
+            unit = (lambda v: f"{v:.0%}") if key == "at_limit" else (lambda v: f"{100 * v:.1f} cm")
+            what = "frames with a joint at its limit" if key == "at_limit" else "wrist error"
+            said.append(f"{what}: {high} {unit(means[high])}, {low} {unit(means[low])} (margin {unit(limit)})")
+    if not said:
+        return None
+    return ("note: NAO plays the methods unequally (" + "; ".join(said) + "); the manifest's \"fidelity\" has "
+            "each video's figures. Where the human poses are out of NAO's reach this is the methods' own doing.")
 
 
 def _finish(out: Path, entry: dict, entries: dict, header: dict, wanted, renderer: str, bar) -> None:

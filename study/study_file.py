@@ -19,7 +19,7 @@ from importlib import resources
 from pathlib import Path
 
 from core.errors import UserError, UserNotice
-from study.definitions import ENGINES, EXCLUSION_DEFAULTS, METHODS, RENDERERS
+from study.definitions import ENGINES, EXCLUSION_DEFAULTS, METHODS, RENDERERS, RETARGETS
 
 # the tables every study has: table -> key -> (type, default); a type (int, float, str, bool) or a list of one
 SCHEMA = {
@@ -28,7 +28,7 @@ SCHEMA = {
                   "source_fps": (float, 25.0), "word_times": (str, "frames")},
     "methods": {"names": ([str], ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]),
                 "checkpoint": (str, "")},
-    "stimuli": {"renderer": (str, "stick"), "tts": (str, "espeak"), "voice": (str, "en-us")},
+    "stimuli": {"renderer": (str, "stick"), "retarget": (str, "ik"), "tts": (str, "espeak"), "voice": (str, "en-us")},
     "exclusions": {key: (type(value), value) for key, value in EXCLUSION_DEFAULTS.items()},
 }
 
@@ -52,6 +52,7 @@ class Study:
     methods: tuple[str, ...]
     checkpoint: Path | None
     renderer: str
+    retarget: str  # with renderer "nao": "ik" or "direction" (`robot_sim.nao.retarget`)
     tts: str
     voice: str
     tables: dict  # the design's own tables: table -> key -> value
@@ -105,7 +106,7 @@ def load_study(path: str | Path) -> Study:
     if s["texts"] and "ground_truth" in m["names"]:
         raise UserError(f"{where('sentences', 'texts')}: ground truth needs test sentences (ids or draw), "
                         "not texts; drop it from [methods] names or name sentences by id")
-    checks = [("stimuli", "renderer", RENDERERS), ("stimuli", "tts", ENGINES),
+    checks = [("stimuli", "renderer", RENDERERS), ("stimuli", "tts", ENGINES), ("stimuli", "retarget", RETARGETS),
               ("sentences", "word_times", ("frames", "seconds"))]
     for table, key, allowed in checks:
         if values[table][key] not in allowed:
@@ -126,7 +127,7 @@ def load_study(path: str | Path) -> Study:
                   corpus=_inside(path, s["corpus"], where("sentences", "corpus")), source_fps=s["source_fps"],
                   word_times=s["word_times"], methods=tuple(m["names"]),
                   checkpoint=_inside(path, m["checkpoint"], where("methods", "checkpoint")), renderer=st["renderer"],
-                  tts=st["tts"], voice=st["voice"],
+                  retarget=st["retarget"], tts=st["tts"], voice=st["voice"],
                   tables={t: values[t] for t in design.tables if t != "exclusions"},
                   exclusions=dict(values["exclusions"]), platform=platform.name, platform_settings=platform_settings)
     design.check_study(study, where)

@@ -12,7 +12,7 @@ from hypothesis.extra.numpy import arrays
 from core import Motion, UserError
 from robot_sim.lifting import (LIFTED, LiftConfig, LiftWeights, _fold, evaluate_lifting, lift, load_panoptic,
                                normalise_3d, rotate_about_vertical, train_lifting, training_poses)
-from robot_sim.nao import HIGH, JOINTS, LIMITS, LOW, forward_kinematics, retarget
+from robot_sim.nao import HIGH, HOWS, JOINTS, LIMITS, LOW, forward_kinematics, retarget
 from robot_sim.simulator import MAX_SPEED, NaoSimulator, tracking_error
 
 
@@ -42,7 +42,7 @@ def test_retargeting_round_trip_inside_the_workspace():
     rng = np.random.default_rng(0)
     angles = rng.uniform(LOW, HIGH, (3000, 12))
     angles[:, [1, 6, 11]] = 0  # head pitch and wrist yaw are 0 in the retargeting, as in the paper
-    result = retarget(poses_of(angles))
+    result = retarget(poses_of(angles), how="direction")  # the paper's way (ik: tests/test_robot_ik.py)
     assert not any(result.clamped.values())  # poses the robot can take need no clamping
     again = forward_kinematics(result.angles)
     truth = forward_kinematics(angles)
@@ -59,13 +59,16 @@ def test_known_poses_give_known_angles():
     hanging = np.zeros((1, 8, 3))
     hanging[0, :, 0] = [0, 0, -0.5, -0.5, -0.5, 0.5, 0.5, 0.5]
     hanging[0, :, 1] = [0.45, 0, 0, -0.8, -1.5, 0, -0.8, -1.5]
-    a = dict(zip(JOINTS, retarget(hanging).angles[0]))
+    a = dict(zip(JOINTS, retarget(hanging, how="direction").angles[0]))
     assert a["LShoulderPitch"] == pytest.approx(np.pi / 2) and a["RShoulderPitch"] == pytest.approx(np.pi / 2)
     assert a["LShoulderRoll"] == pytest.approx(0) and a["HeadYaw"] == pytest.approx(0)
+    # placing the wrist: a straight elbow is 2 degrees past NAO's, so the shoulder makes up for it a little
+    a = dict(zip(JOINTS, retarget(hanging).angles[0]))
+    assert a["LShoulderPitch"] == pytest.approx(np.pi / 2, abs=0.01) and a["LElbowRoll"] == pytest.approx(-0.0349, abs=1e-3)
     forward = hanging.copy()
     forward[0, [3, 6], 1], forward[0, [3, 6], 2] = 0, 0.8  # upper arms straight forward
     forward[0, [4, 7], 1], forward[0, [4, 7], 2] = 0.7, 0.8  # forearms straight up
-    a = dict(zip(JOINTS, retarget(forward).angles[0]))
+    a = dict(zip(JOINTS, retarget(forward, how="direction").angles[0]))
     assert a["LShoulderPitch"] == pytest.approx(0, abs=1e-9) and a["LElbowRoll"] == pytest.approx(-np.pi / 2 + 0.0262, abs=0.03)
     assert retarget(forward).clamped["LElbowRoll"] == 1  # a right angle is past NAO's 88.5 degrees: it binds
     turned = hanging.copy()
@@ -76,13 +79,14 @@ def test_known_poses_give_known_angles():
 coordinates = st.floats(-3, 3, allow_nan=False, width=32)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(arrays(np.float64, (5, 8, 3), elements=coordinates), st.lists(st.tuples(st.integers(0, 4), st.integers(0, 7),
-                                                                                st.integers(0, 7)), max_size=6))
-def test_angles_always_inside_the_ranges(poses, collapse):
+                                                                                st.integers(0, 7)), max_size=6),
+       st.sampled_from(HOWS))
+def test_angles_always_inside_the_ranges(poses, collapse, how):
     for t, a, b in collapse:  # zero-length bones: two joints in one place
         poses[t, a] = poses[t, b]
-    result = retarget(poses)
+    result = retarget(poses, how=how, fps=12)
     assert np.isfinite(result.angles).all()
     assert (result.angles >= LOW).all() and (result.angles <= HIGH).all()
     assert result.angles[:, [1, 6, 11]].max() == 0 and result.angles[:, [1, 6, 11]].min() == 0
