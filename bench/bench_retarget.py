@@ -1,24 +1,30 @@
 """Benchmark: how faithfully NAO plays each method's motion (the retargeting, not the render).
 
-Per method, on test sentences of the default corpus: the share of frames at a joint limit (and the
-share where the human pose is out of NAO's reach, so a limit must bind), the elbow and wrist
-position errors against the human arm's directions scaled to NAO's links, the frames with a hand
-or forearm inside the torso or head, and the fastest joint speed asked for.
+Per method, on the first test sentences of the default corpus (each at its own duration, its
+poses at 12 fps as the robot videos retarget them), for each way of retargeting: the share of
+poses with an arm joint at its limit (and the share where the human pose is out of NAO's reach,
+so a limit must bind), the elbow and wrist distance from where the human arm points (its
+directions times NAO's links), the poses with some part of an arm inside the torso or head, the
+fastest joint speed asked for, and the time a pose takes.
 
-    ./dev run python bench/bench_retarget.py [--sentences N] [--method direction|ik]
+    ./dev run python bench/bench_retarget.py [--sentences N] [--how direction ik]
 """
 
 import argparse
 import time
 
-import numpy as np
-
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--sentences", type=int, default=8)
-    parser.add_argument("--how", default="ik", choices=("ik", "direction"))
+    parser.add_argument("--sentences", type=int, default=10)
+    parser.add_argument("--how", nargs="+", default=["direction", "ik"], choices=("ik", "direction"))
     args = parser.parse_args()
+    for how in args.how:
+        print(f"--retarget {how}:")
+        measure(how, args.sentences)
+
+
+def measure(how: str, n_sentences: int) -> None:
 
     from baselines.ground_truth import sentence_id
     from core.types import Transcript
@@ -29,7 +35,7 @@ def main():
 
     source = CorpusSource()
     corpus = source.load()
-    clips = corpus.split("test")[: args.sentences]
+    clips = corpus.split("test")[:n_sentences]
     methods = Methods(corpus, source=source)
     rows = {}
     for clip in clips:
@@ -38,12 +44,12 @@ def main():
         for name in METHODS:
             method = methods.get(name, sentence_id(clip))
             motion = method.generate(Transcript.from_text(text), duration, sentence_rng(0, text))
-            poses = motion.time_stretch(duration).resample(30).poses
+            poses = motion.time_stretch(duration).poses  # at the motion's 12 fps, as the robot videos retarget
             poses3d = lift(poses) if poses.shape[2] == 2 else poses
             started = time.perf_counter()
-            result = nao.retarget(poses3d, how=args.how, fps=30)
+            result = nao.retarget(poses3d, how=how, fps=12)
             seconds = time.perf_counter() - started
-            quality = ik.quality(poses3d, result.angles, fps=30)
+            quality = ik.quality(poses3d, result.angles, fps=12)
             rows.setdefault(name, []).append((quality, seconds, len(poses3d)))
     for name, found in rows.items():
         frames = sum(n for _, _, n in found)
@@ -54,11 +60,11 @@ def main():
         worst = max(joints, key=joints.get)
         speed = max(q["speed"] for q, _, _ in found)
         seconds = sum(s for _, s, _ in found)
-        print(f"{name:18s} at a limit {merged['at_limit']:.1%} (out of reach {merged['out_of_reach']:.1%}); "
+        print(f"  {name:18s} at a limit {merged['at_limit']:.1%} (out of reach {merged['out_of_reach']:.1%}); "
               f"within reach {merged['at_limit_within_reach']:.1%}; most {worst} {joints[worst]:.1%}; "
               f"elbow {100 * merged['elbow_error']:.1f} cm, wrist {100 * merged['wrist_error']:.1f} cm; "
               f"inside the body {merged['inside']:.1%} (deepest {1000 * deepest:.0f} mm); fastest {speed:.1f} rad/s; "
-              f"{1000 * seconds / frames:.2f} ms a frame")
+              f"{1000 * seconds / frames:.2f} ms a pose")
 
 
 if __name__ == "__main__":
