@@ -13,8 +13,12 @@ plays, stepping the physics by the time that really passed; each command's laten
 simulated angles at 30 fps are recorded, so the played run can be written as a video afterwards.
 
 Export: the timeline as the arguments of `ALMotion.angleInterpolation(names, angleLists,
-timeLists, isAbsolute)` in JSON, with a small script (`play_on_nao.py`, written beside it) that
-plays the file on a real NAO where naoqi is installed, the speech through ALTextToSpeech.
+timeLists, isAbsolute)` in JSON, with the words' times and each motor's top speed, and a script
+(`play_on_nao.py`, written beside it, standing alone) that plays it on a real NAO through NAOqi's
+Python 3 SDK (`qi`): Autonomous Life off, the Stand posture, the arms to the first pose at a safe
+speed, then the robot's own voice saying the text with a bookmark before each word, each word's
+gestures sent as the robot reaches it (timed by its pace), no move past a motor's top speed, and
+rest afterwards.
 """
 
 from __future__ import annotations
@@ -87,8 +91,16 @@ def naoqi_arguments(plan: SpeechPlan) -> dict:
 def export_naoqi(plan: SpeechPlan, path: str | Path) -> tuple[Path, Path]:
     """The plan as JSON for a real NAO, and `play_on_nao.py` beside it; both written atomically."""
     path = Path(path)
-    data = {"text": plan.text, "speech_seconds": round(plan.speech.duration, 4), "fps": FPS,
-            "angleInterpolation": naoqi_arguments(plan)}
+    from robot_sim.simulator import MAX_SPEED
+
+    from core.chunking import spread_words
+
+    transcript = plan.speech.transcript
+    if not transcript.timed:  # an engine without word times: the paper's even spread
+        transcript = spread_words(transcript, plan.speech.duration)
+    words = [{"text": w.text, "start": round(float(w.start), 4), "end": round(float(w.end), 4)} for w in transcript]
+    data = {"text": plan.text, "speech_seconds": round(plan.speech.duration, 4), "fps": FPS, "words": words,
+            "max_speed": dict(zip(JOINTS, MAX_SPEED.tolist())), "angleInterpolation": naoqi_arguments(plan)}
     write_text_atomically(path, json.dumps(data, indent=1, ensure_ascii=False))
     script = write_text_atomically(path.with_name("play_on_nao.py"),
                                    resources.files("robot_sim").joinpath("play_on_nao.py").read_text())
