@@ -34,6 +34,9 @@ def add_commands(commands, common) -> None:
                                          help="depth error on held-out poses, against two baselines")
     data_options(evaluate)
     evaluate.add_argument("--weights", type=Path, default=None, help="lifting weights (default: the shipped ones)")
+    evaluate.add_argument("--held-out-speakers", type=int, default=0, metavar="N",
+                          help="also train a network afresh without the corpus's last N speakers and test it on "
+                               "them (about 40 s; default 0: not done)")
     evaluate.add_argument("--json", action="store_true", help="print JSON instead of a table")
     evaluate.set_defaults(run=_run_lift_eval)
 
@@ -80,23 +83,42 @@ def _run_lift_train(args) -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     weights.save(args.out)
     error = evaluate_lifting(weights, train, test)["lifting network"]
-    print(f"wrote {args.out}: trained on {len(train):,} poses of {source}; held-out depth error "
-          f"{error['mean']:.4f} shoulder widths (90th percentile {error['p90']:.4f})")
+    print(f"wrote {args.out}: trained on {len(train):,} poses of {source}; held-out depth error of the elbows "
+          f"and wrists {error['arm']:.4f} shoulder widths (90th percentile {error['arm_p90']:.4f})")
 
 
 def _run_lift_eval(args) -> None:
-    from robot_sim.lifting import LiftWeights, evaluate_lifting
+    from robot_sim.lifting import NOISE_2D, LiftWeights, evaluate_lifting, held_out_speakers
 
     weights = LiftWeights.load(args.weights)
+    if args.held_out_speakers and args.panoptic is not None:
+        raise UserError("--held-out-speakers needs the synthetic corpus's speakers; leave --panoptic out")
     train, test, _, source = _poses(args)
-    table = evaluate_lifting(weights, train, test)
+    report = {"source": source, "held_out_poses": len(test), "noise_2d": NOISE_2D,
+              "depth_error": evaluate_lifting(weights, train, test)}
+    if args.held_out_speakers:
+        from model.corpus.source import CorpusSource
+
+        location = CorpusSource(args.corpus, args.source_fps, args.word_times).location()
+        unseen, table, n = held_out_speakers(location, args.held_out_speakers)
+        report["held_out_speakers"] = {"speakers": unseen, "poses": n, "depth_error": table}
     if args.json:
-        print(json.dumps({"source": source, "held_out_poses": len(test), "depth_error": table}, indent=1))
+        print(json.dumps(report, indent=1))
         return
-    print(f"depth error on {len(test):,} held-out poses of {source}, in shoulder widths (every joint):")
-    print(f"{'':30}{'mean':>8}{'90th pct':>10}")
+    print(f"depth error on {len(test):,} held-out poses of {source}, in shoulder widths; the elbows and wrists "
+          f"(shoulders and neck lie at depth 0 by construction), clean 2D and with {NOISE_2D} of 2D noise:")
+    _print_lifting(report["depth_error"])
+    if args.held_out_speakers:
+        unseen = report["held_out_speakers"]
+        print(f"a network trained without speakers {', '.join(unseen['speakers'])}, on their {unseen['poses']:,} "
+              "held-out poses:")
+        _print_lifting(unseen["depth_error"])
+
+
+def _print_lifting(table: dict) -> None:
+    print(f"{'':30}{'arms':>8}{'90th pct':>10}{'noisy 2D':>10}{'every joint':>13}")
     for name, row in table.items():
-        print(f"{name:30}{row['mean']:>8.4f}{row['p90']:>10.4f}")
+        print(f"{name:30}{row['arm']:>8.4f}{row['arm_p90']:>10.4f}{row['arm_noisy']:>10.4f}{row['every']:>13.4f}")
 
 
 def _run_speak(args) -> None:

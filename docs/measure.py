@@ -90,13 +90,19 @@ def lifting_table() -> str:
     import json
     import subprocess
 
-    out = subprocess.run([sys.executable, "-m", "cli.main", "robot", "lift-eval", "--json"], capture_output=True,
-                         text=True, check=True, cwd=ROOT).stdout
+    out = subprocess.run([sys.executable, "-m", "cli.main", "robot", "lift-eval", "--held-out-speakers", "3", "--json"],
+                         capture_output=True, text=True, check=True, cwd=ROOT).stdout
     data = json.loads(out)
-    rows = ["| | mean | 90th percentile |", "| --- | --- | --- |"]
-    rows += [f"| {name} | {row['mean']:.4f} | {row['p90']:.4f} |" for name, row in data["depth_error"].items()]
-    return _fragment(f"`./dev run python docs/measure.py lifting` (`gesture-study robot lift-eval`: "
-                     f"{data['held_out_poses']:,} held-out poses, shoulder widths)", "\n".join(rows))
+    unseen = data["held_out_speakers"]
+    rows = [f"| | elbows and wrists | 90th percentile | with {data['noise_2d']} of 2D noise | every joint |",
+            "| --- | --- | --- | --- | --- |"]
+    for label, table in (("", data["depth_error"]), (" (speakers unseen)", unseen["depth_error"])):
+        rows += [f"| {name}{label} | {row['arm']:.4f} | {row['arm_p90']:.4f} | {row['arm_noisy']:.4f} | "
+                 f"{row['every']:.4f} |" for name, row in table.items()]
+    return _fragment(f"`./dev run python docs/measure.py lifting` (`gesture-study robot lift-eval --held-out-speakers 3`: "
+                     f"{data['held_out_poses']:,} held-out poses of speakers seen in training; "
+                     f"{unseen['poses']:,} of speakers {', '.join(unseen['speakers'])}, with a network trained "
+                     "afresh without them; shoulder widths)", "\n".join(rows))
 
 
 MEASUREMENTS = {"evaluation": evaluation_table, "table_1": table_1, "fine_tune_curve": fine_tune_curve,

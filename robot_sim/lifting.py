@@ -155,13 +155,13 @@ def default_weights() -> LiftWeights:
     return _DEFAULT[0]
 
 
-def training_poses(corpus_dir: str | Path, split: str, frame_step: int = 2) -> tuple[np.ndarray, float]:
+def training_poses(corpus_dir: str | Path, split: str, frame_step: int = 2, keep=None) -> tuple[np.ndarray, float]:
     """The synthetic corpus's 3D truth of one split: normalised (N, 7, 3) poses and the nose's mean
-    depth in front of the neck (shoulder distances)."""
+    depth in front of the neck (shoulder distances); `keep`: which speakers' (`speaker_of`), all by default."""
     from model.synthetic.corpus import load_truth
 
     truth = load_truth(corpus_dir, split)
-    good = [c.poses3d[::frame_step] for c in truth.values() if not c.bad]
+    good = [c.poses3d[::frame_step] for c in truth.values() if not c.bad and (keep is None or keep(speaker_of(c.vid)))]
     if not good:
         raise UserError(f"{corpus_dir}: no good shots in the {split} split's truth to learn depths from")
     poses = np.concatenate(good).astype(np.float64)
@@ -222,19 +222,62 @@ def _fold(net, nose_depth: float, meta: dict) -> LiftWeights:
     return LiftWeights(*layers, nose_depth=nose_depth, meta=meta)
 
 
-def evaluate_lifting(weights: LiftWeights, train: np.ndarray, test: np.ndarray) -> dict[str, dict[str, float]]:
-    """Depth error (shoulder distances, every joint of every pose) on normalised held-out poses:
-    the network against each joint's mean depth and the nearest training pose in 2D."""
+ARM_JOINTS = (2, 3, 5, 6)  # the elbows and wrists in LIFTED order: the shoulders and neck lie at depth 0 by
+# construction (normalise_3d), so an error over every joint is diluted by three that cannot be wrong
+NOISE_2D = 0.05  # shoulder widths: the 2D input's joints moved by this much (standard deviation), as a pose
+# estimator's would be
+
+
+def evaluate_lifting(weights: LiftWeights, train: np.ndarray, test: np.ndarray, noise: float = NOISE_2D,
+                     seed: int = 0) -> dict[str, dict[str, float]]:
+    """Depth error (shoulder widths) on normalised held-out poses: the network against each joint's
+    mean depth and the nearest training pose in 2D. Per guess: over the elbows and wrists (`arm`,
+    the headline, with its 90th percentile `arm_p90`), over every joint (`every`), and over the
+    arms again with the 2D input's joints moved by Gaussian `noise` (`arm_noisy`)."""
     from scipy.spatial import cKDTree
 
     truth = test[..., 2]
-    flat = test[..., :2].reshape(len(test), -1)
-    _, nearest = cKDTree(train[..., :2].reshape(len(train), -1)).query(flat)
-    guesses = {"lifting network": weights.depths(test[..., :2]),
-               "mean depth": np.broadcast_to(train[..., 2].mean(axis=0), truth.shape),
-               "nearest training pose in 2D": train[nearest, :, 2]}
-    return {name: {"mean": float(np.abs(guess - truth).mean()), "p90": float(np.percentile(np.abs(guess - truth), 90))}
-            for name, guess in guesses.items()}
+    tree = cKDTree(train[..., :2].reshape(len(train), -1))
+    noisy = test[..., :2] + np.random.default_rng([seed, 0x2D]).normal(0, noise, test[..., :2].shape)
+    mean_depth = np.broadcast_to(train[..., 2].mean(axis=0), truth.shape)
+
+    def guesses(seen):
+        return {"lifting network": weights.depths(seen), "mean depth": mean_depth,
+                "nearest training pose in 2D": train[tree.query(seen.reshape(len(seen), -1))[1], :, 2]}
+
+    clean, moved = guesses(test[..., :2]), guesses(noisy)
+    table = {}
+    for name in clean:
+        error, noisy_error = np.abs(clean[name] - truth), np.abs(moved[name] - truth)
+        table[name] = {"arm": float(error[:, ARM_JOINTS].mean()), "arm_p90": float(np.percentile(error[:, ARM_JOINTS], 90)),
+                       "every": float(error.mean()), "arm_noisy": float(noisy_error[:, ARM_JOINTS].mean())}
+    return table
+
+
+def speaker_of(vid: str) -> str:
+    """A clip's speaker: the synthetic corpus names them (`synth0003_speaker07`); a TED video has one."""
+    return vid.rsplit("_speaker", 1)[1] if "_speaker" in vid else vid
+
+
+def held_out_speakers(corpus_dir: str | Path, n: int = 3, config: LiftConfig = LiftConfig(), progress: bool = True):
+    """The network trained afresh without `n` speakers (the last by name of those with good shots in
+    both splits) and tested on their
+    held-out poses: how it lifts people it never saw. Returns (the speakers, the evaluation, the
+    number of test poses)."""
+    from model.synthetic.corpus import load_truth
+
+    def good(split):
+        return {speaker_of(c.vid) for c in load_truth(corpus_dir, split).values() if not c.bad}
+
+    speakers = sorted(good("train") & good("test"))  # those with poses to train on and to test
+    if not 1 <= n < len(speakers):
+        raise UserError(f"{{param}} must be 1 to {len(speakers) - 1} (the corpus has {len(speakers)} speakers "
+                        "with good shots in both splits)", param="held_out_speakers")
+    unseen = set(speakers[-n:])
+    train, nose = training_poses(corpus_dir, "train", config.frame_step, keep=lambda s: s not in unseen)
+    test, _ = training_poses(corpus_dir, "test", config.frame_step, keep=lambda s: s in unseen)
+    weights = train_lifting(train, nose, config, progress=progress, source=f"{corpus_dir} without {sorted(unseen)}")
+    return sorted(unseen), evaluate_lifting(weights, train, test), len(test)
 
 
 PANOPTIC_JOINTS = {"neck": 0, "body_centre": 2, "left_shoulder": 3, "left_elbow": 4, "left_wrist": 5,

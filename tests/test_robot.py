@@ -165,14 +165,21 @@ def test_the_lifting_network_learns_depths(small_corpus, tmp_path):
     test, _ = training_poses(small_corpus, "test")
     weights = train_lifting(train, nose_depth, LiftConfig(epochs=40, batch_size=256), progress=False, source="small")
     table = evaluate_lifting(weights, train, test)
-    assert table["lifting network"]["mean"] < 0.6 * table["mean depth"]["mean"]
-    assert table["lifting network"]["p90"] < table["mean depth"]["p90"]
+    assert table["lifting network"]["arm"] < 0.6 * table["mean depth"]["arm"]
+    assert table["lifting network"]["arm_p90"] < table["mean depth"]["arm_p90"]
+    # noise in the 2D input costs the network accuracy; the mean depth ignores its input
+    assert table["lifting network"]["arm"] < table["lifting network"]["arm_noisy"]
+    assert table["mean depth"]["arm"] == table["mean depth"]["arm_noisy"]
+    # the arms' error is the error over the arms: recomputed by hand
+    truth, guess = test[..., 2], weights.depths(test[..., :2])
+    assert table["lifting network"]["arm"] == pytest.approx(np.abs(guess - truth)[:, [2, 3, 5, 6]].mean())
+    assert table["lifting network"]["every"] == pytest.approx(np.abs(guess - truth).mean())
     again = LiftWeights.load(weights.save(tmp_path / "w.npz"))
     assert np.array_equal(again.depths(test[:5, :, :2]), weights.depths(test[:5, :, :2]))
     assert again.meta["source"] == "small" and again.meta["config"]["epochs"] == 40
     # the shipped weights (trained on the default corpus) on this corpus's held-out poses
     shipped = evaluate_lifting(LiftWeights.load(), train, test)
-    assert shipped["lifting network"]["mean"] < 0.5 * shipped["mean depth"]["mean"]
+    assert shipped["lifting network"]["arm"] < 0.5 * shipped["mean depth"]["arm"]
     (tmp_path / "bad.npz").write_bytes(b"not weights")
     with pytest.raises(UserError, match="not lifting weights `gesture-study robot lift-train` wrote"):
         LiftWeights.load(tmp_path / "bad.npz")
@@ -303,9 +310,14 @@ def test_robot_commands_say_what_is_wrong(tmp_path, capsys):
 def test_lift_eval_reports_the_network_and_both_baselines(small_corpus, capsys):
     from cli.main import main
 
-    assert main(["robot", "lift-eval", "--corpus", str(small_corpus), "--json"]) == 0
+    assert main(["robot", "lift-eval", "--corpus", str(small_corpus), "--json", "--held-out-speakers", "1"]) == 0
     report = json.loads(capsys.readouterr().out)
     table = report["depth_error"]
     assert set(table) == {"lifting network", "mean depth", "nearest training pose in 2D"}
-    assert table["lifting network"]["mean"] < table["mean depth"]["mean"] and report["held_out_poses"] > 100
+    assert table["lifting network"]["arm"] < table["mean depth"]["arm"] and report["held_out_poses"] > 100
+    unseen = report["held_out_speakers"]
+    assert len(unseen["speakers"]) == 1 and unseen["poses"] > 0
+    assert unseen["depth_error"]["lifting network"]["arm"] < unseen["depth_error"]["mean depth"]["arm"]
+    assert main(["robot", "lift-eval", "--corpus", str(small_corpus), "--held-out-speakers", "99"]) == 2
+    assert "--held-out-speakers must be 1 to" in capsys.readouterr().err
     assert len(LIFTED) == 7
