@@ -13,6 +13,7 @@ from baselines.registry import METHOD_COLOURS, METHOD_LABELS, METHODS
 from render.speech import ENGINES
 from robot_sim.nao import HOWS as RETARGETS  # how NAO's angles are found: "ik" (default), "direction" (the paper's)
 
+PACES = ("corpus", "engine")  # the speech's pace: the corpus speakers' (default) or the engine's own
 RENDERERS = ("stick", "nao")  # the stick figure (the paper's stimuli), the simulated NAO (its Section VI)
 # the responses table: these columns, the design's own (`Design.columns`) after `position`, then BATCH_COLUMNS
 RESPONSE_COLUMNS = {"participant": "string", "sentence_id": "string", "method": "string", "position": "int64"}
@@ -28,6 +29,6 @@ def response_columns(design) -> dict[str, str]:
     return {**RESPONSE_COLUMNS, **design.columns, **BATCH_COLUMNS}
 
 
-__all__ = ["RETARGETS", "ASSIGNMENT_COLUMNS", "BATCH_COLUMNS", "ENGINES", "EXCLUSION_DEFAULTS", "METHODS", "METHOD_COLOURS",
+__all__ = ["PACES", "RETARGETS", "ASSIGNMENT_COLUMNS", "BATCH_COLUMNS", "ENGINES", "EXCLUSION_DEFAULTS", "METHODS", "METHOD_COLOURS",
            "METHOD_LABELS", "PARTICIPANT_COLUMNS", "PROBLEM_COLUMNS", "RENDERERS", "RESPONSE_COLUMNS",
            "response_columns"]

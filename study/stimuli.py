@@ -21,7 +21,7 @@ from baselines import CORPUS_METHODS, GENERATIVE_METHODS, METHODS, get_method, s
 from model.corpus.source import CorpusSource
 from core.errors import UserError
 from core.types import Motion, Speech, Transcript
-from study.definitions import RENDERERS
+from study.definitions import PACES, RENDERERS
 
 
 @dataclass
@@ -50,6 +50,22 @@ class Methods:
             self._corpus = self.source.load()
         return self._corpus
 
+    def pace(self) -> float:
+        """The corpus's speakers' words per second (`corpus_pace`), found once."""
+        if "pace" not in self._built:
+            self._built["pace"] = corpus_pace(self.corpus)
+        return self._built["pace"]
+
+    def clip(self, sentence: str | None):
+        """The test clip of sentence id `sentence` ("vid:clip"), or None (no id, or not one of them)."""
+        if sentence is None:
+            return None
+        if "clips" not in self._built:
+            from baselines.ground_truth import sentence_id
+
+            self._built["clips"] = {sentence_id(c): c for c in self.corpus.split("test")}
+        return self._built["clips"].get(sentence)
+
     def __getitem__(self, name: str):
         return self.get(name)
 
@@ -67,23 +83,49 @@ class Methods:
 
 def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: int = 0, tts: str = "espeak",
                   duration: float | None = None, with_speech: bool = True, voice: str = "en-us",
-                  sentence: str | None = None) -> Stimulus:
+                  sentence: str | None = None, pace: str = "engine") -> Stimulus:
     """`method`'s motion for `text`, timed to its synthesised speech (or to `duration`); ground
     truth from test sentence `sentence` (default: the one `methods` was given).
 
+    `pace`: "engine" speaks at the engine's own pace; "corpus" as the corpus's speakers do: a test
+    sentence (`sentence`) lasts as long as its speaker took (so its ground truth plays at its own
+    speed), other text at the corpus's mean words per second (`corpus_pace`).
     `with_speech=False` with a `duration` makes no audio at all (a motion file only)."""
-    from render.speech import synthesize
+    from render.speech import synthesize, synthesize_for
 
     transcript = Transcript.from_text(text)
     if len(transcript) == 0:
         raise UserError("nothing to gesture to: the text has no words")
+    if pace not in PACES:
+        raise UserError(f"pace = {pace!r}; choose one of: {', '.join(PACES)}")
     methods = methods or Methods()
     generator = methods.get(method, sentence)
-    speech = synthesize(text, engine=tts, voice=voice) if with_speech or duration is None else None
+    speech = None
+    if with_speech or duration is None:
+        if pace == "corpus":
+            clip = methods.clip(sentence or methods.sentence)
+            target = clip.motion.duration if clip is not None else len(transcript) / methods.pace()
+            speech = synthesize_for(text, target, engine=tts, voice=voice)
+        else:
+            speech = synthesize(text, engine=tts, voice=voice)
     if duration is None:
         transcript, duration = speech.transcript, speech.duration
     motion = generator.generate(transcript, duration, sentence_rng(seed, text))
     return Stimulus(text, method, motion, speech)
+
+
+
+
+def corpus_pace(corpus) -> float:
+    """The corpus's speakers' words per second over its training clips (their words over their
+    length: the corpus's own rate, not a number from elsewhere)."""
+    clips = corpus.split("train") or corpus.clips
+    words = sum(len(c.transcript) for c in clips)
+    seconds = sum(c.motion.duration for c in clips)
+    if not words or not seconds > 0:
+        raise UserError("the corpus has no words or no length to take the speakers' pace from; "
+                        "set [stimuli] pace = \"engine\"")
+    return words / seconds
 
 
 def write_stimulus_video(stimulus: Stimulus, path: str | Path, renderer: str = "stick", retarget: str = "ik"):

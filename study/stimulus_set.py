@@ -105,6 +105,7 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     header = {"study": study.name, "study_sha256": hashlib.sha256(study.text.encode()).hexdigest(),
               "inputs_sha256": _inputs_fingerprint(study, source), "tool_version": tool_version(), "seed": study.seed,
               "renderer": study.renderer, "retarget": study.retarget, "tts": study.tts, "voice": study.voice,
+              "pace": study.pace,
               "sentences": [vars(s) for s in sentences]}
     previous = read_manifest(out)
     # another study file, corpus, checkpoint or tool version: every video is made anew
@@ -131,7 +132,7 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     try:
         for sentence, method in todo:
             stimulus = make_stimulus(sentence.text, method, methods, seed=study.seed, tts=study.tts, voice=study.voice,
-                                     sentence=sentence.id if method == "ground_truth" else None)
+                                     sentence=sentence.id if sentence.test_clip else None, pace=study.pace)
             name = stimulus_name(sentence, method, study.renderer)
             job = (stimulus, str(out / name), study.renderer, study.retarget)
             entry = {"sentence_id": sentence.id, "text": sentence.text, "method": method, "renderer": study.renderer,

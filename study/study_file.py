@@ -19,7 +19,7 @@ from importlib import resources
 from pathlib import Path
 
 from core.errors import UserError, UserNotice
-from study.definitions import ENGINES, EXCLUSION_DEFAULTS, METHODS, RENDERERS, RETARGETS
+from study.definitions import ENGINES, EXCLUSION_DEFAULTS, METHODS, PACES, RENDERERS, RETARGETS
 
 # the tables every study has: table -> key -> (type, default); a type (int, float, str, bool) or a list of one
 SCHEMA = {
@@ -28,7 +28,8 @@ SCHEMA = {
                   "source_fps": (float, 25.0), "word_times": (str, "frames")},
     "methods": {"names": ([str], ["ground_truth", "proposed", "nearest_neighbour", "random", "manual"]),
                 "checkpoint": (str, "")},
-    "stimuli": {"renderer": (str, "stick"), "retarget": (str, "ik"), "tts": (str, "espeak"), "voice": (str, "en-us")},
+    "stimuli": {"renderer": (str, "stick"), "retarget": (str, "ik"), "tts": (str, "piper"), "voice": (str, "en-us"),
+                "pace": (str, "corpus")},
     "exclusions": {key: (type(value), value) for key, value in EXCLUSION_DEFAULTS.items()},
 }
 
@@ -55,6 +56,7 @@ class Study:
     retarget: str  # with renderer "nao": "ik" or "direction" (`robot_sim.nao.retarget`)
     tts: str
     voice: str
+    pace: str  # "corpus" (the corpus speakers' pace) or "engine" (the engine's own), `study.stimuli.make_stimulus`
     tables: dict  # the design's own tables: table -> key -> value
     exclusions: dict  # [exclusions]: the shared rules' settings and the design's
     platform: str
@@ -107,6 +109,7 @@ def load_study(path: str | Path) -> Study:
         raise UserError(f"{where('sentences', 'texts')}: ground truth needs test sentences (ids or draw), "
                         "not texts; drop it from [methods] names or name sentences by id")
     checks = [("stimuli", "renderer", RENDERERS), ("stimuli", "tts", ENGINES), ("stimuli", "retarget", RETARGETS),
+              ("stimuli", "pace", PACES),
               ("sentences", "word_times", ("frames", "seconds"))]
     for table, key, allowed in checks:
         if values[table][key] not in allowed:
@@ -127,7 +130,7 @@ def load_study(path: str | Path) -> Study:
                   corpus=_inside(path, s["corpus"], where("sentences", "corpus")), source_fps=s["source_fps"],
                   word_times=s["word_times"], methods=tuple(m["names"]),
                   checkpoint=_inside(path, m["checkpoint"], where("methods", "checkpoint")), renderer=st["renderer"],
-                  retarget=st["retarget"], tts=st["tts"], voice=st["voice"],
+                  retarget=st["retarget"], tts=st["tts"], voice=st["voice"], pace=st["pace"],
                   tables={t: values[t] for t in design.tables if t != "exclusions"},
                   exclusions=dict(values["exclusions"]), platform=platform.name, platform_settings=platform_settings)
     design.check_study(study, where)

@@ -12,14 +12,19 @@ from core import UserError
 from cli.main import main
 from study.stimulus_set import build_stimuli, read_manifest, sha256
 from study.study_file import load_study
+from model.corpus.source import CorpusSource
 from study.stimulus_set import _encode_one as encode_one
 from tests_helpers import alive, living_descendants, wait_for
 
 
 def make_study(small_corpus, name, methods=("ground_truth", "proposed", "manual"), sentences="draw = 2", extra="",
-               per=2):
+               per=2, speech='tts = "espeak"\npace = "engine"'):
+    """A study file beside the small corpus; eSpeak at its own pace unless `speech` says otherwise
+    (quick: the study default, piper at the corpus's pace, has its own test)."""
     path = small_corpus.parent / f"{name}.toml"
     names = ", ".join(f'"{m}"' for m in methods)
+    extra = extra.replace("[stimuli]\n", f"[stimuli]\n{speech}\n") if "[stimuli]" in extra else \
+        f"{extra}\n[stimuli]\n{speech}\n"
     path.write_text(f'[study]\nseed = 3\nsentences_per_participant = {per}\n[sentences]\n{sentences}\n'
                     f'corpus = "{small_corpus.name}"\n[methods]\nnames = [{names}]\n{extra}')
     return load_study(path)
@@ -210,3 +215,31 @@ def test_another_checkpoint_remakes_the_set(small_corpus, tmp_path, monkeypatch)
     lines = []
     build_stimuli(study, tmp_path / "set", progress=False, log=lines.append)
     assert "0 already complete, 2 to make" in lines[0]
+
+
+def test_the_study_default_speaks_with_piper_at_the_corpus_speakers_pace(small_corpus, tmp_path, monkeypatch):
+    """A test sentence lasts as long as its speaker took (its ground truth is not sped up, no
+    notice), every method of it shares that speech, and text is spoken at the corpus's pace."""
+    import warnings
+
+    from render.speech import PACE_TOLERANCE
+    from study.stimuli import Methods, corpus_pace, make_stimulus
+
+    monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
+    study = make_study(small_corpus, "set_voice", methods=("ground_truth", "manual"), sentences="draw = 1", per=1,
+                       speech="")
+    assert (study.tts, study.pace) == ("piper", "corpus")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # "ground truth ... is played 1.5x faster" would fail here
+        manifest = build_stimuli(study, tmp_path / "set", progress=False, log=lambda *a: None)
+    truth, manual = manifest["stimuli"]
+    methods = Methods(source=CorpusSource(small_corpus))
+    clip = methods.clip(truth["sentence_id"])
+    assert abs(truth["duration"] - clip.motion.duration) <= PACE_TOLERANCE * clip.motion.duration
+    assert manual["duration"] == truth["duration"] and truth["tts"] == "piper"
+    text = "we can hold the whole world in our hands"
+    spoken = make_stimulus(text, "manual", methods, tts="piper", pace="corpus").speech
+    words_per_second = corpus_pace(methods.corpus)
+    assert abs(spoken.duration - 9 / words_per_second) <= PACE_TOLERANCE * 9 / words_per_second
+    own = make_stimulus(text, "manual", methods, tts="piper").speech  # the engine's pace: faster than the speakers'
+    assert own.duration < 0.8 * spoken.duration

@@ -20,7 +20,8 @@ def test_the_shipped_study_is_the_papers(tmp_path, capsys):
     study = load_study(path)
     assert (study.draw, study.sentences_per_participant, study.seed) == (5, 2, 2019)
     assert study.methods == ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")
-    assert (study.renderer, study.tts, study.design) == ("stick", "espeak", "likert")
+    assert (study.renderer, study.tts, study.design) == ("stick", "piper", "likert")
+    assert (study.pace, study.retarget) == ("corpus", "ik")  # the corpus speakers' pace; NAO within its limits
     assert study.corpus is None and study.checkpoint is None and study.platform_settings["reward"] == "3.00"
     assert (study.platform, study.tables) == ("mturk", {"questionnaire": {"attention_checks": True, "impressions": True}})
     assert main(["study", "init", "--out", str(path)]) == 2 and "exists" in capsys.readouterr().err
@@ -38,6 +39,8 @@ MISTAKES = [
     ("[methods]\nnames = ['proposed', 'magic']\n", "study.toml:2: [methods] names: unknown method 'magic'"),
     ("[methods]\nnames = ['proposed', 3]\n", "[methods] names: must be a list of strs"),
     ("[stimuli]\nrenderer = 'robot'\n", "study.toml:2: [stimuli] renderer: renderer = 'robot'; choose one of stick, nao"),
+    ("[stimuli]\npace = 'slow'\n", "study.toml:2: [stimuli] pace: pace = 'slow'; choose one of corpus, engine"),
+    ("[stimuli]\nretarget = 'copy'\n", "study.toml:2: [stimuli] retarget: retarget = 'copy'; choose one of ik, direction"),
     ("[sentences]\ndraw = 5\ncorpus = '../../elsewhere'\n", "study.toml:3: [sentences] corpus: '../../elsewhere' leaves"),
     ("[sentences]\ndraw = 5\nids = ['a:1']\n", "[sentences] needs exactly one of draw, ids and texts (it has draw, ids)"),
     ("[sentences]\ndraw = 0\ntexts = ['hello there']\n", "[sentences] texts: ground truth needs test sentences"),
