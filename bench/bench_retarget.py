@@ -49,7 +49,7 @@ def measure(how: str, n_sentences: int) -> None:
             started = time.perf_counter()
             result = nao.retarget(poses3d, how=how, fps=12)
             seconds = time.perf_counter() - started
-            quality = ik.quality(poses3d, result.angles, fps=12)
+            quality = ik.quality(poses3d, result, fps=12)
             rows.setdefault(name, []).append((quality, seconds, len(poses3d)))
     for name, found in rows.items():
         frames = sum(n for _, _, n in found)

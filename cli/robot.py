@@ -140,8 +140,8 @@ def _run_speak(args) -> None:
           f"lifting + retargeting {1000 * t['retargeting']:.0f}); {plan.retargeted.summary()}")
     if args.export is not None:
         path, script = export_naoqi(plan, args.export)
-        print(f"wrote {path} (ALMotion.angleInterpolation's arguments) and {script} (python {script.name} "
-              f"{path.name} --ip ROBOT on a machine with naoqi)")
+        print(f"wrote {path} (ALMotion.angleInterpolation's arguments, the words' times, the motors' speeds) and "
+              f"{script} (python {script.name} {path.name} --ip ROBOT where NAOqi's Python 3 SDK is: pip install qi)")
     if args.no_play:
         return
     simulator = NaoSimulator()

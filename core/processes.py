@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -39,9 +40,9 @@ def die_with_parent(parent: int) -> None:
         os._exit(1)
     if watched:
         def watch():
-            while not threading.Event().wait(0.5):
-                if os.getppid() != parent:
-                    os._exit(1)
+            while os.getppid() == parent:
+                time.sleep(0.5)
+            os._exit(1)
 
         threading.Thread(target=watch, daemon=True).start()
 

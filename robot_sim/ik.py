@@ -145,17 +145,18 @@ def retarget_ik(poses3d: np.ndarray, fps: float | None, previous: np.ndarray) ->
     return out
 
 
-def quality(poses3d: np.ndarray, angles: np.ndarray, fps: float) -> dict:
-    """How faithfully `angles` (T, 12) play the 3D poses (T, 8, 3, body coordinates): shares of
+def quality(poses3d: np.ndarray, retargeted, fps: float) -> dict:
+    """How faithfully a retargeting's angles (`nao.Retargeted`, either way) play the 3D poses
+    (T, 8, 3, body coordinates) it was made from: shares of
     frames with an arm joint at its limit (`at_limit`, per joint in `joints_at_limit`) and with
     the human pose out of NAO's reach (`out_of_reach`: copying directions would pass a limit), the
     mean elbow and wrist distance (m) from their targets, the share of frames with some part of an
     arm inside the torso or head (`inside`), the deepest such point (m), and the fastest joint (rad/s)."""
     p = nao.to_nao_axes(np.asarray(poses3d, dtype=np.float64))
-    raw = nao.retarget(poses3d, how="direction")
+    angles = retargeted.angles
     arm = np.r_[2:6, 7:11]
     near = (angles[:, arm] < nao.LOW[arm] + AT_LIMIT) | (angles[:, arm] > nao.HIGH[arm] - AT_LIMIT)
-    beyond = raw.beyond[:, arm].any(axis=1)
+    beyond = retargeted.beyond[:, arm].any(axis=1)  # found while retargeting, either way
 
     elbow_error, wrist_error, inside, deepest = [], [], 0, 0.0
     for t in range(len(p)):

@@ -25,7 +25,7 @@ posture's on the first frame), so the result is always defined and inside the ra
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -70,9 +70,13 @@ class Retargeted:
     directions: the frames where the human pose asks for more than the range)."""
 
     angles: np.ndarray
-    clamped: dict = field(default_factory=dict)  # joint name -> frames where its range bound
-    beyond: np.ndarray | None = None  # (T, 12) bool: copying directions would pass the range here
+    beyond: np.ndarray  # (T, 12) bool: copying the human arm's directions would pass the range here
     how: str = "direction"
+
+    @property
+    def clamped(self) -> dict:
+        """joint name -> the frames where its range bound."""
+        return {name: int(self.beyond[:, j].sum()) for j, name in enumerate(JOINTS)}
 
     def summary(self) -> str:
         bound = {k: v for k, v in self.clamped.items() if v}
@@ -101,6 +105,8 @@ def retarget(poses3d: np.ndarray, how: str = "ik", fps: float | None = None) -> 
     >>> retarget(pose).summary()  # a straight elbow is 2 degrees past NAO's: the shoulder makes up for it
     "1 poses; past NAO's ranges (placed as near as its arm allows): LElbowRoll 1, RElbowRoll 1"
     """
+    if how not in HOWS:
+        raise ValueError(f"how = {how!r}; choose one of: {', '.join(HOWS)}")
     poses3d = np.asarray(poses3d, dtype=np.float64)
     if poses3d.ndim != 3 or poses3d.shape[1:] != (8, 3):
         raise ValueError(f"3D poses must have shape (T, 8, 3), got {poses3d.shape}")
@@ -121,14 +127,11 @@ def retarget(poses3d: np.ndarray, how: str = "ik", fps: float | None = None) -> 
         raw[t] = angles
         previous = np.clip(angles, LOW, HIGH)
     bound = (raw < LOW - 1e-9) | (raw > HIGH + 1e-9)
-    clamped = {name: int(bound[:, j].sum()) for j, name in enumerate(JOINTS)}
     if how == "direction":
-        return Retargeted(np.clip(raw, LOW, HIGH), clamped, bound, how)
-    if how != "ik":
-        raise ValueError(f"how = {how!r}; choose one of: {', '.join(HOWS)}")
+        return Retargeted(np.clip(raw, LOW, HIGH), bound, how)
     from robot_sim.ik import retarget_ik
 
-    return Retargeted(retarget_ik(p, fps, REST.copy()), clamped, bound, how)
+    return Retargeted(retarget_ik(p, fps, REST.copy()), bound, how)
 
 
 def _unit(v: np.ndarray) -> np.ndarray | None:

@@ -18,6 +18,7 @@ from __future__ import print_function
 
 import argparse
 import json
+import sys
 import threading
 import time
 
@@ -148,6 +149,12 @@ def play_legacy(plan, ip, port):
     motion.rest()
 
 
+def fail(message):
+    """One line naming the fix, exit 2 (nothing was sent to the robot)."""
+    sys.stderr.write("play_on_nao.py: %s\n" % message)
+    sys.exit(2)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("export", help="the JSON `gesture-study robot speak --export` wrote")
@@ -155,14 +162,28 @@ def main():
     parser.add_argument("--port", type=int, default=9559, help="NAOqi's port (default 9559)")
     parser.add_argument("--legacy", action="store_true", help="NAOqi 2.x's Python 2.7 naoqi SDK instead of qi")
     args = parser.parse_args()
-    with open(args.export) as f:
-        plan = json.load(f)
+    try:
+        with open(args.export) as f:
+            plan = json.load(f)
+        plan["angleInterpolation"], plan["words"], plan["max_speed"]
+    except (IOError, OSError, ValueError, KeyError) as err:
+        fail("%s is not an export of `gesture-study robot speak --export` (%s)" % (args.export, err))
     if args.legacy:
-        return play_legacy(plan, args.ip, args.port)
-    import qi  # imported here so --help works without it
-
+        try:
+            return play_legacy(plan, args.ip, args.port)
+        except ImportError:
+            fail("--legacy needs NAOqi 2.x's Python 2.7 SDK (naoqi); without it, leave --legacy out "
+                     "and pip install qi")
+    try:
+        import qi  # imported here so --help works without it
+    except ImportError:
+        fail("needs NAOqi's Python 3 SDK: pip install qi (or --legacy where naoqi is installed)")
     session = qi.Session()
-    session.connect("tcp://%s:%d" % (args.ip, args.port))
+    try:
+        session.connect("tcp://%s:%d" % (args.ip, args.port))
+    except RuntimeError as err:
+        fail("no NAOqi at %s:%d (%s); check the robot's address and that it is on"
+                 % (args.ip, args.port, str(err).splitlines()[0] if str(err) else "no answer"))
     Player(session, plan).run()
 
 

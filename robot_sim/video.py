@@ -84,4 +84,4 @@ def write_robot_video(motion: Motion, speech: Speech | None, path: str | Path, f
     finally:
         simulator.close()
     return RobotVideo(written, commanded, simulated, retargeted, tracking_error(commanded, simulated),
-                      quality(poses3d, retargeted.angles, rate))
+                      quality(poses3d, retargeted, rate))

@@ -158,7 +158,7 @@ def _ingest_locked(submissions, results, plan, design, batch: Path, out: Path) -
                 continue
             slot = plan.slot_of(sub.slot)
             rows = design.score(plan, slot, sub.answers)  # its own words for an answer it cannot score
-            check_submission(plan, design, slot, sub.answers, also=tuple(sub.answers))
+            check_submission(plan, design, slot, sub.answers, also=None)
         except ValueError as err:
             column = str(err).split(": ")[0] if ": " in str(err) else "Answer"
             done.problems.append({**where, "column": column, "reason": str(err)})

@@ -17,6 +17,7 @@ back); the end page thanks the participant and says what comes next.
 from __future__ import annotations
 
 import json
+import re
 import threading
 import time
 import uuid
@@ -105,8 +106,6 @@ def byte_range(header: str | None, size: int):
     >>> byte_range("bytes=100-", 1000), byte_range("bytes=-10", 1000), byte_range("bytes=2000-", 1000)
     ((100, 999), (990, 999), 'unsatisfiable')
     """
-    import re
-
     match = re.fullmatch(r"bytes=(\d*)-(\d*)", (header or "").strip())
     if match is None or match.groups() == ("", ""):
         return None  # none, several ranges or another unit: the whole file (allowed by RFC 9110)

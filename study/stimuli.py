@@ -43,6 +43,7 @@ class Methods:
                  sentence: str | None = None):
         self._corpus, self.source, self.checkpoint, self.sentence = corpus, source, checkpoint, sentence
         self._built = {}
+        self._clips, self._pace = None, None  # the test clips by sentence id, the speakers' pace: found once
 
     @property
     def corpus(self):
@@ -52,19 +53,19 @@ class Methods:
 
     def pace(self) -> float:
         """The corpus's speakers' words per second (`corpus_pace`), found once."""
-        if "pace" not in self._built:
-            self._built["pace"] = corpus_pace(self.corpus)
-        return self._built["pace"]
+        if self._pace is None:
+            self._pace = corpus_pace(self.corpus)
+        return self._pace
 
     def clip(self, sentence: str | None):
         """The test clip of sentence id `sentence` ("vid:clip"), or None (no id, or not one of them)."""
         if sentence is None:
             return None
-        if "clips" not in self._built:
+        if self._clips is None:
             from baselines.ground_truth import sentence_id
 
-            self._built["clips"] = {sentence_id(c): c for c in self.corpus.split("test")}
-        return self._built["clips"].get(sentence)
+            self._clips = {sentence_id(c): c for c in self.corpus.split("test")}
+        return self._clips.get(sentence)
 
     def __getitem__(self, name: str):
         return self.get(name)

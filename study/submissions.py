@@ -62,9 +62,10 @@ def _choices(allowed: range) -> frozenset[str]:
     return frozenset(str(value) for value in allowed)
 
 
-def check_answers(fields: dict[str, Field], form: dict[str, str], also: tuple[str, ...] = ()) -> None:
+def check_answers(fields: dict[str, Field], form: dict[str, str], also: tuple[str, ...] | None = ()) -> None:
     """Every field present and of its kind, no field unknown (but those in `also`, the platform's
-    own); a ValueError names the field at fault.
+    own; `also=None`: any other field is let be, as a results file holds more columns); a
+    ValueError names the field at fault.
 
     >>> check_answers({"q1": Field("choice", range(1, 6))}, {"q1": "7"})
     Traceback (most recent call last):
@@ -89,16 +90,17 @@ def check_answers(fields: dict[str, Field], form: dict[str, str], also: tuple[st
             raise ValueError(f"{name}: {value!r} is not a number of seconds")
         if spec.kind == "text" and not value.strip():
             raise ValueError(f"{name}: empty")
-    unknown = [name for name in form if name not in fields and name not in also]
+    unknown = [] if also is None else [name for name in form if name not in fields and name not in also]
     if unknown:
         raise ValueError(f"unknown fields: {', '.join(unknown[:5])}")
 
 
-def check_submission(plan, design, slot, answers: dict[str, str], also: tuple[str, ...] = ()) -> None:
+def check_submission(plan, design, slot, answers: dict[str, str], also: tuple[str, ...] | None = ()) -> None:
     """A submission held to its page: the design's fields (`check_answers`: a column missing from a
     results file is every row's problem, a value no page sends is refused) and, when the page said
-    which batch it belongs to, this batch. `also`: other fields allowed (the platform's own)."""
-    check_answers(design.fields(plan, slot), answers, also=also + (BATCH_FIELD,))
+    which batch it belongs to, this batch. `also`: other fields allowed (the platform's own; None:
+    any, as `check_answers`)."""
+    check_answers(design.fields(plan, slot), answers, also=None if also is None else also + (BATCH_FIELD,))
     batch = answers.get(BATCH_FIELD, "")  # empty: a page made before pages said it
     if batch and batch != plan.batch_id:
         raise ValueError(f"{BATCH_FIELD}: the page of batch {batch!r}, not of this batch ({plan.batch_id}); "

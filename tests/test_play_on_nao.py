@@ -168,3 +168,22 @@ def test_the_player_speaks_with_bookmarks_and_keeps_every_move_within_the_motors
     assert all(play_on_nao.PACE_RANGE[0] <= pace <= play_on_nao.PACE_RANGE[1] for _, pace, _ in sent)
     played = sorted(k for k, _, _ in sent)
     assert played == sorted(set(played)) and played[0] == 0
+
+
+def test_the_script_says_what_is_wrong_in_one_line(tmp_path):
+    """A file that is no export and a robot that does not answer: one line each, exit 2."""
+    import subprocess
+    import sys
+
+    _, script = exported(tmp_path)
+    (tmp_path / "bad.json").write_text("{}")
+    run = subprocess.run([sys.executable, str(script), str(tmp_path / "bad.json"), "--ip", "127.0.0.1"],
+                         capture_output=True, text=True)
+    assert run.returncode == 2 and run.stderr.strip() == (
+        f"play_on_nao.py: {tmp_path / 'bad.json'} is not an export of `gesture-study robot speak --export` "
+        "('angleInterpolation')")
+    run = subprocess.run([sys.executable, str(script), str(tmp_path / "nao.json"), "--ip", "127.0.0.1", "--port", "1"],
+                         capture_output=True, text=True)
+    last = run.stderr.strip().splitlines()[-1]  # libqi logs its own lines before
+    assert run.returncode == 2 and last.startswith("play_on_nao.py: no NAOqi at 127.0.0.1:1 (") and \
+        last.endswith("check the robot's address and that it is on")

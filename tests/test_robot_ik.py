@@ -48,10 +48,10 @@ def test_ranges_speeds_and_the_body_hold_on_any_motion():
     result = retarget(poses, how="ik", fps=12)
     assert (result.angles >= LOW - 1e-9).all() and (result.angles <= HIGH + 1e-9).all()
     assert (np.abs(np.diff(result.angles, axis=0)) * 12 <= MAX_SPEED + 1e-6).all()
-    quality = ik.quality(poses, result.angles, 12)
+    quality = ik.quality(poses, result, 12)
     assert quality["inside"] == 0 and quality["speed"] <= MAX_SPEED.max() + 1e-6
     copied = retarget(poses, how="direction")
-    assert ik.quality(poses, copied.angles, 12)["inside"] > 0.2  # copying directions went through the body
+    assert ik.quality(poses, copied, 12)["inside"] > 0.2  # copying directions went through the body
 
 
 def test_a_hand_reaching_across_the_chest_stays_in_front_of_it():
@@ -63,8 +63,8 @@ def test_a_hand_reaching_across_the_chest_stays_in_front_of_it():
     pose[0, 3] = pose[0, 2] + [0.0, -0.75, 0.08]  # upper arm down, a little forward
     pose[0, 4] = pose[0, 3] + [0.7, 0.15, 0.0]  # forearm straight across the belly
     pose[0, 6], pose[0, 7] = pose[0, 5] + [0, -0.78, 0], pose[0, 5] + [0, -1.4, 0.1]
-    copied = ik.quality(pose, retarget(pose, how="direction").angles, 12)
-    solved = ik.quality(pose, retarget(pose, how="ik").angles, 12)
+    copied = ik.quality(pose, retarget(pose, how="direction"), 12)
+    solved = ik.quality(pose, retarget(pose, how="ik"), 12)
     assert copied["inside"] == 1 and copied["deepest"] > 0.01
     assert solved["inside"] == 0 and solved["wrist_error"] < 0.05
 
@@ -80,7 +80,7 @@ def test_out_of_reach_the_wrist_is_as_near_as_a_brute_force_search_finds():
     pose[0, 4] = pose[0, 3] + 0.65 * np.array([np.sin(bend) * 0.3, -np.cos(bend), np.sin(bend) * 0.95])
     pose[0, 6], pose[0, 7] = pose[0, 5] + [0, -0.78, 0], pose[0, 5] + [0, -1.4, 0.1]
     result = retarget(pose, how="ik")
-    quality = ik.quality(pose, result.angles, 12)
+    quality = ik.quality(pose, result, 12)
     assert quality["out_of_reach"] == 1 and quality["joints_at_limit"]["RElbowRoll"] == 1
     p = nao.to_nao_axes(pose)[0]
     target = ik.arm_targets(p[2], p[3], p[4], "R")
