@@ -156,3 +156,12 @@ def test_an_unreadable_cache_entry_is_made_again(tmp_path):
     first.wav_path.write_bytes(b"RIFF")  # a truncated audio file
     assert not synthesize("hello there world", cache=tmp_path).cached
     assert not list(tmp_path.glob("*.part"))
+
+
+def test_piper_speaks_a_text_the_same_every_time(tmp_path):
+    """A stimulus is the same file on every machine: two fresh syntheses, byte for byte (piper's
+    sampling noise, drawn unseeded in its ONNX graph, is off)."""
+    text = "we can hold the whole world in our hands"
+    first = synthesize(text, engine="piper", cache=tmp_path / "a")
+    second = synthesize(text, engine="piper", cache=tmp_path / "b")
+    assert first.wav_path.read_bytes() == second.wav_path.read_bytes()
