@@ -28,8 +28,9 @@ def require_columns(data: pd.DataFrame, columns, purpose: str) -> None:
                             f"the data has {', '.join(map(str, data.columns))}")
 
 
-def read_responses(path: str | Path) -> pd.DataFrame:
-    """Read a tidy responses table (CSV or Parquet) and check it."""
+def read_responses(path: str | Path, design: str = "likert") -> pd.DataFrame:
+    """Read a tidy responses table (CSV or Parquet) and check it (a side-by-side `design`'s table
+    is checked by its analysis, `analysis.design_report`)."""
     path = Path(path)
     if not path.exists():
         raise AnalysisError(f"{path}: no such file; give the tidy responses table (CSV or Parquet)")
@@ -38,7 +39,7 @@ def read_responses(path: str | Path) -> pd.DataFrame:
     except Exception as err:  # noqa: BLE001 - any reader failure is the file's fault here
         raise AnalysisError(f"{path}: cannot read it as {'Parquet' if path.suffix == '.parquet' else 'CSV'} "
                             f"({str(err).splitlines()[0] if str(err) else type(err).__name__})") from err
-    return check_responses(data, str(path))
+    return check_responses(data, str(path)) if design == "likert" else data
 
 
 def _spreadsheet_text(data: pd.DataFrame) -> pd.DataFrame:
@@ -118,7 +119,7 @@ def method_order(values, order=None) -> list:
 def read_study(folder: str | Path) -> dict:
     """What the study's ingestion recorded for the analysis beside its responses (`study.json`):
     as keyword arguments for `analyze` (`scale`, `order`, `labels`, `colours`, `indexes`,
-    `index_names`); empty when there is none.
+    `index_names`, `design`); empty when there is none.
 
     >>> read_study("no-such-folder")
     {}
@@ -135,7 +136,7 @@ def read_study(folder: str | Path) -> dict:
             raise ValueError(f"scale {scale!r} is not [lowest, highest]")
         options = {"scale": tuple(scale) if scale else None, "order": data.get("methods"),
                    "labels": data.get("method_labels"), "colours": data.get("method_colours"),
-                   "indexes": data.get("indexes"), "index_names": data.get("index_names")}
+                   "indexes": data.get("indexes"), "index_names": data.get("index_names"), "design": data.get("design")}
         for key in ("order", "indexes"):
             if options[key] is not None and not isinstance(options[key], list):
                 raise ValueError(f"{key} is not a list")

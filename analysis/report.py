@@ -42,9 +42,13 @@ class Report:
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
     blocks: list[tuple[str, object]] = field(default_factory=list)
+    headlines: list[str] = field(default_factory=list)  # a side-by-side design's findings, a line each
 
     def anova_lines(self) -> list[str]:
-        """One line per index: `anthropomorphism: F(4, 455) = 2.74, p = .03` (APA style)."""
+        """One line per index: `anthropomorphism: F(4, 455) = 2.74, p = .03` (APA style); a
+        side-by-side design's study: its headlines."""
+        if "anova" not in self.tables:
+            return list(self.headlines)
         return [f"{row['index']}: F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, {apa_p(row['p'])}"
                 for _, row in self.tables["anova"].iterrows()]
 
@@ -98,10 +102,10 @@ def _markdown_table(table: pd.DataFrame) -> str:
 
 
 def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants: pd.DataFrame | None = None,
-            title: str = "Gesture rating study", note: str | None = None, reference: str = "proposed",
+            title: str | None = None, note: str | None = None, reference: str = "proposed",
             scale: tuple[float, float] | None = None, keep_excluded: bool = False, order=None,
             labels: dict | None = None, colours: dict | None = None, indexes=None,
-            index_names: dict | None = None) -> Report:
+            index_names: dict | None = None, design: str = "likert") -> Report:
     """Run every analysis on a tidy responses table; with `out`, write the tables, Figure 6 and
     report.md / report.html there (all written to a temporary folder first and moved in at the
     end, so an error leaves nothing half-written).
@@ -113,8 +117,16 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     analysis, naming its rows (None: not checked). How the study names things, as data
     (`read_study(folder)` gives all of them for an ingested study): `order`, the methods' order
     (every table lists them so); their `labels` and
-    `colours`; the `indexes` in order and their `index_names`.
+    `colours`; the `indexes` in order and their `index_names`; the study's `design` (the paper's
+    "likert"; a side-by-side design's study goes to `analysis.design_report.analyze_design`).
     """
+    if design != "likert":
+        from analysis.design_report import analyze_design
+
+        return analyze_design(responses, design, out, participants=participants, title=title, note=note,
+                              keep_excluded=keep_excluded, order=order, labels=labels, colours=colours,
+                              reference=reference)
+    title = title or "Gesture rating study"
     if out is not None:
         _check_out(Path(out))  # before the work
     responses = check_responses(responses, scale=scale)

@@ -19,7 +19,8 @@ def add_commands(commands, common) -> None:
                               "analysed, and the report summarises the exclusions")
     analyze.add_argument("--keep-excluded", action="store_true",
                          help="with --participants: analyse the excluded participants too (a sensitivity check)")
-    analyze.add_argument("--title", default="Gesture rating study", help="the report's title (default: Gesture rating study)")
+    analyze.add_argument("--title", default=None,
+                         help="the report's title (default: Gesture rating study, or the design's kind of study)")
     analyze.add_argument("--reference", default="proposed", help="the method the others are compared with (default proposed)")
     analyze.add_argument("--scale", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                          help="the lowest and highest answer (default: the study's, from study.json beside the "
@@ -33,8 +34,8 @@ def _run_analyze(args) -> None:
     from analysis import AnalysisError, analyze, read_responses, read_study
 
     check_output_folder(args.out, "--out")
-    responses = read_responses(args.responses)
-    study = read_study(args.responses.parent)  # the study's scale, method order, labels and index names
+    study = read_study(args.responses.parent)  # the study's design, scale, method order, labels and index names
+    responses = read_responses(args.responses, study.get("design", "likert"))
     if not study and args.scale is None:
         warnings.warn(UserNotice(f"no study.json beside {args.responses} (ingest writes it): the scores are not "
                                  "checked against a scale and the methods come in the data's order; give --scale LOW "
@@ -52,4 +53,5 @@ def _run_analyze(args) -> None:
                      keep_excluded=args.keep_excluded, **study)
     for line in report.anova_lines():
         print(line)
-    print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, figure6.png/.pdf, tables)")
+    figures = ", ".join(sorted(p.name for p in report.files if p.suffix == ".png"))
+    print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, {figures}, tables)")

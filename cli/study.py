@@ -48,8 +48,11 @@ def add_commands(commands, common) -> None:
 
     study = commands.add_parser("study", parents=[common], help="the study file")
     study_commands = study.add_subparsers(dest="study_command", metavar="ACTION", required=True)
-    init = study_commands.add_parser("init", parents=[common], help="write the paper's study file, with comments")
+    init = study_commands.add_parser("init", parents=[common], help="write a design's study file (the paper's), with comments")
     init.add_argument("--out", type=Path, default=Path("study.toml"), help="the file to write (default study.toml)")
+    init.add_argument("--design", default="likert",
+                      help="the study design: likert (the paper's, default), parallel (GENEA's human-likeness "
+                           "sliders), appropriateness (matched/mismatched speech) or pairwise (preference)")
     init.set_defaults(run=_run_study_init)
     check = study_commands.add_parser("check", parents=[common], help="read a study file and say what it holds")
     check.add_argument("study", type=Path, help="the study file (TOML)")
@@ -150,8 +153,10 @@ def _run_study_init(args) -> None:
     check_output_file(args.out, "--out", (".toml",))
     if args.out.exists():
         raise UserError(f"{args.out} exists; choose another --out or delete it")
-    write_text_atomically(args.out, default_study_text())
-    print(f"wrote {args.out}: the paper's study; edit it, then `gesture-study stimuli build {args.out} --out DIR`")
+    text = default_study_text(args.design)
+    write_text_atomically(args.out, text)
+    what = "the paper's study" if args.design == "likert" else f"a study of the {args.design} design"
+    print(f"wrote {args.out}: {what}; edit it, then `gesture-study stimuli build {args.out} --out DIR`")
 
 
 def _run_study_check(args) -> None:

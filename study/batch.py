@@ -20,7 +20,6 @@ from pathlib import Path
 
 from core.errors import UserError
 from core.paths import atomic_folder, write_text_atomically
-from study.counterbalance import counterbalance
 from study.designs import get_design
 from study.plan import PLAN_FILE, Plan, Sentence, Shown, Slot
 from study.platforms import Pages, get_platform
@@ -47,16 +46,19 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str, batch_id
         raise UserError(f"{{param}} must be at least 1, not {participants}", param="participants")
     design = get_design(study.design)
     base_url = base_url.rstrip("/")
-    entries = {(e["sentence_id"], e["method"]): e for e in manifest["stimuli"] if e["renderer"] == study.renderer}
-    videos = {key: Shown(e["method"], opaque_name(e), f"{base_url}/{opaque_name(e)}", e["duration"])
-              for key, e in entries.items()}
+    # (sentence, method) -> its video; (sentence, method, "mismatched") -> its mismatched one
+    entries = {(e["sentence_id"], e["method"], *(("mismatched",) if e.get("motion_of") else ())): e
+               for e in manifest["stimuli"] if e["renderer"] == study.renderer}
+    videos = {key: Shown(e["method"], opaque_name(e), f"{base_url}/{opaque_name(e)}", e["duration"],
+                         e.get("motion_of", "")) for key, e in entries.items()}
     texts = {s["id"]: s["text"] for s in manifest["sentences"]}
-    balanced = counterbalance(study.methods, list(texts), study.sentences_per_participant)
+    balanced = design.schedule(study, list(texts))
     settings = design.settings(study)
     slots = []
     for slot in balanced.slots(participants):
         trials = tuple(design.trials(slot, videos, settings))
-        slots.append(Slot(slot.index, tuple(Sentence(s, texts[s]) for s, _ in slot.blocks), trials,
+        sentences = dict.fromkeys(s for s, _ in slot.blocks)  # each once, in order (a pairwise page may repeat one)
+        slots.append(Slot(slot.index, tuple(Sentence(s, texts[s]) for s in sentences), trials,
                           design.slot_data(study, slot, trials, texts)))
     return Plan(study=study.name, study_sha256=manifest["study_sha256"], batch_id=batch_id or new_batch_id(),
                 design=study.design, platform=study.platform, methods=tuple(study.methods), renderer=study.renderer,

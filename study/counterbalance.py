@@ -47,6 +47,7 @@ class Slot:
 
     index: int  # the participant's place in the design (0-based)
     blocks: tuple[tuple[str, tuple[str, ...]], ...]  # (sentence id, methods in the order shown)
+    cycle: int = 1  # participants in the design's cycle (what a design balances over more cycles needs)
 
     def trials(self) -> list[tuple[int, str, str]]:
         """(position 1-based over the session, sentence id, method) for every video."""
@@ -79,7 +80,7 @@ class Counterbalance:
         sentences = self.assignments[(index + index // self.cycle) % len(self.assignments)]
         blocks = tuple((self.sentences[s], tuple(self.methods[m] for m in self.orders[(index + b) % len(self.orders)]))
                        for b, s in enumerate(sentences))
-        return Slot(index, blocks)
+        return Slot(index, blocks, self.cycle)
 
     def slots(self, n: int) -> list[Slot]:
         return [self.slot(i) for i in range(n)]
@@ -128,6 +129,14 @@ class PairSchedule:
     @property
     def cycle(self) -> int:
         return math.lcm(len(self.ordered), len(self.sentences))
+
+    @property
+    def full_cycle(self) -> int:
+        return self.cycle
+
+    def slots(self, n: int) -> list[Slot]:
+        """The first n participants' pages as a design's slots: one block (sentence, (left, right)) per page."""
+        return [Slot(i, tuple((s, (left, right)) for s, left, right in self.slot(i)), self.cycle) for i in range(n)]
 
     def slot(self, index: int) -> tuple[tuple[str, str, str], ...]:
         """Participant `index`'s pages: (sentence, left method, right method)."""

@@ -28,12 +28,14 @@ PLAN_VERSION = 2
 
 @dataclass(frozen=True)
 class Shown:
-    """One video of a trial: its method, its published (opaque) name, its address and length (s)."""
+    """One video of a trial: its method, its published (opaque) name, its address and length (s);
+    `motion_of`: a mismatched stimulus's other sentence, whose motion it plays with this speech."""
 
     method: str
     video: str
     url: str
     duration: float
+    motion_of: str = ""
 
 
 @dataclass(frozen=True)
@@ -156,7 +158,8 @@ def _plan(data: dict, folder: Path | None) -> Plan:
         return tuple(once(Sentence, s["id"], s["text"]) for s in items)
 
     def trial(t):
-        shown = tuple(once(Shown, v["method"], v["video"], v["url"], v["duration"]) for v in t["shown"])
+        shown = tuple(once(Shown, v["method"], v["video"], v["url"], v["duration"], v.get("motion_of", ""))
+                      for v in t["shown"])
         return once(Trial, t["position"], t["sentence_id"], shown)
 
     slots = tuple(Slot(s["number"], sentences(s["sentences"]), tuple(trial(t) for t in s["trials"]), dict(s["design"]))

@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from baselines import CORPUS_METHODS, GENERATIVE_METHODS, METHODS, get_method, sentence_rng
 from model.corpus.source import CorpusSource
 from core.errors import UserError
@@ -113,6 +115,24 @@ def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: 
         transcript, duration = speech.transcript, speech.duration
     motion = generator.generate(transcript, duration, sentence_rng(seed, text))
     return Stimulus(text, method, motion, speech)
+
+
+def make_mismatched(text: str, method: str, other_text: str, methods: Methods | None = None, seed: int = 0,
+                    tts: str = "espeak", voice: str = "en-us", sentence: str | None = None, other: str | None = None,
+                    pace: str = "engine") -> tuple[Stimulus, float]:
+    """`text`'s speech with the motion `method` made for `other_text` (test sentence `other`): a
+    mismatched stimulus of the appropriateness design. The motion is cut to the speech's length,
+    or, when it is shorter, its last pose held to the end; returns the stimulus and the seconds held."""
+    methods = methods or Methods()
+    own = make_stimulus(text, method, methods, seed, tts, voice=voice, sentence=sentence, pace=pace)
+    theirs = make_stimulus(other_text, method, methods, seed, tts, voice=voice, sentence=other, pace=pace).motion
+    frames = max(1, round(own.speech.duration * theirs.fps))
+    poses = theirs.poses[:frames]
+    held = frames - len(poses)
+    if held:
+        poses = np.concatenate([poses, np.repeat(poses[-1:], held, axis=0)])
+    motion = Motion(poses, theirs.fps, {**theirs.meta, "motion_of": other_text})
+    return Stimulus(text, method, motion, own.speech), held / theirs.fps
 
 
 def corpus_pace(corpus) -> float:

@@ -65,10 +65,13 @@ def study_sentences(study, corpus=None) -> list[Sentence]:
     return [Sentence(name, clips[name].transcript.text, True) for name in names]
 
 
-def stimulus_name(sentence: Sentence, method: str, renderer: str) -> str:
-    """The video's file name: the sentence id made safe for file systems, the method, the renderer."""
-    safe = re.sub(r"[^A-Za-z0-9_-]+", "-", sentence.id).strip("-")
-    return f"{safe}__{method}__{renderer}.mp4"
+def stimulus_name(sentence: Sentence, method: str, renderer: str, motion_of: Sentence | None = None) -> str:
+    """The video's file name: the sentence id made safe for file systems, the method, the renderer
+    (and for a mismatched stimulus the sentence whose motion it plays)."""
+    def safe(text):
+        return re.sub(r"[^A-Za-z0-9_-]+", "-", text).strip("-")
+    other = f"__motion-of-{safe(motion_of.id)}" if motion_of is not None else ""
+    return f"{safe(sentence.id)}__{method}__{renderer}{other}.mp4"
 
 
 def read_manifest(folder: Path) -> dict:
@@ -92,10 +95,9 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
 
 
 def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -> dict:
-    from tqdm import tqdm
-
     from model.corpus.source import CorpusSource
-    from study.stimuli import Methods, make_stimulus
+    from study.designs import get_design
+    from study.stimuli import Methods
 
     for leftover in out.glob("*.part"):  # an interrupted video: never a stimulus
         leftover.unlink()
@@ -110,37 +112,74 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     previous = read_manifest(out)
     # another study file, corpus, checkpoint or tool version: every video is made anew
     same = all(previous.get(k) == header[k] for k in ("study_sha256", "inputs_sha256"))
-    done = {(e["sentence_id"], e["method"], e["renderer"]): e for e in previous.get("stimuli", [])
-            if same and _intact(out, e)}
-    wanted = [(s, m) for s in sentences for m in study.methods]
-    todo = [(s, m) for s, m in wanted if (s.id, m, study.renderer) not in done]
-    log(f"{len(wanted)} stimuli ({len(sentences)} sentences x {len(study.methods)} methods): "
-        f"{len(wanted) - len(todo)} already complete, {len(todo)} to make")
-    entries = dict(done)
-    _write_manifest(out, header, entries, wanted, study.renderer)
+    entries = {_key(e): e for e in previous.get("stimuli", []) if same and _intact(out, e)}
+    wanted = [(s, m, None) for s in sentences for m in study.methods]
+    _make(out, study, methods, header, entries, wanted, wanted, workers, progress, log)
+    # what the design asks for besides (the appropriateness design: each sentence's speech with another
+    # sentence's motion), once every speech's length is known
+    durations = {s.id: entries[s.id, study.methods[0], study.renderer, ""]["duration"] for s in sentences}
+    partners = get_design(study.design).mismatches(study, durations)
+    by_id = {s.id: s for s in sentences}
+    more = [(s, m, by_id[partners[s.id]]) for s in sentences if s.id in partners for m in study.methods]
+    if more:
+        log(f"{len(more)} mismatched stimuli (each sentence's speech with the motion made for another of similar length)")
+    _make(out, study, methods, header, entries, wanted + more, more, workers, progress, log, final=True)
+    manifest = read_manifest(out)
+    notice = unequal_distortion(manifest["stimuli"])
+    if notice:
+        log(notice)
+    return manifest
+
+
+def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, asked: list, workers: int,
+          progress: bool, log, final: bool = False) -> None:
+    """Make the stimuli of `asked` not already in `entries` (each (sentence, method, the sentence
+    whose motion it plays, or None)); the manifest lists `wanted` and is complete only when
+    `final` and every one of them is made."""
+    from tqdm import tqdm
+
+    from study.stimuli import make_mismatched, make_stimulus
+
+    todo = [w for w in asked if _key_of(w, study.renderer) not in entries]
+    if asked:
+        log(f"{len(asked)} stimuli ({len({s.id for s, _, _ in asked})} sentences x {len(study.methods)} methods): "
+            f"{len(asked) - len(todo)} already complete, {len(todo)} to make")
+    _write_manifest(out, header, entries, wanted, study.renderer, final and not todo)
+    if not todo:
+        return
     bar = tqdm(total=len(todo), desc="stimuli", unit="video", disable=not progress)
     # the workers die with this process, however it dies: no orphan goes on writing into the set
     pool = ProcessPoolExecutor(workers, initializer=die_with_parent, initargs=(os.getpid(),)) if workers > 1 else None
     pending = {}
 
+    def finish(entry) -> None:
+        _finish(out, entry, entries, header, wanted, study.renderer, bar, final)
+
     def collect(future) -> None:  # a finished video into the manifest
         fidelity = future.result()
         entry = pending.pop(future)
         entry["fidelity"] = fidelity
-        _finish(out, entry, entries, header, wanted, study.renderer, bar)
+        finish(entry)
 
+    options = dict(seed=study.seed, tts=study.tts, voice=study.voice, pace=study.pace)
     try:
-        for sentence, method in todo:
-            stimulus = make_stimulus(sentence.text, method, methods, seed=study.seed, tts=study.tts, voice=study.voice,
-                                     sentence=sentence.id if sentence.test_clip else None, pace=study.pace)
-            name = stimulus_name(sentence, method, study.renderer)
+        for sentence, method, other in todo:
+            own = sentence.id if sentence.test_clip else None
+            if other is None:
+                stimulus, held = make_stimulus(sentence.text, method, methods, sentence=own, **options), None
+            else:
+                stimulus, held = make_mismatched(sentence.text, method, other.text, methods, sentence=own,
+                                                 other=other.id if other.test_clip else None, **options)
+            name = stimulus_name(sentence, method, study.renderer, other)
             job = (stimulus, str(out / name), study.renderer, study.retarget, study.size)
             entry = {"sentence_id": sentence.id, "text": sentence.text, "method": method, "renderer": study.renderer,
                      "seed": study.seed, "video": name, "duration": round(stimulus.speech.duration, 4),
                      "tts": study.tts, "voice": study.voice}
+            if other is not None:
+                entry.update(motion_of=other.id, held_s=round(held, 4))
             if pool is None:
                 entry["fidelity"] = _encode_one(job)
-                _finish(out, entry, entries, header, wanted, study.renderer, bar)
+                finish(entry)
             else:
                 pending[pool.submit(_encode_one, job)] = entry
                 for future in [f for f in pending if f.done()]:  # recorded as they finish, not at the end
@@ -159,11 +198,16 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
         bar.close()
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
-    manifest = read_manifest(out)
-    notice = unequal_distortion(manifest["stimuli"])
-    if notice:
-        log(notice)
-    return manifest
+
+
+def _key(entry: dict) -> tuple:
+    """A manifest entry's key: sentence, method, renderer and the sentence whose motion it plays ("": its own)."""
+    return entry["sentence_id"], entry["method"], entry["renderer"], entry.get("motion_of", "")
+
+
+def _key_of(wanted: tuple, renderer: str) -> tuple:
+    sentence, method, other = wanted
+    return sentence.id, method, renderer, other.id if other is not None else ""
 
 
 def _encode_one(job) -> dict | None:
@@ -207,17 +251,19 @@ def unequal_distortion(entries: list[dict], margin: dict = DISTORTION_MARGIN) ->
             "each video's figures. Where the human poses are out of NAO's reach this is the methods' own doing.")
 
 
-def _finish(out: Path, entry: dict, entries: dict, header: dict, wanted, renderer: str, bar) -> None:
+def _finish(out: Path, entry: dict, entries: dict, header: dict, wanted, renderer: str, bar, final: bool) -> None:
     entry["sha256"] = sha256(out / entry["video"])
-    entries[entry["sentence_id"], entry["method"], entry["renderer"]] = entry
-    _write_manifest(out, header, entries, wanted, renderer)
+    entries[_key(entry)] = entry
+    _write_manifest(out, header, entries, wanted, renderer, final)
     bar.update(1)
 
 
-def _write_manifest(out: Path, header: dict, entries: dict, wanted, renderer: str) -> None:
-    """The manifest in the study's order, written under a temporary name and renamed."""
-    ordered = [entries[s.id, m, renderer] for s, m in wanted if (s.id, m, renderer) in entries]
-    data = dict(header, complete=len(ordered) == len(wanted), stimuli=ordered)
+def _write_manifest(out: Path, header: dict, entries: dict, wanted, renderer: str, final: bool) -> None:
+    """The manifest in the study's order, written under a temporary name and renamed; complete
+    when `final` (nothing more will be asked for) and every wanted stimulus is in it."""
+    keys = [_key_of(w, renderer) for w in wanted]
+    ordered = [entries[k] for k in keys if k in entries]
+    data = dict(header, complete=final and len(ordered) == len(wanted), stimuli=ordered)
     write_text_atomically(out / MANIFEST, json.dumps(data, indent=1, ensure_ascii=False))
 
 

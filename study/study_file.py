@@ -72,9 +72,17 @@ class Study:
         return self.draw or len(self.sentence_ids) or len(self.texts)
 
 
-def default_study_text() -> str:
-    """The shipped study file of the paper, with its comments."""
-    return resources.files("study").joinpath("paper.toml").read_text()
+def default_study_text(design: str = "likert") -> str:
+    """The shipped study file of a design, with its comments (the Likert design's: the paper's)."""
+    from study.designs import DESIGNS, get_design
+
+    found = get_design(design, "--design")
+    if not found.study_file:
+        shipped = [n for n in DESIGNS.names() if get_design(n).study_file]
+        raise UserError(f"--design {design}: ships no study file; start from one of {', '.join(shipped)} "
+                        f"and set [study] design = \"{design}\"")
+    package, name = found.study_file
+    return resources.files(package).joinpath(name).read_text()
 
 
 def load_study(path: str | Path) -> Study:

@@ -1,4 +1,5 @@
-"""Study designs, one module each (`likert`: the paper's), behind one class (`base.Design`) and one
+"""Study designs, one module each (`likert`: the paper's; the field's side-by-side designs
+`parallel`, `appropriateness` and `pairwise`, sharing `side_by_side`), behind one class (`base.Design`) and one
 registry: `get_design(name)`, `register_design(design)` at run time, and designs another package
 declares under the entry-point group `gesture_study.designs`. Adding a design is a module, its page
 template and a registry entry; nothing else of the toolkit changes."""
@@ -6,7 +7,9 @@ template and a registry entry; nothing else of the toolkit changes."""
 from study.designs.base import Design, encode_page_data, page_html
 from study.registry import Registry
 
-DESIGNS = Registry("design", "gesture_study.designs", {"likert": "study.designs.likert:LIKERT"})
+DESIGNS = Registry("design", "gesture_study.designs", {
+    "likert": "study.designs.likert:LIKERT", "parallel": "study.designs.parallel:PARALLEL",
+    "appropriateness": "study.designs.appropriateness:APPROPRIATENESS", "pairwise": "study.designs.pairwise:PAIRWISE"})
 
 
 def get_design(name: str, where: str | None = None) -> Design:

@@ -12,7 +12,8 @@ a Williams order.
 Pages are self-contained HTML (styles and script inline, nothing fetched but the videos). A
 design's template holds `{{PAGE_DATA}}` (the slot's page data, base64 JSON: texts never reach the
 page as HTML) and `{{SUBMIT_SCRIPT}}` (`submit.js`: where the form goes, from the platform's submit
-target in the data, and whether the page is a preview); `page_values` fills any others.
+target in the data, and whether the page is a preview) and `{{WATCH_SCRIPT}}` (`watch.js`: a
+video's played time at normal speed, its plays, the lock until it ended); `page_values` fills any others.
 """
 
 from __future__ import annotations
@@ -34,12 +35,15 @@ class Design(ABC):
     name: str = ""
     template: tuple[str, str] | Path = ("", "")  # the page template: (package, file), or a file's path
     description: str = ""  # one line, for `study check` and the docs
+    study_file: tuple[str, str] | None = None  # the commented study file `study init --design NAME` writes: (package, file)
     # the study file's tables this design reads: table -> key -> (type, default); "exclusions" adds
     # keys to the shared [exclusions] table
     tables: dict[str, dict[str, tuple]] = {}
     # the tidy responses' columns the design fills besides the shared ones: name -> arrow type name
     columns: dict[str, str] = {}
     scale: tuple[float, float] | None = None  # the lowest and highest score, for the analysis
+    # what `gesture-study simulate --effects METHOD=X` means for this design, and the largest |X|
+    effect_unit: tuple[str, float] = ("scale points", 4.0)
 
     def analysis(self) -> dict:
         """What the analysis needs to know of this design besides its scale, as data: the
@@ -55,10 +59,25 @@ class Design(ABC):
     def check_study(self, study, where) -> None:
         """Refuse a study file this design cannot run (a UserError naming the key, `where(table, key)`)."""
 
+    def schedule(self, study, sentence_ids: list[str]):
+        """Who sees what: an object with `slots(n)` (each a `study.counterbalance.Slot`: its index and
+        blocks of (sentence, methods in order)), `cycle` and `full_cycle`. Default: the Williams
+        design over the study's methods, `sentences_per_participant` sentences each."""
+        from study.counterbalance import counterbalance
+
+        return counterbalance(study.methods, sentence_ids, study.sentences_per_participant)
+
+    def mismatches(self, study, durations: dict[str, float]) -> dict[str, str]:
+        """sentence id -> the sentence whose motion (every method's) is also rendered with this
+        sentence's speech, as a mismatched stimulus; `durations`: each sentence's speech in seconds.
+        Default: none."""
+        return {}
+
     @abstractmethod
     def trials(self, slot, videos: dict, settings: dict) -> list:
-        """The trials (`study.plan.Trial`) of counterbalance slot `slot` (`study.counterbalance.Slot`);
-        `videos`: (sentence id, method) -> `study.plan.Shown`."""
+        """The trials (`study.plan.Trial`) of schedule slot `slot` (`study.counterbalance.Slot`);
+        `videos`: (sentence id, method) -> `study.plan.Shown`, and (sentence id, method,
+        "mismatched") for the mismatched stimuli `mismatches` asked for."""
 
     def slot_data(self, study, slot, trials: list, texts: dict[str, str]) -> dict:
         """The design's own data of a slot (kept in the plan, JSON-able): orders, flips, checks
@@ -121,7 +140,8 @@ def page_html(design: Design, encoded: str) -> str:
     else:
         package, name = design.template
         page = resources.files(package).joinpath(name).read_text(encoding="utf-8")
-    script = resources.files("study.designs").joinpath("submit.js").read_text(encoding="utf-8")
-    for key, value in {**design.page_values(), "SUBMIT_SCRIPT": script}.items():
+    scripts = {f"{name.upper()}_SCRIPT": resources.files("study.designs").joinpath(f"{name}.js").read_text(encoding="utf-8")
+               for name in ("submit", "watch")}
+    for key, value in {**design.page_values(), **scripts}.items():
         page = page.replace("{{" + key + "}}", value)
     return page.replace("{{PAGE_DATA}}", html.escape(encoded))

@@ -57,6 +57,7 @@ def words_of(text: str) -> list[str]:
 class Likert(Design):
     name = "likert"
     template = ("study.designs", "likert_page.html")
+    study_file = ("study", "paper.toml")
     description = "one video per page, rated on Table II's 13 semantic differentials (the paper's design)"
     tables = {
         "questionnaire": {"attention_checks": (bool, True), "impressions": (bool, True)},

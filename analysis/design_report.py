@@ -1,0 +1,205 @@
+"""The analysis and report of a study of the field's side-by-side designs, in one call, as `analyze`
+is for the paper's: `analyze_design(responses, design, out)` writes the tables (CSV), the design's
+figures and report.md / report.html. The responses are the tidy table ingestion writes for the
+design (`study.designs`: parallel, appropriateness, pairwise); `analyze(..., design=NAME)` comes here.
+
+- parallel: per-method median and mean with bootstrap intervals over participants, Wilcoxon
+  signed-rank tests of every pair on the ratings of the same page (Holm), the significance matrix;
+  figures: box plots per method, the matrix.
+- appropriateness: MAS per method with its interval, the share preferring the matched video, a
+  test of MAS against 0, every pair of methods compared (Holm); the figure: the five answers'
+  stacked bars per method.
+- pairwise: preference shares per pair with binomial tests (Holm), Bradley-Terry strengths with
+  intervals and the ranking; the figure: the strengths.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from analysis.data import method_order, require_columns
+from analysis.errors import AnalysisError
+from analysis.report import Report, _check_out, _exclusions, _kept, apa_number, apa_p
+
+DESIGNS = ("parallel", "appropriateness", "pairwise")
+MEASURE = {"parallel": "score", "appropriateness": "response", "pairwise": "preferred"}
+
+
+def judgements(responses: pd.DataFrame) -> pd.DataFrame:
+    """A pairwise study's tidy rows (two per page, `side` left and right) as one judgement per
+    page, as `analysis.preference` reads them: participant, sentence_id, method_a (the left),
+    method_b (the right), preferred.
+
+    >>> rows = pd.DataFrame({"participant": ["p1", "p1"], "sentence_id": ["s1", "s1"], "method": ["a", "b"],
+    ...                      "side": ["left", "right"], "opponent": ["b", "a"], "preferred": ["b", "b"]})
+    >>> judgements(rows).iloc[0].tolist()
+    ['p1', 's1', 'a', 'b', 'b']
+    """
+    require_columns(responses, ("participant", "sentence_id", "method", "side", "opponent", "preferred"),
+                    "the pairwise analysis")
+    left = responses[responses["side"] == "left"]
+    return left.rename(columns={"method": "method_a", "opponent": "method_b"})[
+        ["participant", "sentence_id", "method_a", "method_b", "preferred"]].reset_index(drop=True)
+
+
+def analyze_design(responses: pd.DataFrame, design: str, out: str | Path | None = None,
+                   participants: pd.DataFrame | None = None, title: str | None = None, note: str | None = None,
+                   keep_excluded: bool = False, order=None, labels: dict | None = None, colours: dict | None = None,
+                   reference: str | None = None, seed: int = 0, **_study) -> Report:
+    """Every analysis of a `design` study's tidy responses; with `out`, the tables, figures and
+    report written there (to a temporary folder first, moved in at the end). `participants`: the
+    ingestion's table, to analyse the kept only (everyone with `keep_excluded`); `order`: the
+    methods' order; `labels`: their names in the report; `reference`: the Bradley-Terry strengths'
+    zero (default: the first method); `seed`: the bootstrap's. Other keys `read_study` gives are
+    accepted and unused."""
+    if design not in DESIGNS:
+        raise AnalysisError(f"unknown design {design!r}; the side-by-side designs are {', '.join(DESIGNS)}")
+    if out is not None:
+        _check_out(Path(out))
+    require_columns(responses, ("participant", "sentence_id", "method", MEASURE[design]), f"the {design} analysis")
+    if responses.empty:
+        raise AnalysisError("no responses to analyse")
+    if participants is not None:
+        responses = _kept(responses, participants, keep_excluded)
+    labels = labels or {}
+    report = Report()
+    b = report.blocks
+    b.append(("h1", title or {"parallel": "Human-likeness study (parallel sliders)",
+                              "appropriateness": "Appropriateness study (matched against mismatched speech)",
+                              "pairwise": "Pairwise preference study"}[design]))
+    if note:
+        b.append(("p", note))
+    if participants is not None:
+        report.tables["exclusions"] = _exclusions(participants)
+        kept = int(report.tables["exclusions"].set_index("reason").loc["kept", "participants"])
+        b.append(("h2", "Participants"))
+        b.append(("p", f"{len(participants)} took part, {kept} were kept"
+                       + (" (the excluded are analysed too)." if keep_excluded else ".")))
+        b.append(("table", report.tables["exclusions"]))
+    figures = {"parallel": _parallel, "appropriateness": _appropriateness, "pairwise": _pairwise}[design](
+        responses, report, order, labels, colours or {}, reference, seed)
+    if out is not None:
+        _write(report, figures, Path(out))
+    return report
+
+
+def _name(labels, method):
+    return str(labels.get(method, method))
+
+
+def _parallel(responses, report, order, labels, colours, reference, seed):
+    from analysis.design_figures import rating_boxplot, significance_figure
+    from analysis.parallel import page_wilcoxon, rating_summary, significance_matrix
+
+    r, b = report.tables, report.blocks
+    r["summary"] = rating_summary(responses, order=order, seed=seed)
+    r["wilcoxon"] = page_wilcoxon(responses, order=order)
+    r["significance"] = significance_matrix(r["wilcoxon"], responses, order=order)
+    pages = responses.drop_duplicates(["participant", "sentence_id"]).shape[0]
+    b.append(("p", f"{responses['participant'].nunique()} participants rated {pages} pages "
+                   f"({len(responses)} sliders, 0-100) of {responses['sentence_id'].nunique()} sentences."))
+    b.append(("h2", "Ratings"))
+    b.append(("p", "Median and mean per method with 95% percentile bootstrap intervals over participants "
+                   f"({r['summary'].attrs['settings'].get('n_boot', 2000)} resamples, seed {seed}): "
+                   + "; ".join(f"{_name(labels, row['method'])} median {apa_number(row['median'], 0)} "
+                               f"[{apa_number(row['median_ci_low'], 0)}, {apa_number(row['median_ci_high'], 0)}], "
+                               f"mean {apa_number(row['mean'], 1)}" for _, row in r["summary"].iterrows()) + "."))
+    report.headlines += [f"{_name(labels, row['method'])}: median {apa_number(row['median'], 0)}, mean "
+                         f"{apa_number(row['mean'], 1)}" for _, row in r["summary"].iterrows()]
+    b.append(("img", ("ratings.png", "Ratings per method (box plots)")))
+    b.append(("table", r["summary"]))
+    b.append(("h2", "Which method is rated above which"))
+    significant = r["wilcoxon"][r["wilcoxon"]["p_holm"] < 0.05]
+    b.append(("p", "Two-sided Wilcoxon signed-rank tests of every pair of methods on the ratings of the same page, "
+                   f"Holm-corrected: {len(significant)} of {len(r['wilcoxon'])} pairs differ at .05."))
+    b.append(("img", ("significance.png", "Significance matrix: the row method rated above (+1) or below (-1) "
+                                          "the column method")))
+    b.append(("table", r["wilcoxon"]))
+    matrix = r["significance"].reset_index().rename(columns={"index": "method"})
+    r["significance"] = matrix
+    return {"ratings": lambda: rating_boxplot(responses, order=order, labels=labels, colours=colours),
+            "significance": lambda: significance_figure(matrix.set_index("method"), labels=labels)}
+
+
+def _appropriateness(responses, report, order, labels, colours, reference, seed):
+    from analysis.appropriateness import appropriateness_pairs, appropriateness_summary
+    from analysis.design_figures import response_bars
+
+    r, b = report.tables, report.blocks
+    r["summary"] = appropriateness_summary(responses, order=order, seed=seed)
+    r["pairs"] = appropriateness_pairs(responses, order=order)
+    b.append(("p", f"{responses['participant'].nunique()} participants answered {len(responses)} pages of "
+                   f"{responses['sentence_id'].nunique()} sentences (+2: the matched video clearly better, -2: the "
+                   "mismatched clearly better)."))
+    b.append(("h2", "Mean appropriateness score (MAS)"))
+    b.append(("p", "MAS per method with a 95% bootstrap interval over participants, the share preferring the "
+                   "matched video (equal answers split half and half), and a Wilcoxon signed-rank test of MAS "
+                   "against 0 (Holm over the methods): "
+                   + "; ".join(f"{_name(labels, row['method'])} {apa_number(row['mas'])} "
+                               f"[{apa_number(row['mas_ci_low'])}, {apa_number(row['mas_ci_high'])}], "
+                               f"{row['share_matched']:.0%} matched, {apa_p(row['p_holm'])}"
+                               for _, row in r["summary"].iterrows()) + "."))
+    report.headlines += [f"{_name(labels, row['method'])}: MAS {apa_number(row['mas'])} "
+                         f"[{apa_number(row['mas_ci_low'])}, {apa_number(row['mas_ci_high'])}], {apa_p(row['p_holm'])}"
+                         for _, row in r["summary"].iterrows()]
+    b.append(("img", ("responses.png", "The five answers per method (stacked bars)")))
+    b.append(("table", r["summary"]))
+    b.append(("h2", "Methods compared"))
+    b.append(("p", "Two-sided Mann-Whitney U tests of every pair of methods' answers, Holm-corrected."))
+    b.append(("table", r["pairs"]))
+    return {"responses": lambda: response_bars(r["summary"], labels=labels)}
+
+
+def _pairwise(responses, report, order, labels, colours, reference, seed):
+    from analysis.design_figures import strength_figure
+    from analysis.preference import bradley_terry, preference_tests
+
+    r, b = report.tables, report.blocks
+    pages = judgements(responses)
+    levels = method_order(pd.concat([pages["method_a"], pages["method_b"]]), order)
+    r["preferences"] = preference_tests(pages, order=order)
+    r["strengths"] = bradley_terry(pages, reference=reference if reference in levels else levels[0], order=order)
+    ties = int((pages["preferred"] == "none").sum())
+    b.append(("p", f"{pages['participant'].nunique()} participants made {len(pages)} comparisons "
+                   f"({ties} without preference) of {len(levels)} methods on {pages['sentence_id'].nunique()} sentences."))
+    b.append(("h2", "Preferences per pair"))
+    significant = r["preferences"][r["preferences"]["p_holm"] < 0.05]
+    b.append(("p", "The share preferring A (no preference split half and half) and a two-sided exact binomial test "
+                   f"of A's wins against B's, Holm-corrected: {len(significant)} of {len(r['preferences'])} pairs "
+                   "differ at .05."))
+    b.append(("table", r["preferences"]))
+    b.append(("h2", "Bradley-Terry strengths"))
+    ranking = r["strengths"].sort_values("rank")
+    b.append(("p", f"Log-strengths against {_name(labels, r['strengths'].attrs['settings']['reference'])} with 95% "
+                   "Wald intervals; the ranking: " + " > ".join(_name(labels, m) for m in ranking["method"]) + "."))
+    report.headlines += [f"{int(row['rank'])}. {_name(labels, row['method'])}: log-strength "
+                         f"{apa_number(row['log_strength'])} [{apa_number(row['ci_low'])}, {apa_number(row['ci_high'])}]"
+                         for _, row in ranking.iterrows()]
+    b.append(("img", ("strengths.png", "Bradley-Terry log-strengths with 95% intervals")))
+    b.append(("table", r["strengths"]))
+    return {"strengths": lambda: strength_figure(r["strengths"], labels=labels)}
+
+
+def _write(report: Report, figures: dict, out: Path) -> None:
+    from analysis.figure import save_figure
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".analysis-", dir=out.parent))
+    try:
+        for name, table in report.tables.items():
+            table.to_csv(staging / f"{name}.csv", index=False)
+        for name, make in figures.items():
+            save_figure(make(), staging / name)
+        (staging / "report.md").write_text(report.markdown())
+        (staging / "report.html").write_text(report.html())
+        out.mkdir(exist_ok=True)
+        for path in sorted(staging.iterdir()):
+            os.replace(path, out / path.name)
+            report.files.append(out / path.name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -1,0 +1,122 @@
+"""Pairwise preference (Wolfert et al. 2021, "To rate or not to rate"; GENEA 2023): each page shows
+two methods' videos of one sentence side by side and asks which is better, with "no preference"
+as a third answer when `[pairwise] no_preference`.
+
+The pages follow `study.counterbalance.pair_schedule`: every pair of methods on each side, and
+every sentence, equally often at every page over a cycle, distinct pairs within a participant (a
+balanced incomplete design when the methods are many). `[pairwise] comparisons` pages each
+(0: every pair once). The speech plays unless `muted`.
+
+Tidy rows: two per page, one per video: its `method`, `side`, the `opponent`, the `preferred`
+method (or "none") and the `outcome` for this method (1 preferred, 0.5 no preference, 0 not).
+`analysis.preference` reads one judgement per page (`study_judgements` turns the rows into them).
+
+Exclusion rules: a failed attention check (the answer the message asked for not given); too fast.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.errors import UserError
+from study.counterbalance import pair_schedule
+from study.designs.parallel import _effects
+from study.designs.side_by_side import COMMON_RULES, SideBySide
+from study.plan import Trial
+from study.submissions import Field
+
+LEFT, NONE, RIGHT = 0, 1, 2
+LABELS = {LEFT: "The left video", NONE: "No preference", RIGHT: "The right video"}
+
+
+class Pairwise(SideBySide):
+    name = "pairwise"
+    description = "two methods' videos of a sentence side by side: which is better (or no preference)"
+    study_file = ("study.designs", "pairwise.toml")
+    kind = "pair"
+    tables = {
+        "pairwise": {"comparisons": (int, 0), "no_preference": (bool, True), "muted": (bool, False),
+                     "attention_checks": (int, 1),
+                     "question": (str, "In which video do the gestures look more natural and fit the speech better?")},
+        "exclusions": dict(COMMON_RULES),
+    }
+    columns = {"side": "string", "opponent": "string", "preferred": "string", "outcome": "float64"}
+    scale = (0, 1)
+    effect_unit = ("log-strength (Bradley-Terry)", 4.0)
+
+    def analysis(self):
+        return {"indexes": ["preference"], "index_names": {"preference": "preference"}}
+
+    def check_study(self, study, where):
+        if len(study.methods) < 2:
+            raise UserError(f"{where('methods', 'names')}: the pairwise design compares two methods or more")
+        if study.tables["pairwise"]["comparisons"] < 0:
+            raise UserError(f"{where('pairwise', 'comparisons')}: must be 0 (every pair once) or more")
+
+    def schedule(self, study, sentence_ids):
+        pages = study.tables["pairwise"]["comparisons"] or len(study.methods) * (len(study.methods) - 1) // 2
+        return pair_schedule(study.methods, sentence_ids, pages)
+
+    def trials(self, slot, videos, settings):
+        return [Trial(k + 1, sentence, (videos[sentence, left], videos[sentence, right]))
+                for k, (sentence, (left, right)) in enumerate(slot.blocks)]
+
+    def _allowed(self, plan) -> range:
+        return range(3) if plan.settings["no_preference"] else range(0, 3, 2)
+
+    def check_answer(self, study, rng):
+        allowed = [LEFT, NONE, RIGHT] if study.tables["pairwise"]["no_preference"] else [LEFT, RIGHT]
+        return int(rng.choice(allowed))
+
+    def options(self, plan):
+        return [[k, LABELS[k]] for k in self._allowed(plan)]
+
+    def answer_fields(self, plan, prefix, videos):
+        return {prefix + "answer": Field("choice", self._allowed(plan))}
+
+    def score(self, plan, slot, answers):
+        rows = {c: [] for c in ("sentence_id", "method", "position", "side", "opponent", "preferred", "outcome")}
+        for trial in slot.trials:
+            answer = self.answer(answers, f"p{trial.position}_answer", self._allowed(plan))
+            left, right = (s.method for s in trial.shown)
+            preferred = {LEFT: left, NONE: "none", RIGHT: right}[answer]
+            for method, side, opponent in ((left, "left", right), (right, "right", left)):
+                rows["sentence_id"].append(trial.sentence_id)
+                rows["method"].append(method)
+                rows["position"].append(trial.position)
+                rows["side"].append(side)
+                rows["opponent"].append(opponent)
+                rows["preferred"].append(preferred)
+                rows["outcome"].append(0.5 if answer == NONE else float(preferred == method))
+        self.check_timings(slot, answers)
+        return rows
+
+    # simulated participants: the Bradley-Terry model on the methods' log-strengths (the answer
+    # model's effects), "no preference" on a tenth of the pages (`analysis.planning`'s model)
+    def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person):
+        allowed = list(self._allowed(plan))
+        if careless:
+            return {prefix + "answer": str(int(rng.choice(allowed)))}
+        strength = _effects(model, "preference", plan.methods)
+        left, right = (strength.get(s.method, 0.0) for s in trial.shown)
+        if NONE in allowed and rng.random() < 0.1:
+            return {prefix + "answer": str(NONE)}
+        return {prefix + "answer": str(LEFT if rng.random() < 1 / (1 + np.exp(right - left)) else RIGHT)}
+
+    def simulate_check(self, plan, prefix, trial, check, rng, miss):
+        return {prefix + "answer": str(int(rng.choice(list(self._allowed(plan)))) if miss else check["answer"])}
+
+    def passed(self, answers, prefix, check, rules):
+        return answers.get(prefix + "answer") == str(check["answer"])
+
+
+def study_judgements(responses):
+    """The tidy rows of a pairwise study (two per page) as one judgement per page, as
+    `analysis.preference` reads them: participant, sentence_id, method_a (left), method_b (right),
+    preferred."""
+    left = responses[responses["side"] == "left"]
+    return left.rename(columns={"method": "method_a", "opponent": "method_b"})[
+        ["participant", "sentence_id", "method_a", "method_b", "preferred"]].reset_index(drop=True)
+
+
+PAIRWISE = Pairwise()
