@@ -39,10 +39,14 @@ def add_commands(commands, common) -> None:
     simulate.add_argument("--inattentive", type=float, default=0.0,
                           help="share of careless workers: random answers, missed checks, rushed videos (default 0)")
     simulate.add_argument("--effects", nargs="+", metavar="[INDEX:]METHOD=POINTS", default=None,
-                          help="method effects in scale points, for every index or one (e.g. proposed=0.4 "
-                               "likeability:random=-0.3); unnamed methods 0 (default: shaped like the paper's Fig. 6)")
+                          help="method effects: for the paper's design in scale points, for every index or one (e.g. "
+                               "proposed=0.4 likeability:random=-0.3; default: shaped like the paper's Fig. 6); "
+                               "parallel: a method's mean rating 0-100 (unnamed 50); appropriateness: its latent "
+                               "answer for the matched video, -2 to 2 (unnamed 0); pairwise: its log-strength "
+                               "(unnamed 0)")
     simulate.add_argument("--noise", type=float, default=None,
-                          help="standard deviation of each answer's own noise, in scale points (default 0.5)")
+                          help="standard deviation of each answer's own noise, in the design's units (default: the "
+                               "paper's design 0.5 points, parallel 15, appropriateness 1.1)")
     simulate.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     simulate.set_defaults(run=_run_simulate)
 
@@ -125,23 +129,46 @@ def _run_responses_ingest(args) -> int:
     return 3 if done.problems else 0  # 3: done, but some rows could not be used
 
 
-def _run_simulate(args) -> None:
+def answer_model(plan, effects: list[str] | None = None, noise: float | None = None):
+    """The simulated participants' answer model for `plan`'s design: the Likert design's
+    (`analysis.SimulationConfig`, effects per index in scale points, shaped like the paper's Fig. 6
+    by default) or a side-by-side design's (`analysis.DesignSimulation`, effects per method in the
+    design's unit, `Design.effect_unit`)."""
+    from analysis.planning import DESIGNS as SIDE_BY_SIDE
+    from analysis.planning import DesignSimulation
     from analysis.simulate import SimulationConfig
+    from study.designs import get_design
+    from study.simulate_workers import parse_effects
+
+    design = get_design(plan.design)
+    words, low, high, unnamed = design.effect_unit
+    if plan.design in SIDE_BY_SIDE:
+        config = DesignSimulation(plan.design)
+        if effects is not None:
+            index = design.analysis()["indexes"][0]
+            parsed = parse_effects(effects, list(plan.methods), [index], (low, high))[index]
+            config.effects = {m: parsed.get(m, unnamed) for m in plan.methods}
+    else:
+        config = SimulationConfig()
+        if effects is not None:  # the indexes the design asks about (the Likert design: Table II's)
+            indexes = design.analysis().get("indexes") or list(config.effects)
+            config.effects = parse_effects(effects, list(plan.methods), indexes, (low, high))
+    if noise is not None:
+        limit = max(10.0, high - low)
+        if not 0 <= noise <= limit:
+            unit = words if words == "scale points" else f"the units of {words}"
+            raise UserError(f"--noise is a standard deviation in {unit}, 0 to {limit:g}, not {noise}")
+        config.noise_sd = noise
+    return config
+
+
+def _run_simulate(args) -> None:
     from study.plan import load_plan
-    from study.simulate_workers import parse_effects, simulate_results
+    from study.simulate_workers import simulate_results
 
     check_output_file(args.out, "--out", (".csv",))
-    from study.designs import get_design
-
     plan = load_plan(args.batch)
-    config = SimulationConfig()
-    if args.effects is not None:  # the indexes the design asks about (the Likert design: Table II's)
-        indexes = get_design(plan.design).analysis().get("indexes") or list(config.effects)
-        config.effects = parse_effects(args.effects, list(plan.methods), indexes)
-    if args.noise is not None:
-        if not 0 <= args.noise <= 10:
-            raise UserError(f"--noise is a standard deviation in scale points, 0 to 10, not {args.noise}")
-        config.noise_sd = args.noise
+    config = answer_model(plan, args.effects, args.noise)
     participants = len(plan.published_slots()) if args.participants is None else args.participants
     path = simulate_results(plan, participants, args.out, config, inattentive=args.inattentive, seed=args.seed)
     print(f"wrote {path}: {participants} simulated assignments (SIMULATED, no person answered them)")

@@ -45,9 +45,11 @@ def simulate_results(plan, participants: int, out: str | Path, model, inattentiv
     return platform.write_results(plan, submissions, Path(out), page_fields(plan, design, slots[0]))
 
 
-def parse_effects(texts: list[str], methods: list[str], indexes: list[str]) -> dict[str, dict[str, float]]:
-    """`[INDEX:]METHOD=POINTS` texts -> the answer model's effects (index -> method -> points);
-    without an index the effect applies to every index, and a method not named has 0.
+def parse_effects(texts: list[str], methods: list[str], indexes: list[str],
+                  limits: tuple[float, float] = (-4.0, 4.0)) -> dict[str, dict[str, float]]:
+    """`[INDEX:]METHOD=POINTS` texts -> the answer model's effects (index -> method -> points,
+    each within `limits`); without an index the effect applies to every index, and a method not
+    named is left out (the model's default for it applies).
 
     >>> parse_effects(["proposed=0.5", "likeability:random=-0.25"], ["proposed", "random"],
     ...               ["anthropomorphism", "likeability"])["likeability"]
@@ -61,9 +63,9 @@ def parse_effects(texts: list[str], methods: list[str], indexes: list[str]) -> d
             points = float(value)
         except ValueError:
             points = float("nan")
-        if not equals or points != points or abs(points) > 4:
-            raise UserError(f"{{param}} {text!r}: write [INDEX:]METHOD=POINTS with points between -4 and 4, "
-                            "e.g. proposed=0.4 or likeability:random=-0.3", param="effects")
+        if not equals or points != points or not limits[0] <= points <= limits[1]:
+            raise UserError(f"{{param}} {text!r}: write [INDEX:]METHOD=POINTS with points between {limits[0]:g} and "
+                            f"{limits[1]:g}, e.g. {methods[0]}={(limits[0] + limits[1]) / 2 + 0.4:g}", param="effects")
         if method not in methods:
             raise UserError(f"{{param}} {text!r}: no method {method!r} in this batch; its methods are "
                             f"{', '.join(methods)}", param="effects")

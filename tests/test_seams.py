@@ -188,7 +188,7 @@ def test_a_design_declared_as_an_entry_point_is_found_by_the_command_line(tmp_pa
     result = subprocess.run([sys.executable, "-m", "cli.main", "study", "check", str(study_file)], capture_output=True,
                             text=True, env=env)
     assert result.returncode == 2
-    assert "no design 'nope'; the designs are likert, yes_no" in result.stderr
+    assert "no design 'nope'; the designs are likert, parallel, appropriateness, pairwise, yes_no" in result.stderr
 
 
 @pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))

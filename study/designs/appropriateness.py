@@ -24,7 +24,6 @@ from __future__ import annotations
 import numpy as np
 
 from core.errors import UserError
-from study.designs.parallel import _effects
 from study.designs.side_by_side import COMMON_RULES, SideBySide
 from study.plan import Trial
 from study.submissions import Field
@@ -57,7 +56,7 @@ class Appropriateness(SideBySide):
     }
     columns = {"response": "int64", "matched_side": "string", "mismatched_with": "string"}
     scale = (-2, 2)
-    effect_unit = ("the matched video's advantage, in answer points", 2.0)
+    effect_unit = ("the method's latent answer for its matched video", -2.0, 2.0, 0.0)
 
     def analysis(self):
         return {"indexes": ["appropriateness"], "index_names": {"appropriateness": "appropriateness"},
@@ -106,19 +105,14 @@ class Appropriateness(SideBySide):
         self.check_timings(slot, answers)
         return rows
 
-    # simulated participants: the answer for the matched video = the method's effect + the
-    # participant's offset + noise, rounded and clipped to -2..2 (`analysis.planning`'s model)
-    def simulation(self, plan, model, rng):
-        from analysis.planning import DesignSimulation
-
-        return {"spread": DesignSimulation("appropriateness")}
-
+    # simulated participants (`model`: `analysis.DesignSimulation` or anything with its fields): the
+    # answer for the matched video = the method's latent mean (its effect; 0 when unnamed) + the
+    # participant's offset + noise, rounded and clipped to -2..2
     def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person):
         if careless:
             return {prefix + "answer": str(int(rng.integers(len(OPTIONS))))}
-        spread = shared["spread"]
-        effect = _effects(model, "appropriateness", plan.methods).get(trial.shown[0].method, 0.0)
-        response = int(np.clip(np.rint(effect + person * spread.participant_sd + rng.normal(0, spread.noise_sd)), -2, 2))
+        effect = model.effects.get(trial.shown[0].method, self.effect_unit[3])
+        response = int(np.clip(np.rint(effect + person * model.participant_sd + rng.normal(0, model.noise_sd)), -2, 2))
         return {prefix + "answer": str(2 - response if matched_left(trial) else response + 2)}
 
     def simulate_check(self, plan, prefix, trial, check, rng, miss):

@@ -42,8 +42,9 @@ class Design(ABC):
     # the tidy responses' columns the design fills besides the shared ones: name -> arrow type name
     columns: dict[str, str] = {}
     scale: tuple[float, float] | None = None  # the lowest and highest score, for the analysis
-    # what `gesture-study simulate --effects METHOD=X` means for this design, and the largest |X|
-    effect_unit: tuple[str, float] = ("scale points", 4.0)
+    # what `gesture-study simulate --effects METHOD=X` means for this design: (words, lowest X, highest X,
+    # a method not named); the Likert design's are points added to the scale's answers
+    effect_unit: tuple[str, float, float, float] = ("scale points", -4.0, 4.0, 0.0)
 
     def analysis(self) -> dict:
         """What the analysis needs to know of this design besides its scale, as data: the

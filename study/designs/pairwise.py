@@ -9,7 +9,7 @@ balanced incomplete design when the methods are many). `[pairwise] comparisons` 
 
 Tidy rows: two per page, one per video: its `method`, `side`, the `opponent`, the `preferred`
 method (or "none") and the `outcome` for this method (1 preferred, 0.5 no preference, 0 not).
-`analysis.preference` reads one judgement per page (`study_judgements` turns the rows into them).
+`analysis.preference` reads one judgement per page (`analysis.design_report.judgements` turns the rows into them).
 
 Exclusion rules: a failed attention check (the answer the message asked for not given); too fast.
 """
@@ -20,7 +20,6 @@ import numpy as np
 
 from core.errors import UserError
 from study.counterbalance import pair_schedule
-from study.designs.parallel import _effects
 from study.designs.side_by_side import COMMON_RULES, SideBySide
 from study.plan import Trial
 from study.submissions import Field
@@ -42,7 +41,7 @@ class Pairwise(SideBySide):
     }
     columns = {"side": "string", "opponent": "string", "preferred": "string", "outcome": "float64"}
     scale = (0, 1)
-    effect_unit = ("log-strength (Bradley-Terry)", 4.0)
+    effect_unit = ("the method's log-strength (Bradley-Terry)", -4.0, 4.0, 0.0)
 
     def analysis(self):
         return {"indexes": ["preference"], "index_names": {"preference": "preference"}}
@@ -91,15 +90,15 @@ class Pairwise(SideBySide):
         self.check_timings(slot, answers)
         return rows
 
-    # simulated participants: the Bradley-Terry model on the methods' log-strengths (the answer
-    # model's effects), "no preference" on a tenth of the pages (`analysis.planning`'s model)
+    # simulated participants (`model`: `analysis.DesignSimulation` or anything with its fields): the
+    # Bradley-Terry model on the methods' log-strengths (their effects; 0 when unnamed), "no
+    # preference" on `model.no_preference` of the pages
     def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person):
         allowed = list(self._allowed(plan))
         if careless:
             return {prefix + "answer": str(int(rng.choice(allowed)))}
-        strength = _effects(model, "preference", plan.methods)
-        left, right = (strength.get(s.method, 0.0) for s in trial.shown)
-        if NONE in allowed and rng.random() < 0.1:
+        left, right = (model.effects.get(s.method, self.effect_unit[3]) for s in trial.shown)
+        if NONE in allowed and rng.random() < model.no_preference:
             return {prefix + "answer": str(NONE)}
         return {prefix + "answer": str(LEFT if rng.random() < 1 / (1 + np.exp(right - left)) else RIGHT)}
 
@@ -108,15 +107,6 @@ class Pairwise(SideBySide):
 
     def passed(self, answers, prefix, check, rules):
         return answers.get(prefix + "answer") == str(check["answer"])
-
-
-def study_judgements(responses):
-    """The tidy rows of a pairwise study (two per page) as one judgement per page, as
-    `analysis.preference` reads them: participant, sentence_id, method_a (left), method_b (right),
-    preferred."""
-    left = responses[responses["side"] == "left"]
-    return left.rename(columns={"method": "method_a", "opponent": "method_b"})[
-        ["participant", "sentence_id", "method_a", "method_b", "preferred"]].reset_index(drop=True)
 
 
 PAIRWISE = Pairwise()

@@ -45,7 +45,7 @@ class Parallel(SideBySide):
     }
     columns = {"screen": "int64", "score": "int64"}
     scale = (0, 100)
-    effect_unit = ("slider points above 50", 50.0)
+    effect_unit = ("the method's mean rating", 0.0, 100.0, 50.0)
 
     def analysis(self):
         return {"indexes": ["human_likeness"], "index_names": {"human_likeness": "human-likeness"}, "bands": list(BANDS)}
@@ -72,26 +72,22 @@ class Parallel(SideBySide):
         self.check_timings(slot, answers)
         return rows
 
-    # simulated participants: rating = 50 + the method's effect + the participant's and the sentence's
-    # offsets + noise, whole points clipped to 0-100 (`analysis.planning`'s model)
+    # simulated participants (`model`: `analysis.DesignSimulation` or anything with its fields): a
+    # rating = the method's mean (its effect; 50 when unnamed) + the participant's and the sentence's
+    # offsets + noise, whole points clipped to 0-100
     def simulation(self, plan, model, rng):
-        from analysis.planning import DesignSimulation
-
-        spread = DesignSimulation("parallel")
-        return {"sentence": {s.id: rng.normal(0, spread.page_sd) for s in plan.sentences}, "spread": spread}
+        return {"sentence": {s.id: rng.normal(0, model.page_sd) for s in plan.sentences}}
 
     def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person):
-        spread = shared["spread"]
-        effects = _effects(model, "human_likeness", plan.methods)
         if careless:  # at random, or all alike (a slider dragged once and left)
             flat = rng.random() < 0.5
             base = rng.integers(0, 101)
             values = [int(np.clip(base + rng.integers(-2, 3), 0, 100)) if flat else int(rng.integers(0, 101))
                       for _ in trial.shown]
         else:
-            offset = person * spread.participant_sd + shared["sentence"][trial.sentence_id]
-            values = [int(np.clip(np.rint(50 + effects.get(s.method, 0.0) + offset
-                                          + rng.normal(0, spread.noise_sd)), 0, 100)) for s in trial.shown]
+            offset = person * model.participant_sd + shared["sentence"][trial.sentence_id]
+            values = [int(np.clip(np.rint(model.effects.get(s.method, self.effect_unit[3]) + offset
+                                          + rng.normal(0, model.noise_sd)), 0, 100)) for s in trial.shown]
         return {f"{prefix}v{j}_rating": str(v) for j, v in enumerate(values, 1)}
 
     def simulate_check(self, plan, prefix, trial, check, rng, miss):
@@ -125,20 +121,6 @@ class Parallel(SideBySide):
                     reasons.setdefault(participant, []).append(
                         f"the hidden reference rated below the others' median on {np.mean(marks):.0%} of pages")
         return reasons
-
-
-def _effects(model, index: str, methods) -> dict[str, float]:
-    """The answer model's effects for the design's one index; the design's defaults when it has
-    none (a model made for the Likert design's indexes)."""
-    effects = getattr(model, "effects", {}) or {}
-    if index in effects:
-        return dict(effects[index])
-    from analysis.planning import DEFAULT_EFFECTS
-
-    design = {"human_likeness": "parallel", "appropriateness": "appropriateness", "preference": "pairwise"}[index]
-    defaults = DEFAULT_EFFECTS[design]
-    centre = 50.0 if design == "parallel" else 0.0
-    return {m: defaults[m] - centre for m in methods if m in defaults}
 
 
 PARALLEL = Parallel()
