@@ -1,8 +1,8 @@
 """GENEA's appropriateness design (2022, 2023): matched against mismatched speech. Each page shows
 two videos of one method with the same speech audio: one with the motion the method made for
 that speech, one with the motion it made for another sentence (mismatched), and asks which fits
-the speech better, on five options (the left clearly better, slightly better, both equal, the
-right slightly, clearly better).
+the speech better, on five options (video A, the left, clearly better, slightly better, both
+equal, video B slightly, clearly better; on a phone A stands above B).
 
 The mismatched motion (`mismatches`, rendered by the stimulus set): for each sentence, the other
 sentence whose speech is the nearest in length among those at least as long (its motion cut to
@@ -28,8 +28,9 @@ from study.designs.side_by_side import COMMON_RULES, SideBySide
 from study.plan import Trial
 from study.submissions import Field
 
-OPTIONS = ("The left video is clearly better", "The left video is slightly better", "Both are equally good",
-           "The right video is slightly better", "The right video is clearly better")
+# named by the videos' letters, not left and right: on a phone the videos stand one above the other
+OPTIONS = ("Video A is clearly better", "Video A is slightly better", "Both are equally good",
+           "Video B is slightly better", "Video B is clearly better")
 ANSWER = Field("choice", range(5))
 
 

@@ -25,7 +25,7 @@ from study.plan import Trial
 from study.submissions import Field
 
 LEFT, NONE, RIGHT = 0, 1, 2
-LABELS = {LEFT: "The left video", NONE: "No preference", RIGHT: "The right video"}
+LABELS = {LEFT: "Video A", NONE: "No preference", RIGHT: "Video B"}  # A: the left (above on a phone)
 
 
 class Pairwise(SideBySide):

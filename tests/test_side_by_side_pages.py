@@ -1,0 +1,208 @@
+"""The side-by-side designs' page in a real browser (Chromium through Selenium), served by the
+study server as a pilot, with real stimuli of the small corpus (the appropriateness design's
+mismatched ones among them): answers locked until every video has played to its end at its
+normal speed, every slider moved or an option chosen before the next page, the attention check's
+message read off the video and followed, the form recorded and passing the checks; the videos
+muted where the study asks; on a phone, nothing wider than the screen."""
+
+import re
+import shutil
+
+import pytest
+
+from tests_helpers import chromium_driver, chromium_missing, wait_for
+
+pytestmark = pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+METHODS = {"parallel": ("proposed", "manual", "random"), "appropriateness": ("proposed", "manual"),
+           "pairwise": ("proposed", "manual", "random")}
+
+
+@pytest.fixture(scope="module")
+def batches(small_corpus, tmp_path_factory):
+    """Each design's batch of 3 slots on real stimuli (two sentences, eSpeak at its own pace)."""
+    from conftest import cache_at
+    from study.batch import build_batch
+    from study.stimulus_set import build_stimuli
+    from study.study_file import load_study
+
+    folder = tmp_path_factory.mktemp("side_by_side")
+    made = {}
+    with cache_at(folder / "cache"):
+        for design, methods in METHODS.items():
+            path = small_corpus.parent / f"{design}_pages.toml"
+            names = ", ".join(f'"{m}"' for m in methods)
+            own = {"pairwise": "comparisons = 2\n"}.get(design, "")
+            path.write_text(f'[study]\nseed = 5\ndesign = "{design}"\nsentences_per_participant = 1\n'
+                            f'[sentences]\ndraw = 2\ncorpus = "{small_corpus.name}"\n[methods]\nnames = [{names}]\n'
+                            f'[stimuli]\ntts = "espeak"\npace = "engine"\n[{design}]\n{own}')
+            study = load_study(path)
+            manifest = build_stimuli(study, folder / f"stimuli_{design}", progress=False, log=lambda *a: None)
+            build_batch(study, folder / f"stimuli_{design}", 3, "https://example.org/s", folder / design)
+            made[design] = {"manifest": manifest, "batch": folder / design, "stimuli": folder / f"stimuli_{design}",
+                            "study": path, "cache": folder / "cache"}
+    return made
+
+
+def test_the_mismatched_stimuli_are_made_with_the_speech_of_their_own_sentence(batches):
+    from study.stimulus_set import read_manifest
+
+    made = batches["appropriateness"]
+    manifest = made["manifest"]
+    assert manifest["complete"] and len(manifest["stimuli"]) == 2 * 2 * 2
+    own = {(e["sentence_id"], e["method"]): e for e in manifest["stimuli"] if "motion_of" not in e}
+    mismatched = [e for e in manifest["stimuli"] if "motion_of" in e]
+    ids = [s["id"] for s in manifest["sentences"]]
+    for entry in mismatched:
+        matched = own[entry["sentence_id"], entry["method"]]
+        assert entry["motion_of"] == next(i for i in ids if i != entry["sentence_id"])  # the other of the two
+        assert entry["duration"] == matched["duration"] and entry["sha256"] != matched["sha256"]
+        other = own[entry["motion_of"], entry["method"]]
+        # the other motion is cut to this speech, or its last pose held for what it lacks
+        assert entry["held_s"] == pytest.approx(max(0.0, matched["duration"] - other["duration"]), abs=0.1)
+    folder = made["stimuli"]
+    before = [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]]
+    from conftest import cache_at
+    from study.stimulus_set import build_stimuli
+    from study.study_file import load_study
+
+    lines = []
+    with cache_at(made["cache"]):
+        build_stimuli(load_study(made["study"]), folder, progress=False, log=lines.append)
+    assert [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]] == before  # a rerun makes nothing
+    assert any("4 already complete, 0 to make" in line for line in lines)
+
+
+@pytest.fixture
+def served(batches, tmp_path):
+    from study.plan import load_plan
+    from test_server_app import serving
+
+    def serve(design):
+        copy = tmp_path / design
+        shutil.copytree(batches[design]["batch"], copy)
+        return serving(copy), load_plan(copy)
+    return serve
+
+
+def play_all(driver, page):
+    """Play every video of the page (asking 16x, which the page undoes) and wait for their ends."""
+    for video in page.find_elements("tag name", "video"):
+        driver.execute_script("arguments[0].playbackRate = 16; arguments[0].play();", video)
+    wait_for(lambda: page.get_attribute("data-ended") == "1", "every video's end")
+
+
+def set_slider(slider, value: int) -> None:
+    from selenium.webdriver.common.keys import Keys
+
+    slider.send_keys(Keys.HOME)
+    slider.send_keys(*[Keys.ARROW_RIGHT] * value)
+
+
+@pytest.mark.parametrize("design", ["parallel", "appropriateness", "pairwise"])
+def test_a_participant_in_a_real_browser(served, design):
+    from selenium.webdriver.common.by import By
+
+    from study.designs import get_design
+
+    server, plan = served(design)
+    with server as (client, store, port):
+        driver = chromium_driver()
+        script = lambda code, *args: driver.execute_script(code, *args)  # noqa: E731
+        seen_message = None
+        try:
+            driver.get(f"http://127.0.0.1:{port}/start?participant=A-{design.upper()}")
+            for number in range(1, 20):
+                page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
+                assert page.find_element(By.TAG_NAME, "h2").text.startswith(f"Page {number} of ")
+                videos = page.find_elements(By.TAG_NAME, "video")
+                fieldsets = page.find_elements(By.TAG_NAME, "fieldset")
+                assert fieldsets and all(f.get_attribute("disabled") is not None for f in fieldsets)  # locked
+                driver.find_element(By.ID, "next").click()
+                letters = ", ".join("ABCDE"[:len(videos)])
+                assert driver.find_element(By.ID, "error").text == f"Please play videos {letters} to the end first."
+                if design == "parallel":  # GENEA's human-likeness: the motion alone
+                    assert all(script("return arguments[0].muted", v) for v in videos)
+                    script("arguments[0].muted = false;", videos[0])
+                    assert script("return arguments[0].muted", videos[0])
+                else:
+                    assert not any(script("return arguments[0].muted", v) for v in videos)
+                    for v in videos:
+                        script("arguments[0].muted = true;", v)  # no sound from the test machine
+                play_all(driver, page)
+                assert all(script("return arguments[0].playbackRate", v) == 1 for v in videos)
+                assert all(f.get_attribute("disabled") is None for f in fieldsets)
+                messages = [m for m in page.find_elements(By.CLASS_NAME, "message") if m.is_displayed()]
+                message = messages[0].text if messages else None
+                if design == "parallel":
+                    sliders = page.find_elements(By.CSS_SELECTOR, "input[type=range]")
+                    assert len(sliders) == len(videos) == len(plan.methods)
+                    driver.find_element(By.ID, "next").click()
+                    assert driver.find_element(By.ID, "error").text == (
+                        f"Please move the slider of videos {letters} (marked in red) to your rating.")
+                    asked = int(re.search(r"to (\d+)\.", message).group(1)) if message else None
+                    carrier = messages_index(page, messages[0]) if message else None
+                    for j, slider in enumerate(sliders):
+                        set_slider(slider, asked if j == carrier else 20 + 30 * j)
+                    assert [o.text for o in page.find_elements(By.TAG_NAME, "output")] == [
+                        str(asked if j == carrier else 20 + 30 * j) for j in range(len(sliders))]
+                    assert driver.find_element(By.ID, "error").text == ""  # the message went once all moved
+                else:
+                    driver.find_element(By.ID, "next").click()
+                    assert driver.find_element(By.ID, "error").text == "Please choose one of the answers."
+                    options = page.find_elements(By.CSS_SELECTOR, "label.option")
+                    expected = {"appropriateness": 5, "pairwise": 3}[design]
+                    assert len(options) == expected
+                    wanted = re.search(r"\u201c(.*)\u201d", message).group(1) if message else options[0].text
+                    next(o for o in options if o.text == wanted).click()
+                    assert driver.find_element(By.ID, "error").text == ""
+                if message:
+                    seen_message = message
+                button = driver.find_element(By.ID, "next")
+                last = button.text == "Submit"
+                button.click()
+                if last:
+                    break
+            wait_for(lambda: "recorded as" in driver.page_source, "the end page")
+        finally:
+            driver.quit()
+        [sub] = store.submissions()
+    assert seen_message and "Attention: please" in seen_message  # the check page showed its message
+    slot = plan.slots[int(sub.slot)]
+    design_ = get_design(design)
+    assert design_.failed_checks(plan, slot, sub.answers, {"failed_checks": True, "check_tolerance": 5}) == []
+    rows = design_.score(plan, slot, sub.answers)
+    assert len(rows["method"]) == {"parallel": len(plan.methods), "appropriateness": 1, "pairwise": 2}[design] * len(
+        slot.trials)
+    for trial in slot.trials:  # each video played at 1x from start to end, once
+        for j, shown in enumerate(trial.shown, 1):
+            assert shown.duration - 0.6 <= float(sub.answers[f"p{trial.position}_v{j}_watched"]) <= shown.duration + 0.1
+            assert sub.answers[f"p{trial.position}_v{j}_plays"] == "1"
+        assert float(sub.answers[f"p{trial.position}_seconds"]) >= max(s.duration for s in trial.shown) - 0.6
+    if design == "parallel":  # the sliders as set, left to right, on every scored page
+        assert rows["score"] == [20, 50, 80] * len(slot.trials)
+
+
+def messages_index(page, message) -> int:
+    """Which video (0-based) of the page carries `message`."""
+    tiles = page.find_elements("css selector", ".tile")
+    return next(k for k, tile in enumerate(tiles) if message in tile.find_elements("class name", "message"))
+
+
+def test_on_a_phone_the_videos_stack_and_nothing_overflows(served):
+    from selenium.webdriver.common.by import By
+
+    server, plan = served("parallel")
+    with server as (client, store, port):
+        driver = chromium_driver()
+        try:
+            driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                                   {"width": 390, "height": 844, "deviceScaleFactor": 3, "mobile": True})
+            driver.execute_cdp_cmd("Emulation.setTouchEmulationEnabled", {"enabled": True, "maxTouchPoints": 5})
+            driver.get(f"http://127.0.0.1:{port}/start?participant=A-PHONE")
+            tiles = driver.find_elements(By.CSS_SELECTOR, "section.step.current .tile")
+            assert len(tiles) == 3 and tiles[0].rect["y"] < tiles[1].rect["y"] < tiles[2].rect["y"]  # one above another
+            assert driver.execute_script("return document.documentElement.scrollWidth") <= 390
+            slider = driver.find_element(By.CSS_SELECTOR, "section.step.current input[type=range]")
+            assert slider.rect["height"] >= 44 and slider.rect["width"] > 250
+        finally:
+            driver.quit()
