@@ -138,3 +138,26 @@ def _connected(n: int, pairs: list[tuple[int, int]]) -> bool:
     rows, cols = zip(*pairs) if pairs else ((), ())
     graph = coo_matrix((np.ones(len(pairs)), (rows, cols)), shape=(n, n))
     return connected_components(graph, directed=False)[0] == 1
+
+
+def ranking_agreement(first, second) -> pd.DataFrame:
+    """How two designs' rankings of the same methods agree: Kendall's tau-b between two scores
+    per method (a Series or dict each: the parallel design's mean ratings, the Bradley-Terry
+    strengths, the MAS), with its two-sided p (exact without ties, as scipy's kendalltau), over
+    the methods both have.
+
+    >>> row = ranking_agreement({"a": 70, "b": 55, "c": 30}, {"a": 1.2, "b": 0.1, "c": 0.4}).iloc[0]
+    >>> round(float(row["tau"]), 3), int(row["n"])
+    (0.333, 3)
+    """
+    from scipy import stats
+
+    first, second = pd.Series(first, dtype=float), pd.Series(second, dtype=float)
+    shared = [m for m in first.index if m in second.index]
+    if len(shared) < 2:
+        raise AnalysisError("comparing rankings needs two methods in both")
+    test = stats.kendalltau(first[shared], second[shared])
+    out = pd.DataFrame([{"tau": float(test.statistic), "p": float(test.pvalue), "n": len(shared),
+                         "methods": " ".join(map(str, shared))}])
+    out.attrs["settings"] = {"procedure": "Kendall's tau-b (scipy.stats.kendalltau)", "alternative": "two-sided"}
+    return out

@@ -121,14 +121,36 @@ def simulate_ratings(config: SimulationConfig | None = None, **overrides) -> pd.
 
 def power_analysis(test: str = "anova", index: str = "anthropomorphism", pair: tuple[str, str] = ("proposed", "random"),
                    n_simulations: int = 200, alpha: float = 0.05, progress: bool = True,
-                   config: SimulationConfig | None = None, **overrides) -> pd.DataFrame:
+                   config=None, design: str = "likert", **overrides) -> pd.DataFrame:
     """Power of a planned design by simulation: the share of simulated studies in which `test`
     is significant at `alpha` for `index`.
 
     test: "anova" (the method effect), "lsd" (the `pair` by Fisher's LSD) or "mixed" (the
     `pair`'s contrast in the mixed model). The simulations use seeds seed, seed + 1, ...
     Returns power with a 95% Clopper-Pearson interval and the settings.
+
+    `design`: "likert" (the paper's, above) or a side-by-side design ("parallel",
+    "appropriateness", "pairwise"): then the `pair` is separated by the design's own test
+    (`analysis.planning.design_power`; `test` and `index` are not used), and `config` is an
+    `analysis.DesignSimulation` (or made from `overrides`: effects, participants, pages, ...).
+
+    >>> row = power_analysis(design="parallel", n_simulations=20, progress=False, participants=6,
+    ...                      effects={"proposed": 70.0, "random": 40.0})
+    >>> float(row["power"].iloc[0]), int(row["participants"].iloc[0])
+    (1.0, 6)
     """
+    if design != "likert":
+        from dataclasses import replace
+
+        from analysis.planning import DesignSimulation, design_power
+
+        if config is None:
+            config = DesignSimulation(design, **overrides)
+        elif not isinstance(config, DesignSimulation) or config.design != design:
+            raise AnalysisError(f"config: give an analysis.DesignSimulation of the {design} design (or none)")
+        else:
+            config = replace(config, **overrides)
+        return design_power(config, pair, n_simulations, alpha, progress)
     from statsmodels.stats.proportion import proportion_confint
     from tqdm import tqdm
 

@@ -3,6 +3,7 @@
 those of the model, no difference is found where there is none, and the search for a participant
 count stops at the first that reaches the target."""
 
+import pandas as pd
 import pytest
 
 from analysis import (AnalysisError, DesignSimulation, appropriateness_summary, design_power, participants_needed,
@@ -53,3 +54,33 @@ def test_the_search_stops_at_the_first_count_reaching_the_target():
 def test_mistakes_are_one_line(make, says):
     with pytest.raises(AnalysisError, match=says.replace("(", r"\(").replace(")", r"\)")):
         make()
+
+
+def test_power_analysis_takes_a_design_and_gives_the_designs_own_power():
+    from dataclasses import replace
+
+    from analysis import power_analysis
+
+    config = DesignSimulation("appropriateness", effects={"proposed": 0.9, "random": 0.0}, participants=10, pages=4)
+    by_design = power_analysis(design="appropriateness", config=config, n_simulations=15, progress=False)
+    direct = design_power(config, ("proposed", "random"), n_simulations=15, progress=False)
+    pd.testing.assert_frame_equal(by_design, direct)
+    more = power_analysis(design="appropriateness", config=config, n_simulations=15, progress=False, participants=20)
+    assert more.equals(design_power(replace(config, participants=20), ("proposed", "random"), 15, progress=False))
+    with pytest.raises(AnalysisError, match="give an analysis.DesignSimulation of the parallel design"):
+        power_analysis(design="parallel", config=config)
+
+
+def test_rankings_of_two_designs_agree_on_one_simulated_study():
+    """A parallel study and a pairwise study of the same four methods, simulated with the same
+    true order: their rankings (mean rating, Bradley-Terry strength) agree by Kendall's tau."""
+    from analysis import bradley_terry, ranking_agreement, rating_summary
+
+    ratings = rating_summary(simulate_design(DesignSimulation("parallel", participants=20, seed=3)), n_boot=200)
+    strengths = bradley_terry(simulate_design(DesignSimulation("pairwise", participants=20, pages=2, seed=3)))
+    row = ranking_agreement(ratings.set_index("method")["mean"], strengths.set_index("method")["log_strength"]).iloc[0]
+    assert row["tau"] == 1.0 and row["n"] == 4 and row["p"] == pytest.approx(1 / 12)  # exact: 2 of 24 orders
+    flipped = ranking_agreement({"a": 1, "b": 2, "c": 3}, {"a": 3, "b": 2, "c": 1}).iloc[0]
+    assert flipped["tau"] == -1.0
+    with pytest.raises(AnalysisError, match="two methods in both"):
+        ranking_agreement({"a": 1}, {"b": 2})
