@@ -15,6 +15,8 @@ so the demo is also the check that they fit together:
   9 analysis    the report: reliability, ANOVA, Fisher's LSD, Figure 6 (of simulated ratings)
  10 index.html  the videos next to the report
 
+`--design NAME` runs a study of one of the field's other designs instead (`cli.demo_design`).
+
 `--quick` makes fewer, shorter stimuli (the 2 shortest test sentences, 20 participants) and
 evaluates 12 test clips. A rerun reuses what it can and says so: the corpus from the cache, the
 evaluation by the hash of what shapes it, every stimulus whose manifest entry still matches, and
@@ -45,8 +47,11 @@ SIMULATED = "SIMULATED participants: no person rated these videos"
 
 def add_commands(commands, common) -> None:
     demo = commands.add_parser("demo", parents=[common], help="the main job on the embedded defaults, end to end")
-    demo.add_argument("--out", type=Path, default=Path("gesture-study-demo"),
-                      help="output folder (default ./gesture-study-demo)")
+    demo.add_argument("--out", type=Path, default=None,
+                      help="output folder (default ./gesture-study-demo, or ./gesture-study-demo-DESIGN)")
+    demo.add_argument("--design", choices=("likert", "parallel", "appropriateness", "pairwise"), default="likert",
+                      help="the study's design: the paper's (likert, default), or a study of GENEA's human-likeness "
+                           "sliders (parallel), matched/mismatched appropriateness, or pairwise preference")
     demo.add_argument("--hours", type=positive_float, default=8.0, help="size of the synthetic corpus in hours (default 8)")
     demo.add_argument("--seed", type=int, default=0, help="seed of the synthetic corpus and the simulated study (default 0)")
     demo.add_argument("--quick", action="store_true",
@@ -55,8 +60,14 @@ def add_commands(commands, common) -> None:
 
 
 def _run_demo(args) -> None:
-    check_output_folder(args.out, "--out")
-    run_demo(args.out, hours=args.hours, seed=args.seed, quick=args.quick)
+    out = args.out or Path("gesture-study-demo" + ("" if args.design == "likert" else f"-{args.design}"))
+    check_output_folder(out, "--out")
+    if args.design == "likert":
+        run_demo(out, hours=args.hours, seed=args.seed, quick=args.quick)
+    else:
+        from cli.demo_design import run_design_demo
+
+        run_design_demo(out, args.design, hours=args.hours, seed=args.seed, quick=args.quick)
 
 
 @dataclass(frozen=True)

@@ -144,10 +144,11 @@ def answer_model(plan, effects: list[str] | None = None, noise: float | None = N
     words, low, high, unnamed = design.effect_unit
     if plan.design in SIDE_BY_SIDE:
         config = DesignSimulation(plan.design)
+        given = config.effects  # the model's defaults (for some of the methods)
         if effects is not None:
             index = design.analysis()["indexes"][0]
-            parsed = parse_effects(effects, list(plan.methods), [index], (low, high))[index]
-            config.effects = {m: parsed.get(m, unnamed) for m in plan.methods}
+            given = parse_effects(effects, list(plan.methods), [index], (low, high))[index]
+        config.effects = {m: given.get(m, unnamed) for m in plan.methods}  # every method's, said
     else:
         config = SimulationConfig()
         if effects is not None:  # the indexes the design asks about (the Likert design: Table II's)

@@ -101,22 +101,33 @@ def write_batch(plan: Plan, videos: dict[str, Path], out: str | Path, private: d
 
 def balance_table(plan: Plan, slots: list[Slot] | None = None) -> str:
     """Method x position counts and method-after-method counts of `slots` (default: the planned
-    ones; a slot listed twice counts twice), as text."""
+    ones; a slot listed twice counts twice), as text; for pages of several videos, method x place
+    on the page (A: the left) instead of the carryover."""
     methods = plan.methods
     slots = plan.slots if slots is None else slots
     positions = sorted({t.position for s in plan.slots for t in s.trials})
+    side_by_side = any(len(t.shown) > 1 for s in plan.slots for t in s.trials)
     count = {(m, p): 0 for m in methods for p in positions}
+    places = max((len(t.shown) for s in plan.slots for t in s.trials), default=1)
+    place = {(m, k): 0 for m in methods for k in range(places)}
     after = {(a, b): 0 for a in methods for b in methods if a != b}
     for slot in slots:
         for trial in slot.trials:
-            for shown in trial.shown:
+            for k, shown in enumerate(trial.shown):
                 count[shown.method, trial.position] += 1
+                place[shown.method, k] += 1
         for block in _blocks(slot):
             for first, second in zip(block, block[1:]):
                 after[first, second] += 1
     width = max(len(m) for m in methods)
-    lines = ["method x position (videos shown):", " " * width + "".join(f"{p:>4}" for p in positions)]
+    lines = ["method x position (videos shown):" if not side_by_side else "method x page (videos shown):",
+             " " * width + "".join(f"{p:>4}" for p in positions)]
     lines += [f"{m:<{width}}" + "".join(f"{count[m, p]:>4}" for p in positions) for m in methods]
+    if side_by_side:
+        lines += ["method x place on the page (A: the left):", " " * width + "".join(f"{'ABCDEFGHIJ'[k]:>4}"
+                                                                                     for k in range(places))]
+        lines += [f"{m:<{width}}" + "".join(f"{place[m, k]:>4}" for k in range(places)) for m in methods]
+        return "\n".join(lines)
     lines += ["method (row) shown right after method (column), within a sentence:",
               " " * width + "".join(f"{m[:6]:>7}" for m in methods)]
     lines += [f"{a:<{width}}" + "".join(f"{after[b, a] if a != b else '-':>7}" for b in methods) for a in methods]
@@ -133,8 +144,11 @@ def cycle_warning(plan: Plan) -> str | None:
 
 
 def _blocks(slot: Slot) -> list[list[str]]:
-    """Each sentence's methods in the order shown (the carryover the Williams orders balance)."""
+    """Each sentence's methods in the order shown (the carryover the Williams orders balance; none
+    for pages of several videos)."""
     blocks: dict[str, list[str]] = {}
     for trial in slot.trials:
+        if len(trial.shown) > 1:
+            continue
         blocks.setdefault(trial.sentence_id, []).extend(s.method for s in trial.shown)
     return list(blocks.values())

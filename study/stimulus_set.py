@@ -121,9 +121,8 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     partners = get_design(study.design).mismatches(study, durations)
     by_id = {s.id: s for s in sentences}
     more = [(s, m, by_id[partners[s.id]]) for s in sentences if s.id in partners for m in study.methods]
-    if more:
-        log(f"{len(more)} mismatched stimuli (each sentence's speech with the motion made for another of similar length)")
-    _make(out, study, methods, header, entries, wanted + more, more, workers, progress, log, final=True)
+    _make(out, study, methods, header, entries, wanted + more, more, workers, progress, log, final=True,
+          what="mismatched stimuli (a sentence's speech, another's motion)")
     manifest = read_manifest(out)
     notice = unequal_distortion(manifest["stimuli"])
     if notice:
@@ -132,7 +131,7 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
 
 
 def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, asked: list, workers: int,
-          progress: bool, log, final: bool = False) -> None:
+          progress: bool, log, final: bool = False, what: str = "stimuli") -> None:
     """Make the stimuli of `asked` not already in `entries` (each (sentence, method, the sentence
     whose motion it plays, or None)); the manifest lists `wanted` and is complete only when
     `final` and every one of them is made."""
@@ -142,7 +141,7 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
 
     todo = [w for w in asked if _key_of(w, study.renderer) not in entries]
     if asked:
-        log(f"{len(asked)} stimuli ({len({s.id for s, _, _ in asked})} sentences x {len(study.methods)} methods): "
+        log(f"{len(asked)} {what} ({len({s.id for s, _, _ in asked})} sentences x {len(study.methods)} methods): "
             f"{len(asked) - len(todo)} already complete, {len(todo)} to make")
     _write_manifest(out, header, entries, wanted, study.renderer, final and not todo)
     if not todo:

@@ -143,8 +143,10 @@ def test_a_participant_in_a_real_browser(served, design):
                     carrier = messages_index(page, messages[0]) if message else None
                     for j, slider in enumerate(sliders):
                         set_slider(slider, asked if j == carrier else 20 + 30 * j)
+                    bands = ["Bad", "Poor", "Fair", "Good", "Excellent"]
+                    values = [asked if j == carrier else 20 + 30 * j for j in range(len(sliders))]
                     assert [o.text for o in page.find_elements(By.TAG_NAME, "output")] == [
-                        str(asked if j == carrier else 20 + 30 * j) for j in range(len(sliders))]
+                        f"{v} \u00b7 {bands[min(4, v // 20)]}" for v in values]
                     assert driver.find_element(By.ID, "error").text == ""  # the message went once all moved
                 else:
                     driver.find_element(By.ID, "next").click()

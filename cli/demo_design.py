@@ -1,0 +1,198 @@
+"""`gesture-study demo --design NAME`: a study of one of the field's side-by-side designs
+(parallel, appropriateness, pairwise) on the embedded defaults, end to end, each stage the
+toolkit's own function for a step a user runs by hand:
+
+  1 corpus      the synthetic TED-format corpus (cached)
+  2 stimuli     the design's shipped study file (`study init --design NAME`) as stick-figure videos
+                with speech (the appropriateness design's mismatched ones among them)
+  3 batch       the counterbalanced MTurk batch of the design's pages
+  4 crowd       SIMULATED participants with the design's known effects (a fifth careless), ingested,
+                the design's exclusion rules applied
+  5 analysis    the design's report and figures (of simulated answers)
+  6 index.html  the participant's page (a preview), the figures and the report
+
+`--quick`: the two shortest test sentences and 20 participants (40 in full). A rerun reuses the
+stimuli whose manifest entries still match and the batch with its answers while the study file and
+the stimuli are unchanged (the ingest of the same results adds nothing).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+from core.paths import write_text_atomically
+
+CARELESS = 0.2  # share of careless simulated participants
+PARTICIPANTS = {False: 40, True: 20}  # full, --quick: multiples of each design's cycle for five methods
+DEMO_TITLE = {"parallel": "human-likeness on parallel sliders (GENEA)",
+              "appropriateness": "appropriateness, matched against mismatched speech (GENEA)",
+              "pairwise": "pairwise preference (Wolfert et al. 2021)"}
+
+
+def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, quick: bool = False) -> dict:
+    """Run a `design` study on the embedded defaults into `out`; returns the summary (also
+    `out/summary.json`)."""
+    import pandas as pd
+
+    from analysis import analyze, read_responses, read_study
+    from cli.demo import BASE_URL, SIMULATED, _batch_reusable, _check_out, _clear_downstream, _corpus, _Stages
+    from cli.study import answer_model
+    from model.corpus.ted import load_corpus
+    from model.synthetic.corpus import SyntheticConfig
+    from study.batch import balance_table, build_batch
+    from study.ingest import ingest
+    from study.plan import load_plan
+    from study.simulate_workers import simulate_results
+    from study.stimulus_set import build_stimuli
+    from study.study_file import load_study
+
+    out = Path(out)
+    _check_out(out)
+    config = SyntheticConfig(hours=hours, seed=seed)
+    stage, note = _Stages(6), _Stages.note
+    started = time.perf_counter()
+    participants = PARTICIPANTS[quick]
+    summary: dict = {"design": design, "quick": quick, "hours": hours, "seed": seed, "simulated": SIMULATED}
+
+    with stage("corpus: the synthetic TED-format corpus") as record:
+        corpus_dir, record["reused"] = _corpus(out, config)
+        corpus = load_corpus(corpus_dir, progress=True)
+        note(f"{corpus_dir} ({'from the cache' if record['reused'] else 'generated'})")
+
+    with stage(f"stimuli: the {design} study's sentences x methods as stick figures with speech") as record:
+        study_path = _write_study(out, design, corpus, config, quick)
+        study = load_study(study_path)
+        folder = out / "stimuli"
+        before = _files(folder)
+        manifest = build_stimuli(study, folder, corpus=corpus, log=note)
+        record["reused"] = before == _files(folder)
+        summary["stimuli"] = {"folder": str(folder), "videos": len(manifest["stimuli"]), "study": str(study_path)}
+
+    with stage(f"batch: the counterbalanced MTurk batch of {design} pages") as record:
+        record["reused"] = _batch_reusable(out / "batch", study, manifest, SimpleNamespace(participants=participants))
+        if not record["reused"]:
+            _clear_downstream(out)
+            build_batch(study, folder, participants, BASE_URL, out / "batch")
+        plan = load_plan(out / "batch")
+        note(balance_table(plan))
+        note(f"try its page as a participant: gesture-study serve --local {out / 'batch'}")
+        summary["batch"] = {"folder": str(out / "batch"), "participants": len(plan.slots), "cycle": plan.cycle}
+
+    with stage(f"crowd: {participants} SIMULATED participants ({CARELESS:.0%} careless), ingested") as record:
+        model = answer_model(plan)
+        results = out / "results_batch.csv"
+        simulate_results(plan, participants, results, model, inattentive=CARELESS, seed=seed)
+        done = ingest([results], out / "batch", out / "responses")
+        record["reused"] = not done.added
+        kept = pd.read_csv(out / "responses" / "participants.csv")
+        reasons = (kept.loc[kept["excluded"], "reason"].str.split("; ").explode()
+                   .str.replace(r"\d+", "N", regex=True).value_counts())
+        note(f"{len(done.added)} added, {len(done.already)} already there; {int((~kept['excluded']).sum())} of "
+             f"{len(kept)} kept; excluded for: " + (", ".join(f"{r} ({n})" for r, n in reasons.items()) or "nothing"))
+        summary["effects"] = dict(model.effects)
+        summary["responses"] = {"participants": len(kept), "kept": int((~kept["excluded"]).sum()),
+                                "exclusions": {str(r): int(n) for r, n in reasons.items()}}
+
+    with stage(f"analysis: the {design} design's report (of simulated answers)"):
+        study_record = read_study(out / "responses")
+        report = analyze(read_responses(out / "responses" / "responses.parquet", design), out / "analysis",
+                         participants=kept, note=f"{SIMULATED}: simulated participants with known effects "
+                         f"({_effects_text(model.effects)}) answered the demo's batch; the report shows the "
+                         "analysis, not a result.", **study_record)
+        for line in report.headlines:
+            note(line)
+        summary["analysis"] = {"report": str(out / "analysis" / "report.html"), "headlines": report.headlines}
+
+    with stage("index.html: the participant's page, the figures and the report"):
+        _write_preview(out, plan)
+        summary["stages"] = stage.done
+        _write_index(out, summary, report, plan)
+    summary["seconds"] = round(time.perf_counter() - started, 1)
+    write_text_atomically(out / "summary.json", json.dumps(summary, indent=1, ensure_ascii=False))
+    print(f"\ndone in {summary['seconds']:.0f} s ({SIMULATED}); open {out / 'index.html'} (the page, the figures, the "
+          f"report); the batch: {out / 'batch'}; the tidy responses: {out / 'responses'}")
+    return summary
+
+
+def _write_study(out: Path, design: str, corpus, config, quick: bool) -> Path:
+    """The design's shipped study file (the two shortest test sentences with --quick)."""
+    from baselines.ground_truth import sentence_id
+    from cli.demo import _set
+    from model.synthetic.corpus import SyntheticConfig
+    from study.study_file import default_study_text
+
+    text = default_study_text(design)
+    if quick:
+        clips = sorted(corpus.split("test"), key=lambda c: (c.motion.duration, sentence_id(c)))
+        ids = [sentence_id(c) for c in clips[:2]]
+        text = _set(text, "draw", f"ids = {json.dumps(ids)}  # the demo's --quick: its shortest test sentences")
+        text = re.sub(r"^sentences_per_participant = \d+", "sentences_per_participant = "
+                      f"{1 if design == 'pairwise' else 2}", text, count=1, flags=re.M)
+    if config != SyntheticConfig():
+        text = _set(text, "corpus", 'corpus = "corpus"  # the demo\'s own corpus (--hours, --seed)')
+    path = out / f"study_{design}.toml"
+    if not path.exists() or path.read_text() != text:
+        write_text_atomically(path, text)
+    return path
+
+
+def _files(folder: Path) -> list:
+    from study.stimulus_set import read_manifest
+
+    return [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]] if folder.is_dir() else []
+
+
+def _effects_text(effects: dict) -> str:
+    return ", ".join(f"{m} {v:g}" for m, v in effects.items())
+
+
+def _write_preview(out: Path, plan) -> Path:
+    """OUT/page.html: slot 0's page as a participant sees it, its videos from OUT/batch/videos (a
+    preview: it plays and opens its answers, and submits nothing)."""
+    from study.designs import encode_page_data, get_design, page_html
+    from study.platforms import Pages, get_platform
+
+    design = get_design(plan.design)
+    data = Pages(plan, design, get_platform(plan.platform)).data(plan.slots[0])
+    text = json.dumps(data).replace(json.dumps(plan.base_url + "/")[1:-1], "batch/videos/")
+    page = page_html(design, encode_page_data(json.loads(text)))
+    write_text_atomically(out / "page.html", page)
+    return out / "page.html"
+
+
+def _write_index(out: Path, summary: dict, report, plan) -> Path:
+    from cli.demo_page import STYLE
+    from study.batch import balance_table
+
+    e = html.escape
+    design = summary["design"]
+    figures = sorted(p.name for p in report.files if p.suffix == ".png")
+    rows = "".join(f"<tr><td>{e(s['stage'])}</td><td>{s['seconds']:.1f} s</td>"
+                   f"<td>{'reused' if s['reused'] else 'made'}</td></tr>" for s in summary["stages"])
+    exclusions = "".join(f"<li>{e(r)}: {n}</li>" for r, n in summary["responses"]["exclusions"].items()) or "<li>none</li>"
+    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>gesture-study demo: {e(design)}"
+             f"</title><style>{STYLE}</style></head><body>",
+             f"<h1>gesture-study demo: {e(DEMO_TITLE[design])}</h1>",
+             f"<p class='simulated'><strong>{e(summary['simulated'])}.</strong> Simulated participants with known "
+             f"effects ({e(_effects_text(summary['effects']))}), a fifth of them careless, answered the batch; the "
+             "numbers show the analysis, not a finding.</p>",
+             f"<p>The steps, each a command of the toolkit:</p><table>{rows}</table>",
+             "<h2 id='page'>The participant's page</h2><p>Slot 0's page (a preview: its videos play and open the "
+             "answers; it submits nothing). As a participant, with answers recorded: <code>gesture-study serve "
+             "--local batch</code> in this folder.</p><iframe src='page.html' title='the participant page'></iframe>",
+             f"<h2 id='batch'>The batch</h2><p>{len(plan.slots)} slots (the design's cycle: {plan.cycle}); the "
+             f"study file: <a href='{e(Path(summary['stimuli']['study']).name)}'>"
+             f"{e(Path(summary['stimuli']['study']).name)}</a>; the plan: <a href='batch/batch.json'>batch.json"
+             f"</a>.</p><pre>{e(balance_table(plan))}</pre>",
+             f"<h2 id='responses'>Responses</h2><p>{summary['responses']['participants']} simulated participants, "
+             f"{summary['responses']['kept']} kept. Excluded for:</p><ul>{exclusions}</ul>",
+             "<h2 id='figures'>Figures</h2>" + "".join(f"<p><img src='analysis/{e(f)}' alt='{e(f)}'></p>" for f in figures),
+             "<h2 id='analysis'>The report</h2><p><a href='analysis/report.html'>analysis/report.html</a></p>"
+             "<iframe src='analysis/report.html' title='analysis report'></iframe>", "</body></html>\n"]
+    write_text_atomically(out / "index.html", "\n".join(parts))
+    return out / "index.html"
