@@ -67,7 +67,7 @@ def served(request, batch, tmp_path, monkeypatch, database):  # noqa: F811
 
 def page_data(text: str) -> dict:
     found = re.search(r'<script id="page-data" type="application/octet-stream">([^<]*)</script>', text)
-    return json.loads(base64.b64decode(found.group(1))) if found else {}
+    return json.loads(base64.urlsafe_b64decode(found.group(1))) if found else {}
 
 
 def answers_for(store, data: dict, slot: int) -> dict:

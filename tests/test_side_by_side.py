@@ -273,3 +273,54 @@ def test_simulate_refuses_an_effect_outside_the_designs_unit(tmp_path, capsys):
     assert "'proposed=120': write [INDEX:]METHOD=POINTS with points between 0 and 100" in capsys.readouterr().err
     assert answer_model(plan, ["proposed=70"]).effects == {"ground_truth": 50.0, "proposed": 70.0,
                                                            "nearest_neighbour": 50.0, "random": 50.0}
+
+
+@pytest.mark.parametrize("design", DESIGNS)
+def test_each_design_runs_on_prolific_through_the_study_server(design, tmp_path):
+    """A side-by-side batch on Prolific: the draft's request written, a participant arriving with
+    Prolific's ids gets a slot's page, passing the attention check sends them on with the study's
+    completion code, failing it with the failed-check code."""
+    from study.plan import load_plan
+    from study.platforms.prolific import completion_code
+    from test_server_app import serving
+
+    def page_data(text):
+        import base64
+
+        found = re.search(r'<script id="page-data" type="application/octet-stream">([^<]*)</script>', text)
+        return json.loads(base64.urlsafe_b64decode(found.group(1)))
+
+    study = design_study(tmp_path, design, per=2)
+    text = study.path.read_text()
+    text = text[:text.index("[platform]")] + ('[platform]\nname = "prolific"\nserver_url = "https://study.example.org"\n'
+                                              'failed_check_code = "CHECKFAIL"\n')
+    study.path.write_text(text)
+    study = load_study(study.path)
+    build_batch(study, fake_stimuli(tmp_path, study), 4, "https://example.org/v", tmp_path / "batch")
+    assert json.loads((tmp_path / "batch" / "prolific_study.json").read_text())["total_available_places"] == 4
+    plan = load_plan(tmp_path / "batch")
+    with serving(tmp_path / "batch", local=False) as (client, store, _):
+        ends = []
+        for k, failing in enumerate((False, True)):
+            page = client.get("/start", params={"PROLIFIC_PID": f"5f0c{k}" + "a" * 19, "STUDY_ID": "6a1b" + "b" * 20,
+                                                "SESSION_ID": f"7c2d{k}" + "c" * 19})
+            assert page.status_code == 200 and "watchVideo" in page.text
+            data = page_data(page.text)
+            slot = plan.slots[int(data["slot"])]
+            assert data["kind"] == get_design(design).kind and len(data["checks"]) == 1
+            assert "answer" not in data["checks"][0]  # what it asks is shown on the video, not a right answer
+            check = slot.design["checks"][0]
+
+            def value(name):  # the check answered as asked (or, failing, otherwise)
+                if name.startswith("c1_") and (name.endswith(f"v{check['video']}_rating") or name.endswith("answer")):
+                    wrong = {"parallel": (check["answer"] + 40) % 100, "appropriateness": (check["answer"] + 1) % 5,
+                             "pairwise": 2 - check["answer"] if check["answer"] != 1 else 0}[design]
+                    return str(wrong if failing else check["answer"])
+                return "2" if design != "parallel" else "60"
+            form = {**answers_for(plan, slot, value), **{k: v for k, v in data["submit"]["values"].items()}}
+            done = client.post("/submit", data=form)
+            assert done.status_code == 303, done.text
+            ends.append(done.headers["location"])
+    assert ends == [f"https://app.prolific.com/submissions/complete?cc={completion_code(plan)}",
+                    "https://app.prolific.com/submissions/complete?cc=CHECKFAIL"]
+    assert len(store.submissions()) == 2
