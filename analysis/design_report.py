@@ -132,7 +132,8 @@ def _appropriateness(responses, report, order, labels, colours, reference, seed)
 
     r, b = report.tables, report.blocks
     r["summary"] = appropriateness_summary(responses, order=order, seed=seed)
-    r["pairs"] = appropriateness_pairs(responses, order=order)
+    several = responses["method"].nunique() > 1  # one method's study has no pairs to compare
+    r["pairs"] = appropriateness_pairs(responses, order=order) if several else pd.DataFrame(columns=["A", "B"])
     b.append(("p", f"{responses['participant'].nunique()} participants answered {len(responses)} pages of "
                    f"{responses['sentence_id'].nunique()} sentences (+2: the matched video clearly better, -2: the "
                    "mismatched clearly better)."))
@@ -149,9 +150,10 @@ def _appropriateness(responses, report, order, labels, colours, reference, seed)
                          for _, row in r["summary"].iterrows()]
     b.append(("img", ("responses.png", "The five answers per method (stacked bars)")))
     b.append(("table", r["summary"]))
-    b.append(("h2", "Methods compared"))
-    b.append(("p", "Two-sided Mann-Whitney U tests of every pair of methods' answers, Holm-corrected."))
-    b.append(("table", r["pairs"]))
+    if several:
+        b.append(("h2", "Methods compared"))
+        b.append(("p", "Two-sided Mann-Whitney U tests of every pair of methods' answers, Holm-corrected."))
+        b.append(("table", r["pairs"]))
     return {"responses": lambda: response_bars(r["summary"], labels=labels)}
 
 

@@ -160,9 +160,35 @@ def design_power_table() -> str:
                      "the models' spreads are `analysis.DesignSimulation`'s defaults)", "\n".join(rows))
 
 
+def design_rankings() -> str:
+    """One simulated study of each side-by-side design, the same four methods in the same true
+    order (`analysis.planning.DEFAULT_EFFECTS`, 20 participants, 8 pages each, seed 0): each
+    design's ranking, and how it agrees with the parallel design's (Kendall's tau)."""
+    from analysis import (DesignSimulation, appropriateness_summary, bradley_terry, ranking_agreement, rating_summary,
+                          simulate_design)
+
+    scores = {
+        "parallel": rating_summary(simulate_design(DesignSimulation("parallel", participants=20))).set_index(
+            "method")["mean"],
+        "appropriateness": appropriateness_summary(simulate_design(DesignSimulation(
+            "appropriateness", participants=20))).set_index("method")["mas"],
+        "pairwise": bradley_terry(simulate_design(DesignSimulation("pairwise", participants=20))).set_index(
+            "method")["log_strength"]}
+    rows = ["| design | measure | ranking | Kendall's tau with the parallel design's (p) |", "| --- | --- | --- | --- |"]
+    measures = {"parallel": "mean rating", "appropriateness": "MAS", "pairwise": "Bradley-Terry log-strength"}
+    for design, score in scores.items():
+        agreement = ranking_agreement(scores["parallel"], score).iloc[0]
+        ranking = " > ".join(score.sort_values(ascending=False).index)
+        rows.append(f"| {design} | {measures[design]} | {ranking} | {agreement['tau']:.2f} ({agreement['p']:.3f}) |")
+    return _fragment("`./dev run python docs/measure.py design_rankings` (one simulated study per design: 20 "
+                     "participants, 8 pages each, the true order ground_truth > proposed > nearest_neighbour > random, "
+                     "seed 0; `analysis.ranking_agreement`)", "\n".join(rows))
+
+
 FRAME_TEXT, FRAME_WORD = "we can hold the whole world in our hands", "whole"
 MEASUREMENTS = {"evaluation": evaluation_table, "table_1": table_1, "fine_tune_curve": fine_tune_curve,
-                "lifting": lifting_table, "robot_frame": robot_frame, "design_power": design_power_table}
+                "lifting": lifting_table, "robot_frame": robot_frame, "design_power": design_power_table,
+                "design_rankings": design_rankings}
 # the benchmarks: fragment name -> (script, its arguments); their figures are timings, never compared
 BENCHMARKS = {"bench_demo_full": ("bench_demo.py", ["--full"]), "bench_demo_quick": ("bench_demo.py", []),
               "bench_corpus": ("bench_corpus.py", ["--hours", "8"]), "bench_bleu": ("bench_bleu.py", []),

@@ -324,3 +324,54 @@ def test_each_design_runs_on_prolific_through_the_study_server(design, tmp_path)
     assert ends == [f"https://app.prolific.com/submissions/complete?cc={completion_code(plan)}",
                     "https://app.prolific.com/submissions/complete?cc=CHECKFAIL"]
     assert len(store.submissions()) == 2
+
+
+@pytest.mark.parametrize("design, change, says", [
+    ("parallel", ('names = ["ground_truth", "proposed", "nearest_neighbour", "random"]', 'names = ["proposed"]'),
+     "[methods] names: the parallel design compares 2 methods or more"),
+    ("pairwise", ('names = ["ground_truth", "proposed", "nearest_neighbour", "random"]', 'names = ["random"]'),
+     "[methods] names: the pairwise design compares 2 methods or more"),
+    ("parallel", ("attention_checks = 1", "attention_checks = -1"), "[parallel] attention_checks: must be 0 (none) or more"),
+    ("pairwise", ("comparisons = 0", "comparisons = -3"), "[pairwise] comparisons: must be 0 (every pair once) or more"),
+    ("parallel", ("muted = true", 'muted = "yes"'), "[parallel] muted: must be a bool, e.g. true"),
+])
+def test_a_study_file_a_design_cannot_run_is_one_line_naming_the_key(design, change, says, tmp_path, capsys):
+    study = design_study(tmp_path, design)
+    study.path.write_text(study.path.read_text().replace(*change))
+    assert main(["study", "check", str(study.path)]) == 2
+    error = capsys.readouterr().err
+    assert says in error and error.count("\n") == 1 and str(study.path) in error
+
+
+def test_a_one_method_appropriateness_study_is_analysed_without_pairs(tmp_path):
+    from analysis import analyze_design
+
+    study = design_study(tmp_path, "appropriateness", per=2)
+    study.path.write_text(study.path.read_text().replace(
+        'names = ["ground_truth", "proposed", "nearest_neighbour", "random"]', 'names = ["proposed"]'))
+    study = load_study(study.path)
+    plan = build_batch(study, fake_stimuli(tmp_path, study), 4, "https://example.org/v", tmp_path / "batch")
+    ingest([simulate_results(plan, 4, tmp_path / "r.csv", answer_model(plan), seed=1)], tmp_path / "batch",
+           tmp_path / "responses")
+    report = analyze_design(pd.read_parquet(tmp_path / "responses" / "responses.parquet"), "appropriateness")
+    assert report.tables["summary"]["method"].tolist() == ["proposed"] and report.tables["pairs"].empty
+    assert "Methods compared" not in report.markdown()
+
+
+def test_analyze_on_the_command_line_runs_the_designs_report_and_names_a_missing_column(tmp_path, capsys):
+    plan = batch_of(tmp_path, "parallel", 10, per=2)
+    ingest([simulate_results(plan, 10, tmp_path / "r.csv", answer_model(plan), seed=1)], tmp_path / "batch",
+           tmp_path / "responses")
+    responses = tmp_path / "responses"
+    assert main(["analyze", str(responses / "responses.csv"), "--participants", str(responses / "participants.csv"),
+                 "--out", str(tmp_path / "analysis")]) == 0
+    printed = capsys.readouterr().out
+    assert "GT: median" in printed and "ratings.png, significance.png" in printed
+    assert "Human-likeness study (parallel sliders)" in (tmp_path / "analysis" / "report.md").read_text()
+    broken = pd.read_csv(responses / "responses.csv").drop(columns="score")
+    (tmp_path / "broken").mkdir()
+    broken.to_csv(tmp_path / "broken" / "responses.csv", index=False)
+    (tmp_path / "broken" / "study.json").write_text((responses / "study.json").read_text())
+    assert main(["analyze", str(tmp_path / "broken" / "responses.csv"), "--out", str(tmp_path / "a2")]) == 2
+    error = capsys.readouterr().err
+    assert "missing column(s) score for the parallel analysis" in error and not (tmp_path / "a2").exists()

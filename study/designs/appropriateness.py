@@ -63,7 +63,10 @@ class Appropriateness(SideBySide):
         return {"indexes": ["appropriateness"], "index_names": {"appropriateness": "appropriateness"},
                 "options": list(OPTIONS)}
 
+    minimum_methods = 1  # a method's matched and mismatched motion: one method is a study
+
     def check_study(self, study, where):
+        super().check_study(study, where)
         if study.n_sentences < 2:
             raise UserError(f"{where('sentences')}: the appropriateness design needs two sentences or more (a "
                             "mismatched video plays another sentence's motion)")

@@ -142,7 +142,7 @@ def page_html(design: Design, encoded: str) -> str:
         package, name = design.template
         page = resources.files(package).joinpath(name).read_text(encoding="utf-8")
     scripts = {f"{name.upper()}_SCRIPT": resources.files("study.designs").joinpath(f"{name}.js").read_text(encoding="utf-8")
-               for name in ("submit", "watch")}
+               for name in ("submit", "watch", "steps")}
     for key, value in {**design.page_values(), **scripts}.items():
         page = page.replace("{{" + key + "}}", value)
     return page.replace("{{PAGE_DATA}}", html.escape(encoded))

@@ -47,8 +47,7 @@ class Pairwise(SideBySide):
         return {"indexes": ["preference"], "index_names": {"preference": "preference"}}
 
     def check_study(self, study, where):
-        if len(study.methods) < 2:
-            raise UserError(f"{where('methods', 'names')}: the pairwise design compares two methods or more")
+        super().check_study(study, where)
         if study.tables["pairwise"]["comparisons"] < 0:
             raise UserError(f"{where('pairwise', 'comparisons')}: must be 0 (every pair once) or more")
 

@@ -18,13 +18,16 @@ the page cannot tell a check from a page until the message appears.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 
+from core.errors import UserError
 from study.designs.base import Design
-from study.submissions import Field, seconds_of
+from study.submissions import Field, seconds_of, whole_number
 
 WHOLE, SECONDS = Field("int"), Field("number")
+CHECK_FIELD = re.compile(r"c\d+_")  # an attention check page's fields
 COMMON_RULES = {"failed_checks": (bool, True), "min_watch_share": (float, 0.9)}
 
 
@@ -35,7 +38,16 @@ class SideBySide(Design):
     template = ("study.designs", "side_by_side_page.html")
     kind = ""  # what the page asks: "sliders" (one per video), "five" (five options), "pair" (which video)
 
+    minimum_methods = 2  # a page compares at least this many methods
+
     # the plan ----------------------------------------------------------------------------------
+    def check_study(self, study, where):
+        if study.tables[self.name]["attention_checks"] < 0:
+            raise UserError(f"{where(self.name, 'attention_checks')}: must be 0 (none) or more")
+        if len(study.methods) < self.minimum_methods:
+            raise UserError(f"{where('methods', 'names')}: the {self.name} design compares "
+                            f"{self.minimum_methods} methods or more")
+
     def slot_data(self, study, slot, trials, texts):
         """The attention checks: after which page each comes, which page it copies, which of its
         videos carries the message, and the answer it asks for."""
@@ -83,7 +95,7 @@ class SideBySide(Design):
 
     # results -----------------------------------------------------------------------------------
     def kept_answers(self, answers):
-        return {k: v for k, v in answers.items() if k.startswith("c") or k.endswith(("_seconds", "_watched", "_plays"))}
+        return {k: v for k, v in answers.items() if CHECK_FIELD.match(k) or k.endswith(("_seconds", "_watched", "_plays"))}
 
     @staticmethod
     def answer(answers: dict, name: str, allowed) -> int:
@@ -91,8 +103,7 @@ class SideBySide(Design):
         value = answers.get(name, "")
         if value == "":
             raise ValueError(f"{name}: no answer")
-        if not (value.isascii() and value.isdigit() and len(value) < 4 and (value == "0" or value[0] != "0")) \
-                or int(value) not in allowed:
+        if not whole_number(value) or int(value) not in allowed:
             raise ValueError(f"{name}: {value!r} is not one of the page's answers")
         return int(value)
 
@@ -151,10 +162,10 @@ class SideBySide(Design):
             answers = json.loads(record["answers"])
             found = reasons.setdefault(record["participant"], [])
             found += self.failed_checks(plan, slot, answers, rules)
-            fast = [(t.position, j) for t in slot.trials for j, shown in enumerate(t.shown, 1)
-                    if answers.get(f"p{t.position}_v{j}_watched", "") not in ("",)
-                    and float(answers[f"p{t.position}_v{j}_watched"]) < rules["min_watch_share"] * shown.duration]
-            if fast and rules["min_watch_share"]:
+            watched = [(answers.get(f"p{t.position}_v{j}_watched", ""), shown.duration)
+                       for t in slot.trials for j, shown in enumerate(t.shown, 1)]
+            fast = [1 for seconds, length in watched if seconds and float(seconds) < rules["min_watch_share"] * length]
+            if fast:
                 found.append(f"too fast on {len(fast)} video(s)")
         for participant, found in self.own_reasons(plan, responses, rules).items():
             reasons.setdefault(participant, []).extend(found)
