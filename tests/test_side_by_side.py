@@ -222,7 +222,7 @@ def test_the_exclusion_rules_of_the_parallel_design(tmp_path):
     record = {"participant": "P", "slot": "0", "answers": json.dumps(design.kept_answers(form))}
     rows = pd.DataFrame(design.score(plan, slot, form)).assign(participant="P", assignment="A")
     assert design.exclusion_reasons(plan, [record], rows, rules)["P"] == [
-        f"failed an attention check (page {check['after']})", "too fast on 1 video(s)"]
+        "failed 1 of 1 attention check(s)", "too fast on 1 video(s)"]
     assert design.exclusion_reasons(plan, [record], rows, {**rules, "failed_checks": False, "min_watch_share": 0.0})[
         "P"] == []
 
@@ -264,7 +264,7 @@ def test_careless_participants_are_excluded_by_the_designs_rules(design, tmp_pat
     participants = pd.read_csv(tmp_path / "responses" / "participants.csv")
     assert participants["excluded"].all()
     reasons = " ".join(participants["reason"])
-    assert "too fast on" in reasons and "failed an attention check" in reasons
+    assert "too fast on" in reasons and "attention check(s)" in reasons
 
 
 def test_simulate_refuses_an_effect_outside_the_designs_unit(tmp_path, capsys):

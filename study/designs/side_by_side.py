@@ -149,8 +149,8 @@ class SideBySide(Design):
     def failed_checks(self, plan, slot, answers, rules):
         if not rules["failed_checks"]:
             return []
-        return [f"failed an attention check (page {c['after']})" for c in slot.design["checks"]
-                if not self.passed(answers, f"c{c['check']}_", c, rules)]
+        failed = [c for c in slot.design["checks"] if not self.passed(answers, f"c{c['check']}_", c, rules)]
+        return [f"failed {len(failed)} of {len(slot.design['checks'])} attention check(s)"] if failed else []
 
     def passed(self, answers, prefix: str, check: dict, rules: dict) -> bool:
         raise NotImplementedError
