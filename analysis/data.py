@@ -140,6 +140,8 @@ def read_study(folder: str | Path) -> dict:
         for key in ("order", "indexes"):
             if options[key] is not None and not isinstance(options[key], list):
                 raise ValueError(f"{key} is not a list")
+        if options["design"] is not None and not isinstance(options["design"], str):
+            raise ValueError("design is not a name")
         for key in ("labels", "colours", "index_names"):
             if options[key] is not None and not isinstance(options[key], dict):
                 raise ValueError(f"{key} is not an object")

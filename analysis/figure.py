@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.data import method_order
+from analysis.data import AnalysisError, method_order
 
 PALETTE = ("#7f7f7f", "#d62728", "#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 
@@ -30,10 +30,11 @@ def significance_marker(p: float) -> str:
 
 def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], reference: str = "proposed", title: str | None = None,
             ax=None, order=None, labels: dict | None = None, colours: dict | None = None, indexes=None,
-            index_names: dict | None = None, scale: tuple[float, float] | None = None):
+            index_names: dict | None = None, scale: tuple[float, float] | None = None, design: str = "likert"):
     """Figure 6 on `ax`, or on a new `matplotlib.figure.Figure` (pyplot's state untouched, so a
     notebook shows the returned figure inline); returns the figure. `save_figure(fig, out)`
-    writes it as PNG and PDF.
+    writes it as PNG and PDF. `design`: the study's (as `read_study` gives it); Figure 6 is the
+    paper's Likert design's figure.
 
     scores: index scores (one row per rating and index); lsd: Fisher's LSD table per index. How
     the study names things (`analysis.read_study` gives them for an ingested study): `order` of
@@ -46,6 +47,9 @@ def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], reference: str =
     >>> [path.suffix for path in save_figure(figure6(scores, lsd), tempfile.mkdtemp() + "/figure6")]
     ['.png', '.pdf']
     """
+    if design != "likert":
+        raise AnalysisError(f"Figure 6 is the paper's design's figure; a {design} study's figures come with its "
+                            "analysis (analysis.analyze_design, or analyze with design=...)")
     if ax is None:
         from matplotlib.figure import Figure
 

@@ -254,6 +254,10 @@ def test_simulated_participants_with_known_effects_are_recovered_in_order(design
     figure = {"parallel": "ratings.png", "appropriateness": "responses.png", "pairwise": "strengths.png"}[design]
     assert (tmp_path / "analysis" / figure).stat().st_size > 10_000
     assert "![" in (tmp_path / "analysis" / "report.md").read_text() and report.headlines
+    from analysis import AnalysisError, figure6
+
+    with pytest.raises(AnalysisError, match=f"Figure 6 is the paper's design's figure; a {design} study's figures"):
+        figure6(responses, {}, **study)
 
 
 @pytest.mark.parametrize("design", DESIGNS)
