@@ -109,17 +109,16 @@ class Parallel(SideBySide):
                 reasons.setdefault(participant, []).append(
                     f"all sliders within {rules['flat_spread']} points on {share:.0%} of pages")
         reference = rules["hidden_reference"]
-        if reference and reference in plan.methods:
-            low = {}
-            for (participant, _, _), page in responses.groupby(["participant", "assignment", "position"], sort=False):
-                mine = page.loc[page["method"] == reference, "score"]
-                others = page.loc[page["method"] != reference, "score"]
-                if len(mine) and len(others):
-                    low.setdefault(participant, []).append(float(mine.iloc[0]) < float(others.median()))
-            for participant, marks in low.items():
-                if np.mean(marks) > rules["reference_low_share"]:
+        if reference and reference in plan.methods:  # per page: the reference's rating against the others' median
+            mine = responses["method"] == reference
+            keys = ["participant", "assignment", "position"]
+            theirs = responses[~mine].groupby(keys, sort=False)["score"].median()
+            rated = responses[mine].set_index(keys)["score"]
+            low = (rated < theirs.reindex(rated.index)).groupby(level=0, sort=False).mean()
+            for participant, share in low.items():
+                if share > rules["reference_low_share"]:
                     reasons.setdefault(participant, []).append(
-                        f"the hidden reference rated below the others' median on {np.mean(marks):.0%} of pages")
+                        f"the hidden reference rated below the others' median on {share:.0%} of pages")
         return reasons
 
 
