@@ -19,7 +19,8 @@ METHODS = {"parallel": ("proposed", "manual", "random"), "appropriateness": ("pr
 
 @pytest.fixture(scope="module")
 def batches(small_corpus, tmp_path_factory):
-    """Each design's batch of 3 slots on real stimuli (two sentences, eSpeak at its own pace)."""
+    """Each design's batch of 3 slots on real stimuli (two short texts, eSpeak at its own pace: videos
+    of a second or two, so the pages play quickly)."""
     from conftest import cache_at
     from study.batch import build_batch
     from study.stimulus_set import build_stimuli
@@ -33,7 +34,8 @@ def batches(small_corpus, tmp_path_factory):
             names = ", ".join(f'"{m}"' for m in methods)
             own = {"pairwise": "comparisons = 2\n"}.get(design, "")
             path.write_text(f'[study]\nseed = 5\ndesign = "{design}"\nsentences_per_participant = 1\n'
-                            f'[sentences]\ndraw = 2\ncorpus = "{small_corpus.name}"\n[methods]\nnames = [{names}]\n'
+                            f'[sentences]\ntexts = ["we hold the world", "never give up on it"]\ncorpus = "{small_corpus.name}"\n'
+                            f'[methods]\nnames = [{names}]\n'
                             f'[stimuli]\ntts = "espeak"\npace = "engine"\n[{design}]\n{own}')
             study = load_study(path)
             manifest = build_stimuli(study, folder / f"stimuli_{design}", progress=False, log=lambda *a: None)
