@@ -15,16 +15,13 @@ design (`study.designs`: parallel, appropriateness, pairwise); `analyze(..., des
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import pandas as pd
 
 from analysis.data import method_order, require_columns
 from analysis.errors import AnalysisError
-from analysis.report import Report, _check_out, _exclusions, _kept, apa_number, apa_p
+from analysis.report import Report, _check_out, _exclusions, _kept, apa_number, apa_p, write_report
 
 DESIGNS = ("parallel", "appropriateness", "pairwise")
 MEASURE = {"parallel": "score", "appropriateness": "response", "pairwise": "preferred"}
@@ -84,7 +81,7 @@ def analyze_design(responses: pd.DataFrame, design: str, out: str | Path | None 
     figures = {"parallel": _parallel, "appropriateness": _appropriateness, "pairwise": _pairwise}[design](
         responses, report, order, labels, colours or {}, reference, seed)
     if out is not None:
-        _write(report, figures, Path(out))
+        write_report(report, Path(out), figures)
     return report
 
 
@@ -185,23 +182,3 @@ def _pairwise(responses, report, order, labels, colours, reference, seed):
     b.append(("img", ("strengths.png", "Bradley-Terry log-strengths with 95% intervals")))
     b.append(("table", r["strengths"]))
     return {"strengths": lambda: strength_figure(r["strengths"], labels=labels)}
-
-
-def _write(report: Report, figures: dict, out: Path) -> None:
-    from analysis.figure import save_figure
-
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".analysis-", dir=out.parent))
-    try:
-        for name, table in report.tables.items():
-            table.to_csv(staging / f"{name}.csv", index=False)
-        for name, make in figures.items():
-            save_figure(make(), staging / name)
-        (staging / "report.md").write_text(report.markdown())
-        (staging / "report.html").write_text(report.html())
-        out.mkdir(exist_ok=True)
-        for path in sorted(staging.iterdir()):
-            os.replace(path, out / path.name)
-            report.files.append(out / path.name)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)

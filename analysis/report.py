@@ -312,13 +312,21 @@ def _check_out(out: Path) -> None:
 
 
 def _write(report: Report, scores, lsd, reference, out: Path, names: dict):
+    write_report(report, out, {"figure6": lambda: figure6(scores, lsd, reference=reference, **names)})
+
+
+def write_report(report: Report, out: Path, figures: dict) -> None:
+    """The report's tables (CSV), `figures` (name -> a function making the figure; PNG and PDF) and
+    report.md / report.html into `out`, all written to a temporary folder beside it first and
+    moved in at the end, so an error leaves nothing half-written."""
     _check_out(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".analysis-", dir=out.parent))
     try:
         for name, table in report.tables.items():
             table.to_csv(staging / f"{name}.csv", index=False)
-        save_figure(figure6(scores, lsd, reference=reference, **names), staging / "figure6")
+        for name, make in figures.items():
+            save_figure(make(), staging / name)
         (staging / "report.md").write_text(report.markdown())
         (staging / "report.html").write_text(report.html())
         out.mkdir(exist_ok=True)
