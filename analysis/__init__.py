@@ -28,6 +28,7 @@ _WHERE = {
     "bradley_terry": "preference", "preference_tests": "preference", "ranking_agreement": "preference",
     "analyze_design": "design_report", "judgements": "design_report",
     "page_wilcoxon": "parallel", "rating_summary": "parallel", "significance_matrix": "parallel",
+    "paired_comparisons": "repeated", "participant_means": "repeated", "rm_anova": "repeated",
     "cronbach_alpha": "reliability", "Report": "report", "analyze": "report", "apa_p": "report",
     "PAPER_LIKE_EFFECTS": "simulate", "PAPER_LIKE_ITEMS": "simulate", "PAPER_LIKE_METHODS": "simulate",
     "SimulationConfig": "simulate", "power_analysis": "simulate",

@@ -193,3 +193,30 @@ def test_stored_answers_are_rs_answers(tmp_path):
     stored = EXPECTED.set_index(["dataset", "quantity"])["value"]
     assert set(fresh.index) == set(stored.index)
     np.testing.assert_allclose(fresh[stored.index].to_numpy(), stored.to_numpy(), rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", datasets("repeated"))
+def test_repeated_measures_anova_and_paired_comparisons_equal_r(name):
+    """anova.mlm(test = "Spherical") with its Greenhouse-Geisser and Huynh-Feldt epsilons,
+    mauchly.test, aov with an Error(participant/method) term, and t.test(paired = TRUE) with
+    p.adjust(method = "holm") per pair, on participant x method means (repeated_2 has a participant
+    who missed a method: left out by both); pingouin's rm_anova agrees on F and the GG correction."""
+    from analysis import paired_comparisons, rm_anova
+    from analysis.repeated import participant_means
+
+    data = pd.read_csv(HERE / f"{name}.csv")
+    result = rm_anova(data).iloc[0]
+    for quantity in ("F", "df1", "df2", "p", "p_gg", "p_hf", "eps_gg", "eps_hf", "mauchly_w", "mauchly_p"):
+        assert result[quantity] == pytest.approx(r_value(name, quantity), rel=1e-9, abs=1e-12), quantity
+    assert result["F"] == pytest.approx(r_value(name, "aov_F"), rel=1e-9)
+    assert rm_anova(data).attrs["settings"]["participants_left_out"] == (1 if name == "repeated_2" else 0)
+    pairs = paired_comparisons(data)
+    assert_pairs_equal_r(name, pairs, "paired_p", "paired_holm")
+    for _, row in pairs.iterrows():
+        pair = f"{row['A']}|{row['B']}"
+        assert row["ci_low"] == pytest.approx(r_value(name, f"ci_low:{pair}"), rel=1e-9)
+        assert row["ci_high"] == pytest.approx(r_value(name, f"ci_high:{pair}"), rel=1e-9)
+    means = participant_means(data)[0].stack().rename("score").reset_index()
+    theirs = pingouin.rm_anova(data=means, dv="score", within="method", subject="participant", correction=True)
+    assert result["F"] == pytest.approx(float(theirs["F"].iloc[0]), rel=1e-5)
+    assert result["p_gg"] == pytest.approx(float(theirs["p_GG_corr"].iloc[0]), rel=1e-4)

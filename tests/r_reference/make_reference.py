@@ -110,6 +110,13 @@ def main():
     data["parallel_1"] = sliders(np.random.default_rng(2023), 20, 3, whole=True)  # ties and zeros: R's normal approximation
     data["parallel_2"] = sliders(np.random.default_rng(2024), 12, 2, whole=False)  # exact
     data["appropriateness_1"] = matched(np.random.default_rng(2025), 30, 4)
+    for i, (participants, seed, index) in enumerate(((12, 3, "anthropomorphism"), (40, 14, "likeability")), 1):
+        scores = index_scores(simulate_ratings(participants=participants, seed=seed))
+        data[f"repeated_{i}"] = scores[scores["index"] == index][["participant", "sentence_id", "method", "score"]]
+    # a participant who missed a method is left out (listwise) by R's aov and the toolkit alike
+    data["repeated_2"] = data["repeated_2"].drop(data["repeated_2"].index[
+        (data["repeated_2"]["participant"] == data["repeated_2"]["participant"].iloc[0])
+        & (data["repeated_2"]["method"] == "random")])
     for name, table in data.items():
         table.to_csv(HERE / f"{name}.csv", index=False)
     subprocess.run(["Rscript", str(HERE / "reference.R"), str(HERE)], check=True)

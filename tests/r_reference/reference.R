@@ -103,4 +103,33 @@ for (f in sort(list.files(folder, pattern = "^appropriateness_.*\\.csv$"))) {
   qh <- p.adjust(q, method = "holm")
   for (k in seq_along(q)) { put(name, paste0("mw_p:", names[k]), q[k]); put(name, paste0("mw_holm:", names[k]), qh[k]) }
 }
+for (f in sort(list.files(folder, pattern = "^repeated_.*\\.csv$"))) {
+  name <- sub("\\.csv$", "", f)
+  d <- read.csv(file.path(folder, f), stringsAsFactors = FALSE)
+  lv <- unique(d$method)
+  m <- aggregate(score ~ participant + method, data = d, FUN = mean)
+  w <- reshape(m, idvar = "participant", timevar = "method", direction = "wide")
+  w <- w[complete.cases(w), ]  # listwise: who rated every method
+  Y <- as.matrix(w[, paste0("score.", lv)])
+  fit <- lm(Y ~ 1)
+  a <- anova(fit, X = ~1, test = "Spherical")
+  put(name, "F", a$F[1]); put(name, "df1", a$`num Df`[1]); put(name, "df2", a$`den Df`[1])
+  put(name, "p", a$`Pr(>F)`[1]); put(name, "p_gg", a$`G-G Pr`[1]); put(name, "p_hf", a$`H-F Pr`[1])
+  e <- stats:::sphericity(SSD(fit), X = ~1)  # the epsilons anova.mlm uses (it prints them only)
+  put(name, "eps_gg", e$GG.eps); put(name, "eps_hf", min(1, e$HF.eps))
+  mt <- mauchly.test(fit, X = ~1)
+  put(name, "mauchly_w", mt$statistic); put(name, "mauchly_p", mt$p.value)
+  long <- data.frame(participant = factor(rep(w$participant, length(lv))), method = factor(rep(lv, each = nrow(w)), levels = lv),
+                     score = as.vector(Y))
+  s <- summary(aov(score ~ method + Error(participant / method), data = long))[["Error: participant:method"]][[1]]
+  put(name, "aov_F", s[1, "F value"])
+  p <- numeric(0); names <- character(0)
+  for (i in seq_along(lv)) for (j in seq_along(lv)) if (i < j) {
+    t <- t.test(Y[, i], Y[, j], paired = TRUE)
+    p <- c(p, t$p.value); names <- c(names, paste0(lv[i], "|", lv[j]))
+    put(name, paste0("ci_low:", lv[i], "|", lv[j]), t$conf.int[1]); put(name, paste0("ci_high:", lv[i], "|", lv[j]), t$conf.int[2])
+  }
+  holm <- p.adjust(p, method = "holm")
+  for (k in seq_along(p)) { put(name, paste0("paired_p:", names[k]), p[k]); put(name, paste0("paired_holm:", names[k]), holm[k]) }
+}
 write.csv(do.call(rbind, rows), out, row.names = FALSE)
