@@ -53,7 +53,8 @@ def rm_anova(scores: pd.DataFrame, dv: str = "score", within: str = "method", su
 
     Columns: F, df1, df2, p (uncorrected), eps_gg, eps_hf (Greenhouse-Geisser, Huynh-Feldt as R's
     `anova.mlm`, capped at 1), p_gg, p_hf, mauchly_w, mauchly_p (R's `mauchly.test`), np2 (partial
-    eta squared), ng2 (generalised eta squared, Olejnik & Algina 2003), n (participants), k.
+    eta squared), ng2 (generalised eta squared, Olejnik & Algina 2003), n (participants), k,
+    left_out (participants who missed a method).
     """
     wide, left_out = participant_means(scores, dv, within, subject, order)
     y = wide.to_numpy(float)
@@ -74,7 +75,7 @@ def rm_anova(scores: pd.DataFrame, dv: str = "score", within: str = "method", su
                          "mauchly_w": w, "mauchly_p": w_p,
                          "np2": ss_method / (ss_method + ss_error) if ss_method + ss_error > 0 else math.nan,
                          "ng2": ss_method / (ss_method + ss_subject + ss_error) if ss_method + ss_subject + ss_error > 0
-                         else math.nan, "n": n, "k": k}])
+                         else math.nan, "n": n, "k": k, "left_out": left_out}])
     out.attrs["settings"] = {"procedure": "one-way repeated-measures ANOVA on participant x method means", "dv": dv,
                              "within": within, "subject": subject, "participants_left_out": left_out,
                              "corrections": "Greenhouse-Geisser, Huynh-Feldt (R's anova.mlm), Mauchly (R's mauchly.test)"}

@@ -19,6 +19,7 @@ from analysis.figure import figure6, save_figure, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
 from analysis.reliability import cronbach_alpha
+from analysis.repeated import paired_comparisons, rm_anova
 
 def apa_p(p: float) -> str:
     """'p = .030', 'p < .001': three decimals without the leading zero.
@@ -51,6 +52,13 @@ class Report:
             return list(self.headlines)
         return [f"{row['index']}: F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, {apa_p(row['p'])}"
                 for _, row in self.tables["anova"].iterrows()]
+
+    def primary_lines(self) -> list[str]:
+        """One line per index of the primary, within-participant test: `anthropomorphism (within
+        participants): F(4, 236) = 3.10, p = .016, Greenhouse-Geisser p = .031`."""
+        return [f"{row['index']} (within participants): F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, "
+                f"{apa_p(row['p'])}, Greenhouse-Geisser {apa_p(row['p_gg'])}"
+                for _, row in self.tables.get("rm_anova", pd.DataFrame()).iterrows()]
 
     def markdown(self) -> str:
         out = []
@@ -144,13 +152,16 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     report = Report()
     r = report.tables
     r["descriptives"] = summary_table(scores, order=order)
-    tables = {name: [] for name in ("alpha", "anova", "lsd", "effect_sizes", "mixed", "ordinal", "friedman", "wilcoxon")}
+    tables = {name: [] for name in ("alpha", "rm_anova", "paired", "anova", "lsd", "effect_sizes", "mixed", "ordinal",
+                                    "friedman", "wilcoxon")}
     settings = {"mixed": {}, "ordinal": {}}
     skipped = []
     for index, part in scores.groupby("index", sort=True):
         items = responses[responses["index"] == index]
         runs = {
             "alpha": lambda: cronbach_alpha(items).drop(columns="index"),
+            "rm_anova": lambda: rm_anova(part, order=order),
+            "paired": lambda: paired_comparisons(part, order=order),
             "anova": lambda: anova_oneway(part, order=order),
             "lsd": lambda: fisher_lsd(part, order=order),
             "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference, order=order),
@@ -250,7 +261,11 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
     b.append(("h2", "Ratings"))
     b.append(("img", ("figure6.png", "Figure 6: mean rating per method and index")))
     b.append(("table", r["descriptives"]))
-    b.append(("h2", "One-way ANOVA and Fisher's LSD"))
+    if len(r["rm_anova"]):
+        _primary_blocks(report, reference, names)
+    b.append(("h2", "One-way ANOVA and Fisher's LSD (the paper's tests)"))
+    b.append(("p", "As the paper reported them, for comparison: these treat every rating as independent, though each "
+                   "participant rated every method (the primary analysis above does not)."))
     for _, row in r["anova"].iterrows():
         name = index_names.get(row["index"], row["index"])
         effect = "a significant" if row["p"] < 0.05 else "no significant"
@@ -293,6 +308,39 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
         b.append(("h2", "Not run"))
         b.append(("p", "These analyses could not run on these data; the reasons:"))
         b.append(("table", r["skipped"]))
+
+
+def _primary_blocks(report, reference, names) -> None:
+    """The primary analysis: within participants, as the design calls for."""
+    r, b = report.tables, report.blocks
+    index_names = names["index_names"]
+    complete, missing = int(r["rm_anova"]["n"].min()), int(r["rm_anova"]["left_out"].max())
+    b.append(("h2", "Primary analysis: within participants"))
+    b.append(("p", "Every participant rated every method, so the ratings are within participants: each participant "
+                   "counts once per method (the mean of their ratings of it), the method effect is tested against "
+                   "the participant x method interaction (repeated-measures ANOVA; Mauchly's test of sphericity, "
+                   "with the Greenhouse-Geisser and Huynh-Feldt corrections), and pairs of methods are compared on "
+                   "each participant's difference (paired t tests, Holm), each with its 95% confidence interval and "
+                   f"d_z. {complete} participants rated every method"
+                   + (f"; {missing} who did not are left out." if missing else ".")))
+    for _, row in r["rm_anova"].iterrows():
+        name = index_names.get(row["index"], row["index"])
+        effect = "a significant" if row["p_gg"] < 0.05 else "no significant"
+        text = (f"{name.capitalize()}: {effect} effect of method, F({int(row['df1'])}, {int(row['df2'])}) = "
+                f"{apa_number(row['F'])}, {apa_p(row['p'])}; Greenhouse-Geisser epsilon = {apa_number(row['eps_gg'])}, "
+                f"{apa_p(row['p_gg'])}; partial eta squared = {apa_number(row['np2'])}, generalised "
+                f"{apa_number(row['ng2'])}; Mauchly's W = {apa_number(row['mauchly_w'])}, {apa_p(row['mauchly_p'])}.")
+        pairs = r["paired"][(r["paired"]["index"] == row["index"]) & r["paired"]["significant"]]
+        if len(pairs):
+            text += " Pairs differing (Holm): " + ", ".join(
+                f"{names['labels'].get(p['A'], p['A'])} - {names['labels'].get(p['B'], p['B'])} "
+                f"{apa_number(p['diff'])} [{apa_number(p['ci_low'])}, {apa_number(p['ci_high'])}]"
+                for _, p in pairs.iterrows()) + "."
+        b.append(("p", text))
+    b.append(("table", r["rm_anova"][["index", "F", "df1", "df2", "p", "eps_gg", "p_gg", "eps_hf", "p_hf", "mauchly_w",
+                                      "mauchly_p", "np2", "ng2", "n"]]))
+    b.append(("table", r["paired"][["index", "A", "B", "diff", "ci_low", "ci_high", "t", "df", "p_unc", "p_holm",
+                                    "d_z"]]))
 
 
 def _check_out(out: Path) -> None:

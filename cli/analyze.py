@@ -51,7 +51,7 @@ def _run_analyze(args) -> None:
         study["scale"] = tuple(args.scale)
     report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference,
                      keep_excluded=args.keep_excluded, **study)
-    for line in report.anova_lines():
+    for line in report.primary_lines() + report.anova_lines():
         print(line)
     figures = ", ".join(sorted(p.name for p in report.files if p.suffix == ".png"))
     print(f"wrote {len(report.files)} files to {args.out}/ (report.html, report.md, {figures}, tables)")

@@ -221,7 +221,8 @@ def test_report_runs_on_awkward_designs(tmp_path, study):
     report = analyze(keep, tmp_path / "one")
     assert report.tables["anova"]["df2"].iloc[0] == 30 * 2 * 4 + 1 - 5
     skipped = report.tables["skipped"]
-    assert set(skipped["analysis"]) == {"friedman", "wilcoxon"} and len(skipped) == 6
+    assert set(skipped["analysis"]) == {"rm_anova", "paired", "friedman", "wilcoxon"} and len(skipped) == 12
+    assert "1 participant(s) rated every method" in skipped.loc[skipped["analysis"] == "rm_anova", "reason"].iloc[0]
     assert "Not run" in (tmp_path / "one" / "report.md").read_text()
     # two methods only
     two = simulate_ratings(participants=8, methods=("proposed", "random"), seed=2)
