@@ -125,8 +125,10 @@ def power_analysis(test: str = "anova", index: str = "anthropomorphism", pair: t
     """Power of a planned design by simulation: the share of simulated studies in which `test`
     is significant at `alpha` for `index`.
 
-    test: "anova" (the method effect), "lsd" (the `pair` by Fisher's LSD) or "mixed" (the
-    `pair`'s contrast in the mixed model). The simulations use seeds seed, seed + 1, ...
+    test: "rm_anova" (the method effect, within participants, Greenhouse-Geisser corrected: the
+    report's primary test), "paired" (the `pair` by the paired comparisons, Holm), "anova" (the
+    paper's one-way ANOVA), "lsd" (the `pair` by Fisher's LSD) or "mixed" (the `pair`'s contrast
+    in the mixed model). The simulations use seeds seed, seed + 1, ...
     Returns power with a 95% Clopper-Pearson interval and the settings.
 
     `design`: "likert" (the paper's, above) or a side-by-side design ("parallel",
@@ -157,9 +159,10 @@ def power_analysis(test: str = "anova", index: str = "anthropomorphism", pair: t
     from analysis.anova import anova_oneway, fisher_lsd
     from analysis.data import index_scores
     from analysis.mixed import mixed_model
+    from analysis.repeated import paired_comparisons, rm_anova
 
-    if test not in ("anova", "lsd", "mixed"):
-        raise AnalysisError(f"unknown test {test!r}; choose anova, lsd or mixed")
+    if test not in ("rm_anova", "paired", "anova", "lsd", "mixed"):
+        raise AnalysisError(f"unknown test {test!r}; choose rm_anova, paired, anova, lsd or mixed")
     if n_simulations < 1:
         raise AnalysisError("n_simulations must be at least 1")
     config = SimulationConfig(**{**asdict(config or SimulationConfig()), **overrides})
@@ -169,7 +172,13 @@ def power_analysis(test: str = "anova", index: str = "anthropomorphism", pair: t
     for i in tqdm(range(n_simulations), desc=f"power ({test}, {index})", disable=not progress, leave=False):
         responses = simulate_ratings(config, seed=config.seed + i)
         scores = index_scores(responses[responses["index"] == index])
-        if test == "anova":
+        if test == "rm_anova":
+            p = float(rm_anova(scores)["p_gg"].iloc[0])
+        elif test == "paired":
+            table = paired_comparisons(scores)
+            row = table[((table["A"] == pair[0]) & (table["B"] == pair[1])) | ((table["A"] == pair[1]) & (table["B"] == pair[0]))]
+            p = float(row["p_holm"].iloc[0])
+        elif test == "anova":
             p = float(anova_oneway(scores)["p"].iloc[0])
         elif test == "lsd":
             table = fisher_lsd(scores, alpha=alpha)

@@ -425,3 +425,29 @@ def test_the_mixed_model_refuses_constant_scores():
     part = one_index(scores).assign(score=3.0)
     with pytest.raises(AnalysisError, match="every score is 3: there is no variance"):
         mixed_model(part)
+
+
+def test_the_primary_test_holds_its_level_where_the_papers_is_conservative_and_has_more_power():
+    """Under no effect (300 simulated studies of 30 participants, seeded): the within-participant
+    test rejects near its nominal 5% (its binomial 95% range), the paper's one-way ANOVA, which
+    counts each rating as independent, far less; with the paper-like effects it finds likeability's
+    difference more often."""
+    from analysis import power_analysis
+
+    null = {test: float(power_analysis(test=test, n_simulations=300, progress=False, effects={},
+                                       participants=30)["power"].iloc[0]) for test in ("rm_anova", "anova")}
+    assert 0.02 <= null["rm_anova"] <= 0.08 and null["anova"] < 0.02, null
+    power = {test: float(power_analysis(test=test, index="likeability", n_simulations=100, progress=False,
+                                        participants=46)["power"].iloc[0]) for test in ("rm_anova", "anova")}
+    assert power["rm_anova"] > power["anova"] + 0.1, power
+
+
+def test_the_report_says_the_primary_analysis_first_and_why(tmp_path, study):
+    responses, _ = study
+    report = analyze(responses, tmp_path / "r")
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert text.index("## Primary analysis: within participants") < text.index("## One-way ANOVA and Fisher's LSD")
+    assert "each participant rated every method (the primary analysis above does not)" in text
+    assert set(report.tables["rm_anova"]["index"]) == set(report.tables["anova"]["index"])
+    assert (tmp_path / "r" / "rm_anova.csv").exists() and (tmp_path / "r" / "paired.csv").exists()
+    assert all("(within participants): F(" in line for line in report.primary_lines())
