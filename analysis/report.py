@@ -197,8 +197,18 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
         r["balance"].columns = [str(c) for c in r["balance"].columns]
     _write_blocks(report, responses, scores, lsd, reference, title, note, settings["ordinal"], names)
     if out is not None:
-        _write(report, scores, lsd, reference, Path(out), names)
+        _write(report, scores, lsd, reference, Path(out), {**names, "paired": r["paired"] if len(r["paired"]) else None,
+                                                           "simulated": simulated_ratings(responses)})
     return report
+
+
+def simulated_ratings(responses: pd.DataFrame) -> bool:
+    """Whether every row comes from simulated participants (`simulate_ratings`' batch, or the ids
+    `gesture-study simulate` gives its assignments): the figure then says so."""
+    batch = responses["batch"].astype(str) if "batch" in responses.columns else None
+    assignment = responses["assignment"].astype(str) if "assignment" in responses.columns else None
+    return bool((batch is not None and (batch == "simulated").all())
+                or (assignment is not None and assignment.str.startswith("SIM").all()))
 
 
 def _kept(responses: pd.DataFrame, participants: pd.DataFrame, keep_excluded: bool) -> pd.DataFrame:
@@ -259,7 +269,8 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
                  f"[{apa_number(row['ci_low'])}, {apa_number(row['ci_high'])}]" for _, row in r["alpha"].iterrows()]
     b.append(("p", "Cronbach's alpha (95% CI): " + "; ".join(sentences) + "."))
     b.append(("h2", "Ratings"))
-    b.append(("img", ("figure6.png", "Figure 6: mean rating per method and index")))
+    b.append(("img", ("figure6.png", "Figure 6: each index's mean per method with within-participant 95% intervals "
+                                     "(Cousineau-Morey); methods sharing no letter differ (paired t tests, Holm)")))
     b.append(("table", r["descriptives"]))
     if len(r["rm_anova"]):
         _primary_blocks(report, reference, names)

@@ -16,8 +16,9 @@ METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual") 
 # how figures and reports name and colour them (the paper's labels)
 METHOD_LABELS = {"ground_truth": "GT", "proposed": "Proposed", "nearest_neighbour": "NN", "random": "Random",
                  "manual": "Manual"}
-METHOD_COLOURS = {"ground_truth": "#7f7f7f", "proposed": "#d62728", "nearest_neighbour": "#1f77b4",
-                  "random": "#ff7f0e", "manual": "#2ca02c"}
+# the Okabe-Ito palette (told apart with the common colour-vision deficiencies)
+METHOD_COLOURS = {"ground_truth": "#999999", "proposed": "#D55E00", "nearest_neighbour": "#0072B2",
+                  "random": "#E69F00", "manual": "#009E73"}
 # Every method that makes motion for any text: all but ground truth, which needs a test sentence.
 GENERATIVE_METHODS = tuple(m for m in METHODS if m != "ground_truth")
 CORPUS_METHODS = ("ground_truth", "nearest_neighbour", "random")  # those that draw on a corpus

@@ -451,3 +451,43 @@ def test_the_report_says_the_primary_analysis_first_and_why(tmp_path, study):
     assert set(report.tables["rm_anova"]["index"]) == set(report.tables["anova"]["index"])
     assert (tmp_path / "r" / "rm_anova.csv").exists() and (tmp_path / "r" / "paired.csv").exists()
     assert all("(within participants): F(" in line for line in report.primary_lines())
+
+
+def test_figure6_is_ready_for_print(tmp_path, study):
+    """Within-participant intervals (Cousineau-Morey, computed here by hand), letters for every pair
+    the paired comparisons find, the Okabe-Ito colours with hatching, a 300 dpi PNG and a PDF with
+    TrueType fonts only (no Type 3), and simulated ratings said in the figure."""
+    from PIL import Image
+    from scipy import stats as scipy_stats
+
+    from analysis.figure import PALETTE, figure6, letters, save_figure, within_intervals
+
+    responses, scores = study
+    part = scores[scores["index"] == "likeability"]
+    wide = part.groupby(["participant", "method"])["score"].mean().unstack()
+    n, k = wide.shape
+    for method in wide.columns:  # each participant's mean moved to the grand mean, then Morey's factor
+        centred = [wide.loc[p, method] - wide.loc[p].mean() + wide.to_numpy().mean() for p in wide.index]
+        half = np.std(centred, ddof=1) / np.sqrt(n) * np.sqrt(k / (k - 1)) * scipy_stats.t.ppf(0.975, n - 1)
+        row = within_intervals(part).set_index("method").loc[method]
+        assert row["half"] == pytest.approx(half, rel=1e-12) and row["mean"] == pytest.approx(wide[method].mean())
+    assert letters(["a", "b", "c", "d"], {frozenset("ab"), frozenset("ac"), frozenset("ad")}) == {
+        "a": "a", "b": "b", "c": "b", "d": "b"}
+    assert letters(["a", "b", "c"], set()) == {"a": "a", "b": "a", "c": "a"}
+    report = analyze(responses, tmp_path / "r")
+    figure = figure6(scores, {}, paired=report.tables["paired"], simulated=True)
+    texts = [t.get_text() for t in figure.axes[0].texts]
+    assert "SIMULATED RATINGS" in texts and figure.axes[0].get_title().startswith("SIMULATED RATINGS.")
+    significant = report.tables["paired"][report.tables["paired"]["significant"]]
+    assert len(significant) and {t for t in texts if t.isalpha() and t.islower()} >= {"a", "b"}
+    colours = {bar.get_facecolor()[:3] for bar in figure.axes[0].patches}
+    assert colours <= {tuple(int(c[i:i + 2], 16) / 255 for i in (1, 3, 5)) for c in PALETTE}
+    assert len({bar.get_hatch() for bar in figure.axes[0].patches}) == 5
+    png, pdf = save_figure(figure, tmp_path / "fig")
+    assert Image.open(png).info["dpi"][0] == pytest.approx(300, abs=1)
+    text = pdf.read_bytes()
+    assert b"/FontFile2" in text and b"/Type3" not in text
+    from analysis.report import simulated_ratings
+
+    assert simulated_ratings(responses) and not simulated_ratings(responses.assign(batch="b1", assignment="A1"))
+    assert simulated_ratings(responses.assign(batch="b1", assignment="SIMB1A00001"))  # `gesture-study simulate`'s ids
