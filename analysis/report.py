@@ -6,6 +6,7 @@ from __future__ import annotations
 import html
 import math
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -83,12 +84,14 @@ class Report:
             elif kind == "p":
                 body.append(f"<p>{html.escape(content)}</p>")
             elif kind == "table":
-                body.append(_formatted(content).to_html(index=False, border=0, classes="table"))
+                # a wide table scrolls inside its own box rather than widening the page
+                body.append("<div class='wide'>" + _formatted(content).to_html(index=False, border=0, classes="table")
+                            + "</div>")
             elif kind == "img":
                 body.append(f'<p><img src="{html.escape(content[0])}" alt="{html.escape(content[1])}" width="700"></p>')
         style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
                  "table{border-collapse:collapse;margin:0.5em 0}td,th{padding:2px 8px;border-bottom:1px solid #ccc;"
-                 "text-align:right}th{background:#f3f3f3}")
+                 "text-align:right}th{background:#f3f3f3}div.wide{overflow-x:auto;max-width:100%}")
         return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(str(self.blocks[0][1]))}</title>"
                 f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
 
@@ -235,13 +238,19 @@ def _check_participants(participants: pd.DataFrame) -> None:
 
 
 def _exclusions(participants: pd.DataFrame) -> pd.DataFrame:
+    """Participants per exclusion rule (a participant excluded by several rules counts under each;
+    a reason's figures, "too fast on 3 video(s)", are left out so its rule counts once), then
+    those excluded by any rule and those kept: columns reason, participants."""
     _check_participants(participants)
     excluded = participants[participants["excluded"].astype(bool)]
     reasons = excluded["reason"].fillna("unspecified") if "reason" in excluded.columns else pd.Series("unspecified",
                                                                                                     index=excluded.index)
-    table = reasons.value_counts().rename_axis("reason").reset_index(name="participants")
-    total = pd.DataFrame([{"reason": "kept", "participants": int((~participants["excluded"].astype(bool)).sum())}])
-    return pd.concat([table, total], ignore_index=True)
+    rules = [rule for text in reasons.astype(str)  # each rule once per participant
+             for rule in dict.fromkeys(re.sub(r"\d+(\.\d+)?%?", "N", part) for part in text.split("; "))]
+    counts = pd.Series(rules, dtype=object).value_counts().rename_axis("reason").reset_index(name="participants")
+    totals = pd.DataFrame([{"reason": "excluded (by any rule)", "participants": len(excluded)},
+                           {"reason": "kept", "participants": int((~participants["excluded"].astype(bool)).sum())}])
+    return pd.concat([counts, totals], ignore_index=True)
 
 
 def _write_blocks(report, responses, scores, lsd, reference, title, note, ordinal_settings, names):
@@ -256,9 +265,10 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
                    f"ratings of {responses['sentence_id'].nunique()} sentences by {len(methods)} methods "
                    f"({', '.join(str(labels.get(m, m)) for m in methods)}); {len(responses)} answered items."))
     if "exclusions" in r:
-        kept = int(r["exclusions"].loc[r["exclusions"]["reason"] == "kept", "participants"].iloc[0])
+        counts = r["exclusions"].set_index("reason")["participants"]
         b.append(("h2", "Participants"))
-        b.append(("p", f"{int(r['exclusions']['participants'].sum())} took part, {kept} were kept."))
+        b.append(("p", f"{int(counts['kept'] + counts['excluded (by any rule)'])} took part, {int(counts['kept'])} were "
+                       "kept; excluded participants per rule (one may be excluded by several):"))
         b.append(("table", r["exclusions"]))
     if "balance" in r:
         b.append(("h2", "Design balance"))
@@ -374,8 +384,25 @@ def _write(report: Report, scores, lsd, reference, out: Path, names: dict):
     write_report(report, out, {"figure6": lambda: figure6(scores, lsd, reference=reference, **names)})
 
 
+def latex_table(table: pd.DataFrame) -> str:
+    """A table as LaTeX for a paper: booktabs rules (\\usepackage{booktabs}), numbers as the report
+    shows them (three decimals, small ones in three significant digits), text escaped.
+
+    >>> print(latex_table(pd.DataFrame({"method": ["a_b"], "p": [0.00012]})))
+    \\begin{tabular}{ll}
+    \\toprule
+    method & p \\\\
+    \\midrule
+    a\\_b & 0.00012 \\\\
+    \\bottomrule
+    \\end{tabular}
+    <BLANKLINE>
+    """
+    return _formatted(table).to_latex(index=False, escape=True)
+
+
 def write_report(report: Report, out: Path, figures: dict) -> None:
-    """The report's tables (CSV), `figures` (name -> a function making the figure; PNG and PDF) and
+    """The report's tables (CSV and LaTeX), `figures` (name -> a function making the figure; PNG and PDF) and
     report.md / report.html into `out`, all written to a temporary folder beside it first and
     moved in at the end, so an error leaves nothing half-written."""
     _check_out(out)
@@ -384,6 +411,7 @@ def write_report(report: Report, out: Path, figures: dict) -> None:
     try:
         for name, table in report.tables.items():
             table.to_csv(staging / f"{name}.csv", index=False)
+            (staging / f"{name}.tex").write_text(latex_table(table))
         for name, make in figures.items():
             save_figure(make(), staging / name)
         (staging / "report.md").write_text(report.markdown())

@@ -182,9 +182,9 @@ def test_report_and_figure_files(tmp_path, study):
     text = (tmp_path / "out" / "report.md").read_text()
     row = report.tables["anova"].iloc[0]
     assert f"F({int(row['df1'])}, {int(row['df2'])}) = {row['F']:.2f}, {apa_p(row['p'])}" in text
-    assert "32 took part, 30 were kept." in text
+    assert "32 took part, 30 were kept; excluded participants per rule" in text
     exclusions = pd.read_csv(tmp_path / "out" / "exclusions.csv").set_index("reason")["participants"].to_dict()
-    assert exclusions == {"attention check": 1, "vague answers": 1, "kept": 30}
+    assert exclusions == {"attention check": 1, "vague answers": 1, "excluded (by any rule)": 2, "kept": 30}
     assert "| attention check | 1 |" in text and "| vague answers | 1 |" in text
     html = (tmp_path / "out" / "report.html").read_text()
     assert html.count("<table") >= 8 and 'src="figure6.png"' in html
@@ -491,3 +491,21 @@ def test_figure6_is_ready_for_print(tmp_path, study):
 
     assert simulated_ratings(responses) and not simulated_ratings(responses.assign(batch="b1", assignment="A1"))
     assert simulated_ratings(responses.assign(batch="b1", assignment="SIMB1A00001"))  # `gesture-study simulate`'s ids
+
+
+def test_exclusions_are_counted_per_rule_and_every_table_also_comes_as_latex(tmp_path, study):
+    responses, _ = study
+    people = list(responses["participant"].unique())
+    reasons = ["too fast on 3 video(s); vague impressions (2 of 4)", "too fast on 1 video(s)",
+               "inconsistent answers in 25% of ratings; too fast on 2 video(s)"]
+    participants = pd.DataFrame({"participant": people + ["X1", "X2", "X3"], "excluded": [False] * len(people) + [True] * 3,
+                                 "reason": [None] * len(people) + reasons})
+    report = analyze(responses, tmp_path / "out", participants=participants)
+    counts = report.tables["exclusions"].set_index("reason")["participants"].to_dict()
+    assert counts == {"too fast on N video(s)": 3, "vague impressions (N of N)": 1,
+                      "inconsistent answers in N of ratings": 1, "excluded (by any rule)": 3, "kept": len(people)}
+    for name in report.tables:
+        tex = (tmp_path / "out" / f"{name}.tex").read_text()
+        assert tex.startswith("\\begin{tabular}") and "\\toprule" in tex and "\\bottomrule" in tex
+    assert "ground\\_truth" in (tmp_path / "out" / "lsd.tex").read_text()  # text escaped for LaTeX
+    assert "<div class='wide'><table" in (tmp_path / "out" / "report.html").read_text()
