@@ -159,7 +159,12 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
                                     "friedman", "wilcoxon")}
     settings = {"mixed": {}, "ordinal": {}}
     skipped = []
-    for index, part in scores.groupby("index", sort=True):
+    present = set(scores["index"])  # the study's order of the indexes (the figure's), everywhere
+    index_order = [i for i in (indexes or []) if i in present] + sorted(present - set(indexes or []))
+    r["descriptives"] = r["descriptives"].sort_values(
+        "index", key=lambda column: column.map(index_order.index), kind="stable").reset_index(drop=True)
+    for index in index_order:
+        part = scores[scores["index"] == index]
         items = responses[responses["index"] == index]
         runs = {
             "alpha": lambda: cronbach_alpha(items).drop(columns="index"),

@@ -509,3 +509,13 @@ def test_exclusions_are_counted_per_rule_and_every_table_also_comes_as_latex(tmp
         assert tex.startswith("\\begin{tabular}") and "\\toprule" in tex and "\\bottomrule" in tex
     assert "ground\\_truth" in (tmp_path / "out" / "lsd.tex").read_text()  # text escaped for LaTeX
     assert "<div class='wide'><table" in (tmp_path / "out" / "report.html").read_text()
+
+
+def test_every_table_lists_the_indexes_in_the_studys_order(tmp_path, study):
+    responses, _ = study
+    order = ["likeability", "anthropomorphism", "correlation"]  # not alphabetical
+    report = analyze(responses, indexes=order)
+    for name in ("descriptives", "alpha", "rm_anova", "anova", "mixed_variance"):
+        assert list(dict.fromkeys(report.tables[name]["index"])) == order, name
+    text = report.markdown()
+    assert text.index("Likeability: ") < text.index("Anthropomorphism: ") < text.index("Correlation: ")
