@@ -38,6 +38,10 @@ def add_commands(commands, common) -> None:
     simulate.add_argument("--out", type=Path, required=True, help="the results file to write (.csv)")
     simulate.add_argument("--inattentive", type=float, default=0.0,
                           help="share of careless workers: random answers, missed checks, rushed videos (default 0)")
+    simulate.add_argument("--careless-kinds", nargs="+", default=None, metavar="KIND",
+                          help="the careless workers' kinds, in turn: for the paper's design caricature (default: "
+                               "random answers, missed checks, rushed videos, one-word impressions), or ones who pass "
+                               "the checks: straight, random, pattern, fast, partial")
     simulate.add_argument("--effects", nargs="+", metavar="[INDEX:]METHOD=POINTS", default=None,
                           help="method effects: for the paper's design in scale points, for every index or one (e.g. "
                                "proposed=0.4 likeability:random=-0.3; default: shaped like the paper's Fig. 6); "
@@ -171,7 +175,8 @@ def _run_simulate(args) -> None:
     plan = load_plan(args.batch)
     config = answer_model(plan, args.effects, args.noise)
     participants = len(plan.published_slots()) if args.participants is None else args.participants
-    path = simulate_results(plan, participants, args.out, config, inattentive=args.inattentive, seed=args.seed)
+    path = simulate_results(plan, participants, args.out, config, inattentive=args.inattentive, seed=args.seed,
+                            kinds=args.careless_kinds)
     print(f"wrote {path}: {participants} simulated assignments (SIMULATED, no person answered them)")
 
 

@@ -185,10 +185,23 @@ def design_rankings() -> str:
                      "seed 0; `analysis.ranking_agreement`)", "\n".join(rows))
 
 
+def careless_rules() -> str:
+    """The paper's design's exclusion rules against careful participants and six kinds of careless
+    ones (`bench/bench_careless.py`, 200 of each, seed 0)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_careless", ROOT / "bench" / "bench_careless.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    return _fragment("`./dev run python docs/measure.py careless_rules` (`bench/bench_careless.py`: 200 simulated "
+                     "participants of each kind, seed 0, the study file's default thresholds)",
+                     bench.markdown(bench.careless_table(200, 0), 200))
+
+
 FRAME_TEXT, FRAME_WORD = "we can hold the whole world in our hands", "whole"
 MEASUREMENTS = {"evaluation": evaluation_table, "table_1": table_1, "fine_tune_curve": fine_tune_curve,
                 "lifting": lifting_table, "robot_frame": robot_frame, "design_power": design_power_table,
-                "design_rankings": design_rankings}
+                "design_rankings": design_rankings, "careless_rules": careless_rules}
 # the benchmarks: fragment name -> (script, its arguments); their figures are timings, never compared
 BENCHMARKS = {"bench_demo_full": ("bench_demo.py", ["--full"]), "bench_demo_quick": ("bench_demo.py", []),
               "bench_corpus": ("bench_corpus.py", ["--hours", "8"]), "bench_bleu": ("bench_bleu.py", []),

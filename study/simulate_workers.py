@@ -22,23 +22,32 @@ from study.submissions import BATCH_FIELD, Submission, page_fields
 
 
 def simulate_results(plan, participants: int, out: str | Path, model, inattentive: float = 0.0,
-                     seed: int = 0) -> Path:
+                     seed: int = 0, kinds: tuple[str, ...] | None = None) -> Path:
     """Write `participants` simulated assignments (the published slots in order) to `out`, in the
-    platform's results format."""
+    platform's results format; the careless among them (`inattentive`, a share) are of `kinds` in
+    turn (the design's `careless_kinds`; default: its first, the caricature)."""
     slots = plan.published_slots()
     if not 1 <= participants <= len(slots):
         raise UserError(f"{{param}} must be 1 to {len(slots)} (the batch's slots)", param="participants")
     if not 0 <= inattentive <= 1:
         raise UserError(f"{{param}} is a share, 0 to 1, not {inattentive}", param="inattentive")
     design, platform = get_design(plan.design), get_platform(plan.platform)
+    kinds = tuple(kinds or design.careless_kinds[:1])
+    unknown = [k for k in kinds if k not in design.careless_kinds]
+    if unknown:
+        raise UserError(f"{{param}} {', '.join(unknown)}: the {plan.design} design's careless participants are "
+                        f"{', '.join(design.careless_kinds)}", param="careless_kinds")
     rng = np.random.default_rng([seed, 0x51A])
     shared = design.simulation(plan, model, rng)
     tag = "".join(c for c in plan.batch_id[:6].upper() if c.isalnum())  # ids unique to this batch
-    submissions = []
+    submissions, n_careless = [], 0
     for k in range(participants):
         slot = slots[k]
-        careless = rng.random() < inattentive
-        answers, seconds = design.simulate(plan, slot, model, rng, careless, shared)
+        kind = False
+        if rng.random() < inattentive:  # careless, of the kinds in turn
+            kind, n_careless = kinds[n_careless % len(kinds)], n_careless + 1
+        answers, seconds = design.simulate(plan, slot, model, rng, True if kind == design.careless_kinds[0] else kind,
+                                           shared)
         answers[BATCH_FIELD] = plan.batch_id  # as the page sends it
         submissions.append(Submission(participant=f"SIM{tag}W{k:05d}", assignment=f"SIM{tag}A{k:05d}", answers=answers,
                                       seconds=float(round(seconds)), task=f"SIM{tag}H{slot.number:05d}"))

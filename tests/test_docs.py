@@ -172,7 +172,8 @@ def test_every_measured_number_on_a_page_is_its_fragment_as_made():
         assert name in measure.MEASUREMENTS or name in measure.BENCHMARKS, name
 
 
-@pytest.mark.parametrize("name", ["evaluation", "table_1", "fine_tune_curve", "lifting", "design_rankings"])
+@pytest.mark.parametrize("name", ["evaluation", "table_1", "fine_tune_curve", "lifting", "design_rankings",
+                                  "careless_rules"])
 def test_the_deterministic_numbers_are_what_the_code_measures_today(name, fresh_cache):
     """Remeasured now (on the default corpus of a fresh cache, as a new machine has it): a change of
     the code that moves a figure fails here until the page is remade (`docs/measure.py`)."""

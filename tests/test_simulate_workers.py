@@ -87,3 +87,47 @@ def test_the_same_seed_writes_the_same_results_in_any_process(tmp_path):
                        env={**os.environ, "PYTHONHASHSEED": hash_seed})
         texts.append(out.read_text())
     assert texts[0] == texts[1] == texts[2] and texts[0].count("\n") == 11  # a header and one row per slot
+
+
+def test_careless_participants_who_pass_the_checks_are_caught_and_careful_ones_kept():
+    """The paper's design's rules against each kind of simulated careless participant
+    (bench/bench_careless.py, which docs/study.md shows): straight-liners by the long-string and
+    variability rules, random and pattern clickers by the opposed answers, the fast by their
+    watching, the caricature by nearly everything; careful participants by none."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("bench_careless", Path(__file__).parents[1] / "bench" / "bench_careless.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    table = bench.careless_table(per_kind=30, seed=1).set_index("participants")
+    assert table.loc["careful", "excluded (any rule)"] == 0
+    assert table.loc["straight", "straight-lining"] == 1 and table.loc["straight", "low variability"] == 1
+    assert table.loc["straight", "instructed response"] == 0 and table.loc["straight", "word question"] == 0
+    assert table.loc["random", "inconsistent"] > 0.9 and table.loc["pattern", "inconsistent"] > 0.9
+    assert table.loc["fast", "too fast"] == 1 and table.loc["fast", "inconsistent"] < 0.1
+    assert table.loc["partial", "excluded (any rule)"] > 0.7
+    assert (table.drop(index="careful")["excluded (any rule)"] > 0.7).all()
+
+
+def test_careless_kinds_on_the_command_line_and_an_unknown_one(tmp_path, capsys):
+    study, manifest = study_and_manifest(tmp_path)
+    batch = tmp_path / "batch"
+    batch.mkdir()
+    (batch / "batch.json").write_text(plan_batch(study, manifest, 40, "https://x").to_json())
+    results = tmp_path / "results.csv"
+    assert main(["simulate", str(batch), "--participants", "40", "--out", str(results), "--inattentive", "1",
+                 "--careless-kinds", "straight", "fast"]) == 0
+    rows = pd.read_csv(results)
+    items = [c for c in rows.columns if c.startswith("Answer.v1_") and c.split("_", 1)[1] not in
+             ("seconds", "watched", "plays", "impression")]
+    straight = rows[items].nunique(axis=1) == 1
+    assert straight.sum() == 20  # the kinds in turn: every other one straight-lines
+    assert (rows.loc[~straight, "Answer.v1_watched"] < rows.loc[~straight, "Answer.v1_seconds"] * 1.01).all()
+    assert main(["responses", "ingest", str(results), "--batch", str(batch), "--out", str(tmp_path / "r")]) == 0
+    people = pd.read_csv(tmp_path / "r" / "participants.csv")
+    assert people["excluded"].all() and people["reason"].str.contains("too little variability|too fast").all()
+    capsys.readouterr()
+    assert main(["simulate", str(batch), "--out", str(results), "--inattentive", "0.5", "--careless-kinds", "lazy"]) == 2
+    assert ("--careless-kinds lazy: the likert design's careless participants are caricature, straight, random, "
+            "pattern, fast, partial") in capsys.readouterr().err

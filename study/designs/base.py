@@ -42,6 +42,7 @@ class Design(ABC):
     # the tidy responses' columns the design fills besides the shared ones: name -> arrow type name
     columns: dict[str, str] = {}
     scale: tuple[float, float] | None = None  # the lowest and highest score, for the analysis
+    careless_kinds: tuple[str, ...] = ("caricature",)  # the careless participants `simulate` can be (see it)
     # what `gesture-study simulate --effects METHOD=X` means for this design: (words, lowest X, highest X,
     # a method not named); the Likert design's are points added to the scale's answers
     effect_unit: tuple[str, float, float, float] = ("scale points", -4.0, 4.0, 0.0)
@@ -115,7 +116,8 @@ class Design(ABC):
     def simulate(self, plan, slot, model, rng, careless: bool, shared) -> tuple[dict[str, str], float]:
         """A simulated participant's answers to `slot` (the page's fields, `slot` among them) and
         their seconds on the task; `model`: the answer model (`analysis.SimulationConfig` or
-        anything with its fields), `careless`: answering at random, rushing."""
+        anything with its fields), `careless`: False, or one of `careless_kinds` ("caricature",
+        the first, is also True: answering at random, rushing)."""
 
     def failed_checks(self, plan, slot, answers: dict[str, str], rules: dict) -> list[str]:
         """The attention checks one submission failed, in words (the study server sends such a

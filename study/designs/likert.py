@@ -17,6 +17,14 @@ Exclusion rules (`[exclusions]`, per participant, all their assignments together
   ratings are;
 - vague: an impression of fewer than `min_impression_words` words, one that repeats an anchor of
   the questionnaire, or the same impression for more than `repeated_impressions` of the videos;
+- straight-lining (long string, Johnson 2005; Curran 2016): a rating whose longest run of one
+  answer, the items in the order the page showed them (answers as clicked, before unflipping), is
+  `long_string` items or more; a participant is excluded when more than `long_string_share` of
+  their ratings are;
+- too little variability (intra-individual response variability, Dunn et al. 2018; Marjanovic et
+  al. 2015): the standard deviation of all a participant's answers as clicked below `min_irv`
+  points (the item flips make a careful participant's answers vary; one who clicks the same few
+  points everywhere does not);
 - too fast: the time some video played below `min_watch_share` of its length. The page holds
   the speed at 1x (a 16x speed-watcher's rate is undone at once), pulls a jump ahead back, and
   records per video the seconds it played at normal speed (`vN_watched`) beside the time on the
@@ -63,10 +71,12 @@ class Likert(Design):
         "questionnaire": {"attention_checks": (bool, True), "impressions": (bool, True)},
         "exclusions": {"instructed_response": (bool, True), "word_questions": (bool, True),
                        "opposed_spread": (int, 4), "opposed_share": (float, 0.2), "min_impression_words": (int, 3),
-                       "repeated_impressions": (float, 0.5), "min_watch_share": (float, 0.9)},
+                       "repeated_impressions": (float, 0.5), "min_watch_share": (float, 0.9),
+                       "long_string": (int, 8), "long_string_share": (float, 0.5), "min_irv": (float, 0.6)},
     }
     columns = {"index": "string", "item": "string", "score": "int64", "flipped": "bool"}
     scale = SCALE
+    careless_kinds = ("caricature", "straight", "random", "pattern", "fast", "partial")
 
     def analysis(self):
         return {"indexes": list(QUESTIONNAIRE), "index_names": dict(INDEX_NAMES)}
@@ -158,33 +168,49 @@ class Likert(Design):
                 "sentence": {s.id: rng.normal(0, model.sentence_sd) for s in plan.sentences}}
 
     def simulate(self, plan, slot, model, rng, careless, shared):
+        """`careless`: False (attentive), True or "caricature" (random answers, one-word impressions,
+        videos rushed, checks mostly missed), or a careless participant who passes the checks and
+        writes plausible impressions: "straight" (one answer, 3 or 4, for every item), "random"
+        (every answer at random), "pattern" (1, 2, 3, 4, 5, 1, ... down the items), "fast" (attentive
+        answers, each video played for 40-80% of its length), "partial" (attentive for the first
+        half of the videos, at random after)."""
+        kind = "caricature" if careless is True else careless or None
         person = rng.normal(0, model.participant_sd)
         answers = {"slot": str(slot.number)}
         low, high = SCALE
-        for trial in slot.trials:
+        straight = int(rng.integers(3, 5)) if kind == "straight" else None
+        for n, trial in enumerate(slot.trials):
             impressions = {index: rng.normal(0, model.rating_sd)  # sorted: a set's order changes between runs
                            for index in sorted({ITEMS[f].index for f in slot.design["items"]})}
-            for field_name, flipped in zip(slot.design["items"], slot.design["flipped"]):
+            here = "random" if kind == "partial" and n >= len(slot.trials) / 2 else kind
+            for k, (field_name, flipped) in enumerate(zip(slot.design["items"], slot.design["flipped"])):
                 index = ITEMS[field_name].index
-                if careless:
-                    score = int(rng.integers(low, high + 1))
-                else:
+                if here in ("caricature", "random"):
+                    clicked = unflip(int(rng.integers(low, high + 1)), flipped)  # at random either way
+                elif here == "straight":
+                    clicked = straight
+                elif here == "pattern":
+                    clicked = low + (n * len(slot.design["items"]) + k) % (high - low + 1)
+                else:  # attentive (also "fast" and the first half of "partial")
                     latent = (model.base + model.effects.get(index, {}).get(trial.method, 0.0) + person
                               + shared["sentence"][trial.sentence_id] + impressions[index] + shared["item"][field_name]
                               + rng.normal(0, model.noise_sd))
-                    score = int(np.clip(np.rint(latent), low, high))
-                answers[f"v{trial.position}_{field_name}"] = str(unflip(score, flipped))  # as the page shows it
-            on_page = trial.duration * (rng.uniform(0.2, 0.6) if careless else rng.uniform(1.05, 1.6))
+                    clicked = unflip(int(np.clip(np.rint(latent), low, high)), flipped)  # as the page shows it
+                answers[f"v{trial.position}_{field_name}"] = str(clicked)
+            rushed = {"caricature": (0.2, 0.6), "fast": (0.4, 0.8)}.get(kind)  # the share of each video played
+            on_page = trial.duration * rng.uniform(*(rushed or (1.05, 1.6)))
             answers[f"v{trial.position}_seconds"] = f"{on_page:.1f}"
             answers[f"v{trial.position}_watched"] = f"{min(on_page, trial.duration):.1f}"
             answers[f"v{trial.position}_plays"] = "1"
             if plan.settings["impressions"]:
                 answers[f"v{trial.position}_impression"] = (
-                    "ok" if careless else f"the gestures of video {trial.position} looked {rng.choice(IMPRESSION_WORDS)}")
+                    "ok" if kind == "caricature" else
+                    f"the gestures of video {trial.position} looked {rng.choice(IMPRESSION_WORDS)}")
         right = slot.design["checks"]["instructed"]["answer"]
-        answers["check_instructed"] = str(int(rng.integers(low, high + 1)) if careless and rng.random() < 0.8 else right)
+        misses = kind == "caricature"
+        answers["check_instructed"] = str(int(rng.integers(low, high + 1)) if misses and rng.random() < 0.8 else right)
         for j, question in enumerate(slot.design["checks"].get("words", [])):
-            answers[f"check_word_{j}"] = str(int(rng.integers(len(question["options"]))) if careless
+            answers[f"check_word_{j}"] = str(int(rng.integers(len(question["options"]))) if misses
                                              else question["answer"])
         seconds = sum(float(answers[f"v{t.position}_seconds"]) for t in slot.trials) + 120
         return answers, seconds
@@ -232,7 +258,38 @@ class Likert(Design):
         for participant, share in _inconsistent_shares(responses, rules["opposed_spread"]).items():
             if share > rules["opposed_share"]:
                 reasons.setdefault(participant, []).append(f"inconsistent answers in {share:.0%} of ratings")
+        clicked = _as_clicked(responses)
+        if rules["long_string"]:
+            for participant, share in _long_string_shares(clicked, rules["long_string"]).items():
+                if share > rules["long_string_share"]:
+                    reasons.setdefault(participant, []).append(
+                        f"the same answer {rules['long_string']} or more times in a row in {share:.0%} of ratings")
+        if rules["min_irv"]:
+            for participant, spread in clicked.groupby("participant", sort=False)["clicked"].std(ddof=0).items():
+                if spread < rules["min_irv"]:
+                    reasons.setdefault(participant, []).append(f"too little variability (SD {spread:.2f} points)")
         return reasons
+
+
+def _as_clicked(responses):
+    """The tidy rows with each answer as the participant clicked it (`clicked`: before unflipping),
+    in the order the page showed the items (the rows' order within a rating)."""
+    low, high = SCALE
+    return responses.assign(clicked=responses["score"].where(~responses["flipped"].astype(bool),
+                                                             low + high - responses["score"]))
+
+
+def _long_string_shares(clicked, length: int) -> dict[str, float]:
+    """participant -> the share of their ratings (one video each) whose longest run of one answer
+    is `length` or more."""
+    keys = ["participant", "assignment", "position"]
+    values = clicked["clicked"].to_numpy()
+    new_run = (clicked[keys].ne(clicked[keys].shift()).any(axis=1)).to_numpy() | (values != np.roll(values, 1))
+    run = clicked.assign(run_id=np.cumsum(new_run)).groupby("run_id", sort=False).agg(
+        participant=("participant", "first"), assignment=("assignment", "first"), position=("position", "first"),
+        length=("clicked", "size"))
+    longest = run.groupby(keys, sort=False)["length"].max()
+    return (longest >= length).groupby(level=0, sort=False).mean().to_dict()
 
 
 def _inconsistent_shares(responses, spread: int) -> dict[str, float]:
