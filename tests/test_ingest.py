@@ -124,9 +124,11 @@ def test_every_bad_row_is_reported_never_dropped(tmp_path, capsys):
 def test_the_exclusion_rules(tmp_path):
     batch, plan = a_batch(tmp_path)
 
-    def attentive(slot):
+    def attentive(slot):  # varied answers (2, 3, 4 down the items: no long string, no opposed pair)
         s = plan.slots[slot]
-        return {**answers(plan, slot),
+        varied = {f"v{t.position}_{f}": str(2 + (k + t.position) % 3) for t in s.trials
+                  for k, f in enumerate(s.design["items"])}
+        return {**answers(plan, slot), **varied,
                 **{f"check_word_{k}": str(q["answer"]) for k, q in enumerate(s.design["checks"]["words"])},
                 **{f"v{t.position}_impression": f"gestures fitted the words number {t.position}" for t in s.trials}}
 
@@ -148,8 +150,9 @@ def test_the_exclusion_rules(tmp_path):
         first, second = [f for f in slot0.design["items"] if f.startswith("likeability")][:2]
         opposed[f"v{trial.position}_{first}"] = raw(first, 1)
         opposed[f"v{trial.position}_{second}"] = raw(second, 5)
+    straight = {**keep, **{f"v{t.position}_{f}": "3" for t in slot0.trials for f in slot0.design["items"]}}
     cases = {"keep": keep, "careless": careless, "wrong_word": wrong_word, "vague": vague, "same": same, "fast": fast,
-             "opposed": opposed, "speed_watcher": speed_watcher, "whole": whole}
+             "opposed": opposed, "speed_watcher": speed_watcher, "whole": whole, "straight": straight}
     rows = [{"assignment": name, "worker": f"W-{name}", "answers": a} for name, a in cases.items()]
     rows.append({"assignment": "twice", "worker": "W-keep", "answers": attentive(1)})
     ingest([results_file(tmp_path / "r.csv", rows)], batch, tmp_path / "out")
@@ -162,7 +165,12 @@ def test_the_exclusion_rules(tmp_path):
     assert people["opposed"]["reason"] == "inconsistent answers in 40% of ratings"
     assert people["speed_watcher"]["reason"] == "too fast on 1 video(s)"
     assert people["whole"]["reason"] == "" and people["whole"]["excluded"] == "False"
+    assert people["straight"]["reason"] == ("the same answer 8 or more times in a row in 100% of ratings; too little "
+                                            "variability (SD 0.00 points)")  # every check passed, no opposed pair
+    assert people["keep"]["reason"] == "took part 2 times"  # and nothing else: varied answers pass the new rules
     del people["whole"]
+    assert people["straight"]["reason"] == ("the same answer 8 or more times in a row in 100% of ratings; too little "
+                                            "variability (SD 0.00 points)")  # every check passed, no opposed pair
     assert people["keep"]["reason"] == "took part 2 times" and people["keep"]["assignments"] == "keep twice"
     assert all(p["excluded"] == "True" for p in people.values())
 
