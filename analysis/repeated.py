@@ -83,13 +83,16 @@ def rm_anova(scores: pd.DataFrame, dv: str = "score", within: str = "method", su
 
 
 def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "method", subject: str = "participant",
-                       order=None, ci: float = 0.95) -> pd.DataFrame:
+                       order=None, ci: float = 0.95, bayes_factors: bool = False) -> pd.DataFrame:
     """Every pair of methods compared on each participant's difference of means: a paired t test
     (as R's `t.test(paired = TRUE)`), Holm-corrected over the pairs (`pairwise.t.test(paired =
     TRUE, p.adjust.method = "holm")`), the mean difference A - B with its `ci` interval, and the
     effect size d_z (the mean difference over the differences' standard deviation).
+    `bayes_factors`: also each pair's Bayes factor for a difference against none (`bf10`: the JZS
+    Bayes factor of the paired t test, Rouder et al. 2009, Cauchy prior of scale 0.707 on the
+    effect size: pingouin's `bayesfactor_ttest`, which agrees with JASP).
 
-    Columns: A, B, diff, se, ci_low, ci_high, t, df, p_unc, p_holm, d_z, significant.
+    Columns: A, B, diff, se, ci_low, ci_high, t, df, p_unc, p_holm, d_z, significant (and bf10).
     """
     from statsmodels.stats.multitest import multipletests
 
@@ -113,9 +116,16 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
     if valid.any():
         out.loc[valid, "p_holm"] = multipletests(out.loc[valid, "p_unc"], method="holm")[1]
     out["significant"] = out["p_holm"] < 0.05
+    if bayes_factors:
+        import pingouin
+
+        out["bf10"] = [float(pingouin.bayesfactor_ttest(t, n, paired=True, r=0.707)) if np.isfinite(t) else np.nan
+                       for t in out["t"]]
     out.attrs["settings"] = {"procedure": "paired t tests on participant x method means, Holm", "dv": dv, "ci": ci,
                              "effect_size": "d_z (mean difference / SD of the differences)",
-                             "participants_left_out": left_out}
+                             "participants_left_out": left_out,
+                             **({"bayes_factor": "JZS, Cauchy prior r = 0.707 (pingouin.bayesfactor_ttest)"}
+                                if bayes_factors else {})}
     return out
 
 

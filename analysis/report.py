@@ -116,7 +116,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
             title: str | None = None, note: str | None = None, reference: str = "proposed",
             scale: tuple[float, float] | None = None, keep_excluded: bool = False, order=None,
             labels: dict | None = None, colours: dict | None = None, indexes=None,
-            index_names: dict | None = None, design: str = "likert") -> Report:
+            index_names: dict | None = None, design: str = "likert", bayes_factors: bool = False) -> Report:
     """Run every analysis on a tidy responses table; with `out`, write the tables, Figure 6 and
     report.md / report.html there (all written to a temporary folder first and moved in at the
     end, so an error leaves nothing half-written).
@@ -129,7 +129,8 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     (`read_study(folder)` gives all of them for an ingested study): `order`, the methods' order
     (every table lists them so); their `labels` and
     `colours`; the `indexes` in order and their `index_names`; the study's `design` (the paper's
-    "likert"; a side-by-side design's study goes to `analysis.design_report.analyze_design`).
+    "likert"; a side-by-side design's study goes to `analysis.design_report.analyze_design`);
+    `bayes_factors`: each paired comparison also with its JZS Bayes factor (`paired_comparisons`).
     """
     if design != "likert":
         from analysis.design_report import analyze_design
@@ -169,7 +170,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
         runs = {
             "alpha": lambda: cronbach_alpha(items).drop(columns="index"),
             "rm_anova": lambda: rm_anova(part, order=order),
-            "paired": lambda: paired_comparisons(part, order=order),
+            "paired": lambda: paired_comparisons(part, order=order, bayes_factors=bayes_factors),
             "anova": lambda: anova_oneway(part, order=order),
             "lsd": lambda: fisher_lsd(part, order=order),
             "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference, order=order),
@@ -365,8 +366,13 @@ def _primary_blocks(report, reference, names) -> None:
         b.append(("p", text))
     b.append(("table", r["rm_anova"][["index", "F", "df1", "df2", "p", "eps_gg", "p_gg", "eps_hf", "p_hf", "mauchly_w",
                                       "mauchly_p", "np2", "ng2", "n"]]))
-    b.append(("table", r["paired"][["index", "A", "B", "diff", "ci_low", "ci_high", "t", "df", "p_unc", "p_holm",
-                                    "d_z"]]))
+    columns = ["index", "A", "B", "diff", "ci_low", "ci_high", "t", "df", "p_unc", "p_holm", "d_z"]
+    if "bf10" in r["paired"].columns:
+        b.append(("p", "BF10: each pair's JZS Bayes factor for a difference against none (Cauchy prior, scale 0.707; "
+                       "pingouin's bayesfactor_ttest, which agrees with JASP): above 3 moderate, above 10 strong "
+                       "evidence of a difference; below 1/3 moderate evidence of none."))
+        columns.append("bf10")
+    b.append(("table", r["paired"][columns]))
 
 
 def _check_out(out: Path) -> None:

@@ -25,6 +25,8 @@ def add_commands(commands, common) -> None:
     analyze.add_argument("--scale", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                          help="the lowest and highest answer (default: the study's, from study.json beside the "
                               "responses, which ingest writes; without it, not checked)")
+    analyze.add_argument("--bayes-factors", action="store_true",
+                         help="each paired comparison of the primary analysis also with its JZS Bayes factor (BF10)")
     analyze.set_defaults(run=_run_analyze)
 
 
@@ -49,8 +51,12 @@ def _run_analyze(args) -> None:
         if not args.scale[0] < args.scale[1]:
             raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
         study["scale"] = tuple(args.scale)
+    options = {"bayes_factors": True} if args.bayes_factors else {}
+    if options and study.get("design", "likert") != "likert":
+        raise UserError("--bayes-factors is for the paper's design's paired comparisons; leave it out for a "
+                        f"{study['design']} study")
     report = analyze(responses, args.out, participants=participants, title=args.title, reference=args.reference,
-                     keep_excluded=args.keep_excluded, **study)
+                     keep_excluded=args.keep_excluded, **options, **study)
     for line in report.primary_lines() + report.anova_lines():
         print(line)
     figures = ", ".join(sorted(p.name for p in report.files if p.suffix == ".png"))

@@ -519,3 +519,31 @@ def test_every_table_lists_the_indexes_in_the_studys_order(tmp_path, study):
         assert list(dict.fromkeys(report.tables[name]["index"])) == order, name
     text = report.markdown()
     assert text.index("Likeability: ") < text.index("Anthropomorphism: ") < text.index("Correlation: ")
+
+
+def test_bayes_factors_of_the_paired_comparisons_are_the_jzs_integral(tmp_path, study, capsys):
+    """BF10 of each paired t test against Rouder et al.'s (2009) JZS integral computed here by
+    quadrature (Cauchy prior, scale 0.707, as JASP's default), and through the command line."""
+    from scipy import integrate
+
+    from analysis import paired_comparisons
+
+    responses, scores = study
+    table = paired_comparisons(scores[scores["index"] == "correlation"], bayes_factors=True)
+    r = 0.707
+    for _, row in table.iterrows():
+        n, t = row["df"] + 1, row["t"]
+        nu = n - 1
+
+        def integrand(g):
+            return ((1 + n * g * r ** 2) ** -0.5 * (1 + t ** 2 / ((1 + n * g * r ** 2) * nu)) ** (-(nu + 1) / 2)
+                    * (2 * np.pi) ** -0.5 * g ** -1.5 * np.exp(-1 / (2 * g)))
+
+        alternative = integrate.quad(integrand, 0, np.inf, limit=200)[0]
+        assert row["bf10"] == pytest.approx(alternative / (1 + t ** 2 / nu) ** (-(nu + 1) / 2), rel=1e-4)
+    assert table["bf10"].max() > 10 and "JZS" in table.attrs["settings"]["bayes_factor"]
+    path = tmp_path / "responses.csv"
+    responses.to_csv(path, index=False)
+    assert main(["analyze", str(path), "--out", str(tmp_path / "out"), "--bayes-factors", "--scale", "1", "5"]) == 0
+    assert "bf10" in pd.read_csv(tmp_path / "out" / "paired.csv").columns
+    assert "BF10: each pair's JZS Bayes factor" in (tmp_path / "out" / "report.md").read_text()
