@@ -139,9 +139,10 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
     beta = b[n_s:]
     cov = sigma2 * np.linalg.inv(C)[n_s:, n_s:]  # the fixed effects' block of the inverse
     se = np.sqrt(np.diag(cov))
-    z = beta / se
-    crit = stats.norm.ppf(0.975)
-    out = pd.DataFrame({"term": names, "estimate": beta, "se": se, "z": z, "p": 2 * stats.norm.sf(np.abs(z)),
+    t = beta / se
+    df = satterthwaite_df(profile, theta, sigma2)
+    crit = stats.t.ppf(0.975, df)
+    out = pd.DataFrame({"term": names, "estimate": beta, "se": se, "t": t, "df": df, "p": 2 * stats.t.sf(np.abs(t), df),
                         "ci_low": beta - crit * se, "ci_high": beta + crit * se})
     contrasts = beta[1:]
     chi2 = float(contrasts @ np.linalg.solve(cov[1:, 1:], contrasts)) if len(contrasts) else math.nan
@@ -152,5 +153,62 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
         "singular": bool((theta == 0).any()),
         "n_obs": profile.n, "n_participants": n_p, "n_items": n_s,
         "wald_chi2": chi2, "wald_df": len(contrasts), "wald_p": float(stats.chi2.sf(chi2, len(contrasts))),
-        "inference": "Wald z for each contrast, Wald chi-square for the method effect"}
+        "inference": "t for each coefficient with Satterthwaite's degrees of freedom (as lmerTest), Wald "
+                     "chi-square for the method effect"}
     return out
+
+
+def _variances_deviance(profile: _Profile, variances) -> float:
+    """The REML deviance (-2 log likelihood, not profiled) at (residual, participant, sentence)
+    variances."""
+    residual, participant, sentence = variances
+    if residual <= 0 or participant < 0 or sentence < 0:
+        return math.inf
+    theta = (math.sqrt(participant / residual), math.sqrt(sentence / residual))
+    _, _, _, r2, logdet = profile.solve(theta)
+    return logdet + (profile.n - profile.k) * math.log(2 * math.pi * residual) + r2 / residual
+
+
+def _coefficient_variances(profile: _Profile, variances) -> np.ndarray:
+    """The fixed effects' variances (the diagonal of their covariance) at the given variances."""
+    residual, participant, sentence = variances
+    _, _, C, _, _ = profile.solve((math.sqrt(participant / residual), math.sqrt(sentence / residual)))
+    return residual * np.diag(np.linalg.inv(C))[profile.n_s:]
+
+
+def satterthwaite_df(profile: _Profile, theta, sigma2: float) -> np.ndarray:
+    """Each fixed effect's Satterthwaite degrees of freedom, as lmerTest computes them (Kuznetsova
+    et al. 2017): 2 Var(b)^2 / (g' A g), g the gradient of Var(b) in the variance parameters and A
+    their asymptotic covariance, twice the inverse Hessian of the REML deviance; both by central
+    differences. A variance at zero (a singular fit) is held there, as lmerTest does."""
+    point = np.array([sigma2, theta[0] ** 2 * sigma2, theta[1] ** 2 * sigma2])
+    free = [i for i in range(3) if point[i] > 0]
+    steps = {i: 1e-4 * point[i] for i in free}
+
+    def at(shift: dict) -> np.ndarray:
+        moved = point.copy()
+        for i, h in shift.items():
+            moved[i] += h
+        return moved
+
+    hessian = np.empty((len(free), len(free)))
+    for a, i in enumerate(free):
+        for b, j in enumerate(free):
+            if b < a:
+                hessian[a, b] = hessian[b, a]
+                continue
+            hi, hj = steps[i], steps[j]
+            if i == j:
+                f0 = _variances_deviance(profile, point)
+                hessian[a, a] = (_variances_deviance(profile, at({i: hi})) - 2 * f0
+                                 + _variances_deviance(profile, at({i: -hi}))) / hi ** 2
+            else:
+                hessian[a, b] = (_variances_deviance(profile, at({i: hi, j: hj}))
+                                 - _variances_deviance(profile, at({i: hi, j: -hj}))
+                                 - _variances_deviance(profile, at({i: -hi, j: hj}))
+                                 + _variances_deviance(profile, at({i: -hi, j: -hj}))) / (4 * hi * hj)
+    covariance = 2 * np.linalg.inv(hessian)
+    gradient = np.column_stack([(_coefficient_variances(profile, at({i: steps[i]}))
+                                 - _coefficient_variances(profile, at({i: -steps[i]}))) / (2 * steps[i]) for i in free])
+    variance = _coefficient_variances(profile, point)
+    return 2 * variance ** 2 / np.einsum("ki,ij,kj->k", gradient, covariance, gradient)

@@ -312,7 +312,8 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
     b.append(("table", r["lsd"][["index", "A", "B", "diff", "se", "t", "df", "p", "lsd", "significant"]]))
     b.append(("h2", "Beyond the paper"))
     b.append(("p", "Linear mixed model with random intercepts for participants and sentences (REML); contrasts against "
-                   f"{labels.get(reference, reference)}; Wald tests."))
+                   f"{labels.get(reference, reference)}; t tests with Satterthwaite's degrees of freedom (as lmerTest), "
+                   "a Wald test of the method effect."))
     for _, row in r["mixed_variance"].iterrows():
         b.append(("p", f"{index_names.get(row['index'], row['index']).capitalize()}: method effect chi2({int(row['wald_df'])}) = "
                        f"{apa_number(row['wald_chi2'])}, {apa_p(row['wald_p'])}; variance participant "

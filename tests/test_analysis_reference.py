@@ -91,6 +91,9 @@ def test_mixed_model_equals_lme4(name):
     for _, row in result.iterrows():
         assert row["estimate"] == pytest.approx(r_value(name, f"estimate:{r_term(row['term'])}"), abs=1e-6)
         assert row["se"] == pytest.approx(r_value(name, f"se:{r_term(row['term'])}"), rel=1e-3)
+        # Satterthwaite's df and the t test's p, as lmerTest gives them
+        assert row["df"] == pytest.approx(r_value(name, f"df:{r_term(row['term'])}"), rel=1e-3)
+        assert row["p"] == pytest.approx(r_value(name, f"p:{r_term(row['term'])}"), rel=1e-3, abs=1e-12)
     assert settings["var_participant"] == pytest.approx(r_value(name, "var:participant"), rel=1e-3, abs=1e-5)
     assert settings["var_item"] == pytest.approx(r_value(name, "var:sentence_id"), rel=1e-2, abs=1e-4)
     assert settings["var_residual"] == pytest.approx(r_value(name, "var:Residual"), rel=1e-4)
@@ -127,9 +130,9 @@ def r_missing() -> str | None:
     """Why R cannot recompute the answers here, or None when it can."""
     if shutil.which("Rscript") is None:
         return "R is not installed"
-    check = subprocess.run(["Rscript", "-e", "suppressMessages({library(psych); library(lme4); library(ordinal); "
-                            "library(BradleyTerry2)})"], capture_output=True, text=True)
-    return None if check.returncode == 0 else "R lacks psych, lme4, ordinal or BradleyTerry2"
+    check = subprocess.run(["Rscript", "-e", "suppressMessages({library(psych); library(lme4); library(lmerTest); "
+                            "library(ordinal); library(BradleyTerry2)})"], capture_output=True, text=True)
+    return None if check.returncode == 0 else "R lacks psych, lme4, lmerTest, ordinal or BradleyTerry2"
 
 
 R_MISSING = r_missing()

@@ -1,6 +1,7 @@
 # R's answers for the data sets in this folder (made by make_reference.py), written to
-# expected.csv as rows of (dataset, quantity, value). Needs psych, lme4, ordinal and BradleyTerry2:
-#   apt-get install -y --no-install-recommends r-base-core r-cran-psych r-cran-lme4 r-cran-ordinal r-cran-bradleyterry2
+# expected.csv as rows of (dataset, quantity, value). Needs psych, lme4, lmerTest, ordinal and BradleyTerry2:
+#   apt-get install -y --no-install-recommends r-base-core r-cran-psych r-cran-lme4 r-cran-lmertest r-cran-ordinal \
+#       r-cran-bradleyterry2
 args <- commandArgs(trailingOnly = TRUE)
 folder <- if (length(args) > 0) args[1] else "."
 out <- if (length(args) > 1) args[2] else file.path(folder, "expected.csv")
@@ -34,6 +35,8 @@ for (f in sort(list.files(folder, pattern = "^mixed_.*\\.csv$"))) {
   for (i in seq_len(nrow(vc))) put(name, paste0("var:", vc$grp[i]), vc$vcov[i])
   put(name, "reml_criterion", REMLcrit(m))
   put(name, "singular", as.numeric(isSingular(m)))
+  st <- summary(lmerTest::as_lmerModLmerTest(m))$coefficients  # Satterthwaite's df, as lmerTest computes them
+  for (term in rownames(st)) { put(name, paste0("df:", term), st[term, "df"]); put(name, paste0("p:", term), st[term, "Pr(>|t|)"]) }
 }
 for (f in sort(list.files(folder, pattern = "^ordinal_.*\\.csv$"))) {
   name <- sub("\\.csv$", "", f)
