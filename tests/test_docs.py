@@ -115,9 +115,9 @@ def test_the_analysts_guide_runs_as_written(tmp_path, quick_demo, fresh_cache, m
         else:
             exec(compile(text, "analyst.md", "exec"), namespace)
             ran["python"] += 1
-    assert ran == {"bash": 2, "python": 7}
+    assert ran == {"bash": 2, "python": 8}
     printed = capsys.readouterr().out
-    assert "kept of" in printed and "correlation: F(4," in printed
+    assert "kept of" in printed and "correlation: F(4," in printed and "eps_gg" in printed and "bf10" in printed
     assert (tmp_path / "figure6_mine.png").exists() and (tmp_path / "analysis_mine" / "report.html").exists()
     assert (tmp_path / "analysis_cli" / "anova.csv").read_text() == (tmp_path / "analysis_mine" / "anova.csv").read_text()
 
