@@ -11,12 +11,18 @@ from study.batch import plan_batch
 from test_batch_plan import study_and_manifest
 
 
-def test_the_loop_recovers_the_effects_and_catches_the_careless(tmp_path, capsys):
+def batch_of(tmp_path, participants: int):
+    """A batch folder of the test study's plan for `participants` slots (its plan alone: simulate
+    and ingest need no videos)."""
     study, manifest = study_and_manifest(tmp_path)
-    plan = plan_batch(study, manifest, 200, "https://x")
     batch = tmp_path / "batch"
     batch.mkdir()
-    (batch / "batch.json").write_text(plan.to_json())
+    (batch / "batch.json").write_text(plan_batch(study, manifest, participants, "https://x").to_json())
+    return batch
+
+
+def test_the_loop_recovers_the_effects_and_catches_the_careless(tmp_path, capsys):
+    batch = batch_of(tmp_path, 200)
     results = tmp_path / "results.csv"
     assert main(["simulate", str(batch), "--participants", "200", "--inattentive", "0.2", "--out", str(results),
                  "--seed", "3"]) == 0
@@ -45,10 +51,7 @@ def test_the_loop_recovers_the_effects_and_catches_the_careless(tmp_path, capsys
 
 
 def test_effects_given_on_the_command_line_are_the_ones_recovered(tmp_path, capsys):
-    study, manifest = study_and_manifest(tmp_path)
-    batch = tmp_path / "batch"
-    batch.mkdir()
-    (batch / "batch.json").write_text(plan_batch(study, manifest, 100, "https://x").to_json())
+    batch = batch_of(tmp_path, 100)
     results = tmp_path / "results.csv"
     assert main(["simulate", str(batch), "--participants", "100", "--out", str(results), "--noise", "0.3",
                  "--effects", "proposed=1.0", "likeability:random=-0.8", "correlation:manual=0.6"]) == 0
@@ -111,10 +114,7 @@ def test_careless_participants_who_pass_the_checks_are_caught_and_careful_ones_k
 
 
 def test_careless_kinds_on_the_command_line_and_an_unknown_one(tmp_path, capsys):
-    study, manifest = study_and_manifest(tmp_path)
-    batch = tmp_path / "batch"
-    batch.mkdir()
-    (batch / "batch.json").write_text(plan_batch(study, manifest, 40, "https://x").to_json())
+    batch = batch_of(tmp_path, 40)
     results = tmp_path / "results.csv"
     assert main(["simulate", str(batch), "--participants", "40", "--out", str(results), "--inattentive", "1",
                  "--careless-kinds", "straight", "fast"]) == 0
