@@ -92,7 +92,11 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
     Bayes factor of the paired t test, Rouder et al. 2009, Cauchy prior of scale 0.707 on the
     effect size: pingouin's `bayesfactor_ttest`, which agrees with JASP).
 
-    Columns: A, B, diff, se, ci_low, ci_high, t, df, p_unc, p_holm, d_z, significant (and bf10).
+    `p_tukey`: the Tukey-style alternative, each pair's studentized range against the repeated-
+    measures ANOVA's error term (the participant x method interaction; R's `TukeyHSD` of
+    `aov(score ~ method + participant)` on the means), which assumes sphericity as the ANOVA does.
+
+    Columns: A, B, diff, se, ci_low, ci_high, t, df, p_unc, p_holm, p_tukey, d_z, significant (and bf10).
     """
     from statsmodels.stats.multitest import multipletests
 
@@ -115,6 +119,12 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
     out["p_holm"] = np.nan
     if valid.any():
         out.loc[valid, "p_holm"] = multipletests(out.loc[valid, "p_unc"], method="holm")[1]
+    y = wide.to_numpy(float)
+    k = y.shape[1]
+    residual = y - y.mean(axis=1, keepdims=True) - y.mean(axis=0, keepdims=True) + y.mean()
+    error = float((residual ** 2).sum()) / ((n - 1) * (k - 1))  # the interaction's mean square
+    q = out["diff"].abs() / math.sqrt(error / n) if error > 0 else pd.Series(math.inf, index=out.index)
+    out["p_tukey"] = [float(stats.studentized_range.sf(v, k, (n - 1) * (k - 1))) if np.isfinite(v) else 0.0 for v in q]
     out["significant"] = out["p_holm"] < 0.05
     if bayes_factors:
         import pingouin

@@ -348,8 +348,9 @@ def _primary_blocks(report, reference, names) -> None:
                    "counts once per method (the mean of their ratings of it), the method effect is tested against "
                    "the participant x method interaction (repeated-measures ANOVA; Mauchly's test of sphericity, "
                    "with the Greenhouse-Geisser and Huynh-Feldt corrections), and pairs of methods are compared on "
-                   "each participant's difference (paired t tests, Holm), each with its 95% confidence interval and "
-                   f"d_z. {complete} participants rated every method"
+                   "each participant's difference (paired t tests, Holm; p_tukey: the Tukey-style alternative on "
+                   "the ANOVA's error term), each with its 95% confidence interval and d_z. "
+                   f"{complete} participants rated every method"
                    + (f"; {missing} who did not are left out." if missing else ".")))
     for _, row in r["rm_anova"].iterrows():
         name = index_names.get(row["index"], row["index"])
@@ -367,7 +368,7 @@ def _primary_blocks(report, reference, names) -> None:
         b.append(("p", text))
     b.append(("table", r["rm_anova"][["index", "F", "df1", "df2", "p", "eps_gg", "p_gg", "eps_hf", "p_hf", "mauchly_w",
                                       "mauchly_p", "np2", "ng2", "n"]]))
-    columns = ["index", "A", "B", "diff", "ci_low", "ci_high", "t", "df", "p_unc", "p_holm", "d_z"]
+    columns = ["index", "A", "B", "diff", "ci_low", "ci_high", "t", "df", "p_unc", "p_holm", "p_tukey", "d_z"]
     if "bf10" in r["paired"].columns:
         b.append(("p", "BF10: each pair's JZS Bayes factor for a difference against none (Cauchy prior, scale 0.707; "
                        "pingouin's bayesfactor_ttest, which agrees with JASP): above 3 moderate, above 10 strong "

@@ -201,8 +201,8 @@ def test_stored_answers_are_rs_answers(tmp_path):
 @pytest.mark.parametrize("name", datasets("repeated"))
 def test_repeated_measures_anova_and_paired_comparisons_equal_r(name):
     """anova.mlm(test = "Spherical") with its Greenhouse-Geisser and Huynh-Feldt epsilons,
-    mauchly.test, aov with an Error(participant/method) term, and t.test(paired = TRUE) with
-    p.adjust(method = "holm") per pair, on participant x method means (repeated_2 has a participant
+    mauchly.test, aov with an Error(participant/method) term, t.test(paired = TRUE) with
+    p.adjust(method = "holm") per pair and TukeyHSD of the additive aov (the Tukey-style p), on participant x method means (repeated_2 has a participant
     who missed a method: left out by both); pingouin's rm_anova agrees on F and the GG correction."""
     from analysis import paired_comparisons, rm_anova
     from analysis.repeated import participant_means
@@ -219,6 +219,7 @@ def test_repeated_measures_anova_and_paired_comparisons_equal_r(name):
         pair = f"{row['A']}|{row['B']}"
         assert row["ci_low"] == pytest.approx(r_value(name, f"ci_low:{pair}"), rel=1e-9)
         assert row["ci_high"] == pytest.approx(r_value(name, f"ci_high:{pair}"), rel=1e-9)
+        assert row["p_tukey"] == pytest.approx(r_value(name, f"tukey_p:{pair}"), rel=1e-6, abs=1e-9)
     means = participant_means(data)[0].stack().rename("score").reset_index()
     theirs = pingouin.rm_anova(data=means, dv="score", within="method", subject="participant", correction=True)
     assert result["F"] == pytest.approx(float(theirs["F"].iloc[0]), rel=1e-5)

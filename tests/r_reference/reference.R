@@ -134,5 +134,7 @@ for (f in sort(list.files(folder, pattern = "^repeated_.*\\.csv$"))) {
   }
   holm <- p.adjust(p, method = "holm")
   for (k in seq_along(p)) { put(name, paste0("paired_p:", names[k]), p[k]); put(name, paste0("paired_holm:", names[k]), holm[k]) }
+  tk <- TukeyHSD(aov(score ~ method + participant, data = long), "method")$method  # rows "B-A"
+  for (i in seq_along(lv)) for (j in seq_along(lv)) if (i < j) put(name, paste0("tukey_p:", lv[i], "|", lv[j]), tk[paste0(lv[j], "-", lv[i]), "p adj"])
 }
 write.csv(do.call(rbind, rows), out, row.names = FALSE)
