@@ -25,8 +25,9 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     """Cumulative-link model `dv ~ between` (statsmodels' OrderedModel) on the item answers.
 
     Treatment contrasts against `reference` (default: the first method of `order`, else the first to appear).
-    Standard errors are clustered by `cluster` (answers of one participant are not independent);
-    `cluster=None` gives the model-based ones (what R's `ordinal::clm` reports). Returns the
+    Standard errors, from the analytic Hessian, are clustered by `cluster` (answers of one
+    participant are not independent); `cluster=None` gives the model-based ones (what R's
+    `ordinal::clm` reports). Returns the
     contrasts (estimate in log odds, se, z, p, ci, odds_ratio); the thresholds, the likelihood
     ratio test of the method effect and the settings are in `.attrs["settings"]`.
     """
@@ -49,22 +50,21 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     fit_kwargs = {"method": "bfgs", "disp": False, "maxiter": 5000, "gtol": 1e-10}  # the default gtol stops 1e-4 short
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # convergence chatter; `converged` is reported
-        if cluster:
-            codes = pd.factorize(clean[cluster])[0]
-            if codes.max() < 1:
-                raise AnalysisError(f"standard errors clustered by {cluster} need at least two of them; "
-                                    "cluster=None gives the model-based ones")
-            result = model.fit(cov_type="cluster", cov_kwds={"groups": codes}, **fit_kwargs)
-        else:
-            result = model.fit(**fit_kwargs)
+        if cluster and pd.factorize(clean[cluster])[0].max() < 1:
+            raise AnalysisError(f"standard errors clustered by {cluster} need at least two of them; "
+                                "cluster=None gives the model-based ones")
+        result = model.fit(**fit_kwargs)  # the estimates; their standard errors from the analytic Hessian
     k = len(others)
-    beta, se = np.asarray(result.params)[:k], np.asarray(result.bse)[:k]
+    beta = np.asarray(result.params)[:k]
+    raw = np.asarray(result.params)[k:]  # first threshold, then log increments
+    thresholds = np.cumsum(np.r_[raw[0], np.exp(raw[1:])])
+    codes_y = pd.Categorical(clean[dv], categories=categories).codes
+    groups = pd.factorize(clean[cluster])[0] if cluster else None
+    se = np.sqrt(np.diag(_covariance(X.to_numpy(float), codes_y, beta, thresholds, link, groups))[:k])
     z = beta / se
     crit = stats.norm.ppf(0.975)
     out = pd.DataFrame({"term": list(X.columns), "estimate": beta, "se": se, "z": z, "p": 2 * stats.norm.sf(np.abs(z)),
                         "ci_low": beta - crit * se, "ci_high": beta + crit * se, "odds_ratio": np.exp(beta)})
-    raw = np.asarray(result.params)[k:]  # first threshold, then log increments
-    thresholds = np.cumsum(np.r_[raw[0], np.exp(raw[1:])])
     counts = np.bincount(pd.Categorical(clean[dv], categories=categories).codes, minlength=len(categories))
     null_llf = float(np.sum(counts[counts > 0] * np.log(counts[counts > 0] / counts.sum())))  # thresholds only
     lr = 2 * (float(result.llf) - null_llf)
@@ -75,10 +75,51 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     out.attrs["settings"] = {
         "procedure": "cumulative-link model (OrderedModel)", "link": link, "reference": reference,
         "categories": [float(c) for c in categories], "thresholds": [float(t) for t in thresholds],
-        "se": f"clustered by {cluster}" if cluster else "model-based", "llf": float(result.llf),
+        "se": (f"clustered by {cluster} (sandwich, small-sample corrected as statsmodels)" if cluster else
+               "model-based") + ", from the analytic Hessian", "llf": float(result.llf),
         "lr_chi2": lr, "lr_df": k, "lr_p": float(stats.chi2.sf(lr, k)), "n_obs": len(clean),
         "converged": converged, "gradient_max": gradient, "gradient_tolerance": GRADIENT_TOLERANCE}
     return out
+
+
+def _covariance(X: np.ndarray, y: np.ndarray, beta: np.ndarray, thresholds: np.ndarray, link: str,
+                groups: np.ndarray | None) -> np.ndarray:
+    """The covariance of (beta, thresholds) of the cumulative-link model P(y <= j) = F(t_j - x'b)
+    at its optimum, from the analytic Hessian of the log likelihood: model-based (its negative
+    inverse), or clustered by `groups` (the sandwich H^-1 (sum over groups of s s') H^-1 with the
+    small-sample factor G / (G - 1) (N - 1) / (N - P) that statsmodels applies)."""
+    if link == "logit":
+        cdf = lambda v: 1 / (1 + np.exp(-v))  # noqa: E731
+        pdf = lambda v: cdf(v) * (1 - cdf(v))  # noqa: E731
+        slope = lambda v: pdf(v) * (1 - 2 * cdf(v))  # noqa: E731 - the density's derivative
+    elif link == "probit":
+        cdf, pdf, slope = stats.norm.cdf, stats.norm.pdf, (lambda v: -v * stats.norm.pdf(v))
+    else:
+        raise AnalysisError(f"link {link!r}: the analytic standard errors know logit and probit")
+    n, k = X.shape
+    J = len(thresholds)
+    eta = X @ beta
+    upper, lower = y < J, y > 0  # a finite threshold above, below the answer
+    a = np.where(upper, thresholds[np.minimum(y, J - 1)] - eta, np.inf)
+    b = np.where(lower, thresholds[np.maximum(y - 1, 0)] - eta, -np.inf)
+    fa, fb = np.where(upper, pdf(np.where(upper, a, 0)), 0), np.where(lower, pdf(np.where(lower, b, 0)), 0)
+    sa, sb = np.where(upper, slope(np.where(upper, a, 0)), 0), np.where(lower, slope(np.where(lower, b, 0)), 0)
+    prob = np.where(upper, cdf(np.where(upper, a, 0)), 1) - np.where(lower, cdf(np.where(lower, b, 0)), 0)
+    DA, DB = np.zeros((n, k + J)), np.zeros((n, k + J))  # d a / d params, d b / d params
+    DA[:, :k], DB[:, :k] = -X, -X
+    DA[np.flatnonzero(upper), k + y[upper]] = 1.0
+    DB[np.flatnonzero(lower), k + y[lower] - 1] = 1.0
+    DA[~upper], DB[~lower] = 0.0, 0.0
+    scores = (fa / prob)[:, None] * DA - (fb / prob)[:, None] * DB  # each answer's gradient
+    hessian = (DA.T * (sa / prob)) @ DA - (DB.T * (sb / prob)) @ DB - scores.T @ scores
+    inverse = np.linalg.inv(-hessian)
+    if groups is None:
+        return inverse
+    G = int(groups.max()) + 1
+    per_group = np.zeros((G, k + J))
+    np.add.at(per_group, groups, scores)
+    factor = G / (G - 1) * (n - 1) / (n - (k + J))
+    return factor * inverse @ (per_group.T @ per_group) @ inverse
 
 
 def _per_subject(data, dv, within, subject, order=None):

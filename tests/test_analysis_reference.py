@@ -109,7 +109,8 @@ def test_ordinal_model_equals_clm():
     assert settings["llf"] == pytest.approx(r_value("ordinal_1", "logLik"), rel=1e-6)
     for _, row in result.iterrows():
         assert row["estimate"] == pytest.approx(r_value("ordinal_1", f"estimate:{r_term(row['term'])}"), abs=1e-4)
-        assert row["se"] == pytest.approx(r_value("ordinal_1", f"se:{r_term(row['term'])}"), rel=1e-3)
+        # from the analytic Hessian: equal to clm's to 1e-8 (a numerical one was 2e-5 off)
+        assert row["se"] == pytest.approx(r_value("ordinal_1", f"se:{r_term(row['term'])}"), rel=1e-8)
     for j, threshold in enumerate(settings["thresholds"], 1):
         assert threshold == pytest.approx(r_value("ordinal_1", f"estimate:{j}|{j + 1}"), abs=1e-4)
     # equal to clm's optimum, so converged (BFGS's "precision loss" stop is judged by the gradient)
@@ -224,3 +225,24 @@ def test_repeated_measures_anova_and_paired_comparisons_equal_r(name):
     theirs = pingouin.rm_anova(data=means, dv="score", within="method", subject="participant", correction=True)
     assert result["F"] == pytest.approx(float(theirs["F"].iloc[0]), rel=1e-5)
     assert result["p_gg"] == pytest.approx(float(theirs["p_GG_corr"].iloc[0]), rel=1e-4)
+
+
+def test_the_clustered_ordinal_standard_errors_are_statsmodels_sandwich():
+    """Clustered by participant: the sandwich with statsmodels' small-sample factor, to the
+    precision of statsmodels' own numerical Hessian."""
+    import warnings
+
+    from statsmodels.miscmodels.ordinal_model import OrderedModel
+
+    data = pd.read_csv(HERE / "ordinal_1.csv")
+    ours = ordinal_model(data, reference="proposed")
+    others = [m for m in pd.unique(data["method"]) if m != "proposed"]
+    X = pd.DataFrame({m: (data["method"] == m).astype(float) for m in others})
+    y = pd.Categorical(data["score"], categories=np.sort(data["score"].unique()), ordered=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        theirs = OrderedModel(y, X, distr="logit").fit(method="bfgs", disp=False, maxiter=5000, gtol=1e-10,
+                                                       cov_type="cluster",
+                                                       cov_kwds={"groups": pd.factorize(data["participant"])[0]})
+    np.testing.assert_allclose(ours["se"].to_numpy(), np.asarray(theirs.bse)[:len(others)], rtol=1e-4)
+    assert "clustered by participant" in ours.attrs["settings"]["se"] and "analytic" in ours.attrs["settings"]["se"]
