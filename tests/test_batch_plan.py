@@ -154,7 +154,11 @@ def test_a_plan_of_version_1_reads_as_the_same_plan_made_today(tmp_path):
     assert study.platform == "mturk" and study.platform_settings == old.platform_settings
     manifest = json.loads((data / "manifest.json").read_text())
     today = plan_batch(study, manifest, old.participants, old.base_url, batch_id=old.batch_id)
-    assert today.replace(folder=tmp_path) == old  # every slot, order, flip and check as the old toolkit planned them
+    # every slot, order, flip and check as the old toolkit planned them; the exclusion rules added
+    # since (straight-lining, variability) are today's study file's, at their defaults
+    added = {"long_string": 8, "long_string_share": 0.5, "min_irv": 0.6}
+    assert today.exclusions == {**old.exclusions, **added}
+    assert today.replace(folder=tmp_path, exclusions=old.exclusions) == old
 
 
 def test_a_damaged_or_older_version_1_plan(tmp_path):
