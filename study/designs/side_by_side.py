@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import re
+from abc import abstractmethod
 
 import numpy as np
 
@@ -32,8 +33,9 @@ COMMON_RULES = {"failed_checks": (bool, True), "min_watch_share": (float, 0.9)}
 
 
 class SideBySide(Design):
-    """A design whose pages show several videos at once (subclass: `kind`, `answer_fields`,
-    `check_answer`, `score`, `simulate_page`)."""
+    """A design whose pages show several videos at once (a subclass sets `kind` and gives the
+    abstract methods: `trials`, `score`, `check_answer`, `answer_fields`, `simulate_page`,
+    `simulate_check`, `passed`)."""
 
     template = ("study.designs", "side_by_side_page.html")
     kind = ""  # what the page asks: "sliders" (one per video), "five" (five options), "pair" (which video)
@@ -60,9 +62,9 @@ class SideBySide(Design):
                            "video": int(rng.integers(len(copy.shown))) + 1, "answer": self.check_answer(study, rng)})
         return {"checks": checks}
 
+    @abstractmethod
     def check_answer(self, study, rng) -> int:
         """The answer a check asks for, drawn."""
-        raise NotImplementedError
 
     # the page ----------------------------------------------------------------------------------
     def page_data(self, plan, slot):
@@ -90,8 +92,9 @@ class SideBySide(Design):
             fields.update(self.answer_fields(plan, prefix, videos))
         return fields
 
+    @abstractmethod
     def answer_fields(self, plan, prefix: str, videos: int) -> dict[str, Field]:
-        raise NotImplementedError
+        """The answer fields of one page (`prefix`: "pK_" or a check's "cN_") with `videos` videos."""
 
     # results -----------------------------------------------------------------------------------
     def kept_answers(self, answers):
@@ -137,13 +140,13 @@ class SideBySide(Design):
                 answers.update(self.simulate_check(plan, prefix, trial, check, rng, careless and rng.random() < 0.8))
         return answers, total + 60
 
+    @abstractmethod
     def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person: float) -> dict[str, str]:
         """A simulated participant's answers to one page; `person`: their offset, a standard normal."""
-        raise NotImplementedError
 
+    @abstractmethod
     def simulate_check(self, plan, prefix, trial, check, rng, miss: bool) -> dict[str, str]:
         """The answers to a check page: as asked, or (`miss`) as if the message went unseen."""
-        raise NotImplementedError
 
     # exclusions ----------------------------------------------------------------------------------
     def failed_checks(self, plan, slot, answers, rules):
@@ -152,8 +155,9 @@ class SideBySide(Design):
         failed = [c for c in slot.design["checks"] if not self.passed(answers, f"c{c['check']}_", c, rules)]
         return [f"failed {len(failed)} of {len(slot.design['checks'])} attention check(s)"] if failed else []
 
+    @abstractmethod
     def passed(self, answers, prefix: str, check: dict, rules: dict) -> bool:
-        raise NotImplementedError
+        """Whether a check page's answers (`prefix`: its "cN_") give what the check asked."""
 
     def exclusion_reasons(self, plan, records, responses, rules):
         reasons: dict[str, list[str]] = {}
