@@ -22,6 +22,7 @@ _WHERE = {
     "read_responses": "data", "read_study": "data",
     "figure6": "figure", "save_figure": "figure", "summary_table": "figure", "mixed_model": "mixed",
     "friedman_test": "ordinal", "ordinal_model": "ordinal", "wilcoxon_holm": "ordinal",
+    "ordinal_mixed_model": "ordinal_mixed",
     "DesignSimulation": "planning", "design_power": "planning", "participants_needed": "planning",
     "simulate_design": "planning", "true_effects": "planning",
     "appropriateness_pairs": "appropriateness", "appropriateness_summary": "appropriateness",

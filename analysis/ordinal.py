@@ -82,20 +82,29 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     return out
 
 
+def link_functions(link: str):
+    """The link's distribution function F, its density f, and f' and f''."""
+    if link == "logit":
+        def cdf(v):
+            with np.errstate(over="ignore"):  # exp(inf): the limit, 0
+                return 1 / (1 + np.exp(-v))
+
+        def pdf(v):
+            return cdf(v) * cdf(-v)
+        return (cdf, pdf, lambda v: pdf(v) * (cdf(-v) - cdf(v)),
+                lambda v: pdf(v) * ((cdf(-v) - cdf(v)) ** 2 - 2 * pdf(v)))
+    if link == "probit":
+        return stats.norm.cdf, stats.norm.pdf, (lambda v: -v * stats.norm.pdf(v)), (lambda v: (v * v - 1) * stats.norm.pdf(v))
+    raise AnalysisError(f"link {link!r}: the analytic standard errors know logit and probit")
+
+
 def _covariance(X: np.ndarray, y: np.ndarray, beta: np.ndarray, thresholds: np.ndarray, link: str,
                 groups: np.ndarray | None) -> np.ndarray:
     """The covariance of (beta, thresholds) of the cumulative-link model P(y <= j) = F(t_j - x'b)
     at its optimum, from the analytic Hessian of the log likelihood: model-based (its negative
     inverse), or clustered by `groups` (the sandwich H^-1 (sum over groups of s s') H^-1 with the
     small-sample factor G / (G - 1) (N - 1) / (N - P) that statsmodels applies)."""
-    if link == "logit":
-        cdf = lambda v: 1 / (1 + np.exp(-v))  # noqa: E731
-        pdf = lambda v: cdf(v) * (1 - cdf(v))  # noqa: E731
-        slope = lambda v: pdf(v) * (1 - 2 * cdf(v))  # noqa: E731 - the density's derivative
-    elif link == "probit":
-        cdf, pdf, slope = stats.norm.cdf, stats.norm.pdf, (lambda v: -v * stats.norm.pdf(v))
-    else:
-        raise AnalysisError(f"link {link!r}: the analytic standard errors know logit and probit")
+    cdf, pdf, slope, _ = link_functions(link)
     n, k = X.shape
     J = len(thresholds)
     eta = X @ beta

@@ -19,6 +19,7 @@ from analysis.data import AnalysisError, check_responses, index_scores, method_o
 from analysis.figure import figure6, save_figure, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
+from analysis.ordinal_mixed import ordinal_mixed_model
 from analysis.reliability import cronbach_alpha
 from analysis.repeated import paired_comparisons, rm_anova
 
@@ -157,8 +158,8 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     r = report.tables
     r["descriptives"] = summary_table(scores, order=order)
     tables = {name: [] for name in ("alpha", "rm_anova", "paired", "anova", "lsd", "effect_sizes", "mixed", "ordinal",
-                                    "friedman", "wilcoxon")}
-    settings = {"mixed": {}, "ordinal": {}}
+                                    "ordinal_mixed", "friedman", "wilcoxon")}
+    settings = {"mixed": {}, "ordinal": {}, "ordinal_mixed": {}}
     skipped = []
     present = set(scores["index"])  # the study's order of the indexes (the figure's), everywhere
     index_order = [i for i in (indexes or []) if i in present] + sorted(present - set(indexes or []))
@@ -176,6 +177,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
             "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference, order=order),
             "mixed": lambda: mixed_model(part, reference=reference, order=order),
             "ordinal": lambda: ordinal_model(items, reference=reference, order=order),
+            "ordinal_mixed": lambda: ordinal_mixed_model(items, reference=reference, order=order),
             "friedman": lambda: friedman_test(part, order=order),
             "wilcoxon": lambda: wilcoxon_holm(part, reference=reference, order=order),
         }
@@ -204,7 +206,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
                         .pivot_table(index="method", columns="position", values="participant", aggfunc="count",
                                      fill_value=0).reindex(methods).reset_index())
         r["balance"].columns = [str(c) for c in r["balance"].columns]
-    _write_blocks(report, responses, scores, lsd, reference, title, note, settings["ordinal"], names)
+    _write_blocks(report, responses, scores, lsd, reference, title, note, settings, names)
     if out is not None:
         _write(report, scores, lsd, reference, Path(out), {**names, "paired": r["paired"] if len(r["paired"]) else None,
                                                            "simulated": simulated_ratings(responses)})
@@ -259,7 +261,7 @@ def _exclusions(participants: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([counts, totals], ignore_index=True)
 
 
-def _write_blocks(report, responses, scores, lsd, reference, title, note, ordinal_settings, names):
+def _write_blocks(report, responses, scores, lsd, reference, title, note, settings, names):
     r, b = report.tables, report.blocks
     labels, index_names = names["labels"], names["index_names"]
     n_participants = responses["participant"].nunique()
@@ -322,10 +324,20 @@ def _write_blocks(report, responses, scores, lsd, reference, title, note, ordina
     b.append(("table", r["mixed"]))
     b.append(("p", "Cumulative-link (ordinal, logit) model of the item answers, standard errors clustered by participant; "
                    "estimates are log odds of a higher answer than under the reference."))
-    for index, settings in ordinal_settings.items():
-        b.append(("p", f"{index_names.get(index, index).capitalize()}: likelihood ratio chi2({settings['lr_df']}) = "
-                       f"{apa_number(settings['lr_chi2'])}, {apa_p(settings['lr_p'])}."))
-    b.append(("table", r["ordinal"].reindex(columns=["index", "term", "estimate", "se", "z", "p", "odds_ratio"])))
+    for index, fit in settings["ordinal"].items():
+        b.append(("p", f"{index_names.get(index, index).capitalize()}: likelihood ratio chi2({fit['lr_df']}) = "
+                       f"{apa_number(fit['lr_chi2'])}, {apa_p(fit['lr_p'])}."))
+    columns = ["index", "term", "estimate", "se", "z", "p", "odds_ratio"]
+    b.append(("table", r["ordinal"].reindex(columns=columns)))
+    b.append(("p", "Cumulative-link mixed model of the item answers (as R's ordinal::clmm, the Laplace approximation): "
+                   "random intercepts for participants and for sentences, so estimates are log odds of a higher answer "
+                   "for one participant and sentence."))
+    for index, fit in settings["ordinal_mixed"].items():
+        b.append(("p", f"{index_names.get(index, index).capitalize()}: likelihood ratio chi2({fit['lr_df']}) = "
+                       f"{apa_number(fit['lr_chi2'])}, {apa_p(fit['lr_p'])}; variance participant "
+                       f"{apa_number(fit['var_participant'])}, sentence {apa_number(fit['var_item'])}"
+                       + ("" if fit["converged"] else "; the optimizer did not converge") + "."))
+    b.append(("table", r["ordinal_mixed"].reindex(columns=columns)))
     b.append(("p", "Nonparametric: Friedman's test on each participant's mean per method, then Wilcoxon signed-rank tests "
                    "against the reference with Holm's correction."))
     b.append(("table", r["friedman"]))

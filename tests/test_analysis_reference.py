@@ -1,5 +1,5 @@
 """The statistics against R: aov, pairwise.t.test(pool.sd = TRUE, p.adjust.method = "none"),
-psych::alpha, lme4::lmer, ordinal::clm, binom.test, wilcox.test (paired, one-sample and
+psych::alpha, lme4::lmer, ordinal::clm, ordinal::clmm, binom.test, wilcox.test (paired, one-sample and
 Mann-Whitney), p.adjust and
 BradleyTerry2::BTm on the data sets in tests/r_reference/, balanced and
 unbalanced, plus the textbook PlantGrowth ANOVA. R's answers are stored in expected.csv (made by
@@ -15,7 +15,7 @@ import pingouin
 import pytest
 from scipy import stats
 
-from analysis import (anova_oneway, appropriateness_pairs, appropriateness_summary, bradley_terry, cronbach_alpha, fisher_lsd, mixed_model, ordinal_model, page_wilcoxon,
+from analysis import (anova_oneway, appropriateness_pairs, appropriateness_summary, bradley_terry, cronbach_alpha, fisher_lsd, mixed_model, ordinal_mixed_model, ordinal_model, page_wilcoxon,
                       preference_tests)
 
 HERE = Path(__file__).parent / "r_reference"
@@ -114,6 +114,29 @@ def test_ordinal_model_equals_clm():
     for j, threshold in enumerate(settings["thresholds"], 1):
         assert threshold == pytest.approx(r_value("ordinal_1", f"estimate:{j}|{j + 1}"), abs=1e-4)
     # equal to clm's optimum, so converged (BFGS's "precision loss" stop is judged by the gradient)
+    assert settings["converged"] and settings["gradient_max"] < settings["gradient_tolerance"]
+
+
+@pytest.mark.parametrize("name", datasets("clmm"))
+def test_ordinal_mixed_model_equals_clmm(name):
+    """clmm(score ~ method + (1 | participant) + (1 | sentence_id)) by the Laplace approximation;
+    clmm_2's sentence variance is at the boundary (clmm: 1e-10)."""
+    data = pd.read_csv(HERE / f"{name}.csv")
+    result = ordinal_mixed_model(data, reference="proposed")
+    settings = result.attrs["settings"]
+    # clmm's nlminb stops up to 1e-6 short of the optimum (max gradient 2e-3); ours is as high or higher
+    assert settings["llf"] == pytest.approx(r_value(name, "logLik"), abs=1e-6)
+    assert settings["llf"] >= r_value(name, "logLik") - 1e-9
+    assert settings["lr_chi2"] == pytest.approx(r_value(name, "lr_chi2"), abs=1e-5)
+    assert len(result) == 4
+    for _, row in result.iterrows():
+        assert row["estimate"] == pytest.approx(r_value(name, f"estimate:{r_term(row['term'])}"), abs=1e-4)
+        assert row["se"] == pytest.approx(r_value(name, f"se:{r_term(row['term'])}"), rel=1e-5)
+    for j, threshold in enumerate(settings["thresholds"], 1):
+        assert threshold == pytest.approx(r_value(name, f"estimate:{j}|{j + 1}"), abs=2e-4)
+    assert settings["var_participant"] == pytest.approx(r_value(name, "var:participant"), rel=1e-3)
+    assert settings["var_item"] == pytest.approx(r_value(name, "var:sentence_id"), rel=1e-3, abs=1e-8)
+    assert settings["singular"] == (name == "clmm_2")
     assert settings["converged"] and settings["gradient_max"] < settings["gradient_tolerance"]
 
 

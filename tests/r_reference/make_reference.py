@@ -117,6 +117,11 @@ def main():
     data["repeated_2"] = data["repeated_2"].drop(data["repeated_2"].index[
         (data["repeated_2"]["participant"] == data["repeated_2"]["participant"].iloc[0])
         & (data["repeated_2"]["method"] == "random")])
+    # item answers with their sentences, for the mixed ordinal model (clmm); the second small, its
+    # sentences' variance near zero
+    for i, (participants, seed, index) in enumerate(((40, 15, "likeability"), (12, 16, "correlation")), 1):
+        responses = simulate_ratings(participants=participants, seed=seed)
+        data[f"clmm_{i}"] = responses[responses["index"] == index][["participant", "sentence_id", "method", "score"]]
     for name, table in data.items():
         table.to_csv(HERE / f"{name}.csv", index=False)
     subprocess.run(["Rscript", str(HERE / "reference.R"), str(HERE)], check=True)

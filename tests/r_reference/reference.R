@@ -48,6 +48,20 @@ for (f in sort(list.files(folder, pattern = "^ordinal_.*\\.csv$"))) {
   for (term in rownames(cf)) { put(name, paste0("estimate:", term), cf[term, 1]); put(name, paste0("se:", term), cf[term, 2]) }
   put(name, "logLik", as.numeric(logLik(m)))
 }
+for (f in sort(list.files(folder, pattern = "^clmm_.*\\.csv$"))) {
+  name <- sub("\\.csv$", "", f)
+  d <- read.csv(file.path(folder, f), stringsAsFactors = FALSE)
+  d$method <- relevel(factor(d$method), ref = "proposed")
+  d$score <- factor(d$score, ordered = TRUE)
+  m <- clmm(score ~ method + (1 | participant) + (1 | sentence_id), data = d, link = "logit")
+  cf <- summary(m)$coefficients
+  for (term in rownames(cf)) { put(name, paste0("estimate:", term), cf[term, 1]); put(name, paste0("se:", term), cf[term, 2]) }
+  vc <- VarCorr(m)
+  for (g in names(vc)) put(name, paste0("var:", g), vc[[g]][1, 1])
+  put(name, "logLik", as.numeric(logLik(m)))
+  m0 <- clmm(score ~ (1 | participant) + (1 | sentence_id), data = d, link = "logit")
+  put(name, "lr_chi2", anova(m0, m)$LR.stat[2])
+}
 for (f in sort(list.files(folder, pattern = "^preference_.*\\.csv$"))) {
   name <- sub("\\.csv$", "", f)
   d <- read.csv(file.path(folder, f), stringsAsFactors = FALSE)
