@@ -14,13 +14,16 @@ from core.errors import UserError
 
 def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=GENERATIVE_METHODS,
                      seed: int = 0, max_clips: int | None = None, progress: bool = True, corpus=None,
-                     also: dict[str, str | Path] | None = None, split: str = "test"):
+                     also: dict[str, str | Path] | None = None, split: str = "test", features="default",
+                     bootstrap: int = 2000, reference: str = "proposed"):
     """Every method (the proposed one from `checkpoint`, default the shipped one) against ground
     truth on the test split of a corpus: `source`, a `model.corpus.source.CorpusSource` or a path
     (None: the default synthetic corpus); `corpus`: that corpus, when it is already loaded;
     `also`: more checkpoints of the proposed model, by row name, in the same table (the same
     feature model and classifier judge them all); `split`: "test", or "val" to choose among
-    checkpoints without looking at the test. Returns a
+    checkpoints without looking at the test; `features`: FGD's feature model (default, refit or a
+    file); `bootstrap` clip resamples for the intervals and each method's paired difference from
+    `reference` (0: none). Returns a
     `model.evaluation.harness.EvaluationResult`."""
     from model.corpus.source import CorpusSource
     from model.evaluation.harness import evaluate_generators
@@ -35,7 +38,8 @@ def evaluate_methods(source=None, checkpoint: str | Path | None = None, methods=
                             param="also")
         built[name] = get_method("proposed", checkpoint=path)
     result = evaluate_generators(location, {name: as_evaluated(m) for name, m in built.items()}, seed=seed,
-                                 max_clips=max_clips, progress=progress, corpus=corpus, split=split)
+                                 max_clips=max_clips, progress=progress, corpus=corpus, split=split,
+                                 features=features, bootstrap=bootstrap, reference=reference)
     if "proposed" in built:
         result.settings["checkpoint"] = built["proposed"].generator.path.name
     if also:

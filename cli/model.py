@@ -66,8 +66,23 @@ def add_commands(commands, common) -> None:
     evaluate.add_argument("--json", action="store_true", help="print JSON instead of the table")
     evaluate.add_argument("--also", nargs="+", action="extend", default=[], metavar="NAME=CKPT",
                           help="more checkpoints of the proposed model, each a row NAME in the same table")
+    evaluate.add_argument("--feature-model", default="default", metavar="default|refit|FILE",
+                          help="FGD's feature model: the shipped one (default), one fitted on the corpus's training "
+                               "split at this call (refit, as before one shipped), or a file from `feature-model`")
+    evaluate.add_argument("--bootstrap", type=int, default=2000, metavar="N",
+                          help="clip resamples for the 95%% intervals and the paired differences (default 2000; 0: none)")
+    evaluate.add_argument("--reference", default="proposed",
+                          help="the row every other method's paired difference is taken from (default proposed)")
     corpus_options(evaluate)
     evaluate.set_defaults(run=_run_evaluate)
+
+    features = commands.add_parser("feature-model", parents=[common],
+                                   help="train FGD's feature model on a corpus's training split (for evaluate --feature-model)")
+    features.add_argument("--out", type=Path, required=True, help="the feature model file to write")
+    features.add_argument("--seed", type=int, default=0, help="seed of its weights and batch order (default 0)")
+    features.add_argument("--epochs", type=int, default=30, help="passes over the training windows (default 30)")
+    corpus_options(features)
+    features.set_defaults(run=_run_feature_model)
 
 
 def _run_train(args) -> None:
@@ -103,7 +118,30 @@ def _run_evaluate(args) -> None:
         if not Path(path).is_file():
             raise UserError(f"--also {text!r}: no checkpoint file {path}")
         also[name] = Path(path)
+    if args.bootstrap < 0:
+        raise UserError("--bootstrap must be 0 (no intervals) or more resamples")
+    if args.feature_model not in ("default", "refit") and not Path(args.feature_model).is_file():
+        raise UserError(f"--feature-model {args.feature_model}: no such file; give default, refit or a file made by "
+                        "`gesture-study feature-model --out PATH`")
     result = evaluate_methods(corpus_source(args), args.checkpoint, seed=args.seed, max_clips=args.max_clips,
-                              progress=not args.json, also=also, split=args.split)
+                              progress=not args.json, also=also, split=args.split, features=args.feature_model,
+                              bootstrap=args.bootstrap, reference=args.reference)
     print(json.dumps(result.to_dict(), indent=1) if args.json else result.table())
 
+
+
+def _run_feature_model(args) -> None:
+    from model.evaluation.feature_model import MotionAutoencoder, motion_windows
+
+    if args.epochs < 1:
+        raise UserError("--epochs must be at least 1")
+    check_output_file(args.out, "--out")
+    source = corpus_source(args)
+    location = source.location()
+    train = source.load(splits=("train",)).split("train")
+    if not train:
+        raise UserError(f"{location}: the corpus has no training clips to fit the feature model on")
+    windows = motion_windows([c.motion.poses for c in train])
+    model = MotionAutoencoder(epochs=args.epochs, seed=args.seed).fit(windows)
+    digest = model.save(args.out, {"corpus": Path(location).name, "clips": len(train), "windows": len(windows)})
+    print(f"feature model {args.out}: {len(windows)} windows of {len(train)} training clips; sha256 {digest}")

@@ -16,7 +16,7 @@ QUIET = dict(progress=False, log=lambda *a: None)
 def _windows(corpus_path, length=30):
     """Joint-coordinate windows (N, length, 16) of a corpus's training clips, centred."""
     from model.corpus.ted import load_corpus
-    from model.evaluation.metrics import motion_windows
+    from model.evaluation.feature_model import motion_windows
 
     corpus = load_corpus(corpus_path, progress=False)
     poses = [clip.motion.poses.reshape(len(clip.motion.poses), -1) for clip in corpus.split("train")]

@@ -196,8 +196,14 @@ def test_the_evaluation_table_keeps_huge_figures_apart():
             "paper_recipe": {"mae": 127.127, "acceleration": 11201.26, "acceleration_ratio": 2601.43, "jerk": 266515.3,
                              "jerk_ratio": 3938.23, "diversity": 2137.616, "fgd": 6487256.256, "semantic": 0.326}}
     lines = EvaluationResult(rows, {"split": "test"}).table().splitlines()
-    assert lines[0].split() == ["method", "MAE", "accel", "accel/GT", "jerk", "jerk/GT", "diversity", "FGD", "semantic"]
-    assert lines[2].split() == ["paper_recipe", "127.127", "11201.26", "2601.43", "266515.3", "3938.23", "2137.62",
-                                "6487256.256", "0.326"]
+    assert lines[0].split() == ["method", "MAE", "accel/GT", "jerk/GT", "diversity", "FGD", "semantic"]
+    assert lines[2].split() == ["paper_recipe", "127.127", "2601.43", "3938.23", "2137.62", "6487256.256", "0.326"]
     assert lines[1].split()[-1] == "-" and lines[-1] == "settings: split:test"
     assert len({len(line) for line in lines[:3]}) == 1  # the columns line up
+    # with intervals and a difference from a reference: each figure with its interval, still aligned
+    intervals = {"paper_recipe": {"fgd": [6000000.0, 7000000.0], "mae": [120.0, 130.0]}}
+    differences = {"ground_truth": {"fgd": [-6487256.256, -7000000.0, -6000000.0]}}
+    lines = EvaluationResult(rows, {"split": "test", "reference": "paper_recipe"}, intervals, differences).table().splitlines()
+    assert "127.127 [120.000, 130.000]" in lines[2] and "6487256.256 [6000000.000, 7000000.000]" in lines[2]
+    assert lines[4] == "difference from paper_recipe (paired: the same clip resamples; 95% interval)"
+    assert "-6487256.256 [-7000000.000, -6000000.000]" in lines[6] and len({len(line) for line in lines[:3]}) == 1

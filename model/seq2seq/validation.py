@@ -26,7 +26,7 @@ class ValidationWindows:
     once on training windows (the m generated frames of each)."""
 
     def __init__(self, data, config, fit_windows: int = 8000):
-        from model.evaluation.metrics import MotionAutoencoder
+        from model.evaluation.feature_model import MotionAutoencoder
 
         self.data, self.config, n = data, config, config.window.n_seed
         rng = np.random.default_rng(config.seed)
@@ -43,7 +43,7 @@ class ValidationWindows:
     @torch.no_grad()
     def __call__(self, model, device, contents=None) -> dict:
         """`contents` (the clip judge's) is not needed here: the windows run on `model` itself."""
-        from model.evaluation.metrics import frechet_distance
+        from model.evaluation.numerical import frechet_distance
 
         model.eval()
         n, outputs = self.config.window.n_seed, []
