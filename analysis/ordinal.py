@@ -33,17 +33,8 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     """
     from statsmodels.miscmodels.ordinal_model import OrderedModel
 
-    columns = [dv, between] + ([cluster] if cluster else [])
-    require_columns(data, columns, "the ordinal model")
-    clean = data[columns].dropna()
-    levels = method_order(clean[between], order)
-    reference = levels[0] if reference is None else reference
-    if reference not in levels:
-        raise AnalysisError(f"no {between} {reference!r} to compare against")
-    others = [m for m in levels if m != reference]
-    categories = np.sort(clean[dv].unique())
-    if len(categories) < 2 or not others:
-        raise AnalysisError("the ordinal model needs at least two answer categories and two methods")
+    clean, reference, others, categories = answers_design(data, dv, between, [cluster] if cluster else [], reference,
+                                                          order, "the ordinal model")
     X = pd.DataFrame({f"{between}[{m}]": (clean[between] == m).to_numpy(float) for m in others})
     y = pd.Categorical(clean[dv], categories=categories, ordered=True)
     model = OrderedModel(y, X, distr=link)
@@ -80,6 +71,24 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
         "lr_chi2": lr, "lr_df": k, "lr_p": float(stats.chi2.sf(lr, k)), "n_obs": len(clean),
         "converged": converged, "gradient_max": gradient, "gradient_tolerance": GRADIENT_TOLERANCE}
     return out
+
+
+def answers_design(data: pd.DataFrame, dv: str, between: str, grouping: list[str], reference, order, purpose: str):
+    """The rows an ordinal model fits (`dv`, `between` and the `grouping` columns, none missing),
+    its reference method (default the first of `order`, else the first to appear), the other
+    methods and the answer categories; a one-line AnalysisError where there is nothing to fit."""
+    columns = [dv, between, *grouping]
+    require_columns(data, columns, purpose)
+    clean = data[columns].dropna()
+    levels = method_order(clean[between], order)
+    reference = levels[0] if reference is None else reference
+    if reference not in levels:
+        raise AnalysisError(f"no {between} {reference!r} to compare against; there are {', '.join(map(str, levels))}")
+    others = [m for m in levels if m != reference]
+    categories = np.sort(clean[dv].unique())
+    if len(categories) < 2 or not others:
+        raise AnalysisError(f"{purpose} needs at least two answer categories and two methods")
+    return clean, reference, others, categories
 
 
 def link_functions(link: str):

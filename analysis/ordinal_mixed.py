@@ -29,8 +29,8 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-from analysis.data import AnalysisError, method_order, require_columns
-from analysis.ordinal import link_functions
+from analysis.data import AnalysisError
+from analysis.ordinal import answers_design, link_functions
 
 BOUNDARY = 1e-3  # a standard deviation below this is at the boundary: left out of the Hessian, as clmm
 # The random effects' mode: Newton until max |gradient| < INNER_TOLERANCE (clmm stops at 1e-4; the
@@ -214,17 +214,8 @@ def ordinal_mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "m
     >>> fit.attrs["settings"]["var_participant"] > 0
     True
     """
-    columns = [dv, between, participant, item]
-    require_columns(data, columns, "the mixed ordinal model")
-    clean = data[columns].dropna()
-    levels = method_order(clean[between], order)
-    reference = levels[0] if reference is None else reference
-    if reference not in levels:
-        raise AnalysisError(f"no {between} {reference!r} to compare against; there are {', '.join(map(str, levels))}")
-    others = [m for m in levels if m != reference]
-    categories = np.sort(clean[dv].unique())
-    if len(categories) < 2 or not others:
-        raise AnalysisError("the mixed ordinal model needs at least two answer categories and two methods")
+    clean, reference, others, categories = answers_design(data, dv, between, [participant, item], reference, order,
+                                                          "the mixed ordinal model")
     p_codes, p_levels = pd.factorize(clean[participant], sort=True)
     s_codes, s_levels = pd.factorize(clean[item], sort=True)
     if len(p_levels) < 2 or len(s_levels) < 2:

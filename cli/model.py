@@ -14,6 +14,19 @@ from core.paths import check_output_file
 TRAIN_FLAGS = {"continuity": "--continuity-weight", "variance": "--variance-weight", "velocity": "--velocity-weight"}
 
 
+def seed_list(text: str) -> list[int]:
+    """'0,1,2' -> [0, 1, 2]: distinct whole numbers."""
+    import argparse
+
+    try:
+        seeds = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: write seeds as whole numbers with commas, e.g. 0,1,2") from None
+    if len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"{text!r}: each seed once")
+    return seeds
+
+
 def add_commands(commands, common) -> None:
     train = commands.add_parser("train", parents=[common], help="train the proposed model")
     train.add_argument("--out", type=Path, required=True, help="checkpoint to write (the best epoch); OUT.state resumes")
@@ -21,6 +34,9 @@ def add_commands(commands, common) -> None:
     train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
                        help="where to train; auto takes CUDA when present (default auto)")
     train.add_argument("--seed", type=int, default=0, help="seed of the weights, batch order and dropout (default 0)")
+    train.add_argument("--seeds", type=seed_list, default=None, metavar="S,S,...",
+                       help="train the recipe once per seed (OUT.seedS.pt each), judge each on the validation clips "
+                            "and report their mean and spread (OUT.seeds.json)")
     train.add_argument("--resume", action="store_true", help="continue from OUT.state")
     train.add_argument("--lr", type=positive_float, default=1e-4, help="Adam learning rate (the paper: 1e-4)")
     train.add_argument("--batch-size", type=int, default=64, help="windows per step, per process (default 64, as the paper)")
@@ -45,6 +61,9 @@ def add_commands(commands, common) -> None:
                             "validation loss (the paper)")
     train.add_argument("--adversarial-weight", type=float, default=0.0,
                        help="weight of a motion critic's term (default 0: none, as the paper)")
+    train.add_argument("--critic-lr", type=positive_float, default=1e-4, help="the critic's Adam learning rate (default 1e-4)")
+    train.add_argument("--critic-norm", default="none", choices=("none", "spectral"),
+                       help="spectral: hold each critic layer's spectral norm at 1 (default none)")
     train.add_argument("--weight-average", type=float, default=0.0, metavar="DECAY",
                        help="validate, judge and save a moving average of the weights over the steps, "
                             "with this decay per step (default 0: the weights themselves)")
@@ -94,10 +113,22 @@ def _run_train(args) -> None:
                          window=WindowConfig(stride=args.stride), word_dropout=args.word_dropout,
                          seed_noise=args.seed_noise, lr_schedule=args.lr_schedule, select=args.select,
                          adversarial_weight=args.adversarial_weight, weight_average=args.weight_average,
+                         critic_lr=args.critic_lr, critic_norm=args.critic_norm,
                          loss=LossWeights(continuity=args.continuity_weight, variance=args.variance_weight,
                                           variance_mode=args.variance_mode, velocity=args.velocity_weight,
                                           spread_space=args.spread_space))
     config.check()
+    if args.seeds is not None:
+        from model.seq2seq.seeds import seed_path, seeds_table, summary_path, train_seeds
+
+        for seed in args.seeds:
+            check_output_file(seed_path(args.out, seed), "--out")
+        check_output_file(summary_path(args.out), "--out")
+        made = train_seeds(corpus_source(args), args.out, config, args.seeds, resume=args.resume,
+                           vectors_path=args.vectors, init=args.init, keep_epochs=args.keep_epochs)
+        print(seeds_table(made))
+        print(f"each seed's figures: {summary_path(args.out)}")
+        return
     check_output_file(args.out, "--out")
     check_output_file(args.out.with_name(args.out.name + ".state"), "--out")
     result = train(corpus_source(args), args.out, config, resume=args.resume, vectors_path=args.vectors,

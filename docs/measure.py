@@ -36,19 +36,49 @@ NAMES = {"ground_truth": "ground truth", "proposed": "proposed", "nearest_neighb
 
 def evaluation_table() -> str:
     """The shipped checkpoint and every method on the default corpus's test split (`gesture-study
-    evaluate`, seed 0)."""
+    evaluate`, seed 0): the figures with their 95% intervals over clip resamples, the real-vs-real
+    row, GENEA's numerical measures, each method's paired difference from the proposed one, and the
+    arms' joints' acceleration ratios."""
     from baselines.evaluation import evaluate_methods
+    from core.skeleton import JOINTS
 
     result = evaluate_methods(None, seed=0, progress=False)
-    rows = ["| method | MAE | accel/GT | jerk/GT | diversity | FGD | semantic |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    names = {**NAMES, "real_vs_real": "real vs real (halves)"}
+
+    def cell(name, key, digits):
+        value, interval = result.rows[name].get(key), result.intervals.get(name, {}).get(key)
+        if value is None:
+            return "-"
+        text = "0" if value == 0 else f"{value:.{digits}f}"
+        return f"{text} [{interval[0]:.{digits}f}, {interval[1]:.{digits}f}]" if interval and value != 0 else text
+
+    def table(columns, rows):
+        lines = ["| method | " + " | ".join(h for _, h, _ in columns) + " |", "|" + " --- |" * (len(columns) + 1)]
+        return lines + [f"| {names.get(n, n)} | " + " | ".join(cell(n, k, d) for k, _, d in columns) + " |" for n in rows]
+
+    main = [("mae", "MAE", 3), ("acceleration_ratio", "accel/GT", 2), ("jerk_ratio", "jerk/GT", 2),
+            ("diversity", "diversity", 2), ("fgd", "FGD", 2), ("semantic", "semantic", 3)]
+    genea = [("step_fd", "step FD", 2), ("pose_fd", "pose FD", 3), ("speed_hellinger", "speed H", 3),
+             ("acceleration_hellinger", "accel H", 3), ("cca", "CCA", 3)]
+    out = table(main, result.rows) + ["", "GENEA's numerical measures:", ""] + table(genea, result.rows)
+    columns = [("fgd", "FGD", 2), ("semantic", "semantic", 3), ("step_fd", "step FD", 2), ("cca", "CCA", 3)]
+    out += ["", "Each method minus the proposed one, paired over the same clip resamples:", "",
+            "| method | " + " | ".join(h for _, h, _ in columns) + " |", "|" + " --- |" * (len(columns) + 1)]
+    for name, differences in result.differences.items():
+        out.append(f"| {names.get(name, name)} | " + " | ".join(
+            "{:+.{d}f} [{:+.{d}f}, {:+.{d}f}]".format(*differences[k], d=d) for k, _, d in columns) + " |")
+    arms = [i for i, j in enumerate(JOINTS) if j.split("_")[-1] in ("shoulder", "elbow", "wrist")]
+    out += ["", "Each arm joint's mean acceleration / ground truth's:", "",
+            "| method | " + " | ".join(JOINTS[i].replace("_", " ") for i in arms) + " |", "|" + " --- |" * (len(arms) + 1)]
     for name, row in result.rows.items():
-        mae = "0" if row["mae"] == 0 else f"{row['mae']:.3f}"
-        fgd = "0" if row["fgd"] == 0 else f"{row['fgd']:.2f}"
-        rows.append(f"| {NAMES.get(name, name)} | {mae} | {row['acceleration_ratio']:.2f} | {row['jerk_ratio']:.2f} | "
-                    f"{row['diversity']:.2f} | {fgd} | {row['semantic']:.3f} |")
-    clips = result.settings.get("clips")
+        if name not in ("ground_truth", "real_vs_real"):
+            low, high = result.intervals[name]["joint_acceleration_ratio"]
+            out.append(f"| {names.get(name, name)} | " + " | ".join(
+                f"{row['joint_acceleration_ratio'][i]:.2f} [{low[i]:.2f}, {high[i]:.2f}]" for i in arms) + " |")
+    s = result.settings
     return _fragment("`./dev run python docs/measure.py evaluation` (`gesture-study evaluate`: the shipped checkpoint, "
-                     f"the default corpus's test split{f', {clips} clips' if clips else ''}, seed 0)", "\n".join(rows))
+                     f"the default corpus's test split, {s['clips']} clips, seed 0, feature model {s['feature_model']}, "
+                     f"{s['bootstrap']} clip resamples)", "\n".join(out))
 
 
 def table_1() -> str:
@@ -209,7 +239,9 @@ BENCHMARKS = {"bench_demo_full": ("bench_demo.py", ["--full"]), "bench_demo_quic
               "bench_inference": ("bench_inference.py", []), "bench_training": ("bench_training.py", []),
               "bench_stimuli": ("bench_stimuli.py", []), "bench_analysis": ("bench_analysis.py", []),
               "bench_robot": ("bench_robot.py", []), "bench_ingest": ("bench_ingest.py", []),
-              "bench_retarget": ("bench_retarget.py", []), "bench_server": ("bench_server.py", [])}
+              "bench_retarget": ("bench_retarget.py", []), "bench_server": ("bench_server.py", []),
+              "bench_ordinal_mixed": ("bench_ordinal_mixed.py", []),
+              "check_genea": ("check_genea.py", [])}  # needs $GENEA_EVALUATIONS: a checkout of genea_numerical_evaluations
 
 
 def run_benchmark(name: str) -> str:

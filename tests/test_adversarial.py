@@ -152,3 +152,30 @@ def test_keep_epochs_writes_every_epochs_checkpoint(small_corpus, tmp_path):
         torch.testing.assert_close(second["state_dict"][key], value, rtol=0, atol=0)
     assert not torch.equal(first["state_dict"]["post.weight"], second["state_dict"]["post.weight"])
     assert GestureGenerator(tmp_path / "m.epoch01.pt").generate("we hold the whole world", 2.0).poses.shape == (24, 8, 2)
+
+
+def test_a_spectral_critic_holds_each_layers_spectral_norm_at_one_and_resumes_only_as_one(small_corpus, tmp_path):
+    torch.manual_seed(0)
+    critic, plain = MotionCritic(16, spectral=True), MotionCritic(16)
+    with torch.no_grad():  # weights grown tenfold, as a critic's can over a long game
+        for layer in critic.net:
+            if isinstance(layer, torch.nn.Conv1d):
+                layer.parametrizations.weight.original.mul_(10)
+        for layer in plain.net:
+            if isinstance(layer, torch.nn.Conv1d):
+                layer.weight.mul_(10)
+    windows = _windows(small_corpus)[:16]
+    for _ in range(100):  # one power iteration per forward pass in training mode: an estimate that converges
+        critic(windows)
+
+    def norms(net):
+        return [torch.linalg.matrix_norm(m.weight.detach().reshape(m.weight.shape[0], -1), ord=2).item()
+                for m in net.net if isinstance(m, torch.nn.Conv1d)]
+    assert norms(critic) == pytest.approx([1.0] * 4, abs=0.02)
+    assert min(norms(plain)) > 5
+    out = tmp_path / "s.pt"
+    config = dict(seed=3, adversarial_weight=0.5, critic_norm="spectral", **TINY)
+    train(small_corpus, out, TrainConfig(epochs=1, **config), **QUIET)
+    with pytest.raises(UserError, match="s.pt.state's critic was trained with critic norm spectral; resume with the "
+                                        "same critic_norm"):
+        train(small_corpus, out, TrainConfig(epochs=2, **{**config, "critic_norm": "none"}), resume=True, **QUIET)

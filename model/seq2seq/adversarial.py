@@ -27,13 +27,16 @@ from torch import nn
 class MotionCritic(nn.Module):
     """Scores (B,) for motion windows (B, T, C) of joint coordinates: near 1 for people's, 0 for generated."""
 
-    def __init__(self, channels: int = 16, width: int = 64):
+    def __init__(self, channels: int = 16, width: int = 64, spectral: bool = False):
         super().__init__()
+        # spectral: each layer's largest singular value held at 1 (one power iteration a step), which
+        # bounds how sharply the critic can turn and so how hard it can push the network
+        norm = nn.utils.parametrizations.spectral_norm if spectral else (lambda layer: layer)
         self.net = nn.Sequential(
-            nn.Conv1d(2 * channels, width, 3, padding=1), nn.LeakyReLU(0.2),
-            nn.Conv1d(width, width, 4, stride=2, padding=1), nn.LeakyReLU(0.2),
-            nn.Conv1d(width, width, 4, stride=2, padding=1), nn.LeakyReLU(0.2),
-            nn.Conv1d(width, 1, 3, padding=1),
+            norm(nn.Conv1d(2 * channels, width, 3, padding=1)), nn.LeakyReLU(0.2),
+            norm(nn.Conv1d(width, width, 4, stride=2, padding=1)), nn.LeakyReLU(0.2),
+            norm(nn.Conv1d(width, width, 4, stride=2, padding=1)), nn.LeakyReLU(0.2),
+            norm(nn.Conv1d(width, 1, 3, padding=1)),
         )
 
     def forward(self, windows: torch.Tensor) -> torch.Tensor:
@@ -79,7 +82,7 @@ class Critic:
         if config.adversarial_weight <= 0:
             return None
         torch.manual_seed(config.seed + 7919)  # its own seed: the network's initial weights stay as without it
-        module = MotionCritic(channels).to(processes.device)
+        module = MotionCritic(channels, spectral=config.critic_norm == "spectral").to(processes.device)
         net = processes.wrap(module)
         optimizer = torch.optim.Adam(module.parameters(), lr=config.critic_lr, betas=(0.5, 0.999))
         return cls(module, net, optimizer)

@@ -59,6 +59,7 @@ class TrainConfig:
     select: str = "val_clip_fgd"  # the epoch kept: lowest "val_clip_fgd", "val_fgd" (`validation.py`) or "val_loss"
     adversarial_weight: float = 0.0  # the critic's term (`adversarial.py`); 0: no critic, as the paper
     critic_lr: float = 1e-4
+    critic_norm: str = "none"  # "spectral": each critic layer's spectral norm held at 1 (Miyato et al. 2018)
     weight_average: float = 0.0  # decay of a moving average of the weights over the steps; 0: none
 
     def check(self) -> None:
@@ -80,7 +81,10 @@ class TrainConfig:
         if not 0 <= self.weight_average < 1:
             raise UserError("{param} is a decay per step from 0 (none) to below 1, such as 0.998",
                             param="weight_average")
-        choices = {"lr_schedule": ("cosine", "constant"), "select": tuple(SELECTIONS), "device": ("auto", "cpu", "cuda")}
+        if not (self.critic_lr > 0 and math.isfinite(self.critic_lr)):
+            raise UserError(f"{{param}} must be a positive number, not {self.critic_lr}", param="critic_lr")
+        choices = {"lr_schedule": ("cosine", "constant"), "select": tuple(SELECTIONS), "device": ("auto", "cpu", "cuda"),
+                   "critic_norm": ("none", "spectral")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise UserError(f"{{param}} must be one of {', '.join(allowed)}, not {getattr(self, name)!r}", param=name)
@@ -281,6 +285,9 @@ def check_resumable(state: dict, state_path: Path, config: TrainConfig) -> None:
     if chosen_by != config.select:  # its best so far is in another measure
         raise UserError(f"{state_path} chose its best epoch by {chosen_by}; resume with the same {{param}} "
                         f"({chosen_by})", param="select")
+    if theirs.get("critic_norm", "none") != config.critic_norm:  # its critic's weights are another layer's
+        raise UserError(f"{state_path}'s critic was trained with critic norm {theirs.get('critic_norm', 'none')}; "
+                        "resume with the same {param}", param="critic_norm")
     decay = theirs.get("weight_average", 0.0)
     if decay != config.weight_average:  # its averaged weights so far are another average
         raise UserError(f"{state_path} averaged its weights with decay {decay}; resume with the same {{param}} "

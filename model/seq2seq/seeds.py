@@ -1,0 +1,86 @@
+"""One recipe on several seeds (`gesture-study train --seeds 0,1,2`): a recipe is judged by what it
+gives on any seed, not by its luckiest one.
+
+Each seed trains as `train` does (OUT with `.seedN` before its suffix) and its kept checkpoint is
+then judged on the validation clips, as `gesture-study evaluate --split val` judges them (the
+shipped feature model, no intervals); the test split is not looked at. The summary (mean, SD,
+range over the seeds) and each seed's figures go to OUT with `.seeds.json` for its suffix, and
+`goals` says which of the recipe goals hold on every seed.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from core.skeleton import JOINTS
+
+FIGURES = ("fgd", "semantic", "acceleration_ratio", "jerk_ratio", "step_fd", "speed_hellinger", "cca")
+ARMS = [i for i, joint in enumerate(JOINTS) if joint.split("_")[-1] in ("shoulder", "elbow", "wrist")]
+# the recipe goals, on the validation clips: (what, test of the seeds' figures)
+GOALS = {
+    "mean FGD at most 1.0": lambda runs: np.mean([r["fgd"] for r in runs]) <= 1.0,
+    "no seed's FGD above 1.3": lambda runs: max(r["fgd"] for r in runs) <= 1.3,
+    "semantic check at least 0.55 on every seed": lambda runs: min(r["semantic"] for r in runs) >= 0.55,
+    "every arm joint's accel/GT within 0.7-1.3 on every seed":
+        lambda runs: all(0.7 <= x <= 1.3 for r in runs for x in r["arm_acceleration_ratio"].values()),
+}
+
+
+def seed_path(out: str | Path, seed: int) -> Path:
+    out = Path(out)
+    return out.with_name(f"{out.stem}.seed{seed}{out.suffix}")
+
+
+def summary_path(out: str | Path) -> Path:
+    return Path(out).with_suffix(".seeds.json")
+
+
+def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: bool = True, log=print, **train_options) -> dict:
+    """Train `config` once per seed and judge each kept checkpoint on the validation clips; returns
+    (and writes to `summary_path(out)`) each seed's figures, their mean, SD and range, and the goals."""
+    from baselines.evaluation import evaluate_methods
+    from core.paths import write_text_atomically
+    from model.corpus.source import CorpusSource
+    from model.seq2seq.checkpoint import load_file
+    from model.seq2seq.train import train
+
+    source = CorpusSource.of(corpus)
+    loaded = source.load(progress)
+    runs = []
+    for seed in seeds:
+        path = seed_path(out, seed)
+        log(f"seed {seed}: training {path}")
+        trained = train(source, path, replace(config, seed=seed), progress=progress, log=log, **train_options)
+        row = evaluate_methods(source, path, methods=("proposed",), split="val", bootstrap=0, corpus=loaded,
+                               progress=progress).rows["proposed"]
+        runs.append({"seed": seed, "checkpoint": str(path), "epoch": load_file(path).get("epoch"), "best_by": trained["best_by"],
+                     **{k: row[k] for k in FIGURES if row.get(k) is not None},
+                     "arm_acceleration_ratio": {JOINTS[i]: row["joint_acceleration_ratio"][i] for i in ARMS}})
+    summary = {k: {"mean": float(np.mean([r[k] for r in runs])), "sd": float(np.std([r[k] for r in runs], ddof=1))
+                   if len(runs) > 1 else 0.0, "min": float(min(r[k] for r in runs)), "max": float(max(r[k] for r in runs))}
+               for k in FIGURES if all(k in r for r in runs)}
+    made = {"split": "val", "seeds": list(seeds), "config": {k: v for k, v in config.to_dict().items() if k != "seed"},
+            "runs": runs, "summary": summary, "goals": {goal: bool(test(runs)) for goal, test in GOALS.items()}}
+    write_text_atomically(summary_path(out), json.dumps(made, indent=1))
+    return made
+
+
+def seeds_table(made: dict) -> str:
+    """Each seed's validation figures, their mean (SD) and range, and the goals."""
+    header = ["seed", "epoch", "FGD", "semantic", "accel/GT", "step FD", "arms' accel/GT"]
+    lines = ["  ".join(f"{h:>14}" for h in header)]
+    for r in made["runs"]:
+        arms = r["arm_acceleration_ratio"].values()
+        lines.append("  ".join(f"{c:>14}" for c in (r["seed"], r["epoch"], f"{r['fgd']:.3f}", f"{r['semantic']:.3f}",
+                                                   f"{r['acceleration_ratio']:.2f}", f"{r['step_fd']:.2f}",
+                                                   f"{min(arms):.2f}-{max(arms):.2f}")))
+    s = made["summary"]
+    lines.append("  ".join(f"{c:>14}" for c in ("mean (SD)", "", *(f"{s[k]['mean']:.3f} ({s[k]['sd']:.3f})" for k in
+                                                                  ("fgd", "semantic", "acceleration_ratio", "step_fd")), "")))
+    lines.append(f"on the validation clips, seeds {', '.join(map(str, made['seeds']))}; goals: " +
+                 "; ".join(f"{goal}: {'met' if ok else 'NOT met'}" for goal, ok in made["goals"].items()))
+    return "\n".join(lines)

@@ -1,0 +1,38 @@
+"""One recipe on several seeds (`train --seeds`): each seed's kept checkpoint judged on the
+validation clips as `evaluate --split val` judges it, their mean and spread, and the goals."""
+
+import json
+
+import numpy as np
+import pytest
+
+from baselines.evaluation import evaluate_methods
+from cli.main import main
+from model.seq2seq.seeds import GOALS, seed_path, summary_path, train_seeds
+from model.seq2seq.train import TrainConfig
+from test_train import TINY
+
+
+def test_each_seed_is_trained_and_judged_on_the_validation_clips(small_corpus, tmp_path):
+    out = tmp_path / "r.pt"
+    made = train_seeds(small_corpus, out, TrainConfig(epochs=1, **TINY), [5, 6], progress=False, log=lambda *a: None)
+    assert [r["seed"] for r in made["runs"]] == [5, 6] and made["split"] == "val"
+    assert json.loads(summary_path(out).read_text()) == made
+    for run in made["runs"]:
+        again = evaluate_methods(small_corpus, seed_path(out, run["seed"]), methods=("proposed",), split="val",
+                                 bootstrap=0, progress=False).rows["proposed"]
+        assert run["fgd"] == again["fgd"] and run["semantic"] == again["semantic"]
+    fgd = [r["fgd"] for r in made["runs"]]
+    assert made["summary"]["fgd"] == {"mean": pytest.approx(np.mean(fgd)), "sd": pytest.approx(np.std(fgd, ddof=1)),
+                                      "min": min(fgd), "max": max(fgd)}
+    assert fgd[0] != fgd[1]  # the seeds make different networks
+    assert made["goals"] == {goal: test(made["runs"]) for goal, test in GOALS.items()}
+    assert made["goals"]["mean FGD at most 1.0"] == (np.mean(fgd) <= 1.0)
+    assert "seed" not in made["config"] and made["config"]["epochs"] == 1
+
+
+def test_the_seeds_option_refuses_bad_lists_in_one_line(tmp_path, capsys):
+    for text, message in (("1,1", "'1,1': each seed once"), ("0,a", "'0,a': write seeds as whole numbers with commas")):
+        with pytest.raises(SystemExit) as stop:
+            main(["train", "--out", str(tmp_path / "r.pt"), "--seeds", text])
+        assert stop.value.code == 2 and message in capsys.readouterr().err
