@@ -1,6 +1,6 @@
 """Benchmark: the mixed ordinal model against R's ordinal::clmm on the same answers.
 
-    ./dev run python bench/bench_ordinal_mixed.py [--participants 40 200 1000]
+    ./dev run python bench/bench_ordinal_mixed.py [--participants 40 200]
 
 For each size, one index's item answers of a simulated study: our fit's time and R's (clmm with
 the method and the model without it, as `ordinal_mixed_model` fits both for its likelihood ratio
@@ -32,7 +32,7 @@ cat(sprintf("%.12g", c(t, as.numeric(logLik(m)), max(abs(coef(m)[-(1:4)])))), "\
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--participants", type=int, nargs="+", default=[40, 200, 1000])
+    parser.add_argument("--participants", type=int, nargs="+", default=[40, 200])
     args = parser.parse_args()
     have_r = shutil.which("Rscript") is not None
     with tempfile.TemporaryDirectory() as folder:

@@ -181,4 +181,19 @@ def test_the_deterministic_numbers_are_what_the_code_measures_today(name, fresh_
 
     measure = measure_module()
     with cache_at(fresh_cache):
-        assert measure.MEASUREMENTS[name]() == (measure.MEASURED / f"{name}.md").read_text()
+        assert_same_figures(measure.MEASUREMENTS[name](), (measure.MEASURED / f"{name}.md").read_text())
+
+
+NUMBER = re.compile(r"-?\d+(?:,\d{3})*(?:\.\d+)?")
+
+
+def assert_same_figures(made: str, stored: str) -> None:
+    """The same text with the same figures, each within 1% or 1 in its last digit, where
+    another CPU's arithmetic (AVX-512 or AVX2 sums in another order) moves a trained network's
+    figures: the lifting network's depth errors differ in their fourth decimal between an Intel
+    and an AMD machine. A change of the code that moves a figure more fails."""
+    assert NUMBER.sub("#", made) == NUMBER.sub("#", stored)
+    for a, b in zip(NUMBER.findall(made), NUMBER.findall(stored)):
+        x, y = float(a.replace(",", "")), float(b.replace(",", ""))
+        last_digit = 10.0 ** -len(b.split(".")[1]) if "." in b else 1.0
+        assert abs(x - y) <= max(0.01 * abs(y), last_digit) + 1e-12, f"{a} where the page has {b}"

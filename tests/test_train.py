@@ -283,7 +283,7 @@ def test_selection_by_whole_validation_clips_agrees_with_evaluate(small_corpus, 
     assert result["best_by"] == "validation FGD (whole clips)"
     for record in history:
         row = evaluate_methods(small_corpus, epoch_path(out, record["epoch"]), methods=("proposed",), split="val",
-                               progress=False).rows["proposed"]
+                               progress=False, bootstrap=0).rows["proposed"]
         assert record["val_clip_fgd"] == pytest.approx(row["fgd"], rel=1e-9)
         assert record["val_clip_acceleration_ratio"] == pytest.approx(row["acceleration_ratio"], rel=1e-9)
         assert record["val_clip_semantic"] == pytest.approx(row["semantic"], rel=1e-9)
