@@ -5,8 +5,9 @@
 GENEA's scripts read folders of .npy files at 30 fps; their functions are called here directly on
 the default corpus's test clips (ground truth and the shipped checkpoint's motion, 12 fps, 2D):
 each joint's mean acceleration and jerk (their figures rescaled from their fixed 30 fps), the
-joints' speeds, the Hellinger distance of the pooled speed histograms, and the canonical
-correlation of the generated and true frames. Printed: the largest relative difference of each.
+joints' speeds, the Hellinger distance of the pooled speed histograms, the Fréchet distance (their
+pytorch-fid routine, on the step windows), and the canonical correlation of the generated and true
+frames. Printed: the largest relative difference of each.
 Nothing of GENEA's is kept in this repository; the checkout is only imported from.
 """
 
@@ -17,16 +18,18 @@ import numpy as np
 
 
 def main(genea: Path) -> None:
-    sys.path.insert(0, str(genea))
+    sys.path[:0] = [str(genea), str(genea / "FGD")]
     import calc_histogram
     import calk_jerk_or_acceleration as theirs
     from cca import calculate_CCA_score
+    from embedding_space_evaluator import EmbeddingSpaceEvaluator
     from hellinger_distance import hellinger as their_hellinger
 
     from baselines.evaluation import as_evaluated
     from baselines.registry import get_method
     from model.corpus.source import CorpusSource
-    from model.evaluation.numerical import SPEED_BIN, SPEED_TOP, _norms, canonical_correlation, clip_statistics, hellinger, histogram
+    from model.evaluation.numerical import (SPEED_BIN, SPEED_TOP, _norms, canonical_correlation, clip_statistics,
+                                            frechet_distance, hellinger, histogram, step_windows)
 
     corpus = CorpusSource().load(progress=False, splits=("train", "test"))
     clips = corpus.split("test")
@@ -53,6 +56,13 @@ def main(genea: Path) -> None:
     counts = [sum(histogram(_norms(p, 1, fps), SPEED_BIN, SPEED_TOP) for p in group) for group in (truth, proposed)]
     print(f"Hellinger distance of the pooled speed histograms: ours {hellinger(*counts):.12f}, "
           f"GENEA's {their_hellinger(*counts):.12f}")
+
+    ours_windows = [np.concatenate([step_windows(p, fps) for p in group]) for group in (proposed, truth)]
+    a, b = ours_windows
+    theirs_fd = EmbeddingSpaceEvaluator.calculate_frechet_distance(a.mean(0), np.cov(a, rowvar=False), b.mean(0),
+                                                                   np.cov(b, rowvar=False))
+    print(f"Fréchet distance of the step windows (pytorch-fid's code, as GENEA's raw FGD computes it): ours "
+          f"{frechet_distance(a, b):.9f}, GENEA's {theirs_fd:.9f}")
 
     generated = np.concatenate([p[:min(len(p), len(t))].reshape(-1, 16) for p, t in zip(proposed, truth)])
     true = np.concatenate([t[:min(len(p), len(t))].reshape(-1, 16) for p, t in zip(proposed, truth)])

@@ -63,7 +63,8 @@ def test_the_result_names_its_feature_model_and_reproduces(result, corpus):
 
     assert result.settings["feature_model"] == f"default:{sha256(DEFAULT_PATH)[:12]}"
     again = evaluate_generators(corpus, {"copy": copy, "still": still}, progress=False, bootstrap=300, reference="copy")
-    assert json.dumps(again.to_dict()) == json.dumps(result.to_dict())
+    assert json.dumps(again.to_dict(), allow_nan=False) == json.dumps(result.to_dict(), allow_nan=False)
+    assert result.to_dict()["rows"]["still"]["joint_acceleration_ratio"][1] is None  # the neck never moves
     refit = evaluate_generators(corpus, {"still": still}, progress=False, bootstrap=0, features="refit")
     assert refit.settings["feature_model"] == "refit:mlp32-e30-seed0" and not refit.intervals
     assert refit.rows["still"]["fgd"] != result.rows["still"]["fgd"]  # another feature model, another FGD

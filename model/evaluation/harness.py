@@ -1,9 +1,14 @@
 """Objective evaluation on the test split: every method against ground truth.
 
 A method here is any callable `(clip, rng) -> poses (T, 8, 2) at 12 fps` for the clip's transcript
-and duration (`baselines.evaluation` wires the five methods in). Metrics: MAE to ground truth,
-mean acceleration and jerk (and their ratio to ground truth's), diversity and FGD on autoencoder
-features (`metrics`), and on the synthetic corpus the semantic check (`semantic`).
+and duration (`baselines.evaluation` wires the five methods in). Figures: MAE to ground truth,
+acceleration and jerk ratios, diversity and FGD on the shipped feature model's codes
+(`feature_model`), GENEA's numerical measures (`numerical`), and on the synthetic corpus the
+semantic check (`semantic`). Each method's clips are reduced to per-clip sums once, so a bootstrap
+resample of the clips is a weighting of them: every figure gets a 95% interval, and every method a
+paired difference from a reference (each resample judges all methods on the same clips); one half
+of ground truth's clips against the other gives the real-vs-real row, the floor of what the
+figures can tell on this many clips.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from typing import Callable
 
 import numpy as np
 
-from model.evaluation.feature_model import feature_model, motion_windows
+from model.evaluation.feature_model import WINDOW, feature_model, motion_windows
 from model.evaluation.metrics import diversity, mae
 from model.evaluation.numerical import JOINTS, Moments, clip_statistics, measures, weighted_frechet
 from model.evaluation.semantic import semantic_hits, train_classifier
@@ -84,7 +89,14 @@ class EvaluationResult:
         return "\n".join(lines + [f"settings: {signature}"])
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """As plain data; a figure that has no value (the fixed neck's ratio) is None, so the JSON is strict."""
+        def plain(value):
+            if isinstance(value, dict):
+                return {k: plain(v) for k, v in value.items()}
+            if isinstance(value, (list, tuple)):
+                return [plain(v) for v in value]
+            return None if isinstance(value, float) and np.isnan(value) else value
+        return plain(asdict(self))
 
 
 def _block(headers: list[str], cells: dict[str, list[str]]) -> list[str]:
@@ -162,7 +174,7 @@ class SplitJudge:
                          "seed": seed, "feature_model": signature, "semantic_window": "-0.2s..+1.0s"}
 
     def _reduce(self, poses: list[np.ndarray]) -> _Clips:
-        features = [self.autoencoder.features(motion_windows([p])) if len(p) >= 30 else np.zeros((0, self.autoencoder.latent))
+        features = [self.autoencoder.features(motion_windows([p])) if len(p) >= WINDOW else np.zeros((0, self.autoencoder.latent))
                     for p in poses]
         semantic = None
         if self.classifier is not None:
@@ -171,9 +183,10 @@ class SplitJudge:
                       feature_moments=Moments.of(features, self.autoencoder.latent),
                       statistics=clip_statistics(poses, self.fps, self.truth), semantic=semantic)
 
-    def _measures(self, clips: _Clips, weights: np.ndarray, truth_weights: np.ndarray | None = None,
-                  truth: _Clips | None = None) -> dict:
-        truth = self.truth_clips if truth is None else truth
+    def _measures(self, clips: _Clips, weights: np.ndarray, truth_weights: np.ndarray | None = None) -> dict:
+        """Every figure of `clips` against ground truth's, the clips counted `weights` times (ground
+        truth's `truth_weights`, default the same: one resample judges both)."""
+        truth = self.truth_clips
         tw = weights if truth_weights is None else truth_weights
         drawn = np.repeat(np.arange(len(weights)), weights.astype(int))
         out = {"mae": float(weights @ clips.mae / weights.sum()),
