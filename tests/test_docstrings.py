@@ -6,7 +6,7 @@ import importlib
 
 import pytest
 
-MODULES = ["core.types", "core.paths", "study.counterbalance", "core.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
+MODULES = ["analysis.ordinal_mixed", "core.types", "core.paths", "study.counterbalance", "core.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
            "analysis.figure", "analysis.reliability", "analysis.report", "analysis.simulate", "robot_sim.nao", "robot_sim.lifting",
            "study.simulate_workers", "study.submissions", "study.questionnaire", "core.errors", "analysis.preference",
            "analysis.parallel", "analysis.appropriateness", "analysis.design_figures", "analysis.planning",

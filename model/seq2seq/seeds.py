@@ -42,21 +42,23 @@ def summary_path(out: str | Path) -> Path:
 def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: bool = True, log=print, **train_options) -> dict:
     """Train `config` once per seed and judge each kept checkpoint on the validation clips; returns
     (and writes to `summary_path(out)`) each seed's figures, their mean, SD and range, and the goals."""
-    from baselines.evaluation import evaluate_methods
     from core.paths import write_text_atomically
     from model.corpus.source import CorpusSource
+    from model.evaluation.harness import SplitJudge
     from model.seq2seq.checkpoint import load_file
+    from model.seq2seq.generate import GestureGenerator
     from model.seq2seq.train import train
 
     source = CorpusSource.of(corpus)
-    loaded = source.load(progress)
+    judge = SplitJudge(source.location(progress), source.load(progress), "val")  # what `evaluate --split val` uses
     runs = []
     for seed in seeds:
         path = seed_path(out, seed)
         log(f"seed {seed}: training {path}")
         trained = train(source, path, replace(config, seed=seed), progress=progress, log=log, **train_options)
-        row = evaluate_methods(source, path, methods=("proposed",), split="val", bootstrap=0, corpus=loaded,
-                               progress=progress).rows["proposed"]
+        generator = GestureGenerator(path)
+        row = judge.evaluate({"proposed": lambda clip, rng: generator.generate(clip.transcript, clip.motion.duration).poses},
+                             progress=progress).rows["proposed"]
         runs.append({"seed": seed, "checkpoint": str(path), "epoch": load_file(path).get("epoch"), "best_by": trained["best_by"],
                      **{k: row[k] for k in FIGURES if row.get(k) is not None},
                      "arm_acceleration_ratio": {JOINTS[i]: row["joint_acceleration_ratio"][i] for i in ARMS}})
