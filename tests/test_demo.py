@@ -68,8 +68,12 @@ def test_the_quick_demo_runs_every_stage_and_says_where_everything_is(demo):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["quick"] and summary["simulated"].startswith("SIMULATED")
     assert [s["reused"] for s in summary["stages"]][1:] == [False] * 9  # the first run made everything
-    assert set(summary["evaluation"]["rows"]) == {"ground_truth", "proposed", "nearest_neighbour", "random", "manual"}
-    assert summary["evaluation"]["settings"]["clips"] == 12
+    evaluation = summary["evaluation"]
+    assert set(evaluation["rows"]) == {"ground_truth", "proposed", "nearest_neighbour", "random", "manual", "real_vs_real"}
+    assert evaluation["settings"]["clips"] == 12 and evaluation["settings"]["feature_model"].startswith("default:")
+    assert set(evaluation["differences"]) == {"ground_truth", "nearest_neighbour", "random", "manual"}  # from proposed
+    low, high = evaluation["intervals"]["proposed"]["fgd"]
+    assert low <= evaluation["rows"]["proposed"]["fgd"] <= high
 
 
 def test_every_video_decodes_with_audio_of_its_speechs_length(demo):
