@@ -51,7 +51,7 @@ def appropriateness_summary(data: pd.DataFrame, ci: float = 0.95, n_boot: int = 
 
     Columns: method, n, mas, mas_ci_low, mas_ci_high, share_matched, n_-2 ... n_2, p_unc, p_holm.
     """
-    from statsmodels.stats.multitest import multipletests
+    from analysis.correction import holm
 
     from analysis.ordinal import signed_rank
 
@@ -78,7 +78,7 @@ def appropriateness_summary(data: pd.DataFrame, ci: float = 0.95, n_boot: int = 
                                                                       / len(mine)),
                      **{f"n_{r}": int((mine == r).sum()) for r in RESPONSES}, "p_unc": p, "p_method": how})
     out = pd.DataFrame(rows)
-    out["p_holm"] = multipletests(out["p_unc"], method="holm")[1]
+    out["p_holm"] = holm(out["p_unc"])
     out.attrs["settings"] = {"procedure": "mean appropriateness score (MAS); Wilcoxon signed-rank against 0, Holm",
                              "interval": "percentile bootstrap over participants", "n_boot": n_boot, "seed": seed,
                              "ci": ci, "share_matched": "responses above 0, plus half of those at 0"}
@@ -92,7 +92,7 @@ def appropriateness_pairs(data: pd.DataFrame, order=None) -> pd.DataFrame:
 
     Columns: A, B, mas_diff, U, p_unc, p_holm, p_method.
     """
-    from statsmodels.stats.multitest import multipletests
+    from analysis.correction import holm
 
     data, levels = _pages(data, order)
     responses = {m: data.loc[data["method"] == m, "response"].to_numpy(dtype=float) for m in levels}
@@ -110,6 +110,6 @@ def appropriateness_pairs(data: pd.DataFrame, order=None) -> pd.DataFrame:
     if not rows:
         raise AnalysisError("comparing methods needs at least two")
     out = pd.DataFrame(rows)
-    out["p_holm"] = multipletests(out["p_unc"], method="holm")[1]
+    out["p_holm"] = holm(out["p_unc"])
     out.attrs["settings"] = {"procedure": "Mann-Whitney U per pair of methods, Holm", "dv": "response"}
     return out

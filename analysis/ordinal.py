@@ -195,7 +195,7 @@ def wilcoxon_holm(data: pd.DataFrame, dv: str = "score", within: str = "method",
     """Wilcoxon signed-rank tests between methods on each participant's mean score per method,
     Holm-corrected; every pair, or every method against `reference`. Effect size: the matched-pairs
     rank-biserial correlation."""
-    from statsmodels.stats.multitest import multipletests
+    from analysis.correction import holm
 
     means, levels, left_out = _per_subject(data, dv, within, subject, order)
     if len(levels) < 2 or means[subject].nunique() < 2:
@@ -212,7 +212,7 @@ def wilcoxon_holm(data: pd.DataFrame, dv: str = "score", within: str = "method",
         rows.append({"A": a, "B": b, "median_diff": float(np.median(diff)), "W": stat, "p_unc": p, "rank_biserial": rbc,
                      "n": len(diff), "n_nonzero": nonzero, "p_method": how})
     out = pd.DataFrame(rows)
-    out["p_holm"] = multipletests(out["p_unc"], method="holm")[1] if len(out) else []
+    out["p_holm"] = holm(out["p_unc"]) if len(out) else []
     out.attrs["settings"] = {"procedure": "Wilcoxon signed-rank, Holm", "zero_method": "wilcox (zeros dropped)",
                              "p_method": "exact for under 50 differences, none zero and no tied magnitudes (as R), else the "
                                          "tie-corrected normal approximation without continuity correction (per row: "

@@ -57,7 +57,7 @@ def preference_tests(data: pd.DataFrame, order=None, alpha: float = 0.05) -> pd.
 
     Columns: A, B, n, wins_a, wins_b, ties, share_a, p_unc, p_holm, significant.
     """
-    from statsmodels.stats.multitest import multipletests
+    from analysis.correction import holm
 
     judged, levels = _judgements(data, order)
     rows = []
@@ -71,7 +71,7 @@ def preference_tests(data: pd.DataFrame, order=None, alpha: float = 0.05) -> pd.
         raise AnalysisError("no judgements to test")
     rank = {m: k for k, m in enumerate(levels)}
     out = pd.DataFrame(rows).sort_values(["A", "B"], key=lambda s: s.map(rank)).reset_index(drop=True)
-    out["p_holm"] = multipletests(out["p_unc"], method="holm")[1]
+    out["p_holm"] = holm(out["p_unc"])
     out["significant"] = out["p_holm"] < alpha
     out.attrs["settings"] = {"procedure": "exact binomial test per pair (two-sided, p = 0.5), Holm", "alpha": alpha,
                              "ties": f"{NO_PREFERENCE!r} left out of the test, split half and half in share_a",

@@ -98,7 +98,7 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
 
     Columns: A, B, diff, se, ci_low, ci_high, t, df, p_unc, p_holm, p_tukey, d_z, significant (and bf10).
     """
-    from statsmodels.stats.multitest import multipletests
+    from analysis.correction import holm
 
     wide, left_out = participant_means(scores, dv, within, subject, order)
     n = len(wide)
@@ -118,7 +118,7 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
     valid = out["p_unc"].notna()
     out["p_holm"] = np.nan
     if valid.any():
-        out.loc[valid, "p_holm"] = multipletests(out.loc[valid, "p_unc"], method="holm")[1]
+        out.loc[valid, "p_holm"] = holm(out.loc[valid, "p_unc"])
     y = wide.to_numpy(float)
     k = y.shape[1]
     residual = y - y.mean(axis=1, keepdims=True) - y.mean(axis=0, keepdims=True) + y.mean()
