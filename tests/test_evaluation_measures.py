@@ -38,6 +38,25 @@ def test_a_matrix_that_is_no_covariance_is_an_error_not_a_clipped_zero():
     bad = np.diag([1.0, -0.5])
     with pytest.raises(FrechetError, match="a covariance has eigenvalue -0.5: not a covariance"):
         frechet_from_moments(np.zeros(2), bad, np.zeros(2), np.eye(2))
+    with pytest.raises(FrechetError, match="A\\^1/2 B A\\^1/2 has eigenvalue -0.5"):
+        frechet_from_moments(np.zeros(2), np.eye(2), np.zeros(2), bad)
+
+
+def test_ground_truths_kept_square_root_follows_its_weights():
+    """weighted_frechet keeps ground truth's square root for the last weighting asked: alternating
+    weightings (and methods) give what the distance of the two weighted Gaussians gives afresh."""
+    from model.evaluation.numerical import Moments, weighted_frechet
+
+    rng = np.random.default_rng(4)
+    truth = Moments.of([rng.normal(size=(30, 3)) for _ in range(6)], 3)
+    methods = [Moments.of([rng.normal(scale=s, size=(25, 3)) for _ in range(6)], 3) for s in (0.5, 2.0)]
+    weightings = [np.ones(6), rng.multinomial(6, np.full(6, 1 / 6)).astype(float), np.ones(6)]
+    for tw in weightings:
+        for method in methods:
+            for w in (tw, weightings[1]):
+                expected = frechet_from_moments(*truth.gaussian(tw), *method.gaussian(w))
+                assert weighted_frechet(truth, tw, method, w) == pytest.approx(expected, rel=1e-12)
+    assert weighted_frechet(truth, np.ones(6), truth, np.ones(6)) == 0.0
 
 
 def test_the_canonical_correlation_is_sklearns_first_component():

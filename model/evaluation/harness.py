@@ -215,7 +215,13 @@ class SplitJudge:
         rows = {name: self._measures(clips, ones) for name, clips in reduced.items()}
         result = EvaluationResult(rows, dict(self.settings))
         if bootstrap:
-            self._intervals(result, reduced, bootstrap, reference, progress)
+            from threadpoolctl import threadpool_limits
+
+            # thousands of eigen-decompositions of matrices of at most 80 x 80: BLAS threads cost
+            # more than they give there (an 80 x 80 eigh: 0.8 ms on one thread, 3.1 ms on two
+            # when the other core is busy)
+            with threadpool_limits(limits=1, user_api="blas"):
+                self._intervals(result, reduced, bootstrap, reference, progress)
         return result
 
     def _intervals(self, result, reduced, bootstrap, reference, progress) -> None:

@@ -18,7 +18,7 @@ converges to, tested), which lets a resample reuse the per-clip sums.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -43,11 +43,21 @@ def frechet_from_moments(mu_a, cov_a, mu_b, cov_b) -> float:
     discards). An eigenvalue or a distance below -1e-6 of the covariances' trace raises."""
     if np.array_equal(mu_a, mu_b) and np.array_equal(cov_a, cov_b):
         return 0.0  # one distribution (the route below leaves about 1e-13 of rounding)
-    scale = max(float(np.trace(cov_a) + np.trace(cov_b)), np.finfo(float).tiny)
-    w, V = np.linalg.eigh(cov_a)
+    return _frechet(mu_a, cov_a, square_root(cov_a, float(np.trace(cov_b))), mu_b, cov_b)
+
+
+def square_root(cov: np.ndarray, other_trace: float = 0.0) -> np.ndarray:
+    """A^1/2 of a covariance (FrechetError when an eigenvalue is below -1e-6 of the trace of A plus
+    `other_trace`, the scale the Fréchet distance is judged at)."""
+    scale = max(float(np.trace(cov)) + other_trace, np.finfo(float).tiny)
+    w, V = np.linalg.eigh(cov)
     if w.min() < -ROUNDING * scale:
         raise FrechetError(f"a covariance has eigenvalue {w.min():.3g}: not a covariance")
-    root_a = (V * np.sqrt(np.clip(w, 0, None))) @ V.T
+    return (V * np.sqrt(np.clip(w, 0, None))) @ V.T
+
+
+def _frechet(mu_a, cov_a, root_a, mu_b, cov_b) -> float:
+    scale = max(float(np.trace(cov_a) + np.trace(cov_b)), np.finfo(float).tiny)
     lam = np.linalg.eigvalsh(root_a @ cov_b @ root_a)
     if lam.min() < -ROUNDING * scale ** 2:
         raise FrechetError(f"A^1/2 B A^1/2 has eigenvalue {lam.min():.3g}: a covariance is not one")
@@ -70,6 +80,9 @@ class Moments:
     n: np.ndarray
     total: np.ndarray
     outer: np.ndarray
+    # ground truth's side of a Fréchet distance is the same for every method judged on one weighting
+    # of the clips: its mean, covariance and square root for the last weights asked (their bytes)
+    _rooted: tuple = field(default=(None, None), init=False, repr=False, compare=False)
 
     @classmethod
     def of(cls, rows_per_clip: list[np.ndarray], d: int) -> "Moments":
@@ -84,13 +97,27 @@ class Moments:
         cov = (np.tensordot(weights, self.outer, axes=1) - n * np.outer(mean, mean)) / (n - 1)
         return mean, cov
 
+    def rooted(self, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`gaussian(weights)` and the covariance's square root, kept for the last weights asked."""
+        key = weights.tobytes()
+        if self._rooted[0] != key:
+            mean, cov = self.gaussian(weights)
+            self._rooted = (key, (mean, cov, square_root(cov)))
+        return self._rooted[1]
 
-def weighted_frechet(a: Moments, a_weights: np.ndarray, b: Moments, b_weights: np.ndarray) -> float:
+
+def weighted_frechet(truth: Moments, truth_weights: np.ndarray, b: Moments, b_weights: np.ndarray) -> float:
     """The Fréchet distance of two clip sets' rows, the clips counted by their weights; NaN when
-    either has fewer than two rows (clips shorter than a window have none)."""
-    if a_weights @ a.n < 2 or b_weights @ b.n < 2:
+    either has fewer than two rows (clips shorter than a window have none). Ground truth comes
+    first: its square root is computed once per weighting, however many methods are judged on it
+    (in a bootstrap, a sixth of the eigen-decompositions)."""
+    if truth_weights @ truth.n < 2 or b_weights @ b.n < 2:
         return float("nan")
-    return frechet_from_moments(*a.gaussian(a_weights), *b.gaussian(b_weights))
+    mu_a, cov_a, root_a = truth.rooted(truth_weights)
+    mu_b, cov_b = b.gaussian(b_weights)
+    if np.array_equal(mu_a, mu_b) and np.array_equal(cov_a, cov_b):
+        return 0.0
+    return _frechet(mu_a, cov_a, root_a, mu_b, cov_b)
 
 
 def _norms(poses: np.ndarray, order: int, fps: float) -> np.ndarray:
@@ -196,8 +223,8 @@ def measures(s: ClipStatistics, truth: ClipStatistics, weights: np.ndarray, trut
         "joint_jerk_ratio": np.where(true_jerk > 0, jerk / np.where(true_jerk > 0, true_jerk, 1), np.nan).tolist(),
         "speed_hellinger": hellinger(weights @ s.speed_counts, tw @ truth.speed_counts),
         "acceleration_hellinger": hellinger(weights @ s.acceleration_counts, tw @ truth.acceleration_counts),
-        "pose_fd": weighted_frechet(s.poses, weights, truth.poses, tw),
-        "step_fd": weighted_frechet(s.steps, weights, truth.steps, tw),
+        "pose_fd": weighted_frechet(truth.poses, tw, s.poses, weights),
+        "step_fd": weighted_frechet(truth.steps, tw, s.steps, weights),
     }
     if s.paired is not None:
         out["cca"] = canonical_correlation(s.paired, weights, s.poses.total.shape[1])
