@@ -70,7 +70,8 @@ def add_commands(commands, common) -> None:
     train.add_argument("--keep-epochs", action="store_true",
                        help="also write every epoch's checkpoint, OUT with .epochNN before its suffix")
     train.add_argument("--init", type=Path, default=None,
-                       help="start from this checkpoint's weights (fine-tuning; same corpus and vectors)")
+                       help="start from this checkpoint's weights (fine-tuning; same corpus and vectors); with "
+                            "--seeds, each seed from INIT.seedN.pt where a --seeds run made them")
     train.add_argument("--vectors", type=Path, default=None, help="a GloVe text file (default: packaged GloVe 6B 50d)")
     corpus_options(train)
     train.set_defaults(run=_run_train, flags=TRAIN_FLAGS)

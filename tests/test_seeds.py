@@ -13,9 +13,15 @@ from model.seq2seq.train import TrainConfig
 from test_train import TINY
 
 
-def test_each_seed_is_trained_and_judged_on_the_validation_clips(small_corpus, tmp_path):
-    out = tmp_path / "r.pt"
-    made = train_seeds(small_corpus, out, TrainConfig(epochs=1, **TINY), [5, 6], progress=False, log=lambda *a: None)
+@pytest.fixture(scope="module")
+def first_stage(small_corpus, tmp_path_factory):
+    """Seeds 5 and 6 of a one-epoch recipe: (OUT, what train_seeds made)."""
+    out = tmp_path_factory.mktemp("seeds") / "r.pt"
+    return out, train_seeds(small_corpus, out, TrainConfig(epochs=1, **TINY), [5, 6], progress=False, log=lambda *a: None)
+
+
+def test_each_seed_is_trained_and_judged_on_the_validation_clips(small_corpus, first_stage):
+    out, made = first_stage
     assert [r["seed"] for r in made["runs"]] == [5, 6] and made["split"] == "val"
     assert json.loads(summary_path(out).read_text()) == made
     for run in made["runs"]:
@@ -29,6 +35,26 @@ def test_each_seed_is_trained_and_judged_on_the_validation_clips(small_corpus, t
     assert made["goals"] == {goal: test(made["runs"]) for goal, test in GOALS.items()}
     assert made["goals"]["mean FGD at most 1.0"] == (np.mean(fgd) <= 1.0)
     assert "seed" not in made["config"] and made["config"]["epochs"] == 1
+
+
+def test_a_second_stage_starts_each_seed_from_its_own_first_stage(small_corpus, first_stage, tmp_path):
+    import shutil
+
+    from core.errors import UserError
+    from model.seq2seq.checkpoint import load_file
+
+    first, second = first_stage[0], tmp_path / "second.pt"
+    made = train_seeds(small_corpus, second, TrainConfig(epochs=1, **{**TINY, "lr": 2e-4}), [5, 6], progress=False,
+                       log=lambda *a: None, init=first)
+    for run in made["runs"]:
+        own = seed_path(first, run["seed"])
+        assert run["init"] == str(own)
+        assert load_file(seed_path(second, run["seed"]))["started_from"]["checkpoint"] == str(own)
+    partial = tmp_path / "partial" / first.name
+    partial.parent.mkdir()
+    shutil.copy(seed_path(first, 5), seed_path(partial, 5))
+    with pytest.raises(UserError, match=f"the first stage has some seeds' checkpoints but not {seed_path(partial, 6)}"):
+        train_seeds(small_corpus, tmp_path / "third.pt", TrainConfig(epochs=1, **TINY), [5, 6], init=partial)
 
 
 def test_the_seeds_option_refuses_bad_lists_in_one_line(tmp_path, capsys):

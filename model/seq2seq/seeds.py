@@ -5,7 +5,8 @@ Each seed trains as `train` does (OUT with `.seedN` before its suffix) and its k
 then judged on the validation clips, as `gesture-study evaluate --split val` judges them (the
 shipped feature model, no intervals); the test split is not looked at. The summary (mean, SD,
 range over the seeds) and each seed's figures go to OUT with `.seeds.json` for its suffix, and
-`goals` says which of the recipe goals hold on every seed.
+`goals` says which of the recipe goals hold on every seed. A second stage (`--init FIRST`) starts
+each seed from its own first stage, FIRST with `.seedN`, when the first stage was a `--seeds` run.
 """
 
 from __future__ import annotations
@@ -39,9 +40,28 @@ def summary_path(out: str | Path) -> Path:
     return Path(out).with_suffix(".seeds.json")
 
 
-def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: bool = True, log=print, **train_options) -> dict:
+def seed_inits(init: str | Path | None, seeds: list[int]) -> dict[int, Path | None]:
+    """The checkpoint each seed starts from: `init`'s own seed (`seed_path(init, seed)`) where a
+    `--seeds` run made one for every seed, else `init` itself for all of them."""
+    from core.errors import UserError
+
+    if init is None:
+        return {seed: None for seed in seeds}
+    own = {seed: seed_path(init, seed) for seed in seeds}
+    if all(path.exists() for path in own.values()):
+        return own
+    if any(path.exists() for path in own.values()):
+        missing = ", ".join(str(path) for path in own.values() if not path.exists())
+        raise UserError(f"{{param}} {init}: the first stage has some seeds' checkpoints but not {missing}; "
+                        "train those seeds first, or name one checkpoint for all", param="init")
+    return {seed: Path(init) for seed in seeds}
+
+
+def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: bool = True, log=print,
+                init: str | Path | None = None, **train_options) -> dict:
     """Train `config` once per seed and judge each kept checkpoint on the validation clips; returns
-    (and writes to `summary_path(out)`) each seed's figures, their mean, SD and range, and the goals."""
+    (and writes to `summary_path(out)`) each seed's figures, their mean, SD and range, and the goals.
+    `init`: the checkpoint to start from (each seed its own, see `seed_inits`)."""
     from core.paths import write_text_atomically
     from model.corpus.source import CorpusSource
     from model.evaluation.harness import SplitJudge
@@ -49,17 +69,20 @@ def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: boo
     from model.seq2seq.generate import GestureGenerator
     from model.seq2seq.train import train
 
+    inits = seed_inits(init, seeds)
     source = CorpusSource.of(corpus)
     judge = SplitJudge(source.location(progress), source.load(progress), "val")  # what `evaluate --split val` uses
     runs = []
     for seed in seeds:
         path = seed_path(out, seed)
-        log(f"seed {seed}: training {path}")
-        trained = train(source, path, replace(config, seed=seed), progress=progress, log=log, **train_options)
+        log(f"seed {seed}: training {path}" + (f" from {inits[seed]}" if inits[seed] else ""))
+        trained = train(source, path, replace(config, seed=seed), progress=progress, log=log, init=inits[seed],
+                        **train_options)
         generator = GestureGenerator(path)
         row = judge.evaluate({"proposed": lambda clip, rng: generator.generate(clip.transcript, clip.motion.duration).poses},
                              progress=progress).rows["proposed"]
         runs.append({"seed": seed, "checkpoint": str(path), "epoch": load_file(path).get("epoch"), "best_by": trained["best_by"],
+                     "init": str(inits[seed]) if inits[seed] else None,
                      **{k: row[k] for k in FIGURES if row.get(k) is not None},
                      "arm_acceleration_ratio": {JOINTS[i]: row["joint_acceleration_ratio"][i] for i in ARMS}})
     summary = {k: {"mean": float(np.mean([r[k] for r in runs])), "sd": float(np.std([r[k] for r in runs], ddof=1))
