@@ -74,6 +74,9 @@ def add_commands(commands, common) -> None:
     build.add_argument("study", type=Path, help="the study file (TOML)")
     build.add_argument("--out", type=Path, required=True, help="the stimulus folder (made; a rerun finishes it)")
     build.add_argument("--workers", type=int, default=1, help="processes encoding videos (default 1)")
+    build.add_argument("--cluster", default=None, metavar="ADDRESS|local:N",
+                       help="encode on a Dask cluster: local:N workers on this machine, or a running scheduler's "
+                            "address (tcp://host:8786); the output folder must be on storage every worker sees")
     build.set_defaults(run=_run_stimuli_build)
 
     batch = commands.add_parser("batch", parents=[common], help="a crowd batch")
@@ -208,14 +211,18 @@ def _run_study_check(args) -> None:
 
 
 def _run_stimuli_build(args) -> None:
+    from study.cluster import parse_cluster
     from study.stimulus_set import build_stimuli
     from study.study_file import load_study
 
     study = load_study(args.study)
     if not 1 <= args.workers <= 64:
         raise UserError(f"--workers must be 1 to 64, not {args.workers}")
+    cluster = parse_cluster(args.cluster)
+    if cluster is not None and args.workers != 1:
+        raise UserError("--workers and --cluster both say where videos are encoded; give one (local:N for N workers)")
     check_output_folder(args.out, "--out")
-    manifest = build_stimuli(study, args.out, workers=args.workers)
+    manifest = build_stimuli(study, args.out, workers=args.workers, cluster=cluster)
     print(f"wrote {len(manifest['stimuli'])} stimuli and {args.out / 'manifest.json'}")
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -115,20 +116,21 @@ def _probe(folder: Path, param: str, path: Path) -> None:
 
 @contextmanager
 def atomic_output(path: str | Path, private: bool = False) -> Iterator[Path]:
-    """The one way the toolkit writes a file: yields `NAME.part` beside `path` to write to; when
-    the block ends it is renamed to `path`, so a reader never sees a half-written file, and on any
-    failure (Ctrl-C and SIGTERM too) it is removed. `NAME.part` matches no glob for the format
-    (`*.mp4`, `*.npz`): name the format to writers that guess it from the suffix. `private`: made
-    with mode 0600 before anything is written (keys, participants' ids). Missing parent folders
-    are made.
+    """The one way the toolkit writes a file: yields `NAME.XXXXXXXX.part` beside `path` to write
+    to; when the block ends it is renamed to `path`, so a reader never sees a half-written file,
+    and on any failure (Ctrl-C and SIGTERM too) it is removed. The name is the writer's own, so two
+    writers of one file (a cluster's task given to a second worker while the first still runs)
+    never write into one temporary file. `*.part` matches no glob for the format (`*.mp4`,
+    `*.npz`): name the format to writers that guess it from the suffix. `private`: made with mode
+    0600 before anything is written (keys, participants' ids). Missing parent folders are made.
 
     >>> with atomic_output("notes.txt") as tmp:
     ...     _ = tmp.write_text("written whole or not at all")
-    >>> Path("notes.txt").read_text(), Path("notes.txt.part").exists()
-    ('written whole or not at all', False)
+    >>> Path("notes.txt").read_text(), list(Path(".").glob("notes.txt*.part"))
+    ('written whole or not at all', [])
     """
     path = Path(path)
-    tmp = path.with_name(path.name + ".part")
+    tmp = path.with_name(f"{path.name}.{uuid.uuid4().hex[:8]}.part")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if private:
@@ -162,8 +164,6 @@ def atomic_folder(path: str | Path, record: str | None = None) -> Iterator[Path]
     them; another build's, still running, is younger) are removed first."""
     import shutil
     import time
-    import uuid
-
     final = Path(path).resolve()  # "." has no name to build beside
     final.parent.mkdir(parents=True, exist_ok=True)
     for stale in final.parent.glob(f".{final.name}.partial-*"):

@@ -35,16 +35,24 @@ def die_with_parent(parent: int) -> None:
     """Make this process end when `parent` (the process that started it) does: on Linux the kernel
     kills it the moment the parent dies; elsewhere a watcher thread checks every half second.
     Called first thing in a child (a process pool's initializer)."""
-    watched = not _killed_with_parent()
-    if os.getppid() != parent:  # the parent died before the line above
+    if not _killed_with_parent():
+        exit_when_orphaned(parent)
+    elif os.getppid() != parent:  # the parent died before the line above
         os._exit(1)
-    if watched:
-        def watch():
-            while os.getppid() == parent:
-                time.sleep(0.5)
-            os._exit(1)
 
-        threading.Thread(target=watch, daemon=True).start()
+
+def exit_when_orphaned(parent: int) -> None:
+    """End this process within half a second of `parent`'s end: a watcher thread. For children
+    whose starter is a thread that may end before the process does (Linux's parent-death signal
+    follows the thread), such as a local Dask cluster's workers."""
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, daemon=True, name="exit-when-orphaned").start()
 
 
 CHILD_SETUP = {"preexec_fn": _killed_with_parent} if sys.platform.startswith("linux") else {}

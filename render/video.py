@@ -121,14 +121,14 @@ def encode_frames(frames, size: tuple[int, int], fps: float, speech: Speech | No
     streams = [video]
     if speech is not None:
         streams.append(ffmpeg.input(str(Path(speech.wav_path).resolve())).audio)
-    # NAME.mp4.part (atomic_output): no glob for *.mp4 takes an unfinished video for a stimulus;
+    # NAME.mp4.XXXXXXXX.part (atomic_output): no glob for *.mp4 takes an unfinished video for a stimulus;
     # the format is named, so ffmpeg need not guess it from the suffix
     with atomic_output(path) as tmp:
         # absolute paths: ffmpeg would read a relative "take:1.mp4" as the protocol "take"
         out = ffmpeg.output(*streams, str(tmp.resolve()), format="mp4", vcodec="libx264", preset=preset, crf=crf,
                             pix_fmt="yuv420p", threads=1, movflags="+faststart",
                             **({"acodec": "aac", "aac_coder": "fast"} if speech is not None else {}))
-        # it dies with this process: an orphan would go on writing NAME.mp4.part into the set
+        # it dies with this process: an orphan would go on writing its NAME.mp4.XXXXXXXX.part into the set
         process = subprocess.Popen(out.overwrite_output().global_args("-loglevel", "error").compile(cmd=binary),
                                    stdin=subprocess.PIPE, stderr=subprocess.PIPE, **CHILD_SETUP)
         try:

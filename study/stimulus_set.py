@@ -4,7 +4,8 @@
 Built on the one stimulus path (`study.stimuli`), so a stimulus in a set is the file
 `gesture-study generate --video` makes for the same sentence, method and seed. The motions are
 made in this process (the corpus is loaded once); the videos, most of the time, are encoded by
-`workers` processes. Resumable: each video is written under a temporary name and renamed, and
+`workers` processes, or on a Dask cluster (`study.cluster`: what a task carries, what a worker
+must see). Resumable: each video is written under a temporary name and renamed, and
 the manifest, rewritten atomically after each one, names only finished files with their sha256;
 a rerun keeps every entry whose file still matches and makes the rest. Interrupted anywhere (Ctrl-C
 or kill -9), nothing half-written has a final name and nothing the manifest names is incomplete.
@@ -17,9 +18,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from importlib import metadata, resources
 from pathlib import Path
@@ -29,7 +29,7 @@ import numpy as np
 from core.cache import sha256
 from core.errors import UserError
 from core.paths import write_text_atomically
-from core.processes import die_with_parent, folder_lock
+from core.processes import folder_lock
 
 MANIFEST = "manifest.json"
 
@@ -85,22 +85,29 @@ def read_manifest(folder: Path) -> dict:
         raise UserError(f"{path}: not a readable manifest ({err}); delete it to rebuild the set") from err
 
 
-def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = True, log=print, corpus=None) -> dict:
+def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = True, log=print, corpus=None,
+                  cluster: str | int | None = None) -> dict:
     """Every video of the study in `out`, with `manifest.json`; returns the manifest. `corpus`:
-    the study's corpus when it is already loaded. Another build writing into `out` is refused."""
+    the study's corpus when it is already loaded; `cluster`: a Dask cluster to encode on
+    (`study.cluster.parse_cluster`: N local workers or a scheduler's address; `workers` is then
+    unused). Another build writing into `out` is refused."""
+    from study.cluster import encoders
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out, "stimulus build"):  # one build per folder; its workers share the lock
-        return _build_locked(study, out, workers, progress, log, corpus)
+        # an interrupted video (never a stimulus), a killed cluster build's mark for its workers
+        for leftover in [*out.glob("*.part"), *out.glob(".cluster-*")]:
+            leftover.unlink(missing_ok=True)
+        with encoders(workers, cluster, out, log) as pool:
+            return _build_locked(study, out, pool, progress, log, corpus)
 
 
-def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -> dict:
+def _build_locked(study, out: Path, pool, progress: bool, log, corpus) -> dict:
     from model.corpus.source import CorpusSource
     from study.designs import get_design
     from study.stimuli import Methods
 
-    for leftover in out.glob("*.part"):  # an interrupted video: never a stimulus
-        leftover.unlink()
     source = CorpusSource(study.corpus, study.source_fps, study.word_times)
     methods = Methods(corpus, source=source, checkpoint=study.checkpoint)  # the corpus is loaded when first needed
     sentences = study_sentences(study, None if study.texts else methods.corpus)
@@ -114,14 +121,14 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     same = all(previous.get(k) == header[k] for k in ("study_sha256", "inputs_sha256"))
     entries = {_key(e): e for e in previous.get("stimuli", []) if same and _intact(out, e)}
     wanted = [(s, m, None) for s in sentences for m in study.methods]
-    _make(out, study, methods, header, entries, wanted, wanted, workers, progress, log)
+    _make(out, study, methods, header, entries, wanted, wanted, pool, progress, log)
     # what the design asks for besides (the appropriateness design: each sentence's speech with another
     # sentence's motion), once every speech's length is known
     durations = {s.id: entries[s.id, study.methods[0], study.renderer, ""]["duration"] for s in sentences}
     partners = get_design(study.design).mismatches(study, durations)
     by_id = {s.id: s for s in sentences}
     more = [(s, m, by_id[partners[s.id]]) for s in sentences if s.id in partners for m in study.methods]
-    _make(out, study, methods, header, entries, wanted + more, more, workers, progress, log, final=True,
+    _make(out, study, methods, header, entries, wanted + more, more, pool, progress, log, final=True,
           what="mismatched stimuli (a sentence's speech, another's motion)")
     manifest = read_manifest(out)
     notice = unequal_distortion(manifest["stimuli"])
@@ -130,12 +137,14 @@ def _build_locked(study, out: Path, workers: int, progress: bool, log, corpus) -
     return manifest
 
 
-def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, asked: list, workers: int,
+def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, asked: list, pool,
           progress: bool, log, final: bool = False, what: str = "stimuli") -> None:
     """Make the stimuli of `asked` not already in `entries` (each (sentence, method, the sentence
-    whose motion it plays, or None)); the manifest lists `wanted` and is complete only when
-    `final` and every one of them is made."""
+    whose motion it plays, or None)) on `pool` (`study.cluster.Encoders`); the manifest lists
+    `wanted` and is complete only when `final` and every one of them is made."""
     from tqdm import tqdm
+
+    from study.cluster import wait_for_room
 
     from study.stimuli import make_mismatched, make_stimulus
 
@@ -147,8 +156,6 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
     if not todo:
         return
     bar = tqdm(total=len(todo), desc="stimuli", unit="video", disable=not progress)
-    # the workers die with this process, however it dies: no orphan goes on writing into the set
-    pool = ProcessPoolExecutor(workers, initializer=die_with_parent, initargs=(os.getpid(),)) if workers > 1 else None
     pending = {}
 
     def finish(entry) -> None:
@@ -176,27 +183,23 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
                      "tts": study.tts, "voice": study.voice}
             if other is not None:
                 entry.update(motion_of=other.id, held_s=round(held, 4))
-            if pool is None:
+            if pool.serial:
                 entry["fidelity"] = _encode_one(job)
                 finish(entry)
             else:
                 pending[pool.submit(_encode_one, job)] = entry
-                for future in [f for f in pending if f.done()]:  # recorded as they finish, not at the end
-                    collect(future)
+                wait_for_room(pool, pending, collect)  # recorded as they finish, not at the end
         for future in as_completed(list(pending)):
             collect(future)
     except BaseException:
         # interrupted, or one video failed: the videos not begun are dropped, those being encoded
-        # end, and every one that finished is recorded before leaving
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+        # end (in a pool of this machine), and every one that finished is recorded before leaving
+        pool.cancel()
         for future in [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]:
             collect(future)
         raise
     finally:
         bar.close()
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _key(entry: dict) -> tuple:

@@ -94,7 +94,7 @@ def test_killed_with_workers_no_orphan_goes_on_and_one_build_at_a_time(small_cor
                "--workers", "2"]
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        wait_for(lambda: list(out.glob("*.mp4.part")) or process.poll() is not None, "a video being encoded")
+        wait_for(lambda: list(out.glob("*.mp4.*.part")) or process.poll() is not None, "a video being encoded")
         assert process.poll() is None, "the build ended before it could be killed"
         family = living_descendants(process.pid)
         assert len(family) >= 2  # the workers (and an encoder)

@@ -224,7 +224,7 @@ def test_compare_shows_every_method_with_one_audio_track(tmp_path, monkeypatch, 
 @pytest.mark.parametrize("how", ["SIGTERM", "SIGKILL"])
 def test_an_interrupted_video_never_looks_finished(how, tmp_path):
     """Stopped while encoding: SIGTERM unwinds and removes the temporary file; kill -9 leaves
-    only NAME.mp4.part, which no glob for *.mp4 takes for a stimulus."""
+    only NAME.mp4.XXXXXXXX.part, which no glob for *.mp4 takes for a stimulus."""
     import signal
     import subprocess
     import sys
@@ -235,10 +235,10 @@ def test_an_interrupted_video_never_looks_finished(how, tmp_path):
     video = tmp_path / "long.mp4"
     process = subprocess.Popen([sys.executable, "-m", "cli.main", "generate", text, "--method", "manual", "--video",
                                 str(video)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    part = tmp_path / "long.mp4.part"
     deadline = time.monotonic() + 60
-    while not part.exists() and process.poll() is None and time.monotonic() < deadline:
+    while not list(tmp_path.glob("long.mp4.*.part")) and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
+    [part] = tmp_path.glob("long.mp4.*.part")
     assert process.poll() is None, "finished before it could be stopped"
     process.send_signal(getattr(signal, how))
     _, err = process.communicate(timeout=30)

@@ -14,6 +14,7 @@ shipped model's FGD was 2.06 with it and 1.13 without, accel/GT 0.85 and 1.03.)
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -114,13 +115,14 @@ class GestureGenerator:
         tokens = transcript.tokens()
         chunk_words = [[tokens[i] for i in index] for index in chunk_index]
 
-        outputs, hidden, lengths = self._encode(chunk_words)
-        zs = np.zeros((n, c.pose_dim), np.float32)  # the mean pose in PCA space
-        running = None
-        chunks = []
-        for k, (poses, attention) in enumerate(self._decode(outputs, hidden, lengths, zs)):
-            running = poses if running is None else np.concatenate([running, poses[n:]])
-            chunks.append(Chunk(chunk_words[k], chunk_index[k], k * m, attention))
+        with self._one_thread():
+            outputs, hidden, lengths = self._encode(chunk_words)
+            zs = np.zeros((n, c.pose_dim), np.float32)  # the mean pose in PCA space
+            running = None
+            chunks = []
+            for k, (poses, attention) in enumerate(self._decode(outputs, hidden, lengths, zs)):
+                running = poses if running is None else np.concatenate([running, poses[n:]])
+                chunks.append(Chunk(chunk_words[k], chunk_index[k], k * m, attention))
         running = running[:n_frames].copy()  # (the decoder reuses its buffers)
         if len(running) > 1:
             # frame 0 is the seed made up for the first chunk (the mean pose), not a prediction: the
@@ -128,6 +130,20 @@ class GestureGenerator:
             running[0] = running[1]
         poses = self.pca.inverse_transform(running)
         return Generation(Motion(poses, FPS, {"method": "proposed", "checkpoint": str(self.path)}), chunks, tokens, n)
+
+    @contextmanager
+    def _one_thread(self):
+        """Torch on one thread while it generates: a product split over threads is summed in
+        another order, so the poses would differ (by about 1e-6) with the machine's core count,
+        and a stimulus set built on a 16-core machine or a cluster's worker would not be the
+        one built on a laptop. One sentence's matrices are too small to gain from threads."""
+        torch = self._torch
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(threads)
 
     def _encode(self, chunk_words):
         torch = self._torch
