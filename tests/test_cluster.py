@@ -41,17 +41,36 @@ def same_set(a, b) -> None:
 
 
 def test_a_local_cluster_and_a_schedulers_address_make_the_serial_set(serial_set, tmp_path, monkeypatch):
-    from distributed import LocalCluster
-
+    """`--cluster local:2`, and the docs' workstations: `dask scheduler` and `dask worker` started
+    as commands, the build given the scheduler's address."""
     study, serial, cache = serial_set
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(cache))
     lines = []
     build_stimuli(study, tmp_path / "local", progress=False, log=lines.append, cluster=2)
     same_set(serial, tmp_path / "local")
     assert any("2 workers, 2 threads" in line for line in lines)
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None) as running:
-        build_stimuli(study, tmp_path / "address", progress=False, log=lambda *a: None, cluster=running.scheduler_address)
+
+    dask = [sys.executable, "-m", "dask"]
+    address_file = tmp_path / "scheduler.json"
+    started = [subprocess.Popen(dask + ["scheduler", "--port", "0", "--no-dashboard", "--scheduler-file",
+                                        str(address_file)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        wait_for(lambda: address_file.exists() and address_file.stat().st_size > 0, "the scheduler's address")
+        address = json.loads(address_file.read_text())["address"]
+        started.append(subprocess.Popen(dask + ["worker", address, "--nthreads", "1", "--nworkers", "2",
+                                                "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+
+        with Client(address) as client:
+            client.wait_for_workers(2, timeout=120)
+        lines = []
+        build_stimuli(study, tmp_path / "address", progress=False, log=lines.append, cluster=address)
+    finally:
+        for process in reversed(started):
+            process.terminate()
+            process.wait(timeout=60)
     same_set(serial, tmp_path / "address")
+    assert any(f"cluster {address}: 2 workers, 2 threads" in line for line in lines)
     assert not list((tmp_path / "address").glob(".cluster-*"))  # the client's mark is gone
 
 
@@ -124,3 +143,39 @@ def test_what_a_worker_lacks_and_a_wrong_address_are_one_line(tmp_path, capsys):
     assert "--workers and --cluster both say where videos are encoded" in capsys.readouterr().err
     assert main(["stimuli", "build", str(study), "--out", str(tmp_path / "o"), "--cluster", "tcp://127.0.0.1:9"]) == 2
     assert "--cluster tcp://127.0.0.1:9: no Dask scheduler answers there" in capsys.readouterr().err
+
+
+def test_the_docs_slurm_cluster_runs_against_dask_jobqueue(monkeypatch):
+    """The docs' SLURM example, run with dask-jobqueue's real SLURMCluster (its scheduler starts
+    here; no job is submitted): its arguments are dask-jobqueue's, its jobs start one-thread
+    workers in the toolkit's environment, and the build is given the scheduler's address."""
+    import re
+    from pathlib import Path
+
+    import dask_jobqueue
+
+    import study.stimulus_set
+    import study.study_file
+
+    text = (Path(__file__).parents[1] / "docs" / "study.md").read_text()
+    [example] = [block for block in re.findall(r"^```python\n(.*?)^```", text, re.M | re.S) if "SLURMCluster" in block]
+    seen = {}
+
+    class Cluster(dask_jobqueue.SLURMCluster):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, scheduler_options={"dashboard_address": None}, **kwargs)
+
+        def scale(self, n=None, jobs=0, **kwargs):  # no sbatch here: the job script is what it would submit
+            if jobs:
+                seen["script"], seen["jobs"] = self.job_script(), jobs
+
+    monkeypatch.setattr(dask_jobqueue, "SLURMCluster", Cluster)
+    monkeypatch.setattr(study.study_file, "load_study", lambda path: f"study from {path}")
+    monkeypatch.setattr(study.stimulus_set, "build_stimuli",
+                        lambda study, out, cluster: seen.update(study=study, out=out, cluster=cluster))
+    exec(example, {})
+    assert seen["jobs"] == 4 and seen["study"] == "study from study.toml" and seen["out"] == "/shared/stimuli"
+    assert seen["cluster"].startswith("tcp://")
+    script = seen["script"]
+    assert "source /shared/gesture-study/.venv/bin/activate" in script and "--nthreads 1" in script
+    assert "--nworkers 8" in script and "#SBATCH -t 02:00:00" in script and seen["cluster"] in script
