@@ -1,9 +1,9 @@
 """Benchmark: the study server under 500 participants at once, twice.
 
 A batch of 1,000 slots (three sentences, one a participant, two methods, eSpeak, from the default
-corpus) served by `gesture-study serve` in its own process, on SQLite and then on PostgreSQL (a
+corpus) served by `gesture-study serve` in its own process, on SQLite, then on PostgreSQL (a
 server started as the tests start theirs, `tests/postgres.py`; skipped, saying why, where none
-can run). 500 simulated participants
+can run), then by two server processes on one new PostgreSQL database (`--processes 2`). 500 simulated participants
 fetch their page and the first 64 KB of a video and submit a complete form:
 - as a burst: all 500 start in the same instant and submit at once (a worst case no study sees:
   it measures the server's throughput, the latency being the queue);
@@ -105,16 +105,16 @@ async def load(port, plan, design, store, mode: str):
 
 
 def databases():
-    """(name, URL or None) of each database to measure on, and the PostgreSQL cluster to stop."""
+    """(name, URL or None, server processes) of each run, and the PostgreSQL cluster to stop."""
     sys.path.insert(0, str(ROOT / "tests"))
     from postgres import Cluster, postgres_missing
 
     why = postgres_missing()
     if why:
         print(f"PostgreSQL: not measured ({why})")
-        return [("SQLite", None)], None
+        return [("SQLite", None, 1)], None
     cluster = Cluster()
-    return [("SQLite", None), ("PostgreSQL", cluster.create())], cluster
+    return [("SQLite", None, 1), ("PostgreSQL", cluster.create(), 1), ("PostgreSQL", cluster.create(), 2)], cluster
 
 
 def main():
@@ -128,12 +128,12 @@ def main():
         design = get_design(plan.design)
         measured, cluster = databases()
         try:
-            for name, url in measured:
+            for name, url, processes in measured:
                 store = Store.open(plan, url)  # the same database the server opens (its token secret too)
                 port = free_port()
                 server = subprocess.Popen(
                     [sys.executable, "-m", "cli.main", "serve", str(batch), "--local", "--port", str(port)]
-                    + (["--db", url] if url else []), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                    + (["--db", url] if url else []) + ["--processes", str(processes)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                     text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
                 server.stdout.readline()  # "serving ..." once it listens
                 try:
@@ -143,7 +143,8 @@ def main():
                         answered, times, wall = asyncio.run(load(port, plan, design, store, mode))
                         recorded = [s for s in store.submissions() if s.participant.startswith(mode)]
                         ok = sum(answered)
-                        print(f"{PARTICIPANTS} participants {label}, one server process on {name}: {ok} answered "
+                        servers = "one server process" if processes == 1 else f"{processes} server processes"
+                        print(f"{PARTICIPANTS} participants {label}, {servers} on {name}: {ok} answered "
                               f"with success, {len(recorded)} recorded ({len({s.assignment for s in recorded})} "
                               f"distinct), lost {ok - len(recorded)}; {wall:.1f} s in all")
                         for what in ("page", "submit"):

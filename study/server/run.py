@@ -3,11 +3,19 @@ headers at most `MAX_HEADERS` bytes and complete within `HEADER_SECONDS` of the 
 byte (or of the previous response: a keep-alive connection too), bodies as `study.server.app`
 limits them, a deep listen backlog (50 submissions at once to the old pilot lost up to 31 of them
 to its backlog of 5), idle connections closed after a few seconds.
+
+With `processes` N > 1 (PostgreSQL only), N server processes listen on one port (the kernel's
+SO_REUSEPORT shares the connections among them), each with its own connection to the one
+database, which alone decides who holds a slot and which submission is in: a lease or a
+submission is one transaction, so two processes never hand out one slot or record one
+submission twice. This process prints the progress, starts a new server process in place of one
+that died, and the server processes end with it.
 """
 
 from __future__ import annotations
 
 import asyncio
+import os
 import secrets
 from pathlib import Path
 from urllib.parse import urlsplit
@@ -88,30 +96,122 @@ def build(batch: str | Path, db: str | None = None, admin_token: str | None = No
 
 
 def serve(batch: str | Path, db: str | None = None, host: str = "127.0.0.1", port: int = 8000,
-          admin_token: str | None = None, log=None, local: bool = False) -> None:
+          admin_token: str | None = None, log=None, local: bool = False, processes: int = 1) -> None:
     """Serve a batch until interrupted, printing its progress as it changes; `local`: a pilot
-    (`make_app`)."""
+    (`make_app`); `processes`: server processes on one port (PostgreSQL only)."""
     log = log or (lambda line: print(line, flush=True))
-    import socket
-
     import uvicorn
 
     from core.errors import UserError
 
-    app, store, token = build(batch, db, admin_token, local=local)
+    if processes > 1 and not (db or "").startswith(("postgresql:", "postgresql+")):
+        raise UserError(f"--processes {processes} needs a PostgreSQL database (--db postgresql://...): SQLite takes "
+                        "one writer at a time; serve SQLite with one process")
+    app, store, token = build(batch, db, admin_token, local=local)  # checked (and migrated) once, here
+    listening = _socket(host, port, shared=processes > 1)
+    port = listening.getsockname()[1]
+    progress = store.progress()
+    started = (f"serving {Path(batch)}{' as a pilot' if local else ''} on http://{host}:{port}/start "
+               f"({progress['done']} of {progress['slots']} slots done)")
+    if processes == 1:
+        listening.listen(BACKLOG)
+        log(f"{started}; admin token {token}; Ctrl-C stops")
+        asyncio.run(_serve(uvicorn.Server(config(app, host, port)), listening, store, log))
+        return
+    _serve_processes(processes, (str(batch), db, token, host, port, local), listening, store, log,
+                     f"{started} by {processes} processes; admin token {token}; Ctrl-C stops")
+
+
+def _socket(host: str, port: int, shared: bool):
+    """A socket bound to host:port (`shared`: one of several on that port, SO_REUSEPORT)."""
+    import socket
+
+    from core.errors import UserError
+
     listening = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
     listening.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    if shared:
+        listening.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
     try:
         listening.bind((host, port))
     except OSError as err:
         listening.close()
         raise UserError(f"cannot listen on {host}:{port} ({err.strerror}); choose another --port or --host") from None
-    listening.listen(BACKLOG)
-    port = listening.getsockname()[1]
-    progress = store.progress()
-    log(f"serving {Path(batch)}{' as a pilot' if local else ''} on http://{host}:{port}/start ({progress['done']} of {progress['slots']} slots done); "
-        f"admin token {token}; Ctrl-C stops")
-    asyncio.run(_serve(uvicorn.Server(config(app, host, port)), listening, store, log))
+    return listening
+
+
+def _serve_processes(count: int, settings: tuple, held, store, log, started: str) -> None:
+    """`count` server processes on one port; the port stays held (bound, not listening) here
+    meanwhile, a dead one is started again, and all end when this process does."""
+    import multiprocessing
+    import time
+
+    spawn = multiprocessing.get_context("spawn")
+    ready = spawn.Queue()
+
+    def start():
+        process = spawn.Process(target=_serve_one, args=(*settings, os.getpid(), ready), daemon=True)
+        process.start()
+        return process
+
+    children = [start() for _ in range(count)]
+    try:
+        for _ in range(count):
+            _wait_ready(ready, children)
+        log(started)
+        last, looked = progress_line(store.progress()), time.monotonic()
+        while True:
+            time.sleep(0.5)
+            for k, child in enumerate(children):
+                if not child.is_alive():
+                    log(f"server process {child.pid} ended (exit code {child.exitcode}); starting another")
+                    children[k] = start()
+                    _wait_ready(ready, children)
+            if time.monotonic() - looked >= PROGRESS_SECONDS:
+                last, looked = report_progress(store, last, log), time.monotonic()
+    finally:
+        for child in children:
+            child.terminate()
+        for child in children:
+            child.join(timeout=30)
+        held.close()
+
+
+def _wait_ready(ready, children) -> None:
+    import queue
+
+    from core.errors import UserError
+
+    while True:
+        try:
+            problem = ready.get(timeout=1)
+        except queue.Empty:
+            if not any(child.is_alive() for child in children):
+                raise UserError("the server processes ended before they listened; run with --processes 1 to see why") from None
+            continue
+        if problem:
+            raise UserError(problem)
+        return
+
+
+def _serve_one(batch, db, token, host, port, local, parent, ready) -> None:
+    """One of several server processes (spawned): its own app and database connection, its own
+    socket on the shared port; it ends when the process that started it does."""
+    import uvicorn
+
+    from core.errors import UserError
+    from core.processes import die_with_parent
+
+    die_with_parent(parent)
+    try:
+        app, _, _ = build(batch, db, token, local=local)
+        listening = _socket(host, port, shared=True)
+        listening.listen(BACKLOG)
+    except UserError as err:
+        ready.put(str(err))
+        return
+    ready.put(None)
+    asyncio.run(uvicorn.Server(config(app, host, port)).serve(sockets=[listening]))
 
 
 def progress_line(progress: dict) -> str:
