@@ -274,11 +274,12 @@ def _evaluation(out: Path, corpus_dir: Path, corpus, seed: int, max_clips: int |
     """Every method's metrics; reused from OUT/evaluation.json when its key still matches."""
     from model.evaluation.feature_model import DEFAULT_PATH as FEATURE_MODEL
     from model.evaluation.harness import BOOTSTRAP
-    from model.seq2seq.generate import DEFAULT_CHECKPOINT
+    from model.seq2seq.generate import DEFAULT_CHECKPOINT, GENERATION_VERSION
     from study.stimulus_set import corpus_fingerprint, sha256, tool_version
 
-    key = hashlib.sha256(json.dumps([tool_version(), sha256(Path(DEFAULT_CHECKPOINT)), sha256(FEATURE_MODEL),
-                                     corpus_fingerprint(corpus_dir), seed, max_clips, BOOTSTRAP]).encode()).hexdigest()
+    key = hashlib.sha256(json.dumps([tool_version(), sha256(Path(DEFAULT_CHECKPOINT)), GENERATION_VERSION,
+                                     sha256(FEATURE_MODEL), corpus_fingerprint(corpus_dir), seed, max_clips,
+                                     BOOTSTRAP]).encode()).hexdigest()
     path = out / "evaluation.json"
     if path.exists():
         try:

@@ -272,7 +272,7 @@ def _write_manifest(out: Path, header: dict, entries: dict, wanted, renderer: st
 def _inputs_fingerprint(study, source) -> str:
     """What besides the study file shapes the videos: the tool's version, the proposed model's
     checkpoint (its content) and the corpus (its files' names, sizes and times)."""
-    from model.seq2seq.generate import DEFAULT_CHECKPOINT
+    from model.seq2seq.generate import DEFAULT_CHECKPOINT, GENERATION_VERSION
 
     from render.video import FORMAT_VERSION
 
@@ -284,7 +284,7 @@ def _inputs_fingerprint(study, source) -> str:
         parts += [hashlib.sha256(nao_mjcf().encode()).hexdigest(),
                   hashlib.sha256(resources.files("robot_sim").joinpath(DEFAULT_WEIGHTS).read_bytes()).hexdigest()]
     if "proposed" in study.methods:
-        parts.append(sha256(Path(study.checkpoint or DEFAULT_CHECKPOINT)))
+        parts += [sha256(Path(study.checkpoint or DEFAULT_CHECKPOINT)), GENERATION_VERSION]
     if not study.texts or set(study.methods) & {"ground_truth", "nearest_neighbour", "random"}:
         parts.append(corpus_fingerprint(source.location(progress=False)))
     return hashlib.sha256(json.dumps(parts).encode()).hexdigest()

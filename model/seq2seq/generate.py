@@ -25,6 +25,9 @@ from core.errors import UserError
 from core.types import Motion, Transcript
 
 DEFAULT_CHECKPOINT = Path(__file__).parent / "default_checkpoint.pt"
+# raised whenever a checkpoint's poses for a sentence change with this code (2: one torch thread);
+# part of every key of what generated poses shape (stimulus sets, the demo's evaluation)
+GENERATION_VERSION = 2
 
 
 @dataclass
