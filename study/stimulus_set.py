@@ -145,7 +145,6 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
     from tqdm import tqdm
 
     from study.cluster import wait_for_room
-
     from study.stimuli import make_mismatched, make_stimulus
 
     todo = [w for w in asked if _key_of(w, study.renderer) not in entries]
