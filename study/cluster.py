@@ -18,6 +18,7 @@ the task to another worker), a client that is interrupted costs only the videos 
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import tempfile
 import uuid
@@ -113,8 +114,11 @@ def encoders(workers: int = 1, cluster: str | int | None = None, folder: Path | 
         if workers <= 1:
             yield Encoders()
             return
-        # the workers die with this process, however it dies: no orphan goes on writing into the set
-        pool = ProcessPoolExecutor(workers, initializer=die_with_parent, initargs=(os.getpid(),))
+        # the workers die with this process, however it dies: no orphan goes on writing into the set;
+        # started fresh (spawn), not forked: a fork of a process that has rendered the robot (its
+        # OpenGL threads) or run torch waits forever on a lock one of those threads held
+        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=die_with_parent, initargs=(os.getpid(),))
         try:
             yield Encoders(pool=pool, capacity=4 * workers)
         finally:

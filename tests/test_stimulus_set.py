@@ -139,6 +139,10 @@ def test_a_robot_set_is_filmed_on_the_simulated_nao(small_corpus, tmp_path, monk
     stimulus = make_stimulus(entry["text"], "manual", seed=3)
     single = write_robot_video(stimulus.motion, stimulus.speech, tmp_path / "single.mp4")
     assert sha256(single.path) == entry["sha256"]
+    # the robot rendered in this process, a build's workers render it too (a fork of this process
+    # waited forever on a lock of its OpenGL threads: the workers are started fresh)
+    again = build_stimuli(study, tmp_path / "nao_workers", workers=2, progress=False, log=lambda *a: None)
+    assert [e["sha256"] for e in again["stimuli"]] == [entry["sha256"]]
     stick = make_study(small_corpus, "set_stick", methods=("manual",), sentences='texts = ["we can hold the whole world"]',
                        per=1)
     other = build_stimuli(stick, tmp_path / "stick", progress=False, log=lambda *a: None)
