@@ -289,5 +289,5 @@ def _run_pilot_serve(args) -> None:
 
     print("pilot serve is the study server as a pilot (gesture-study serve --local); its answers go to the batch's "
           "database: responses ingest --db", file=sys.stderr)
-    args.local, args.db, args.host = True, None, "127.0.0.1"
+    args.local, args.db, args.host, args.processes = True, None, "127.0.0.1", 1
     _run_serve(args)

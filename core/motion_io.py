@@ -38,7 +38,7 @@ BVH_JOINTS = (
 
 def write_motion(motion: Motion, path: str | Path) -> Path:
     """Write by the file's suffix: .npz, .json or .bvh. Written whole under a temporary name
-    (NAME.XXXXXXXX.part, which no glob for the format picks up) and renamed, or not at all; missing parent
+    (NAME.part, which no glob for the format picks up) and renamed, or not at all; missing parent
     folders are made."""
     path = Path(path)
     suffix = path.suffix.lower()

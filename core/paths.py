@@ -115,22 +115,24 @@ def _probe(folder: Path, param: str, path: Path) -> None:
 
 
 @contextmanager
-def atomic_output(path: str | Path, private: bool = False) -> Iterator[Path]:
-    """The one way the toolkit writes a file: yields `NAME.XXXXXXXX.part` beside `path` to write
-    to; when the block ends it is renamed to `path`, so a reader never sees a half-written file,
-    and on any failure (Ctrl-C and SIGTERM too) it is removed. The name is the writer's own, so two
-    writers of one file (a cluster's task given to a second worker while the first still runs)
-    never write into one temporary file. `*.part` matches no glob for the format (`*.mp4`,
-    `*.npz`): name the format to writers that guess it from the suffix. `private`: made with mode
-    0600 before anything is written (keys, participants' ids). Missing parent folders are made.
+def atomic_output(path: str | Path, private: bool = False, unique: bool = False) -> Iterator[Path]:
+    """The one way the toolkit writes a file: yields `NAME.part` beside `path` to write to; when
+    the block ends it is renamed to `path`, so a reader never sees a half-written file, and on any
+    failure (Ctrl-C and SIGTERM too) it is removed. After kill -9 the next writer of the file
+    writes over the same `NAME.part`. `unique`: `NAME.XXXXXXXX.part`, the writer's own, where two
+    writers may make one file at once (a cluster's video given to a second worker while the first
+    still runs; the stimulus build removes what kill -9 left). `*.part` matches no glob for the
+    format (`*.mp4`, `*.npz`): name the format to writers that guess it from the suffix.
+    `private`: made with mode 0600 before anything is written (keys, participants' ids). Missing
+    parent folders are made.
 
     >>> with atomic_output("notes.txt") as tmp:
     ...     _ = tmp.write_text("written whole or not at all")
-    >>> Path("notes.txt").read_text(), list(Path(".").glob("notes.txt*.part"))
-    ('written whole or not at all', [])
+    >>> Path("notes.txt").read_text(), Path("notes.txt.part").exists()
+    ('written whole or not at all', False)
     """
     path = Path(path)
-    tmp = path.with_name(f"{path.name}.{uuid.uuid4().hex[:8]}.part")
+    tmp = path.with_name(f"{path.name}.{uuid.uuid4().hex[:8]}.part" if unique else f"{path.name}.part")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         if private:

@@ -123,7 +123,7 @@ def encode_frames(frames, size: tuple[int, int], fps: float, speech: Speech | No
         streams.append(ffmpeg.input(str(Path(speech.wav_path).resolve())).audio)
     # NAME.mp4.XXXXXXXX.part (atomic_output): no glob for *.mp4 takes an unfinished video for a stimulus;
     # the format is named, so ffmpeg need not guess it from the suffix
-    with atomic_output(path) as tmp:
+    with atomic_output(path, unique=True) as tmp:
         # absolute paths: ffmpeg would read a relative "take:1.mp4" as the protocol "take"
         out = ffmpeg.output(*streams, str(tmp.resolve()), format="mp4", vcodec="libx264", preset=preset, crf=crf,
                             pix_fmt="yuv420p", threads=1, movflags="+faststart",
