@@ -50,12 +50,12 @@ def parse_cluster(text: str | None) -> str | int | None:
 
 class Encoders:
     """Submit videos to encode and collect them as they finish, wherever they run. `submit(fn,
-    job)` returns a `concurrent.futures.Future`; `in_flight` says how many are not yet collected,
-    `capacity` how many may be (so the client never holds the whole set's stimuli at once)."""
+    job)` returns a `concurrent.futures.Future`; `capacity` says how many may be in flight at once
+    (so the client never holds the whole set's stimuli)."""
 
     def __init__(self, pool=None, client=None, folder: Path | None = None, capacity: int = 1):
         self.pool, self.client, self.folder, self.capacity = pool, client, folder, capacity
-        self.token = None
+        self.token, self.version = None, None  # (a cluster's: the client's mark, what workers must run)
         self._running = {}  # Dask's futures not yet settled, by their concurrent twin
 
     @property
@@ -67,7 +67,8 @@ class Encoders:
             return self.pool.submit(fn, job)
         stimulus = job[0]
         wav = Path(stimulus.speech.wav_path).read_bytes()  # shipped: the speech cache is the client's
-        task = self.client.submit(_run_shipped, fn, job, wav, str(self.folder), self.token, _version(), pure=False)
+        task = self.client.submit(_run_shipped, fn, job, wav, str(self.folder), self.token, self.version,
+                                  pure=False)
         # a Dask future as a concurrent one, settled (in the client's thread) when the task ends
         future = Future()
         future.set_running_or_notify_cancel()
@@ -126,11 +127,11 @@ def encoders(workers: int = 1, cluster: str | int | None = None, folder: Path | 
         return
     with _dask_client(cluster, log) as client:
         made = Encoders(client=client, folder=Path(folder).resolve())
-        made.token = uuid.uuid4().hex
+        made.token, made.version = uuid.uuid4().hex, _version()
         mark = made.folder / VISIBLE.format(token=made.token)
         mark.write_text("written by the client of a stimulus build; every worker must see this file\n")
         try:
-            _check_workers(client, made.folder, made.token)
+            _check_workers(client, made.folder, made.token, made.version)
             threads = sum(client.nthreads().values())
             made.capacity = max(8, 4 * threads)
             log(f"cluster {client.scheduler.address}: {len(client.nthreads())} workers, {threads} threads")
@@ -190,8 +191,8 @@ def _check_worker(folder: str, token: str, version: str) -> str | None:
     return None
 
 
-def _check_workers(client, folder: Path, token: str) -> None:
-    answers = client.run(_check_worker, str(folder), token, _version())
+def _check_workers(client, folder: Path, token: str, version: str) -> None:
+    answers = client.run(_check_worker, str(folder), token, version)
     for worker, problem in sorted(answers.items()):
         if problem:
             raise UserError(f"--cluster: worker {worker}: {problem}")
