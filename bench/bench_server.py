@@ -10,7 +10,9 @@ fetch their page and the first 64 KB of a video and submit a complete form:
 - as people come: all 500 arrive within 30 s (a study just published to a waiting pool) and each
   watches for 20-40 s before submitting, all 500 in the server at once.
 Printed for each: submissions answered with success and held by the database (goal: 0 lost, none
-twice) and the latency of pages and submissions (goal: p99 under 200 ms for submissions).
+twice), the requests sent again because their connection broke (a browser resends those; a
+submission sent twice must still be recorded once) and the latency of pages and submissions (goal:
+p99 under 200 ms for submissions).
 
     ./dev run python bench/bench_server.py
 """
@@ -65,19 +67,31 @@ def valid_form(plan, design, data: dict, slot: int) -> dict:
     return {**form, "slot": str(slot), **data["submit"]["values"]}
 
 
+async def send(client, method: str, url: str, times: dict, **kwargs):
+    """One request, sent again (at most twice) when its connection breaks before an answer, as a
+    browser resends a request whose reused connection the server closed or reset; each counted."""
+    for attempt in range(3):
+        try:
+            return await client.request(method, url, **kwargs)
+        except httpx.TransportError:
+            times["resent"].append(url)
+            if attempt == 2:
+                raise
+
+
 async def participant(client, name: str, plan, design, store, times: dict, arrive: float, watch: float) -> bool:
     await asyncio.sleep(arrive)
     started = time.perf_counter()
-    page = await client.get("/start", params={"participant": name})
+    page = await send(client, "GET", "/start", times, params={"participant": name})
     times["page"].append(time.perf_counter() - started)
     found = re.search(r'<script id="page-data" type="application/octet-stream">([^<]*)</script>', page.text)
     data = json.loads(base64.b64decode(found.group(1)))
     video = next(iter(plan.videos))
-    await client.get(f"/videos/{video}", headers={"Range": "bytes=0-65535"})
+    await send(client, "GET", f"/videos/{video}", times, headers={"Range": "bytes=0-65535"})
     slot = store.lease_of_token(data["submit"]["values"]["token"]).slot
     await asyncio.sleep(watch)
     started = time.perf_counter()
-    answer = await client.post("/submit", data=valid_form(plan, design, data, slot))
+    answer = await send(client, "POST", "/submit", times, data=valid_form(plan, design, data, slot))
     times["submit"].append(time.perf_counter() - started)
     return answer.status_code == 200
 
@@ -91,7 +105,7 @@ async def load(port, plan, design, store, mode: str):
     import random
 
     rng = random.Random(0)
-    times = {"page": [], "submit": []}
+    times = {"page": [], "submit": [], "resent": []}
     # connections idle longer than the server keeps them (5 s) are not reused, as a browser would not
     limits = httpx.Limits(max_connections=PARTICIPANTS, max_keepalive_connections=PARTICIPANTS, keepalive_expiry=1.0)
     async with httpx.AsyncClient(base_url=f"http://127.0.0.1:{port}", limits=limits, timeout=300) as client:
@@ -146,7 +160,8 @@ def main():
                         servers = "one server process" if processes == 1 else f"{processes} server processes"
                         print(f"{PARTICIPANTS} participants {label}, {servers} on {name}: {ok} answered "
                               f"with success, {len(recorded)} recorded ({len({s.assignment for s in recorded})} "
-                              f"distinct), lost {ok - len(recorded)}; {wall:.1f} s in all")
+                              f"distinct), lost {ok - len(recorded)}; {wall:.1f} s in all; "
+                              f"{len(times['resent'])} requests sent again after a broken connection")
                         for what in ("page", "submit"):
                             ms = [1000 * t for t in times[what]]
                             print(f"  {what}: p50 {percentile(ms, 0.5):.0f} ms, p99 {percentile(ms, 0.99):.0f} ms, "
