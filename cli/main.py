@@ -11,6 +11,7 @@ whose flag is named otherwise.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -63,6 +64,21 @@ def _terminated(signum, frame):
     raise KeyboardInterrupt  # SIGTERM unwinds like Ctrl-C, so every temporary file is removed
 
 
+def _stdout_closed() -> bool:
+    """Whether standard output's reader has gone; if so, later writes (the flush at exit) go nowhere."""
+    import select
+
+    try:
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        closed = any(events & select.POLLERR for _, events in poll.poll(0))  # a pipe without a reader
+    except (AttributeError, OSError, ValueError):  # no poll (Windows), or stdout replaced by an object
+        return False
+    if closed:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return closed
+
+
 def main(argv: list[str] | None = None) -> int:
     from analysis.errors import AnalysisError
 
@@ -97,6 +113,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("gesture-study: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        if not _stdout_closed():
+            raise  # another pipe (a child process's) broke: a fault, not the reader going away
+        return 128 + signal.SIGPIPE  # the reader stopped reading (`| head`): stop as a Unix tool does, quietly
     finally:
         if previous_handler is not None:
             signal.signal(signal.SIGTERM, previous_handler)

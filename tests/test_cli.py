@@ -1,5 +1,6 @@
 import argparse
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -107,3 +108,28 @@ def test_console_script_is_installed():
     script = Path(sys.executable).parent / "gesture-study"
     result = subprocess.run([str(script), "--help"], capture_output=True, text=True)
     assert result.returncode == 0 and "corpus" in result.stdout
+
+
+def test_a_reader_that_stops_reading_ends_the_command_quietly(tmp_path):
+    """`gesture-study study check s.toml | head -1`: the reader goes away, the command stops with
+    the shell's SIGPIPE status and no traceback."""
+    script = Path(sys.executable).parent / "gesture-study"
+    assert main(["study", "init", "--out", str(tmp_path / "s.toml")]) == 0
+    read, write = os.pipe()
+    os.close(read)  # nobody reads: the first line written breaks the pipe
+    with os.fdopen(write, "wb") as stdout:
+        result = subprocess.run([str(script), "study", "check", str(tmp_path / "s.toml")], stdout=stdout,
+                                stderr=subprocess.PIPE, text=True)
+    assert (result.returncode, result.stderr) == (141, "")
+
+
+def test_a_broken_pipe_that_is_not_standard_outputs_is_a_fault(monkeypatch, capsys):
+    """A child's pipe breaking (ffmpeg gone) is not the reader of stdout stopping: it is raised."""
+    import cli.study
+
+    def broken(args):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(cli.study, "_run_study_check", broken)  # main builds its parser after this
+    with pytest.raises(BrokenPipeError):
+        main(["study", "check", "s.toml"])
