@@ -99,13 +99,15 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
         # an interrupted video (never a stimulus), a killed cluster build's mark for its workers
         for leftover in [*out.glob("*.part"), *out.glob(".cluster-*")]:
             leftover.unlink(missing_ok=True)
+        # the sentences first: a study's mistake is one line before any worker or cluster starts
+        methods, sentences, header = _prepare(study, corpus)
         with encoders(workers, cluster, out, log) as pool:
-            return _build_locked(study, out, pool, progress, log, corpus)
+            return _build_locked(study, out, pool, progress, log, methods, sentences, header)
 
 
-def _build_locked(study, out: Path, pool, progress: bool, log, corpus) -> dict:
+def _prepare(study, corpus):
+    """What a build makes its stimuli from: the methods, the study's sentences and the manifest's header."""
     from model.corpus.source import CorpusSource
-    from study.designs import get_design
     from study.stimuli import Methods
 
     source = CorpusSource(study.corpus, study.source_fps, study.word_times)
@@ -116,6 +118,12 @@ def _build_locked(study, out: Path, pool, progress: bool, log, corpus) -> dict:
               "renderer": study.renderer, "retarget": study.retarget, "tts": study.tts, "voice": study.voice,
               "pace": study.pace, "size": list(study.size),
               "sentences": [vars(s) for s in sentences]}
+    return methods, sentences, header
+
+
+def _build_locked(study, out: Path, pool, progress: bool, log, methods, sentences, header) -> dict:
+    from study.designs import get_design
+
     previous = read_manifest(out)
     # another study file, corpus, checkpoint or tool version: every video is made anew
     same = all(previous.get(k) == header[k] for k in ("study_sha256", "inputs_sha256"))

@@ -179,3 +179,18 @@ def test_the_docs_slurm_cluster_runs_against_dask_jobqueue(monkeypatch):
     script = seen["script"]
     assert "source /shared/gesture-study/.venv/bin/activate" in script and "--nthreads 1" in script
     assert "--nworkers 8" in script and "#SBATCH -t 02:00:00" in script and seen["cluster"] in script
+
+
+def test_a_studys_mistake_is_one_line_before_any_cluster_starts(small_corpus, tmp_path, monkeypatch, capsys):
+    """A sentence the corpus lacks is said at once, not after a cluster is started (or, at an
+    address nobody answers, after waiting for it)."""
+    import study.cluster
+    from cli.main import main
+
+    def no_cluster(*args):
+        raise AssertionError("a cluster was started before the study's sentences were read")
+
+    monkeypatch.setattr(study.cluster, "encoders", no_cluster)
+    path = make_study(small_corpus, "mistake", methods=("manual",), sentences='ids = ["no_such_clip"]', per=1).path
+    assert main(["stimuli", "build", str(path), "--out", str(tmp_path / "o"), "--cluster", "tcp://127.0.0.1:9"]) == 2
+    assert "'no_such_clip' not in the corpus's test split" in capsys.readouterr().err

@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -62,12 +61,13 @@ def test_killed_mid_build_a_rerun_finishes_the_rest(small_corpus, tmp_path):
     env = {**os.environ, "GESTURE_STUDY_CACHE": str(tmp_path / "cache")}
     command = [sys.executable, "-m", "cli.main", "stimuli", "build", str(study.path), "--out", str(out)]
     process = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and process.poll() is None:
+
+    def writing_the_fourth_or_later() -> bool:  # killed while a video is being written
         entries = read_manifest(out)["stimuli"] if (out / "manifest.json").exists() else []
-        if len(entries) >= 3 and list(out.glob("*.part")):  # killed while a video is being written
-            break
-        time.sleep(0.02)
+        return process.poll() is not None or (len(entries) >= 3 and bool(list(out.glob("*.part"))))
+
+    wait_for(writing_the_fourth_or_later, "three videos made and a fourth begun")  # an event, not a time
+    assert process.poll() is None, "the build ended before it could be killed"
     process.send_signal(signal.SIGKILL)
     process.wait()
     before = read_manifest(out)

@@ -1,13 +1,12 @@
 import collections
 import json
-import pickle
 
 import numpy as np
 import pytest
 
 from core import UserError
 from core.skeleton import L_WRIST, R_WRIST
-from model.synthetic.corpus import BAD_SHOT_KINDS, SyntheticConfig, default_corpus, load_truth, make_corpus, split_of
+from model.synthetic.corpus import SyntheticConfig, default_corpus, load_truth, make_corpus, split_of
 from model.synthetic.gestures import GESTURE_KINDS, elbow_by_ik, minimum_jerk_path
 from model.synthetic.text import Lexicon
 from model.corpus.ted import SPLITS, load_corpus, read_pickle, reject_reason, skeleton_array, FilterConfig
@@ -191,13 +190,14 @@ def test_an_interrupted_corpus_make_leaves_nothing_under_its_name(tmp_path):
     import sys
     import time
 
+    from tests_helpers import wait_for
+
     out = tmp_path / "corpus"
     process = subprocess.Popen([sys.executable, "-m", "cli.main", "corpus", "make", "--out", str(out), "--hours", "3"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
-    while not list(tmp_path.glob(".corpus.partial-*")) and time.monotonic() < deadline and process.poll() is None:
-        time.sleep(0.05)
-    time.sleep(0.5)
+    wait_for(lambda: list(tmp_path.glob(".corpus.partial-*")) or process.poll() is not None, "the corpus begun")
+    assert process.poll() is None, "the corpus was made before it could be killed"
+    time.sleep(0.5)  # further into the making (any moment would do: none may leave a corpus under its name)
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert not out.exists()

@@ -12,7 +12,7 @@ from render.speech import synthesize
 from render.stick import BACKGROUND, StickPainter, StickStyle, draw_frame, rgb_to_ycbcr, to_pixels
 from render.video import write_video
 from cli.main import main
-from tests_helpers import colour_share
+from tests_helpers import colour_share, wait_for
 
 RED = (214, 39, 40)
 
@@ -228,16 +228,13 @@ def test_an_interrupted_video_never_looks_finished(how, tmp_path):
     import signal
     import subprocess
     import sys
-    import time
 
     env = {**os.environ, "GESTURE_STUDY_CACHE": str(tmp_path / "cache")}
     text = " ".join(["we can hold the whole world in our hands and never give up on big ideas"] * 12)
     video = tmp_path / "long.mp4"
     process = subprocess.Popen([sys.executable, "-m", "cli.main", "generate", text, "--method", "manual", "--video",
                                 str(video)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 60
-    while not list(tmp_path.glob("long.mp4.*.part")) and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
+    wait_for(lambda: list(tmp_path.glob("long.mp4.*.part")) or process.poll() is not None, "the video begun")
     [part] = tmp_path.glob("long.mp4.*.part")
     assert process.poll() is None, "finished before it could be stopped"
     process.send_signal(getattr(signal, how))
