@@ -188,16 +188,16 @@ def test_an_interrupted_corpus_make_leaves_nothing_under_its_name(tmp_path):
     import signal
     import subprocess
     import sys
-    import time
 
     from tests_helpers import wait_for
 
     out = tmp_path / "corpus"
     process = subprocess.Popen([sys.executable, "-m", "cli.main", "corpus", "make", "--out", str(out), "--hours", "3"],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    wait_for(lambda: list(tmp_path.glob(".corpus.partial-*")) or process.poll() is not None, "the corpus begun")
+    # killed once the hidden folder holds a split's file: a corpus half written
+    wait_for(lambda: list(tmp_path.glob(".corpus.partial-*/*.pickle")) or process.poll() is not None,
+             "a split of the corpus written")
     assert process.poll() is None, "the corpus was made before it could be killed"
-    time.sleep(0.5)  # further into the making (any moment would do: none may leave a corpus under its name)
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert not out.exists()
