@@ -37,6 +37,31 @@ def test_each_seed_is_trained_and_judged_on_the_validation_clips(small_corpus, f
     assert "seed" not in made["config"] and made["config"]["epochs"] == 1
 
 
+def test_the_arms_are_also_judged_against_what_the_pose_space_keeps(small_corpus, first_stage):
+    from core.skeleton import JOINTS
+    from model.corpus.ted import load_corpus
+    from model.seq2seq.generate import GestureGenerator
+
+    def acceleration(poses):  # each joint's mean |second difference| (the frame rate cancels in a ratio)
+        return np.linalg.norm(np.diff(poses, 2, axis=0), axis=-1).mean(axis=0)
+
+    clips = load_corpus(small_corpus, progress=False).split("val")
+    out, made = first_stage
+    for run in made["runs"]:
+        pca = GestureGenerator(seed_path(out, run["seed"])).pca
+        own = np.mean([acceleration(c.motion.poses) for c in clips], axis=0)
+        kept = np.mean([acceleration(pca.inverse_transform(pca.transform(c.motion.poses))) for c in clips], axis=0)
+        assert set(run["pose_space_arm_acceleration_ratio"]) == set(run["arm_acceleration_ratio"]) == {
+            j for j in JOINTS if j.split("_")[-1] in ("shoulder", "elbow", "wrist")}
+        for joint, ratio in run["pose_space_arm_acceleration_ratio"].items():
+            i = JOINTS.index(joint)
+            assert ratio == pytest.approx(kept[i] / own[i], rel=1e-5)
+            assert run["arm_acceleration_of_pose_space"][joint] == pytest.approx(run["arm_acceleration_ratio"][joint] / ratio)
+        assert 0 < min(run["pose_space_arm_acceleration_ratio"].values()) < 1.0  # the PCA drops some of the motion
+    goal = "every arm joint's accel within 0.7-1.3 of the pose space's own on every seed"
+    assert made["goals"][goal] == all(0.7 <= x <= 1.3 for r in made["runs"] for x in r["arm_acceleration_of_pose_space"].values())
+
+
 def test_a_second_stage_starts_each_seed_from_its_own_first_stage(small_corpus, first_stage, tmp_path):
     import shutil
 

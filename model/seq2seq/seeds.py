@@ -5,7 +5,11 @@ Each seed trains as `train` does (OUT with `.seedN` before its suffix) and its k
 then judged on the validation clips, as `gesture-study evaluate --split val` judges them (the
 shipped feature model, no intervals); the test split is not looked at. The summary (mean, SD,
 range over the seeds) and each seed's figures go to OUT with `.seeds.json` for its suffix, and
-`goals` says which of the recipe goals hold on every seed. A second stage (`--init FIRST`) starts
+`goals` says which of the recipe goals hold on every seed. Beside each arm joint's accel/GT stands
+the same ratio for people's own validation clips sent through the checkpoint's pose space (its
+PCA and back): a network generating in that space cannot move a joint faster, so the shoulders'
+goal is also judged against that ceiling (the paper's 10 components keep about a third of the
+shoulders' acceleration). A second stage (`--init FIRST`) starts
 each seed from its own first stage, FIRST with `.seedN`, when the first stage was a `--seeds` run.
 """
 
@@ -28,7 +32,16 @@ GOALS = {
     "semantic check at least 0.55 on every seed": lambda runs: min(r["semantic"] for r in runs) >= 0.55,
     "every arm joint's accel/GT within 0.7-1.3 on every seed":
         lambda runs: all(0.7 <= x <= 1.3 for r in runs for x in r["arm_acceleration_ratio"].values()),
+    "every arm joint's accel within 0.7-1.3 of the pose space's own on every seed":
+        lambda runs: all(0.7 <= x <= 1.3 for r in runs for x in r["arm_acceleration_of_pose_space"].values()),
 }
+
+
+def through_pose_space(pca, clipped: bool = True):
+    """A method for `SplitJudge.evaluate`: each clip's own motion through `pca` and back (`clipped`:
+    the components clipped as in training), what a network generating in that space could at best
+    reproduce of it."""
+    return lambda clip, rng: pca.inverse_transform(pca.transform(clip.motion.poses, clip=clipped))
 
 
 def seed_path(out: str | Path, seed: int) -> Path:
@@ -81,10 +94,15 @@ def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: boo
         generator = GestureGenerator(path)
         row = judge.evaluate({"proposed": lambda clip, rng: generator.generate(clip.transcript, clip.motion.duration).poses},
                              progress=progress).rows["proposed"]
+        ceiling = judge.evaluate({"pose_space": through_pose_space(generator.pca)},
+                                 progress=False).rows["pose_space"]["joint_acceleration_ratio"]
         runs.append({"seed": seed, "checkpoint": str(path), "epoch": load_file(path).get("epoch"), "best_by": trained["best_by"],
                      "init": str(inits[seed]) if inits[seed] else None,
                      **{k: row[k] for k in FIGURES if row.get(k) is not None},
-                     "arm_acceleration_ratio": {JOINTS[i]: row["joint_acceleration_ratio"][i] for i in ARMS}})
+                     "arm_acceleration_ratio": {JOINTS[i]: row["joint_acceleration_ratio"][i] for i in ARMS},
+                     "pose_space_arm_acceleration_ratio": {JOINTS[i]: ceiling[i] for i in ARMS},
+                     "arm_acceleration_of_pose_space": {JOINTS[i]: row["joint_acceleration_ratio"][i] / ceiling[i]
+                                                        for i in ARMS}})
     summary = {k: {"mean": float(np.mean([r[k] for r in runs])), "sd": float(np.std([r[k] for r in runs], ddof=1))
                    if len(runs) > 1 else 0.0, "min": float(min(r[k] for r in runs)), "max": float(max(r[k] for r in runs))}
                for k in FIGURES if all(k in r for r in runs)}
@@ -96,16 +114,17 @@ def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: boo
 
 def seeds_table(made: dict) -> str:
     """Each seed's validation figures, their mean (SD) and range, and the goals."""
-    header = ["seed", "epoch", "FGD", "semantic", "accel/GT", "step FD", "arms' accel/GT"]
+    header = ["seed", "epoch", "FGD", "semantic", "accel/GT", "step FD", "arms' accel/GT", "of pose space"]
     lines = ["  ".join(f"{h:>14}" for h in header)]
     for r in made["runs"]:
-        arms = r["arm_acceleration_ratio"].values()
+        arms, ceiling = r["arm_acceleration_ratio"].values(), r["arm_acceleration_of_pose_space"].values()
         lines.append("  ".join(f"{c:>14}" for c in (r["seed"], r["epoch"], f"{r['fgd']:.3f}", f"{r['semantic']:.3f}",
                                                    f"{r['acceleration_ratio']:.2f}", f"{r['step_fd']:.2f}",
-                                                   f"{min(arms):.2f}-{max(arms):.2f}")))
+                                                   f"{min(arms):.2f}-{max(arms):.2f}",
+                                                   f"{min(ceiling):.2f}-{max(ceiling):.2f}")))
     s = made["summary"]
     lines.append("  ".join(f"{c:>14}" for c in ("mean (SD)", "", *(f"{s[k]['mean']:.3f} ({s[k]['sd']:.3f})" for k in
-                                                                  ("fgd", "semantic", "acceleration_ratio", "step_fd")), "")))
+                                                                  ("fgd", "semantic", "acceleration_ratio", "step_fd")), "", "")))
     lines.append(f"on the validation clips, seeds {', '.join(map(str, made['seeds']))}; goals: " +
                  "; ".join(f"{goal}: {'met' if ok else 'NOT met'}" for goal, ok in made["goals"].items()))
     return "\n".join(lines)
