@@ -78,7 +78,6 @@ def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: boo
     from core.paths import write_text_atomically
     from model.corpus.source import CorpusSource
     from model.evaluation.harness import SplitJudge
-    from model.seq2seq.checkpoint import load_file
     from model.seq2seq.generate import GestureGenerator
     from model.seq2seq.train import train
 
@@ -96,7 +95,7 @@ def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: boo
                              progress=progress).rows["proposed"]
         ceiling = judge.evaluate({"pose_space": through_pose_space(generator.pca)},
                                  progress=False).rows["pose_space"]["joint_acceleration_ratio"]
-        runs.append({"seed": seed, "checkpoint": str(path), "epoch": load_file(path).get("epoch"), "best_by": trained["best_by"],
+        runs.append({"seed": seed, "checkpoint": str(path), "epoch": generator.info["epoch"], "best_by": trained["best_by"],
                      "init": str(inits[seed]) if inits[seed] else None,
                      **{k: row[k] for k in FIGURES if row.get(k) is not None},
                      "arm_acceleration_ratio": {JOINTS[i]: row["joint_acceleration_ratio"][i] for i in ARMS},
