@@ -1,10 +1,13 @@
 """The motion critic (`train --adversarial-weight`) and fine-tuning from a checkpoint (`--init`)."""
 
+import shutil
+
 import numpy as np
 import pytest
 import torch
 
 from core import UserError
+from core.cache import sha256
 from model.seq2seq.adversarial import MotionCritic, critic_loss, generator_term
 from model.seq2seq.checkpoint import STATE_FORMAT, load_file
 from model.seq2seq.train import TrainConfig, train
@@ -127,8 +130,20 @@ def test_the_command_line_options_and_their_errors(small_corpus, tmp_path, capsy
         assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--adversarial-weight", bad]) == 2
         assert "--adversarial-weight must be 0 (no critic) or a finite positive number" in capsys.readouterr().err
     assert main(["train", "--corpus", str(small_corpus), "--out", str(out), "--init", str(out), "--resume"]) == 2
-    assert "--init starts a new run from a checkpoint's weights, resuming continues OUT.state: use one of the two" \
-        in capsys.readouterr().err
+    assert f"{out}.state did not start from a checkpoint; resume it without --init" in capsys.readouterr().err
+    # a second stage resumed with its own command (--init and --resume): the same first stage only
+    second, other = tmp_path / "second.pt", tmp_path / "other.pt"
+    shutil.copy(out, other)
+    torch.save({**torch.load(other, weights_only=False), "epoch": 99}, other)  # other bytes
+    stage = ["train", "--corpus", str(small_corpus), "--out", str(second), "--epochs", "1", "--batch-size", "16",
+             "--stride", "20", "--adversarial-weight", "0.2", "--lr", "2e-4"]
+    assert main(stage + ["--init", str(out)]) == 0
+    capsys.readouterr()
+    assert main(stage + ["--init", str(out), "--resume"]) == 0
+    assert "already trained for 1 epochs; nothing to do" in capsys.readouterr().out
+    assert main(stage + ["--init", str(other), "--resume"]) == 2
+    assert f"{second}.state started from {out} (SHA-256 {sha256(out)[:12]}), not {other}; resume with that --init, " \
+        "or without one" in capsys.readouterr().err
     assert main(["train", "--corpus", str(small_corpus), "--out", str(tmp_path / "y.pt"),
                  "--init", str(tmp_path / "missing.pt")]) == 2
     assert "missing.pt: no such checkpoint" in capsys.readouterr().err

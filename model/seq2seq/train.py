@@ -213,14 +213,10 @@ def train(
 
 
 def check_run(config: TrainConfig, out: Path, resume: bool, init: str | Path | None) -> dict | None:
-    """Everything about a run that can be wrong, said before any work: the settings, `init` with
-    `resume`, a state to resume that matches the settings, an `init` checkpoint that reads. Returns
+    """Everything about a run that can be wrong, said before any work: the settings, a state to
+    resume that matches the settings (and, with `init`, started from it), an `init` checkpoint that reads. Returns
     the state to resume (None for a new run)."""
     config.check()
-    if init is not None and resume:
-        raise UserError("{param} starts a new run from a checkpoint's weights, resuming continues OUT.state: "
-                        "use one of the two",
-                        param="init")
     if init is not None:
         load_file(init)  # a wrong file is said before the corpus loads
     if not resume:
@@ -230,7 +226,22 @@ def check_run(config: TrainConfig, out: Path, resume: bool, init: str | Path | N
         raise UserError(f"{state_path}: nothing to resume; train without resuming first")
     state = load_file(state_path, STATE_FORMAT)
     check_resumable(state, state_path, config)
+    if init is not None:
+        check_resumed_init(state, state_path, Path(init))
     return state
+
+
+def check_resumed_init(state: dict, state_path: Path, init: Path) -> None:
+    """`--init` with `--resume` (a second stage killed half-way, run again with its command): the
+    interrupted run must have started from that very checkpoint (its SHA-256), else one line."""
+    from core.cache import sha256
+
+    started = state.get("started_from")
+    if started is None:
+        raise UserError(f"{state_path} did not start from a checkpoint; resume it without {{param}}", param="init")
+    if started["sha256"] != sha256(init):
+        raise UserError(f"{state_path} started from {started['checkpoint']} (SHA-256 {started['sha256'][:12]}), not "
+                        f"{init}; resume with that {{param}}, or without one", param="init")
 
 
 def start_run(config: TrainConfig, out: Path, processes: Processes, data: Prepared, init, state: dict | None,
