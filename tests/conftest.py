@@ -5,8 +5,47 @@ import io
 import os
 import pickle
 
+if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
+    # each of `./dev test`'s workers gets its share of the cores for BLAS and torch (and the programs
+    # it starts), set before numpy and torch load: workers that each spin a thread on every core slow
+    # one another down (a remeasure that trains took 140 s where it takes 43 s alone)
+    os.environ.setdefault("OMP_NUM_THREADS", str(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"]))))
+
 import numpy as np
 import pytest
+
+# `./dev test` runs the tests on every core (pytest-xdist). A module's tests stay on one worker, so
+# its module-scoped fixtures are made once; the modules that use the default 8 h corpus in a cache
+# of their own (`fresh_cache`, `quick_demo`) all go to one worker, which makes that corpus and the
+# quick demo once, and they run first: the longest share starts soonest.
+SHARED_CORPUS_FIXTURES = {"fresh_cache", "quick_demo"}
+SHARED_CORPUS_MODULES = ("tests/test_demo.py", "tests/test_demo_designs.py", "tests/test_docs.py")
+
+
+def _module(nodeid: str) -> str:
+    return nodeid.split("::")[0]
+
+
+def pytest_collection_modifyitems(config, items):
+    users = {_module(item.nodeid) for item in items if SHARED_CORPUS_FIXTURES & set(getattr(item, "fixturenames", ()))}
+    if users - set(SHARED_CORPUS_MODULES):
+        raise pytest.UsageError(f"{', '.join(sorted(users - set(SHARED_CORPUS_MODULES)))} uses the shared corpus: "
+                                "add it to SHARED_CORPUS_MODULES in tests/conftest.py")
+    items.sort(key=lambda item: _module(item.nodeid) not in SHARED_CORPUS_MODULES)  # stable
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """Work units of one module each, but one for all of SHARED_CORPUS_MODULES, in collection order."""
+    from xdist.scheduler import LoadScopeScheduling
+
+    class ByModule(LoadScopeScheduling):
+        def _split_scope(self, nodeid):
+            module = _module(nodeid)
+            return "shared corpus" if module in SHARED_CORPUS_MODULES else module
+
+    config.option.loadscopereorder = False  # keep the order above (the longest share first)
+    return ByModule(config, log)
 
 
 def pixels_from_body(poses: np.ndarray, neck_px=(640.0, 300.0), shoulder_px=200.0) -> np.ndarray:

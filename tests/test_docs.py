@@ -138,7 +138,7 @@ def test_the_readme_is_a_readme():
     text = (DOCS.parent / "README.md").read_text()
     assert text.splitlines()[3:5] == ["./dev demo      # sets up .venv on first use, then runs the paper's whole "
                                       "study: open gesture-study-demo/index.html",
-                                      "./dev test      # sets up .venv on first use, then runs the whole test suite"]
+                                      "./dev test      # sets up .venv on first use, then runs the whole test suite on every core"]
     assert 120 <= text.count("\n") <= 250
     assert all(f"docs/{page}" in text for page in ("experimenter.md", "analyst.md", "design.md", "model.md"))
 
