@@ -37,11 +37,11 @@ GOALS = {
 }
 
 
-def through_pose_space(pca, clipped: bool = True):
-    """A method for `SplitJudge.evaluate`: each clip's own motion through `pca` and back (`clipped`:
-    the components clipped as in training), what a network generating in that space could at best
+def through_pose_space(pca):
+    """A method for `SplitJudge.evaluate`: each clip's own motion through `pca` and back (its
+    components clipped as in training), what a network generating in that space could at best
     reproduce of it."""
-    return lambda clip, rng: pca.inverse_transform(pca.transform(clip.motion.poses, clip=clipped))
+    return lambda clip, rng: pca.inverse_transform(pca.transform(clip.motion.poses))
 
 
 def seed_path(out: str | Path, seed: int) -> Path:
