@@ -84,7 +84,7 @@ def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: boo
     inits = seed_inits(init, seeds)
     source = CorpusSource.of(corpus)
     judge = SplitJudge(source.location(progress), source.load(progress), "val")  # what `evaluate --split val` uses
-    runs = []
+    runs, ceilings = [], {}
     for seed in seeds:
         path = seed_path(out, seed)
         log(f"seed {seed}: training {path}" + (f" from {inits[seed]}" if inits[seed] else ""))
@@ -93,8 +93,12 @@ def train_seeds(corpus, out: str | Path, config, seeds: list[int], progress: boo
         generator = GestureGenerator(path)
         row = judge.evaluate({"proposed": lambda clip, rng: generator.generate(clip.transcript, clip.motion.duration).poses},
                              progress=progress).rows["proposed"]
-        ceiling = judge.evaluate({"pose_space": through_pose_space(generator.pca)},
-                                 progress=False).rows["pose_space"]["joint_acceleration_ratio"]
+        pca = generator.pca  # the corpus's (the seeds share it): its ceiling judged once
+        key = pca.mean.tobytes() + pca.components.tobytes()
+        if key not in ceilings:
+            ceilings[key] = judge.evaluate({"pose_space": through_pose_space(pca)},
+                                           progress=False).rows["pose_space"]["joint_acceleration_ratio"]
+        ceiling = ceilings[key]
         runs.append({"seed": seed, "checkpoint": str(path), "epoch": generator.info["epoch"], "best_by": trained["best_by"],
                      "init": str(inits[seed]) if inits[seed] else None,
                      **{k: row[k] for k in FIGURES if row.get(k) is not None},
