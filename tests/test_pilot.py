@@ -9,7 +9,7 @@ import socket
 
 import pytest
 
-from tests_helpers import chromium_driver, chromium_missing, wait_for
+from tests_helpers import chromium_driver, chromium_missing, play_videos, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -121,8 +121,7 @@ def test_a_participant_in_a_real_browser(server):
                 assert below.text == "Please play the video to its end first."
                 assert 0 <= below.rect["y"] - (video.rect["y"] + video.rect["height"]) < 60  # beside the video
                 script("arguments[0].currentTime = arguments[0].duration - 0.5;", video)  # no skipping
-                script("arguments[0].muted = true; arguments[0].playbackRate = 16; arguments[0].play();", video)
-                wait_for(lambda: page.get_attribute("data-ended") == "1", "the video's end")
+                play_videos(driver, page)
                 assert script("return arguments[0].playbackRate", video) == 1 and fieldset.get_attribute("disabled") is None
                 assert not below.text  # the message went with what it asked for
                 videos_seen += 1
@@ -215,7 +214,7 @@ def test_seeking_back_works_as_behind_a_range_capable_server(server):
         driver.get(url + "/start?participant=A-SEEK")
         driver.find_element(By.ID, "next").click()
         element = driver.find_element(By.CSS_SELECTOR, "section.step.current video")
-        driver.execute_script("arguments[0].muted = true; arguments[0].play();", element)
+        driver.execute_script("arguments[0].play();", element)
         wait_for(lambda: driver.execute_script("return arguments[0].currentTime", element) > 1.2, "a second played")
         driver.execute_script("arguments[0].pause(); window.seekedTo = null; arguments[0].addEventListener('seeked',"
                               "function () { window.seekedTo = arguments[0].target.currentTime; });"

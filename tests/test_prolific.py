@@ -12,7 +12,7 @@ from core.errors import UserError
 from fake_prolific import FakeProlific, study_problems
 from test_pilot import batch  # noqa: F401 - the stimuli the server's tests share
 from test_server_app import answers_for, page_data
-from tests_helpers import chromium_driver, chromium_missing
+from tests_helpers import chromium_driver, chromium_missing, play_videos
 
 SERVER = "https://study.example.org/rating"
 PLATFORM = f'[platform]\nname = "prolific"\nserver_url = "{SERVER}"\nreward = "2.40"\nestimated_minutes = 12\n'
@@ -255,9 +255,7 @@ def test_a_participant_in_chromium_from_prolifics_link_to_its_completion_url(pro
             for _ in range(40):
                 page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
                 if page.get_attribute("data-kind") == "video":
-                    video = page.find_element(By.TAG_NAME, "video")
-                    script("arguments[0].muted = true; arguments[0].play();", video)
-                    wait_for(lambda: page.get_attribute("data-ended") == "1", "the video's end")
+                    play_videos(driver, page, rate=1)
                     for row in page.find_elements(By.CSS_SELECTOR, "div.item"):
                         row.find_elements(By.CSS_SELECTOR, "label.point span")[3].click()
                     for box in page.find_elements(By.TAG_NAME, "textarea"):

@@ -334,7 +334,8 @@ def test_the_served_page_runs_under_its_content_security_policy(served):
         driver.get(f"{client.base_url}/start?participant=BROWSER1")
         wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "section.step.current .sentence"), "the page's script")
         wait_for(lambda: driver.execute_script(
-            "return Array.from(document.querySelectorAll('video')).every(v => v.readyState >= 1)"), "the videos")
+            "var asked = Array.from(document.querySelectorAll('video[src]'));"
+            "return asked.length > 0 && asked.every(v => v.readyState >= 1)"), "the videos asked for first")
         refused = [entry["message"] for entry in driver.get_log("browser") if "Content Security Policy" in entry["message"]]
         assert refused == []
     finally:

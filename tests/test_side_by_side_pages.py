@@ -10,7 +10,7 @@ import shutil
 
 import pytest
 
-from tests_helpers import chromium_driver, chromium_missing, wait_for
+from tests_helpers import chromium_driver, chromium_missing, play_videos, wait_for
 
 pytestmark = pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 METHODS = {"parallel": ("proposed", "manual", "random"), "appropriateness": ("proposed", "manual"),
@@ -88,9 +88,7 @@ def served(batches, tmp_path):
 
 def play_all(driver, page):
     """Play every video of the page (asking 16x, which the page undoes) and wait for their ends."""
-    for video in page.find_elements("tag name", "video"):
-        driver.execute_script("arguments[0].playbackRate = 16; arguments[0].play();", video)
-    wait_for(lambda: page.get_attribute("data-ended") == "1", "every video's end")
+    play_videos(driver, page)
 
 
 def set_slider(slider, value: int) -> None:
@@ -128,8 +126,6 @@ def test_a_participant_in_a_real_browser(served, design):
                     assert script("return arguments[0].muted", videos[0])
                 else:
                     assert not any(script("return arguments[0].muted", v) for v in videos)
-                    for v in videos:
-                        script("arguments[0].muted = true;", v)  # no sound from the test machine
                 play_all(driver, page)
                 assert all(script("return arguments[0].playbackRate", v) == 1 for v in videos)
                 assert all(f.get_attribute("disabled") is None for f in fieldsets)

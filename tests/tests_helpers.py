@@ -91,3 +91,14 @@ def alive(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def play_videos(driver, page, rate: float = 16.0) -> None:
+    """Play every video of a design's page (`page`: its section) with its own Play button, once
+    each can play, asking `rate` (which the page undoes), and wait until the page counts every
+    one as watched to its end (`data-ended`)."""
+    for button in page.find_elements("css selector", ".player .play"):
+        wait_for(button.is_enabled, "a video ready to play")
+        driver.execute_script("var video = arguments[0].closest('.player').querySelector('video');"
+                              "arguments[0].click(); video.playbackRate = arguments[1];", button, rate)
+    wait_for(lambda: page.get_attribute("data-ended") == "1", "every video's end")

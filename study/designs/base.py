@@ -12,8 +12,10 @@ a Williams order.
 Pages are self-contained HTML (styles and script inline, nothing fetched but the videos). A
 design's template holds `{{PAGE_DATA}}` (the slot's page data, base64 JSON: texts never reach the
 page as HTML) and `{{SUBMIT_SCRIPT}}` (`submit.js`: where the form goes, from the platform's submit
-target in the data, and whether the page is a preview) and `{{WATCH_SCRIPT}}` (`watch.js`: a
-video's played time at normal speed, its plays, the lock until it ended); `page_values` fills any others.
+target in the data, and whether the page is a preview) and `{{WATCH_SCRIPT}}` (`watch.js`: the video player, the
+time it played at normal speed in view and with sound, its plays, the lock until it ended, the
+order the videos download in) with `{{PLAYER_STYLE}}` (`player.css`, the player's looks);
+`page_values` fills any others.
 """
 
 from __future__ import annotations
@@ -46,6 +48,11 @@ class Design(ABC):
     # what `gesture-study simulate --effects METHOD=X` means for this design: (words, lowest X, highest X,
     # a method not named); the Likert design's are points added to the scale's answers
     effect_unit: tuple[str, float, float, float] = ("scale points", -4.0, 4.0, 0.0)
+
+    def needs_sound(self, plan) -> bool:
+        """Whether the participant must hear the videos (default: yes): then the page counts no time
+        played without sound as watched, and the briefing checks that they can hear."""
+        return True
 
     def analysis(self) -> dict:
         """What the analysis needs to know of this design besides its scale, as data: the
@@ -145,6 +152,7 @@ def page_html(design: Design, encoded: str) -> str:
         page = resources.files(package).joinpath(name).read_text(encoding="utf-8")
     scripts = {f"{name.upper()}_SCRIPT": resources.files("study.designs").joinpath(f"{name}.js").read_text(encoding="utf-8")
                for name in ("submit", "watch", "steps")}
+    scripts["PLAYER_STYLE"] = resources.files("study.designs").joinpath("player.css").read_text(encoding="utf-8")
     for key, value in {**design.page_values(), **scripts}.items():
         page = page.replace("{{" + key + "}}", value)
     return page.replace("{{PAGE_DATA}}", html.escape(encoded))

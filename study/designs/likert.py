@@ -105,7 +105,7 @@ class Likert(Design):
     def page_data(self, plan, slot):
         design = slot.design
         return {"slot": slot.number, "sentences": [{"id": s.id, "text": s.text} for s in slot.sentences],
-                "impressions": plan.settings["impressions"],
+                "impressions": plan.settings["impressions"], "sound": self.needs_sound(plan),
                 "trials": [{"position": t.position, "sentence_id": t.sentence_id, "url": t.shown[0].url}
                            for t in slot.trials],
                 "items": design["items"], "flipped": design["flipped"],
@@ -124,6 +124,8 @@ class Likert(Design):
             fields.update({prefix + item: ON_SCALE for item in slot.design["items"]})
             fields[prefix + "seconds"] = SECONDS
             fields[prefix + "watched"] = WATCHED
+            fields[prefix + "hidden"] = WATCHED  # played with the page hidden, and without sound: not watched
+            fields[prefix + "muted"] = WATCHED
             fields[prefix + "plays"] = WHOLE
             if plan.settings["impressions"]:
                 fields[prefix + "impression"] = TEXT
@@ -160,7 +162,7 @@ class Likert(Design):
 
     def kept_answers(self, answers):
         return {k: v for k, v in answers.items()
-                if k.startswith("check_") or k.endswith(("_impression", "_seconds", "_watched", "_plays"))}
+                if k.startswith("check_") or k.endswith(("_impression", "_seconds", "_watched", "_plays", "_hidden", "_muted"))}
 
     # simulated participants -----------------------------------------------------------------------
     def simulation(self, plan, model, rng):
@@ -202,6 +204,7 @@ class Likert(Design):
             answers[f"v{trial.position}_seconds"] = f"{on_page:.1f}"
             answers[f"v{trial.position}_watched"] = f"{min(on_page, trial.duration):.1f}"
             answers[f"v{trial.position}_plays"] = "1"
+            answers[f"v{trial.position}_hidden"] = answers[f"v{trial.position}_muted"] = "0.0"
             if plan.settings["impressions"]:
                 answers[f"v{trial.position}_impression"] = (
                     "ok" if kind == "caricature" else

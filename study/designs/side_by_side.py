@@ -28,6 +28,7 @@ from study.designs.base import Design
 from study.submissions import Field, seconds_of, whole_number
 
 WHOLE, SECONDS = Field("int"), Field("number")
+OPTIONAL_SECONDS = Field("number", required=False)  # pages made before it was recorded do not send it
 CHECK_FIELD = re.compile(r"c\d+_")  # an attention check page's fields
 COMMON_RULES = {"failed_checks": (bool, True), "min_watch_share": (float, 0.9)}
 
@@ -69,11 +70,14 @@ class SideBySide(Design):
     # the page ----------------------------------------------------------------------------------
     def page_data(self, plan, slot):
         trials = {t.position: t for t in slot.trials}
-        return {"slot": slot.number, "kind": self.kind, "muted": bool(plan.settings.get("muted", False)),
+        return {"slot": slot.number, "kind": self.kind, "sound": self.needs_sound(plan),
                 "question": plan.settings.get("question", ""), "options": self.options(plan),
                 "trials": [{"position": t.position, "urls": [s.url for s in t.shown]} for t in slot.trials],
                 "checks": [{"check": c["check"], "after": c["after"], "video": c["video"], "asks": c["answer"],
                             "urls": [s.url for s in trials[c["copy_of"]].shown]} for c in slot.design["checks"]]}
+
+    def needs_sound(self, plan):
+        return not plan.settings.get("muted", False)
 
     def options(self, plan) -> list[list]:
         """The answer options the page offers: [value, label] (none for sliders)."""
@@ -88,6 +92,9 @@ class SideBySide(Design):
             for j in range(1, videos + 1):
                 fields[f"{prefix}v{j}_watched"] = SECONDS
                 fields[f"{prefix}v{j}_plays"] = WHOLE
+                fields[f"{prefix}v{j}_hidden"] = OPTIONAL_SECONDS  # played hidden or without sound: not watched
+                if self.needs_sound(plan):
+                    fields[f"{prefix}v{j}_muted"] = OPTIONAL_SECONDS
             fields[prefix + "seconds"] = SECONDS
             fields.update(self.answer_fields(plan, prefix, videos))
         return fields
@@ -98,7 +105,7 @@ class SideBySide(Design):
 
     # results -----------------------------------------------------------------------------------
     def kept_answers(self, answers):
-        return {k: v for k, v in answers.items() if CHECK_FIELD.match(k) or k.endswith(("_seconds", "_watched", "_plays"))}
+        return {k: v for k, v in answers.items() if CHECK_FIELD.match(k) or k.endswith(("_seconds", "_watched", "_plays", "_hidden", "_muted"))}
 
     @staticmethod
     def answer(answers: dict, name: str, allowed) -> int:
@@ -131,6 +138,9 @@ class SideBySide(Design):
             for j, seconds in enumerate(watched, 1):
                 answers[f"{prefix}v{j}_watched"] = f"{seconds:.1f}"
                 answers[f"{prefix}v{j}_plays"] = "1"
+                answers[f"{prefix}v{j}_hidden"] = "0.0"
+                if self.needs_sound(plan):
+                    answers[f"{prefix}v{j}_muted"] = "0.0"
             on_page = sum(watched) + (rng.uniform(1, 4) if careless else rng.uniform(8, 25))
             answers[prefix + "seconds"] = f"{on_page:.1f}"
             total += on_page
