@@ -60,7 +60,7 @@ def recorded(store) -> list:
 
 def test_only_the_batchs_own_files_are_served(server):
     client, store, url, plan = server
-    assert client.get("/").status_code == 200 and 'href="/start"' in client.get("/").text
+    assert client.get("/").status_code == 200 and 'href="/start?new=1"' in client.get("/").text
     assert client.get("/start").status_code == 200
     video = next(iter(plan.videos))
     answer = client.get("/videos/" + video)
@@ -163,6 +163,63 @@ def test_a_participant_in_a_real_browser(server):
         assert float(answers[f"v{trial.position}_seconds"]) >= float(answers[f"v{trial.position}_watched"])
         assert answers[f"v{trial.position}_plays"] == "1"
     assert answers["batch"] == plan.batch_id
+
+
+def honest_session(driver, url, store, participant, reload_each_page):
+    """A scripted honest participant's whole session (every video played through with its own
+    button, the same answers each time), with a reload after every page finished when
+    `reload_each_page`; returns their recorded answers and the page indexes seen."""
+    from selenium.webdriver.common.by import By
+
+    driver.get(f"{url}/start?participant={participant}")
+    seen = []
+    for _ in range(40):
+        page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
+        seen.append(driver.execute_script("return Array.from(document.querySelectorAll('section.step'))"
+                                          ".indexOf(arguments[0])", page))
+        if page.get_attribute("data-kind") == "video":
+            play_videos(driver, page, rate=1)
+            for k, row in enumerate(page.find_elements(By.CSS_SELECTOR, "div.item")):
+                row.find_elements(By.CSS_SELECTOR, "label.point span")[(k + len(seen)) % 5].click()
+            page.find_element(By.TAG_NAME, "textarea").send_keys(f"calm gestures, page {len(seen)}")
+        elif page.get_attribute("data-kind") == "check":
+            page.find_elements(By.CSS_SELECTOR, "label.point, label.option")[1].click()
+        button = driver.find_element(By.ID, "next")
+        if button.text == "Submit":
+            button.click()
+            break
+        button.click()
+        if reload_each_page:  # once the server has the page finished (an event, not a clock), reload
+            lease = store.arrive(participant, "")[0]
+            wait_for(lambda: store.progress_of(lease)[0] == seen[-1] + 1, "the page saved")
+            driver.refresh()
+    wait_for(lambda: "recorded as" in driver.page_source, "the end page")
+    [sub] = [s for s in store.submissions() if s.participant == participant]
+    return sub.answers, seen
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_a_reload_at_every_page_resumes_there_and_records_what_a_session_without_reloads_does(batch, tmp_path):
+    from test_server_app import serving
+
+    records = {}
+    for reloads in (False, True):
+        copy = tmp_path / f"batch_{reloads}"
+        shutil.copytree(batch, copy)
+        with serving(copy) as (client, store, port):
+            driver = chromium_driver()
+            try:
+                records[reloads] = honest_session(driver, f"http://127.0.0.1:{port}", store, "A-RELOAD", reloads)
+            finally:
+                driver.quit()
+    (plain, pages), (reloaded, resumed) = records[False], records[True]
+    assert resumed == pages == list(range(len(pages)))  # each reload came back at the next page, none repeated
+    timing = ("_seconds", "_watched", "_plays", "_hidden", "_muted")
+    assert {k: v for k, v in reloaded.items() if not k.endswith(timing)} == \
+        {k: v for k, v in plain.items() if not k.endswith(timing)}
+    assert set(reloaded) == set(plain) and all(reloaded[k] == "1" for k in reloaded if k.endswith("_plays"))
+    for name in (k for k in plain if k.endswith("_watched")):  # every video watched whole, either way
+        assert abs(float(reloaded[name]) - float(plain[name])) < 0.6
 
 
 @pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))

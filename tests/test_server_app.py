@@ -124,6 +124,42 @@ def test_a_participant_arrives_gets_a_slot_and_submits_once(served):
     assert store.progress()["refused"] == 1
 
 
+def test_finished_pages_are_saved_with_the_lease_and_the_page_resumes_from_them(served):
+    """`/progress` keeps the answers of the pages finished (only the page's own fields, a page
+    number, the lease's token); the page served again resumes at the first page not finished with
+    them; a save behind the last one changes nothing; after the submission a save is refused."""
+    client, store, _ = served
+    data = page_data(client.get("/start", params={"participant": "P-SAVE"}).text)
+    assert "resume" not in data and data["progress"] == "/progress"
+    token, lease = data["submit"]["values"]["token"], store.lease_of_token(data["submit"]["values"]["token"])
+    form = answers_for(store, data, lease.slot)
+    first = {k: v for k, v in form.items() if k.startswith("v1_")}
+    base = {"token": token, "slot": form["slot"], "batch": form["batch"]}
+    assert client.post("/progress", data={**base, "page": "2", **first}).status_code == 204
+    assert client.post("/progress", data={**base, "page": "1"}).status_code == 204  # a tab behind: ignored
+    again = page_data(client.get("/start", params={"participant": "P-SAVE"}).text)
+    assert again["resume"] == {"page": 2, "answers": {"slot": form["slot"], "batch": form["batch"], **first}}
+    assert store.progress_of(lease) == (2, {"slot": form["slot"], "batch": form["batch"], **first})
+    for bad, says in ((dict(base, page="2", v99_x="1"), "not fields of this page: v99_x"),
+                      (dict(base, page="two"), "page 'two' is not a page number"),
+                      (dict(base, token="1.2.3", page="2"), "the form carries no token of this server")):
+        refused = client.post("/progress", data=bad)
+        assert refused.status_code in (400, 403) and refused.text == f"not recorded: {says}"
+    assert client.post("/submit", data=form).status_code == 200
+    late = client.post("/progress", data={**base, "page": "3"})
+    assert late.status_code == 409 and late.text == "not recorded: this page's answers were recorded already"
+
+
+def test_a_pilots_reload_without_an_id_keeps_its_participant_and_new_takes_the_next_slot(served):
+    client, store, _ = served
+    first = page_data(client.get("/start").text)["submit"]["values"]["token"]
+    again = page_data(client.get("/start").text)["submit"]["values"]["token"]  # the browser's cookie
+    assert store.lease_of_token(again) == store.lease_of_token(first)
+    other = page_data(client.get("/start", params={"new": "1"}).text)["submit"]["values"]["token"]
+    assert store.lease_of_token(other).slot != store.lease_of_token(first).slot
+    assert client.cookies.get("pilot_participant") == store.lease_of_token(other).participant
+
+
 def test_forged_swapped_and_foreign_forms_are_refused_and_logged(served):
     client, store, _ = served
     data = page_data(client.get("/start", params={"participant": "P2"}).text)

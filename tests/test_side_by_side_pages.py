@@ -206,3 +206,31 @@ def test_on_a_phone_the_videos_stack_and_nothing_overflows(served):
             assert slider.rect["height"] >= 44 and slider.rect["width"] > 250
         finally:
             driver.quit()
+
+
+def test_a_reload_after_a_page_resumes_at_the_next_with_its_sliders_as_set(served):
+    from selenium.webdriver.common.by import By
+
+    server, plan = served("parallel")
+    with server as (client, store, port):
+        driver = chromium_driver()
+        try:
+            driver.get(f"http://127.0.0.1:{port}/start?participant=A-RELOAD")
+            page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
+            play_all(driver, page)
+            sliders = page.find_elements(By.CSS_SELECTOR, "input[type=range]")
+            for j, slider in enumerate(sliders):
+                set_slider(slider, 15 + 30 * j)
+            driver.find_element(By.ID, "next").click()
+            lease = store.arrive("A-RELOAD", "")[0]
+            wait_for(lambda: store.progress_of(lease)[0] == 1, "the first page saved")
+            driver.refresh()
+            current = driver.find_element(By.CSS_SELECTOR, "section.step.current h2").text
+            assert current.startswith("Page 2 of ")
+            first = driver.find_elements(By.CSS_SELECTOR, "section.step")[0]
+            values = driver.execute_script("return Array.from(arguments[0].querySelectorAll('input[type=range]'))"
+                                           ".map(s => [s.value, s.closest('.slider').dataset.moved])", first)
+            assert values == [[str(15 + 30 * j), "1"] for j in range(len(sliders))]
+            assert first.get_attribute("data-ended") == "1"
+        finally:
+            driver.quit()

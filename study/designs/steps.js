@@ -13,14 +13,38 @@
     return node;
   }
   function hidden(name, value) { return element("input", {type: "hidden", name: name, value: value}); }
+  // The form's fields as they were saved (`answers`: name -> value): a choice checked again, a
+  // slider moved to its value (its "input" heard, as if moved by hand), every other value set.
+  function restoreAnswers(form, answers) {
+    Array.prototype.forEach.call(form.elements, function (input) {
+      if (!input.name || !Object.prototype.hasOwnProperty.call(answers, input.name)) { return; }
+      if (input.type === "radio" || input.type === "checkbox") {
+        input.checked = input.value === answers[input.name];
+      } else if (input.type !== "button") {
+        input.value = answers[input.name];
+        if (input.type === "range") { input.dispatchEvent(new Event("input", {bubbles: true})); }
+      }
+    });
+  }
   // `pages` into the form's #steps, one shown at a time; #next moves on once `check(page, report)`
   // says nothing is left ("" ; else what is, said in #error and, with `report`, marked on the
   // page); a message goes as soon as what it asked for is done. Each page hears "shown" and
-  // "leaving"; the last one's button submits the form (never in a `preview`).
-  function runSteps(form, pages, check, preview) {
+  // "leaving" (and "restored": finished before a reload); the last one's button submits the form
+  // (never in a `preview`). Where the page data names a `progress` address, each page finished
+  // sends the answers so far there, and `resume` (the first page not finished, the answers
+  // before it) starts the page where the participant was.
+  function runSteps(form, pages, check, preview, data) {
     var steps = document.getElementById("steps"), error = document.getElementById("error");
     var next = document.getElementById("next"), current = 0;
     pages.forEach(function (page) { steps.appendChild(page); });
+    function save(index) {
+      if (!data || !data.progress || preview) { return; }
+      var body = new URLSearchParams(new FormData(form));
+      body.set("page", String(index));
+      // kept alive: the participant may close the tab at once; a lost save costs only a page again
+      fetch(data.progress, {method: "POST", body: body, keepalive: true, credentials: "same-origin"})
+        .catch(function () { return null; });
+    }
     function show(index) {
       pages.forEach(function (page, k) { page.classList.toggle("current", k === index); });
       pages[index].dispatchEvent(new Event("shown"));
@@ -41,7 +65,14 @@
       pages[current].dispatchEvent(new Event("leaving"));
       if (current === pages.length - 1) { next.disabled = true; form.submit(); return; }
       current += 1;
+      save(current);
       show(current);
     });
-    show(0);
+    var resume = data && data.resume && !preview ? data.resume : null;
+    if (resume && resume.page > 0 && resume.page < pages.length) {
+      for (var k = 0; k < resume.page; k++) { pages[k].dispatchEvent(new Event("restored")); }  // unlocked first
+      restoreAnswers(form, resume.answers || {});
+      current = resume.page;
+    }
+    show(current);
   }

@@ -1,7 +1,9 @@
 """The study server's web application (Starlette, an ASGI app; `study.server.run` serves it with
 uvicorn): a participant arrives (`/start`), is given a slot under a lease (`Store.arrive`) and its
 page, watches the batch's videos (`/videos/NAME`, with byte ranges and caching), and submits
-(`/submit`); the admin routes show whoever has the admin token the progress and each slot's
+(`/submit`); each page finished is saved with the lease (`/progress`), so a reload, Back and
+Forward or a return continues at the first page not finished with the answers so far (a pilot's
+participant without an id is remembered by a cookie, so a reload does not take a new slot); the admin routes show whoever has the admin token the progress and each slot's
 state (`/admin`), who the exclusion rules would exclude so far (`/admin/exclusions`) and every
 submission as a results file (`/admin/export.csv`), and `/admin/page` shows them in a browser
 once given the token; none of them shares a route with participants.
@@ -48,6 +50,7 @@ MAX_BODY = 256 * 1024  # bytes: a whole session's answers are a few kilobytes
 MAX_HEADERS = 32 * 1024  # bytes of request headers
 BODY_SECONDS = 20.0  # a body must have arrived this long after its request began
 TOKEN_FIELD = "token"  # the page's form sends the token it was served with
+PILOT_COOKIE = "pilot_participant"  # a pilot's participant without an id, remembered by their browser
 PLAIN = "text/plain; charset=utf-8"
 ADMIN_PAGE = (Path(__file__).with_name("admin.html")).read_text(encoding="utf-8")
 END_PAGE = """<!DOCTYPE html>
@@ -80,7 +83,11 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         data = pages.data(plan.slots[lease.slot])
         data["submit"] = {"action": "/submit", "fields": {},
                           "values": {BATCH_FIELD: plan.batch_id, TOKEN_FIELD: store.token(lease)}}
-        return nonced(page_html(design, encode_page_data(local_videos(data, plan.base_url + "/"))))
+        data["progress"] = "/progress"  # where the page saves each finished page's answers
+        page, answers = store.progress_of(lease)
+        if page:  # a reload or a return: on from the first page not finished, with the answers so far
+            data["resume"] = {"page": page, "answers": {k: v for k, v in answers.items() if k != TOKEN_FIELD}}
+        return nonced(page_html(design, encode_page_data(local_videos(data, plan.base_url + "/"))), connect=True)
 
     def nonced(page: str, connect: bool = False) -> HTMLResponse:
         """A page whose inline scripts run under a fresh nonce, and only they (`connect`: it may
@@ -91,9 +98,13 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         return response
 
     async def start(request: Request) -> Response:
-        if local:  # a pilot: whoever opens the page, under the id they give or a new one
+        remembered = None
+        if local:  # a pilot: whoever opens the page, under the id they give, the one this browser had, or a new one
             participant = request.query_params.get("participant", "")
+            if not plain_id(participant) and "new" not in request.query_params:
+                participant = request.cookies.get(PILOT_COOKIE, "")
             participant = participant if plain_id(participant) else f"PILOT-{uuid.uuid4().hex[:12]}"
+            remembered = participant
             arrival = Arrival(participant, f"PILOT-{uuid.uuid4().hex[:16]}")  # ids leave only as pseudonyms
         else:
             try:
@@ -110,7 +121,10 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         if how == "done":
             answers = await asyncio.to_thread(store.answers_of, lease)
             return finished(lease, answers, "Already done")
-        return page_for(lease)
+        response = await asyncio.to_thread(page_for, lease)
+        if remembered:  # a reload without the id comes back to this participant, not to a new slot
+            response.set_cookie(PILOT_COOKIE, remembered, httponly=True, samesite="lax", path="/")
+        return response
 
     def finished(lease, answers: dict, title: str = "Thank you") -> Response:
         """The end: the platform's (a redirect, a form sent on to it) or the thank-you page."""
@@ -138,27 +152,54 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         response.headers["Cache-Control"] = "public, max-age=86400"
         return response
 
-    async def submit(request: Request) -> Response:
+    async def read_form(request: Request):
+        """A form posted by one of this server's pages: (its lease, its fields but the token), or
+        the refusal to answer with."""
         origin = request.headers.get("origin")
         if origin not in (None, "null") and origin != f"{request.url.scheme}://{request.url.netloc}" \
                 and origin not in own_origins:
-            return await refuse(request, 403, "submissions come from this server's own pages", origin or "")
+            return None, await refuse(request, 403, "submissions come from this server's own pages", origin or "")
         body = request.state.body
         try:
             pairs = parse_qsl(body.decode("utf-8"), keep_blank_values=True, strict_parsing=bool(body))
         except (UnicodeDecodeError, ValueError):
-            return await refuse(request, 400, "the form could not be read", body[:200].decode("utf-8", "replace"))
+            return None, await refuse(request, 400, "the form could not be read", body[:200].decode("utf-8", "replace"))
         form = dict(pairs)
         if len(form) != len(pairs):
             twice = sorted(name for name, n in Counter(name for name, _ in pairs).items() if n > 1)
-            return await refuse(request, 400, f"a field sent twice: {', '.join(twice[:5])}", "")
+            return None, await refuse(request, 400, f"a field sent twice: {', '.join(twice[:5])}", "")
         try:
             lease = await asyncio.to_thread(store.lease_of_token, form.pop(TOKEN_FIELD, ""))
         except ValueError as err:
-            return await refuse(request, 403, str(err), _excerpt(form))
+            return None, await refuse(request, 403, str(err), _excerpt(form))
         if form.get("slot") != str(lease.slot):
-            return await refuse(request, 403, f"this page was served for slot {lease.slot}, not {form.get('slot')!r}",
-                                _excerpt(form))
+            return None, await refuse(request, 403, f"this page was served for slot {lease.slot}, not "
+                                      f"{form.get('slot')!r}", _excerpt(form))
+        return lease, form
+
+    async def save_progress(request: Request) -> Response:
+        """The answers of the pages finished so far (`page`: the first one not finished), kept
+        with the lease until its submission: only the page's own fields, none checked for
+        completeness (that is the submission's)."""
+        lease, form = await read_form(request)
+        if lease is None:
+            return form
+        page = form.pop("page", "")
+        known = set(page_fields(plan, design, plan.slots[lease.slot])) | {BATCH_FIELD}
+        strange = sorted(set(form) - known)
+        if not page.isdigit() or int(page) > 1000 or strange:
+            return await refuse(request, 400, f"not fields of this page: {', '.join(strange[:5])}" if strange else
+                                f"page {page!r} is not a page number", _excerpt(form))
+        try:
+            await asyncio.to_thread(store.save_progress, lease, int(page), form)
+        except AlreadyRecorded as err:
+            return await refuse(request, 409, str(err), _excerpt(form))
+        return Response(status_code=204)
+
+    async def submit(request: Request) -> Response:
+        lease, form = await read_form(request)
+        if lease is None:
+            return form
         try:
             check_submission(plan, design, plan.slots[lease.slot], form)
             await asyncio.to_thread(store.record, lease, form, "local" if local else platform.name)
@@ -219,13 +260,15 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         if local:  # the experimenter's own machine: a way in
             progress = await asyncio.to_thread(store.progress)
             body = (f"<p>A pilot of batch {html.escape(plan.batch_id)}: {progress['done']} of {progress['slots']} "
-                    'slots done.</p><p><a href="/start">Start as a new participant</a> (each start takes the next '
-                    "open slot; <code>/start?participant=ID</code> comes back to ID's own).</p>")
+                    'slots done.</p><p><a href="/start?new=1">Start as a new participant</a> (each takes the next '
+                    "open slot; <code>/start</code> comes back to this browser's last participant, "
+                    "<code>/start?participant=ID</code> to ID's own).</p>")
             return HTMLResponse(END_PAGE.format(title="Study server (pilot)", body=body))
         return message_page("Study server", "Participants arrive through the study's own link.")
 
     routes = [Route("/", home), Route("/start", start), Route("/videos/{name}", video),
-              Route("/submit", submit, methods=["POST"]), Route("/admin", admin),
+              Route("/submit", submit, methods=["POST"]), Route("/progress", save_progress, methods=["POST"]),
+              Route("/admin", admin),
               Route("/admin/exclusions", admin_exclusions), Route("/admin/export.csv", admin_export),
               Route("/admin/page", admin_page)]
     app = Starlette(routes=routes, exception_handlers={404: _not_found, 405: _not_allowed})

@@ -48,6 +48,13 @@ submissions = Table(
     Column("submitted", Float, nullable=False),
     Column("source", String(40), nullable=False),  # the platform the participant came from
 )
+progress = Table(  # the pages a lease's participant has finished: the first page not yet done, and their answers
+    "progress", metadata,
+    Column("lease", Integer, ForeignKey("leases.number"), primary_key=True, autoincrement=False),
+    Column("page", Integer, nullable=False),
+    Column("answers", Text, nullable=False),  # the form's fields so far as JSON
+    Column("saved", Float, nullable=False),
+)
 refusals = Table(
     "refusals", metadata,
     Column("number", Integer, primary_key=True, autoincrement=True),

@@ -30,7 +30,7 @@ from sqlalchemy.exc import IntegrityError, OperationalError
 
 from core.errors import UserError
 from study.server import schema
-from study.server.schema import leases, refusals, slots, submissions
+from study.server.schema import leases, progress, refusals, slots, submissions
 
 DATABASE_FILE = "study.sqlite"  # in the batch folder, the default database
 LEASE_SECONDS = 3600.0  # how long a participant holds a slot before it is offered again
@@ -190,6 +190,35 @@ class Store:
         except IntegrityError as err:
             raise AlreadyRecorded("this page's answers were recorded already") from err
         return number
+
+    def save_progress(self, lease: Lease, page: int, answers: dict[str, str], now: float | None = None) -> None:
+        """The answers of the pages a lease's participant has finished, `page` the first one not
+        finished (kept until the lease's submission; an `AlreadyRecorded` after it). A later save
+        replaces an earlier one, never with fewer pages (a second tab behind the first)."""
+        now = time.time() if now is None else now
+        text = json.dumps(answers, ensure_ascii=False, sort_keys=True)
+        for _ in range(2):  # two tabs saving the first time at once: one inserts, the other then updates
+            try:
+                with self.engine.begin() as db:
+                    completed = db.execute(select(leases.c.completed).where(leases.c.number == lease.number)).scalar()
+                    if completed is not None:
+                        raise AlreadyRecorded("this page's answers were recorded already")
+                    saved = db.execute(select(progress.c.page).where(progress.c.lease == lease.number)).scalar()
+                    if saved is None:
+                        db.execute(progress.insert().values(lease=lease.number, page=page, answers=text, saved=now))
+                    elif page >= saved:
+                        db.execute(update(progress).where(progress.c.lease == lease.number)
+                                   .values(page=page, answers=text, saved=now))
+                return
+            except IntegrityError:
+                continue
+
+    def progress_of(self, lease: Lease) -> tuple[int, dict[str, str]]:
+        """(the first page a lease's participant has not finished, the answers before it); (0, {})
+        when none was saved."""
+        with self.engine.connect() as db:
+            row = db.execute(select(progress.c.page, progress.c.answers).where(progress.c.lease == lease.number)).first()
+        return (row.page, json.loads(row.answers)) if row else (0, {})
 
     def answers_of(self, lease: Lease) -> dict[str, str]:
         """The answers recorded with a lease (empty when none are)."""
