@@ -35,7 +35,7 @@ TEXTS = ["so today i want to show you how we can hold the whole world in our han
          "the numbers tell a story that nobody wanted to hear"]
 METHODS = ["proposed", "nearest_neighbour", "random", "manual"]
 RULES = {  # the rule's name -> the start of its reason
-    "instructed response": "failed the instructed-response item", "word question": "wrong answer about what",
+    "instructed response": "failed the instructed-response item", "word question": "wrong answer to",
     "inconsistent": "inconsistent answers", "vague impressions": "vague impressions",
     "same impression": "the same impression", "straight-lining": "the same answer", "low variability": "too little",
     "too fast": "too fast"}

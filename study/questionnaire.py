@@ -90,14 +90,14 @@ def presentation(seed: int, slot: int) -> Presentation:
 
 
 def word_question(sentence_words: list[str], other_words: list[str], rng: np.random.Generator, n_options: int = 4):
-    """An attention check on what a video said: `n_options` words, one spoken in the sentence
+    """A comprehension check on the sentence shown: `n_options` words, one in the sentence
     (a word of four or more letters when there is one) and the others from words it does not
     contain. Returns (options, the index of the right one)."""
     spoken = {w.lower() for w in sentence_words}
     candidates = [w for w in dict.fromkeys(sentence_words) if len(w) >= 4] or list(dict.fromkeys(sentence_words))
     foils = [w for w in dict.fromkeys(other_words) if w.lower() not in spoken and len(w) >= 3]
     if not candidates or len(foils) < n_options - 1:
-        raise ValueError("too few words for an attention question: the study needs more distinct sentences")
+        raise ValueError("too few words for a comprehension question: the study needs more distinct sentences")
     right = candidates[rng.integers(len(candidates))]
     options = [right] + [foils[i] for i in rng.choice(len(foils), n_options - 1, replace=False)]
     order = rng.permutation(n_options)

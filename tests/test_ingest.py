@@ -158,7 +158,7 @@ def test_the_exclusion_rules(tmp_path):
     ingest([results_file(tmp_path / "r.csv", rows)], batch, tmp_path / "out")
     people = {p["assignments"].split()[0]: p for p in csv.DictReader(open(tmp_path / "out" / "participants.csv"))}
     assert people["careless"]["reason"] == "failed the instructed-response item"
-    assert people["wrong_word"]["reason"] == "wrong answer about what a video said"
+    assert people["wrong_word"]["reason"] == "wrong answer to 1 of 2 comprehension question(s)"
     assert people["vague"]["reason"].startswith("vague impressions (1 of 10)")
     assert people["same"]["reason"] == "the same impression for 10 of 10 videos"
     assert people["fast"]["reason"] == "too fast on 1 video(s)"

@@ -137,7 +137,7 @@ def test_a_participant_in_a_real_browser(server):
                 assert "open" in rows[3].get_attribute("class") and rows[3].find_element(By.CLASS_NAME, "row-error")
                 rows[3].find_elements(By.CSS_SELECTOR, "label.point")[2].click()
                 assert driver.find_element(By.ID, "error").text == "" and "open" not in rows[3].get_attribute("class")
-            elif kind == "check":
+            elif kind in ("check", "sentence"):  # the instructed response; the sentence's comprehension question
                 page.find_elements(By.CSS_SELECTOR, "label.point, label.option")[1].click()
             next_button = driver.find_element(By.ID, "next")
             last = next_button.text == "Submit"
@@ -182,7 +182,7 @@ def honest_session(driver, url, store, participant, reload_each_page):
             for k, row in enumerate(page.find_elements(By.CSS_SELECTOR, "div.item")):
                 row.find_elements(By.CSS_SELECTOR, "label.point span")[(k + len(seen)) % 5].click()
             page.find_element(By.TAG_NAME, "textarea").send_keys(f"calm gestures, page {len(seen)}")
-        elif page.get_attribute("data-kind") == "check":
+        elif page.get_attribute("data-kind") in ("check", "sentence"):
             page.find_elements(By.CSS_SELECTOR, "label.point, label.option")[1].click()
         button = driver.find_element(By.ID, "next")
         if button.text == "Submit":
@@ -254,6 +254,30 @@ def test_on_a_phone_every_target_is_large_and_nothing_overflows(server):
 
 
 @pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_a_phone_on_its_side_keeps_the_video_and_its_controls_on_one_screen(server):
+    """915x412, touch: the sentence beside the video, the picture large and its Play button above
+    the screen's bottom edge (the page before had shrunk it to 173 px under its paused controls)."""
+    from selenium.webdriver.common.by import By
+
+    client, store, url, plan = server
+    driver = chromium_driver()
+    try:
+        driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                               {"width": 915, "height": 412, "deviceScaleFactor": 3, "mobile": True})
+        driver.get(url + "/start?participant=A-SIDEWAYS")
+        driver.find_element(By.CSS_SELECTOR, "section.step.current label.option").click()
+        driver.find_element(By.ID, "next").click()
+        page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
+        video, play = page.find_element(By.TAG_NAME, "video"), page.find_element(By.CSS_SELECTOR, ".play")
+        sentence = page.find_element(By.CSS_SELECTOR, ".sentence")
+        assert video.rect["height"] >= 250 and play.rect["y"] + play.rect["height"] <= 412
+        assert sentence.rect["x"] + sentence.rect["width"] <= video.rect["x"]  # beside it, not above
+        assert play.rect["height"] >= 44
+    finally:
+        driver.quit()
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 def test_seeking_back_works_as_behind_a_range_capable_server(server):
     """The server answers byte ranges, so a participant who seeks back lands where they asked (a
     server without them snaps every seek to 0)."""
@@ -269,6 +293,7 @@ def test_seeking_back_works_as_behind_a_range_capable_server(server):
     driver = chromium_driver()
     try:
         driver.get(url + "/start?participant=A-SEEK")
+        driver.find_element(By.CSS_SELECTOR, "section.step.current label.option").click()  # the sentence's question
         driver.find_element(By.ID, "next").click()
         element = driver.find_element(By.CSS_SELECTOR, "section.step.current video")
         driver.execute_script("arguments[0].play();", element)

@@ -260,7 +260,7 @@ def test_a_participant_in_chromium_from_prolifics_link_to_its_completion_url(pro
                         row.find_elements(By.CSS_SELECTOR, "label.point span")[3].click()
                     for box in page.find_elements(By.TAG_NAME, "textarea"):
                         box.send_keys("calm and natural gestures")
-                elif page.get_attribute("data-kind") == "check":
+                elif page.get_attribute("data-kind") in ("check", "sentence"):
                     right = {"check_instructed": checks["instructed"]["answer"],
                              **{f"check_word_{k}": q["answer"] for k, q in enumerate(checks.get("words", []))}}
                     for name, value in right.items():

@@ -120,7 +120,7 @@ def test_careless_kinds_on_the_command_line_and_an_unknown_one(tmp_path, capsys)
                  "--careless-kinds", "straight", "fast"]) == 0
     rows = pd.read_csv(results)
     items = [c for c in rows.columns if c.startswith("Answer.v1_") and c.split("_", 1)[1] not in
-             ("seconds", "watched", "plays", "impression")]
+             ("seconds", "watched", "plays", "impression", "hidden", "muted")]
     straight = rows[items].nunique(axis=1) == 1
     assert straight.sum() == 20  # the kinds in turn: every other one straight-lines
     assert (rows.loc[~straight, "Answer.v1_watched"] < rows.loc[~straight, "Answer.v1_seconds"] * 1.01).all()

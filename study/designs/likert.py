@@ -5,12 +5,16 @@ transcript, then its videos one per page in the slot's Williams order. A video's
 only after it has played to its end; every question is answered before the next page; the time on
 each video and its plays are recorded. The items come in the slot's shuffled order with each
 item's direction flipped at random (`study.questionnaire`); answers are unflipped when scored.
-Attention checks: an instructed-response item halfway, and per sentence which word the videos
-said (`[questionnaire] attention_checks`); a free-text impression per video (`impressions`).
+Checks: an instructed-response item halfway (an attention check: an explicit instruction on the
+page, which Prolific accepts for a rejection and `failed_checks` reports), and on each sentence's
+page which of four words the sentence shown has (a comprehension check said as such: nothing to
+remember, the answer on the page; it may exclude from the analysis, never reject;
+`[questionnaire] attention_checks`); a free-text impression per video (`impressions`) of at least
+the words the vague-impression rule asks, counted on the page as the rule counts them.
 
 Exclusion rules (`[exclusions]`, per participant, all their assignments together):
 - instructed response: the answer to "choose the second circle" was not 2;
-- word question: a wrong answer to "which of these words did the videos say";
+- word question: a wrong answer to "which of these words is in the sentence above";
 - inconsistent: a rating (one video) is inconsistent when two items of one index are
   `opposed_spread` or more apart after unflipping (1 and 5 by default: opposed answers to similar
   items, the paper's rule); a participant is excluded when more than `opposed_share` of their
@@ -25,10 +29,12 @@ Exclusion rules (`[exclusions]`, per participant, all their assignments together
   al. 2015): the standard deviation of all a participant's answers as clicked below `min_irv`
   points (the item flips make a careful participant's answers vary; one who clicks the same few
   points everywhere does not);
-- too fast: the time some video played below `min_watch_share` of its length. The page holds
+- too fast: the time some video was watched below `min_watch_share` of its length. The page holds
   the speed at 1x (a 16x speed-watcher's rate is undone at once), pulls a jump ahead back, and
-  records per video the seconds it played at normal speed (`vN_watched`) beside the time on the
-  page (`vN_seconds`); the rule reads the first (the second for pages made before it existed).
+  records per video the seconds it played at normal speed in view with its sound on
+  (`vN_watched`), the seconds it played hidden (`vN_hidden`) or without sound (`vN_muted`), beside
+  the time on the page (`vN_seconds`); the rule reads the first (the last for pages made before it
+  existed).
 """
 
 from __future__ import annotations
@@ -106,6 +112,9 @@ class Likert(Design):
         design = slot.design
         return {"slot": slot.number, "sentences": [{"id": s.id, "text": s.text} for s in slot.sentences],
                 "impressions": plan.settings["impressions"], "sound": self.needs_sound(plan),
+                # the page asks for as many words as the vague-impression rule needs
+                "impression_words": plan.exclusions.get("min_impression_words",
+                                                        self.tables["exclusions"]["min_impression_words"][1]),
                 "trials": [{"position": t.position, "sentence_id": t.sentence_id, "url": t.shown[0].url}
                            for t in slot.trials],
                 "items": design["items"], "flipped": design["flipped"],
@@ -220,13 +229,19 @@ class Likert(Design):
 
     # exclusions -----------------------------------------------------------------------------------
     def failed_checks(self, plan, slot, answers, rules):
-        checks, failed = slot.design["checks"], []
-        if rules["instructed_response"] and answers.get("check_instructed") != str(checks["instructed"]["answer"]):
-            failed.append("failed the instructed-response item")
-        for k, question in enumerate(checks.get("words", [])):
-            if rules["word_questions"] and answers.get(f"check_word_{k}") != str(question["answer"]):
-                failed.append("wrong answer about what a video said")
-        return failed
+        """The instructed-response item only: an attention check Prolific accepts for a rejection
+        (an explicit instruction on the page); the word question is a comprehension check, which
+        may exclude from the analysis but never sends a participant to the failed-check end."""
+        if rules["instructed_response"] and answers.get("check_instructed") != str(slot.design["checks"]["instructed"]["answer"]):
+            return ["failed the instructed-response item"]
+        return []
+
+    def missed_comprehension(self, slot, answers, rules) -> list[str]:
+        """The word questions (comprehension checks: which word the sentence shown has) answered wrong."""
+        questions = slot.design["checks"].get("words", [])
+        wrong = [k for k, q in enumerate(questions) if answers.get(f"check_word_{k}") != str(q["answer"])]
+        return [f"wrong answer to {len(wrong)} of {len(questions)} comprehension question(s)"] \
+            if rules["word_questions"] and wrong else []
 
     def exclusion_reasons(self, plan, records, responses, rules):
         anchors = {phrase.lower() for item in table_ii() for phrase in (item.low, item.high)}
@@ -240,6 +255,7 @@ class Likert(Design):
                 slot = plan.slots[int(record["slot"])]
                 answers = json.loads(record["answers"])
                 found += self.failed_checks(plan, slot, answers, rules)
+                found += self.missed_comprehension(slot, answers, rules)
                 for trial in slot.trials:
                     text = answers.get(f"v{trial.position}_impression")
                     if text is not None:
