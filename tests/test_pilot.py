@@ -131,12 +131,17 @@ def test_a_participant_in_a_real_browser(server):
                 for k, row in enumerate(rows[1:], start=2):
                     if k != 4:
                         row.find_elements(By.CSS_SELECTOR, "label.point span")[videos_seen % 5].click()  # the number
-                page.find_element(By.TAG_NAME, "textarea").send_keys("natural, with the words")
+                box = page.find_element(By.TAG_NAME, "textarea")
+                box.send_keys("natural,")
                 driver.find_element(By.ID, "next").click()
                 assert driver.find_element(By.ID, "error").text == "Please answer row 4 (marked in red)."
                 assert "open" in rows[3].get_attribute("class") and rows[3].find_element(By.CLASS_NAME, "row-error")
                 rows[3].find_elements(By.CSS_SELECTOR, "label.point")[2].click()
-                assert driver.find_element(By.ID, "error").text == "" and "open" not in rows[3].get_attribute("class")
+                assert "open" not in rows[3].get_attribute("class")  # the row's message goes, the next need is said:
+                assert driver.find_element(By.ID, "error").text == \
+                    "Please write at least 3 words about your impression (1 so far)."
+                box.send_keys(" with the words")
+                assert driver.find_element(By.ID, "error").text == ""
             elif kind in ("check", "sentence"):  # the instructed response; the sentence's comprehension question
                 page.find_elements(By.CSS_SELECTOR, "label.point, label.option")[1].click()
             next_button = driver.find_element(By.ID, "next")

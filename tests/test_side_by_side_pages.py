@@ -139,6 +139,13 @@ def test_a_participant_in_a_real_browser(served, design):
                         f"Please move the slider of videos {letters} (marked in red) to your rating.")
                     asked = int(re.search(r"to (\d+)\.", message).group(1)) if message else None
                     carrier = messages_index(page, messages[0]) if message else None
+                    sliders[0].click()  # a press on the thumb where it stands (50) sets it
+                    assert page.find_elements(By.TAG_NAME, "output")[0].text == "50 \u00b7 Fair"
+                    driver.find_element(By.ID, "next").click()
+                    assert driver.find_element(By.ID, "error").text == (
+                        f"Please move the slider of video{'s' if len(sliders) > 2 else ''} "
+                        f"{', '.join('ABCDE'[1:len(sliders)])} (marked in red) to your rating.")
+                    assert len(page.find_elements(By.CSS_SELECTOR, ".slider.open .row-error")) == len(sliders) - 1
                     for j, slider in enumerate(sliders):
                         set_slider(slider, asked if j == carrier else 20 + 30 * j)
                     bands = ["Bad", "Poor", "Fair", "Good", "Excellent"]
