@@ -92,8 +92,11 @@ class Report:
                 body.append(f'<p><img src="{html.escape(content[0])}" alt="{html.escape(content[1])}" width="700"></p>')
         style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
                  "table{border-collapse:collapse;margin:0.5em 0}td,th{padding:2px 8px;border-bottom:1px solid #ccc;"
-                 "text-align:right}th{background:#f3f3f3}div.wide{overflow-x:auto;max-width:100%}")
-        return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(str(self.blocks[0][1]))}</title>"
+                 "text-align:right;white-space:nowrap}th{background:#f3f3f3}div.wide{overflow-x:auto;max-width:100%}"
+                 "body{padding:0 1em}img{max-width:100%;height:auto}")  # numbers never break; a table scrolls in its box
+        return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+                "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+                f"<title>{html.escape(str(self.blocks[0][1]))}</title>"
                 f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
 
 
@@ -245,17 +248,39 @@ def _check_participants(participants: pd.DataFrame) -> None:
         raise AnalysisError("the participants table's excluded column must be True or False in every row")
 
 
+FIGURE = re.compile(r"\d+(?:\.\d+)?%?")  # a figure in an exclusion's reason: 3, 0.42, 25%
+
+
+def exclusion_counts(reasons) -> dict[str, int]:
+    """Participants per exclusion rule, most first, from their reasons (each "rule; rule; ..."):
+    a participant counts once under each rule; a rule is said with the range of its figures
+    ("too fast on 1-3 video(s)", "inconsistent answers in 25%-60% of ratings").
+
+    >>> exclusion_counts(["too fast on 3 video(s)", "too fast on 1 video(s); vague impressions (1 of 4)"])
+    {'too fast on 1-3 video(s)': 2, 'vague impressions (1 of 4)': 1}
+    """
+    rules: dict[str, list] = {}  # the reason with its figures taken out -> each participant's figures
+    for text in reasons:
+        for part in dict.fromkeys(str(text).split("; ")):
+            rules.setdefault(FIGURE.sub("\0", part), []).append(FIGURE.findall(part))
+    counts = {}
+    for template, figures in sorted(rules.items(), key=lambda kv: -len(kv[1])):
+        text = template
+        for column in zip(*figures):  # the k-th figure of every participant's reason
+            values = sorted(set(column), key=lambda v: float(v.rstrip("%")))
+            text = text.replace("\0", values[0] if len(values) == 1 else f"{values[0]}-{values[-1]}", 1)
+        counts[text] = len(figures)
+    return counts
+
+
 def _exclusions(participants: pd.DataFrame) -> pd.DataFrame:
-    """Participants per exclusion rule (a participant excluded by several rules counts under each;
-    a reason's figures, "too fast on 3 video(s)", are left out so its rule counts once), then
-    those excluded by any rule and those kept: columns reason, participants."""
+    """Participants per exclusion rule (`exclusion_counts`), then those excluded by any rule and
+    those kept: columns reason, participants."""
     _check_participants(participants)
     excluded = participants[participants["excluded"].astype(bool)]
     reasons = excluded["reason"].fillna("unspecified") if "reason" in excluded.columns else pd.Series("unspecified",
                                                                                                     index=excluded.index)
-    rules = [rule for text in reasons.astype(str)  # each rule once per participant
-             for rule in dict.fromkeys(re.sub(r"\d+(\.\d+)?%?", "N", part) for part in text.split("; "))]
-    counts = pd.Series(rules, dtype=object).value_counts().rename_axis("reason").reset_index(name="participants")
+    counts = pd.DataFrame(list(exclusion_counts(reasons.astype(str)).items()), columns=["reason", "participants"])
     totals = pd.DataFrame([{"reason": "excluded (by any rule)", "participants": len(excluded)},
                            {"reason": "kept", "participants": int((~participants["excluded"].astype(bool)).sum())}])
     return pd.concat([counts, totals], ignore_index=True)

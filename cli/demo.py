@@ -208,8 +208,9 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
         record["reused"] = all(r["reused"] for r in rounds) if rounds else not added  # none needed: as the crowd
         participants = pd.read_csv(out / "responses" / "participants.csv")
         kept = int((~participants["excluded"]).sum())
-        reasons = (participants.loc[participants["excluded"], "reason"].str.split("; ").explode()
-                   .str.replace(r"\d+", "N", regex=True).value_counts())  # by rule, not by its figures
+        from analysis.report import exclusion_counts
+
+        reasons = exclusion_counts(participants.loc[participants["excluded"], "reason"])  # by rule, with its figures
         note(f"{len(participants)} simulated participants, {kept} kept; excluded for: "
              + (", ".join(f"{r} ({n})" for r, n in reasons.items()) or "nothing"))
         summary["responses"] = {"folder": str(out / "responses"), "participants": len(participants), "kept": kept,

@@ -90,8 +90,9 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
         done = ingest([results], out / "batch", out / "responses")
         record["reused"] = not done.added
         kept = pd.read_csv(out / "responses" / "participants.csv")
-        reasons = (kept.loc[kept["excluded"], "reason"].str.split("; ").explode()
-                   .str.replace(r"\d+", "N", regex=True).value_counts())
+        from analysis.report import exclusion_counts
+
+        reasons = exclusion_counts(kept.loc[kept["excluded"], "reason"])
         note(f"{len(done.added)} added, {len(done.already)} already there; {int((~kept['excluded']).sum())} of "
              f"{len(kept)} kept; excluded for: " + (", ".join(f"{r} ({n})" for r, n in reasons.items()) or "nothing"))
         summary["effects"] = dict(model.effects)
@@ -109,7 +110,9 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
         summary["analysis"] = {"report": str(out / "analysis" / "report.html"), "headlines": report.headlines}
 
     with stage("index.html: the participant's page, the figures and the report"):
-        _write_preview(out, plan)
+        from cli.demo_page import write_preview
+
+        write_preview(out, plan)
         summary["stages"] = stage.done
         _write_index(out, summary, report, plan)
     summary["seconds"] = round(time.perf_counter() - started, 1)
@@ -151,22 +154,8 @@ def _effects_text(effects: dict) -> str:
     return ", ".join(f"{m} {v:g}" for m, v in effects.items())
 
 
-def _write_preview(out: Path, plan) -> Path:
-    """OUT/page.html: slot 0's page as a participant sees it, its videos from OUT/batch/videos (a
-    preview: it plays and opens its answers, and submits nothing)."""
-    from study.designs import encode_page_data, get_design, page_html
-    from study.platforms import Pages, get_platform
-
-    design = get_design(plan.design)
-    data = Pages(plan, design, get_platform(plan.platform)).data(plan.slots[0])
-    text = json.dumps(data).replace(json.dumps(plan.base_url + "/")[1:-1], "batch/videos/")
-    page = page_html(design, encode_page_data(json.loads(text)))
-    write_text_atomically(out / "page.html", page)
-    return out / "page.html"
-
-
 def _write_index(out: Path, summary: dict, report, plan) -> Path:
-    from cli.demo_page import STYLE
+    from cli.demo_page import PAGE_SECTION, STYLE, VIEWPORT
     from study.batch import balance_table
 
     e = html.escape
@@ -175,16 +164,14 @@ def _write_index(out: Path, summary: dict, report, plan) -> Path:
     rows = "".join(f"<tr><td>{e(s['stage'])}</td><td>{s['seconds']:.1f} s</td>"
                    f"<td>{'reused' if s['reused'] else 'made'}</td></tr>" for s in summary["stages"])
     exclusions = "".join(f"<li>{e(r)}: {n}</li>" for r, n in summary["responses"]["exclusions"].items()) or "<li>none</li>"
-    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>gesture-study demo: {e(design)}"
+    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>{VIEWPORT}<title>gesture-study demo: {e(design)}"
              f"</title><style>{STYLE}</style></head><body>",
              f"<h1>gesture-study demo: {e(DEMO_TITLE[design])}</h1>",
              f"<p class='simulated'><strong>{e(summary['simulated'])}.</strong> Simulated participants with known "
              f"effects ({e(_effects_text(summary['effects']))}), a fifth of them careless, answered the batch; the "
              "numbers show the analysis, not a finding.</p>",
              f"<p>The steps, each a command of the toolkit:</p><table>{rows}</table>",
-             "<h2 id='page'>The participant's page</h2><p>Slot 0's page (a preview: its videos play and open the "
-             "answers; it submits nothing). As a participant, with answers recorded: <code>gesture-study serve "
-             "--local batch</code> in this folder.</p><iframe src='page.html' title='the participant page'></iframe>",
+             PAGE_SECTION,
              f"<h2 id='batch'>The batch</h2><p>{len(plan.slots)} slots (the design's cycle: {plan.cycle}); the "
              f"study file: <a href='{e(Path(summary['stimuli']['study']).name)}'>"
              f"{e(Path(summary['stimuli']['study']).name)}</a>; the plan: <a href='batch/batch.json'>batch.json"

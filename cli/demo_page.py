@@ -13,6 +13,7 @@ from pathlib import Path
 from core.paths import write_text_atomically
 from study.batch import balance_table
 
+VIEWPORT = "<meta name='viewport' content='width=device-width, initial-scale=1'>"  # a phone shows it at its width
 STYLE = """
 body{font-family:sans-serif;max-width:82em;margin:1.5em auto;padding:0 1em;line-height:1.4;color:#222}
 .simulated{background:#fff3cd;border:1px solid #e0c060;padding:.6em 1em;border-radius:4px}
@@ -21,6 +22,7 @@ table.stimuli th{font-weight:normal;color:#555;text-align:left}
 video{width:100%;max-width:260px;display:block;background:#ddd;margin-bottom:3px}
 td.sentence{max-width:16em;font-size:.9em}
 pre{background:#f6f6f6;padding:.6em;overflow-x:auto;font-size:.85em}
+.wide{overflow-x:auto;max-width:100%}td{white-space:nowrap}td.sentence{white-space:normal}
 img{max-width:100%}iframe{width:100%;height:60em;border:1px solid #ccc}
 """
 
@@ -29,7 +31,7 @@ def write_index(out: Path, summary: dict, manifests: dict[str, dict], plan: dict
     """Write OUT/index.html (a temporary name, then renamed); returns its path."""
     out = Path(out)
     e = html.escape
-    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>gesture-study demo</title>"
+    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>{VIEWPORT}<title>gesture-study demo</title>"
              f"<style>{STYLE}</style></head><body>",
              "<h1>gesture-study demo: the study of Yoon et al. (ICRA 2019), end to end</h1>",
              f"<p class='simulated'><strong>{e(summary['simulated'])}.</strong> The batch was answered by "
@@ -42,6 +44,8 @@ def write_index(out: Path, summary: dict, manifests: dict[str, dict], plan: dict
                  "stimuli_stick/manifest.json</a> and <a href='stimuli_nao/manifest.json'>stimuli_nao/"
                  "manifest.json</a>.</p>")
     parts.append(_stimulus_table(manifests))
+    write_preview(out, plan)
+    parts.append(PAGE_SECTION)
     parts.append("<h2 id='figures'>Figures</h2>"
                  "<h3>Fig. 3: the pose space, poses along each principal component</h3>"
                  "<p><img src='fig3_pca.png' alt='Fig. 3: poses along the principal components'></p>"
@@ -61,6 +65,28 @@ def write_index(out: Path, summary: dict, manifests: dict[str, dict], plan: dict
     parts.append("</body></html>\n")
     write_text_atomically(out / "index.html", "\n".join(parts))
     return out / "index.html"
+
+
+def write_preview(out: Path, plan) -> Path:
+    """OUT/page.html: slot 0's page as a participant sees it, its videos from OUT/batch/videos (a
+    preview: its pages play and open their answers one after another, and it submits nothing)."""
+    import json
+
+    from study.designs import encode_page_data, get_design, page_html
+    from study.platforms import Pages, get_platform
+
+    design = get_design(plan.design)
+    data = Pages(plan, design, get_platform(plan.platform)).data(plan.slots[0])
+    data["walkthrough"] = True  # a preview whose pages can be gone through (a platform's preview stops at the first)
+    text = json.dumps(data).replace(json.dumps(plan.base_url + "/")[1:-1], "batch/videos/")
+    write_text_atomically(out / "page.html", page_html(design, encode_page_data(json.loads(text))))
+    return out / "page.html"
+
+
+PAGE_SECTION = ("<h2 id='page'>The participant's page</h2><p>Slot 0's page (a preview: its videos play and open the "
+                "answers, page after page; it submits nothing). As a participant, with answers recorded: "
+                "<code>gesture-study serve --local batch</code> in this folder.</p>"
+                "<iframe src='page.html' title='the participant page'></iframe>")
 
 
 def _stages(summary: dict) -> str:
@@ -90,7 +116,7 @@ def _stimulus_table(manifests: dict[str, dict]) -> str:
             cells.append(f"<td>{''.join(videos)}</td>")
         rows.append(f"<tr><td class='sentence'><strong>{html.escape(sentence['id'])}</strong><br>"
                     f"{html.escape(sentence['text'])}</td>{''.join(cells)}</tr>")
-    return f"<table class='stimuli'><tr><th>sentence</th>{head}</tr>{''.join(rows)}</table>"
+    return f"<div class='wide'><table class='stimuli'><tr><th>sentence</th>{head}</tr>{''.join(rows)}</table></div>"
 
 
 def _evaluation_text(out: Path) -> str:

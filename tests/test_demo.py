@@ -16,7 +16,8 @@ import pytest
 from cli.main import main
 from study.plan import load_plan
 from study.topup import kept_slots
-from tests_helpers import chromium_driver, chromium_missing, decoded_seconds
+from tests_helpers import (SIZES, accessibility_problems, axe_missing, chromium_driver, chromium_missing, decoded_seconds,
+                           emulate)
 
 VOID = {"meta", "img", "br", "input", "link", "hr", "source", "col", "area", "base", "wbr", "track", "embed"}
 
@@ -163,6 +164,35 @@ def test_index_html_in_a_real_browser_shows_every_video_figure_and_the_report(de
         assert "SIMULATED participants" in driver.find_element("css selector", ".simulated").text
         driver.get((out / "analysis" / "report.html").as_uri())  # what the page's frame shows
         assert "ANOVA" in driver.find_element("tag name", "body").text
+    finally:
+        driver.quit()
+
+
+@pytest.mark.skipif(axe_missing() is not None, reason=str(axe_missing()))
+def test_the_index_the_report_and_the_page_preview_read_on_a_laptop_and_a_phone(demo):
+    """No serious or critical accessibility problem (axe-core), nothing wider than a phone's screen
+    but the tables, each scrolling in its own box, and no number broken across lines; the
+    participant's page previewed page after page (a walkthrough that submits nothing)."""
+    out = demo[0]
+    driver = chromium_driver()
+    try:
+        for size in SIZES:
+            emulate(driver, size)
+            for page in ("index.html", "analysis/report.html"):
+                driver.get((out / page).as_uri())
+                assert accessibility_problems(driver) == [], (size, page)
+                assert driver.execute_script("return document.documentElement.lang") == "en"
+                width = driver.execute_script("return window.innerWidth")
+                assert driver.execute_script("return document.documentElement.scrollWidth") <= width, (size, page)
+                cells = driver.execute_script("return Array.from(document.querySelectorAll('td'))"
+                                              ".filter(td => !td.children.length && /\\d/.test(td.textContent))"
+                                              ".map(td => td.getClientRects().length === 1 && td.offsetHeight < 40)")
+                assert cells and all(cells), (size, page)  # each number on one line
+        driver.get((out / "page.html").as_uri())
+        assert driver.find_element("css selector", "section.step.current").get_attribute("data-kind") == "sentence"
+        driver.find_element("css selector", "section.step.current label.option").click()
+        driver.find_element("id", "next").click()  # a walkthrough goes on to the video
+        assert driver.find_element("css selector", "section.step.current").get_attribute("data-kind") == "video"
     finally:
         driver.quit()
 

@@ -9,7 +9,7 @@ import socket
 
 import pytest
 
-from tests_helpers import chromium_driver, chromium_missing, play_videos, wait_for
+from tests_helpers import axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -366,3 +366,16 @@ def test_the_pilots_results_go_through_ingest_unflipped(server, tmp_path, capsys
 
     responses = analysis.read_responses(out / "responses.parquet")
     assert set(responses["method"]) == set(plan.methods) and responses["score"].between(1, 5).all()
+
+
+@pytest.mark.skipif(axe_missing() is not None, reason=str(axe_missing()))
+def test_every_page_has_no_serious_accessibility_problem_on_a_desktop_and_a_phone(server):
+    client, store, url, plan = server
+    driver = chromium_driver()
+    try:
+        for size in ("desktop", "phone"):
+            emulate(driver, size)
+            driver.get(f"{url}/start?participant=A-AXE-{size}")
+            assert every_step_accessible(driver) == {}, size
+    finally:
+        driver.quit()

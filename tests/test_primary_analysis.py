@@ -92,8 +92,8 @@ def test_exclusions_are_counted_per_rule_and_every_table_also_comes_as_latex(tmp
                                  "reason": [None] * len(people) + reasons})
     report = analyze(responses, tmp_path / "out", participants=participants)
     counts = report.tables["exclusions"].set_index("reason")["participants"].to_dict()
-    assert counts == {"too fast on N video(s)": 3, "vague impressions (N of N)": 1,
-                      "inconsistent answers in N of ratings": 1, "excluded (by any rule)": 3, "kept": len(people)}
+    assert counts == {"too fast on 1-3 video(s)": 3, "vague impressions (2 of 4)": 1,  # each rule with its figures
+                      "inconsistent answers in 25% of ratings": 1, "excluded (by any rule)": 3, "kept": len(people)}
     for name in report.tables:
         tex = (tmp_path / "out" / f"{name}.tex").read_text()
         assert tex.startswith("\\begin{tabular}") and "\\toprule" in tex and "\\bottomrule" in tex

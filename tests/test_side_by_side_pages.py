@@ -10,7 +10,7 @@ import shutil
 
 import pytest
 
-from tests_helpers import chromium_driver, chromium_missing, play_videos, wait_for
+from tests_helpers import axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos, wait_for
 
 pytestmark = pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 METHODS = {"parallel": ("proposed", "manual", "random"), "appropriateness": ("proposed", "manual"),
@@ -239,5 +239,20 @@ def test_a_reload_after_a_page_resumes_at_the_next_with_its_sliders_as_set(serve
                                            ".map(s => [s.value, s.closest('.slider').dataset.moved])", first)
             assert values == [[str(15 + 30 * j), "1"] for j in range(len(sliders))]
             assert first.get_attribute("data-ended") == "1"
+        finally:
+            driver.quit()
+
+
+@pytest.mark.skipif(axe_missing() is not None, reason=str(axe_missing()))
+@pytest.mark.parametrize("design", ["parallel", "appropriateness", "pairwise"])
+def test_every_page_has_no_serious_accessibility_problem_on_a_desktop_and_a_phone(served, design):
+    server, plan = served(design)
+    with server as (client, store, port):
+        driver = chromium_driver()
+        try:
+            for size in ("desktop", "phone"):
+                emulate(driver, size)
+                driver.get(f"http://127.0.0.1:{port}/start?participant=A-AXE-{size}")
+                assert every_step_accessible(driver) == {}, size
         finally:
             driver.quit()

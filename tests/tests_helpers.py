@@ -102,3 +102,54 @@ def play_videos(driver, page, rate: float = 16.0) -> None:
         driver.execute_script("var video = arguments[0].closest('.player').querySelector('video');"
                               "arguments[0].click(); video.playbackRate = arguments[1];", button, rate)
     wait_for(lambda: page.get_attribute("data-ended") == "1", "every video's end")
+
+
+AXE = __import__("pathlib").Path(__file__).resolve().parents[1] / ".venv" / "axe" / "node_modules" / "axe-core" / "axe.min.js"
+SIZES = {"desktop": (1366, 768, False), "phone": (412, 915, True)}  # the sizes the pages are checked at
+
+
+def axe_missing() -> str | None:
+    """Why the accessibility checks cannot run here, or None when they can."""
+    return chromium_missing() or (None if AXE.is_file() else "axe-core is not installed (./dev test installs it with npm)")
+
+
+def emulate(driver, size: str) -> None:
+    """The browser as a desktop (1366x768) or a phone (412x915, touch)."""
+    width, height, phone = SIZES[size]
+    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                           {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": phone})
+    driver.execute_cdp_cmd("Emulation.setTouchEmulationEnabled", {"enabled": phone, "maxTouchPoints": 5})
+
+
+def accessibility_problems(driver) -> list[str]:
+    """axe-core's serious and critical violations on the page as it is now: "rule: target" each."""
+    if not driver.execute_script("return typeof axe !== 'undefined'"):
+        driver.execute_script(AXE.read_text(encoding="utf-8"))
+    driver.set_script_timeout(120)
+    found = driver.execute_async_script(
+        "var done = arguments[arguments.length - 1];"
+        "axe.run(document, {resultTypes: ['violations']}).then(function (r) {"
+        "  done(r.violations.filter(function (v) { return v.impact === 'serious' || v.impact === 'critical'; })"
+        "    .map(function (v) { return v.id + ': ' + v.nodes.map(function (n) { return n.target.join(' '); })"
+        "      .slice(0, 3).join(', '); })); }).catch(function (e) { done(['axe failed: ' + e]); });")
+    return found
+
+
+def every_step_accessible(driver) -> dict[int, list[str]]:
+    """A design's page, each of its steps shown in turn with its answers open (the checks see the
+    colours a participant meets once a video has played): step -> its serious or critical
+    violations, where it has any. A control first: a low-contrast line must be found."""
+    driver.execute_script("var p = document.createElement('p'); p.id = 'axe-control'; p.textContent = 'pale';"
+                          "p.style.color = '#bbb'; document.body.appendChild(p);")
+    control = accessibility_problems(driver)
+    assert any(problem.startswith("color-contrast: #axe-control") for problem in control), control
+    driver.execute_script("document.getElementById('axe-control').remove();")
+    found = {}
+    for k in range(driver.execute_script("return document.querySelectorAll('section.step').length")):
+        driver.execute_script("document.querySelectorAll('section.step').forEach(function (s, j) {"
+                              "  s.classList.toggle('current', j === arguments[0]); });"
+                              "document.querySelectorAll('fieldset').forEach(function (f) { f.disabled = false; });", k)
+        problems = accessibility_problems(driver)
+        if problems:
+            found[k] = problems
+    return found

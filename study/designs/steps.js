@@ -58,7 +58,12 @@
     steps.addEventListener("change", recheck);
     steps.addEventListener("input", recheck);
     next.addEventListener("click", function () {
-      if (preview) { error.textContent = "This is a preview. Accept the task to start."; return; }
+      // a platform's preview stops here; a demo's walkthrough goes through the pages but submits nothing
+      if (preview && !(data && data.walkthrough && current < pages.length - 1)) {
+        error.textContent = data && data.walkthrough ? "This is a preview: it submits nothing."
+                                                     : "This is a preview. Accept the task to start.";
+        return;
+      }
       var problem = check(pages[current], true);
       error.textContent = problem;
       if (problem) { return; }
