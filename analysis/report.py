@@ -86,14 +86,16 @@ class Report:
                 body.append(f"<p>{html.escape(content)}</p>")
             elif kind == "table":
                 # a wide table scrolls inside its own box rather than widening the page
-                body.append("<div class='wide'>" + _formatted(content).to_html(index=False, border=0, classes="table")
+                body.append("<div class='wide' tabindex='0' role='region' aria-label='a table'>"
+                            + _formatted(content).to_html(index=False, border=0, classes="table")
                             + "</div>")
             elif kind == "img":
                 body.append(f'<p><img src="{html.escape(content[0])}" alt="{html.escape(content[1])}" width="700"></p>')
         style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
                  "table{border-collapse:collapse;margin:0.5em 0}td,th{padding:2px 8px;border-bottom:1px solid #ccc;"
                  "text-align:right;white-space:nowrap}th{background:#f3f3f3}div.wide{overflow-x:auto;max-width:100%}"
-                 "body{padding:0 1em}img{max-width:100%;height:auto}")  # numbers never break; a table scrolls in its box
+                 "body{padding:0 1em}img{max-width:100%;height:auto}td:first-child,th:first-child{text-align:left;"
+                 "white-space:normal;min-width:8em}@media (max-width:600px){h1{font-size:1.5em}}")  # numbers never break; a table scrolls in its box
         return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
                 "<meta name='viewport' content='width=device-width, initial-scale=1'>"
                 f"<title>{html.escape(str(self.blocks[0][1]))}</title>"

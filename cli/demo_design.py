@@ -175,7 +175,7 @@ def _write_index(out: Path, summary: dict, report, plan) -> Path:
              f"<h2 id='batch'>The batch</h2><p>{len(plan.slots)} slots (the design's cycle: {plan.cycle}); the "
              f"study file: <a href='{e(Path(summary['stimuli']['study']).name)}'>"
              f"{e(Path(summary['stimuli']['study']).name)}</a>; the plan: <a href='batch/batch.json'>batch.json"
-             f"</a>.</p><pre>{e(balance_table(plan))}</pre>",
+             f"</a>.</p><pre tabindex='0'>{e(balance_table(plan))}</pre>",
              f"<h2 id='responses'>Responses</h2><p>{summary['responses']['participants']} simulated participants, "
              f"{summary['responses']['kept']} kept. Excluded for:</p><ul>{exclusions}</ul>",
              "<h2 id='figures'>Figures</h2>" + "".join(f"<p><img src='analysis/{e(f)}' alt='{e(f)}'></p>" for f in figures),

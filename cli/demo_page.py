@@ -22,7 +22,7 @@ table.stimuli th{font-weight:normal;color:#555;text-align:left}
 video{width:100%;max-width:260px;display:block;background:#ddd;margin-bottom:3px}
 td.sentence{max-width:16em;font-size:.9em}
 pre{background:#f6f6f6;padding:.6em;overflow-x:auto;font-size:.85em}
-.wide{overflow-x:auto;max-width:100%}td{white-space:nowrap}td.sentence{white-space:normal}
+.wide{overflow-x:auto;max-width:100%}
 img{max-width:100%}iframe{width:100%;height:60em;border:1px solid #ccc}
 """
 
@@ -54,8 +54,8 @@ def write_index(out: Path, summary: dict, manifests: dict[str, dict], plan: dict
                  "<h3>Figure 6: mean ratings per method (simulated ratings)</h3>"
                  "<p><img src='analysis/figure6.png' alt='Figure 6: mean ratings per method'></p>")
     parts.append(f"<h2 id='corpus'>The corpus (Table I)</h2><p>{e(summary['corpus'])}</p>"
-                 f"<pre>{e(summary['table_1_text'])}</pre>")
-    parts.append(f"<h2 id='evaluation'>Objective evaluation on the test split</h2><pre>{e(_evaluation_text(out))}</pre>")
+                 f"<pre tabindex='0'>{e(summary['table_1_text'])}</pre>")
+    parts.append(f"<h2 id='evaluation'>Objective evaluation on the test split</h2><pre tabindex='0'>{e(_evaluation_text(out))}</pre>")
     parts.append(_batch(plan))
     parts.append(_responses(summary["responses"]))
     parts.append("<h2 id='analysis'>The analysis report (simulated ratings)</h2>"
@@ -116,7 +116,7 @@ def _stimulus_table(manifests: dict[str, dict]) -> str:
             cells.append(f"<td>{''.join(videos)}</td>")
         rows.append(f"<tr><td class='sentence'><strong>{html.escape(sentence['id'])}</strong><br>"
                     f"{html.escape(sentence['text'])}</td>{''.join(cells)}</tr>")
-    return f"<div class='wide'><table class='stimuli'><tr><th>sentence</th>{head}</tr>{''.join(rows)}</table></div>"
+    return f"<div class='wide' tabindex='0' role='region' aria-label='the stimuli'><table class='stimuli'><tr><th>sentence</th>{head}</tr>{''.join(rows)}</table></div>"
 
 
 def _evaluation_text(out: Path) -> str:
@@ -133,7 +133,7 @@ def _batch(plan: dict) -> str:
             "<a href='batch/layout.html'>layout.html</a> (the page for the requester site), questions/ (one "
             "HTMLQuestion per slot), videos/ (the stimuli under opaque names). Try the page as a participant: "
             "<code>gesture-study serve --local batch</code> in this folder, then open the address it prints.</p>"
-            f"<p>Each method's presentations by position:</p><pre>{html.escape(balance_table(plan))}</pre>")
+            f"<p>Each method's presentations by position:</p><pre tabindex='0'>{html.escape(balance_table(plan))}</pre>")
 
 
 def _responses(responses: dict) -> str:

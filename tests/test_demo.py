@@ -183,9 +183,10 @@ def test_the_index_the_report_and_the_page_preview_read_on_a_laptop_and_a_phone(
                 assert accessibility_problems(driver) == [], (size, page)
                 assert driver.execute_script("return document.documentElement.lang") == "en"
                 width = driver.execute_script("return window.innerWidth")
+                assert width == SIZES[size][0], (size, page)  # laid out at the screen's width, not zoomed out
                 assert driver.execute_script("return document.documentElement.scrollWidth") <= width, (size, page)
                 cells = driver.execute_script("return Array.from(document.querySelectorAll('td'))"
-                                              ".filter(td => !td.children.length && /\\d/.test(td.textContent))"
+                                              ".filter(td => /^[-+\u2212]?[\\d.,e+-]+%?$/.test(td.textContent.trim()))"
                                               ".map(td => td.getClientRects().length === 1 && td.offsetHeight < 40)")
                 assert cells and all(cells), (size, page)  # each number on one line
         driver.get((out / "page.html").as_uri())

@@ -9,7 +9,8 @@ import socket
 
 import pytest
 
-from tests_helpers import axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos, wait_for
+from tests_helpers import (axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos,
+                           wait_for)
 
 
 @pytest.fixture(scope="module")

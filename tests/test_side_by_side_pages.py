@@ -7,10 +7,12 @@ muted where the study asks; on a phone, nothing wider than the screen."""
 
 import re
 import shutil
+import time
 
 import pytest
 
-from tests_helpers import axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos, wait_for
+from tests_helpers import (axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos,
+                           wait_for)
 
 pytestmark = pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 METHODS = {"parallel": ("proposed", "manual", "random"), "appropriateness": ("proposed", "manual"),
@@ -111,6 +113,7 @@ def test_a_participant_in_a_real_browser(served, design):
         seen_message = None
         try:
             driver.get(f"http://127.0.0.1:{port}/start?participant=A-{design.upper()}")
+            started = time.monotonic()
             for number in range(1, 20):
                 page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
                 assert page.find_element(By.TAG_NAME, "h2").text.startswith(f"Page {number} of ")
@@ -170,9 +173,16 @@ def test_a_participant_in_a_real_browser(served, design):
                 if last:
                     break
             wait_for(lambda: "recorded as" in driver.page_source, "the end page")
+            session = time.monotonic() - started
         finally:
             driver.quit()
         [sub] = store.submissions()
+    # the fastest honest participant (each video played as soon as it may, one at a time, answers at
+    # once) takes at least every video's length: none can be skipped, sped up or played together
+    every = [s.duration for t in plan.slots[int(sub.slot)].trials for s in t.shown]
+    trials = {t.position: t for t in plan.slots[int(sub.slot)].trials}
+    every += [s.duration for c in plan.slots[int(sub.slot)].design["checks"] for s in trials[c["copy_of"]].shown]
+    assert session >= sum(every) - 0.3 * len(every)
     assert seen_message and "Attention: please" in seen_message  # the check page showed its message
     slot = plan.slots[int(sub.slot)]
     design_ = get_design(design)
@@ -254,5 +264,31 @@ def test_every_page_has_no_serious_accessibility_problem_on_a_desktop_and_a_phon
                 emulate(driver, size)
                 driver.get(f"http://127.0.0.1:{port}/start?participant=A-AXE-{size}")
                 assert every_step_accessible(driver) == {}, size
+        finally:
+            driver.quit()
+
+
+@pytest.mark.parametrize("design", ["appropriateness", "pairwise"])
+def test_ordered_options_stay_in_order_in_one_row_or_one_column(served, design):
+    from selenium.webdriver.common.by import By
+
+    from study.designs import get_design
+
+    server, plan = served(design)
+    with server as (client, store, port):
+        driver = chromium_driver()
+        try:
+            for size in ("desktop", "phone"):
+                emulate(driver, size)
+                driver.get(f"http://127.0.0.1:{port}/start?participant=A-ORDER-{size}")
+                driver.execute_script("document.querySelectorAll('fieldset').forEach(function (f) { f.disabled = false; });")
+                boxes = [o.rect for o in driver.find_elements(By.CSS_SELECTOR, "section.step.current label.option")]
+                assert [o.text for o in driver.find_elements(By.CSS_SELECTOR, "section.step.current label.option")] \
+                    == [label for _, label in get_design(design).options(plan)]
+                if size == "desktop":  # one row, left to right
+                    assert len({b["y"] for b in boxes}) == 1 and [b["x"] for b in boxes] == sorted(b["x"] for b in boxes)
+                else:  # one column, top to bottom, each a thumb's size
+                    assert len({b["x"] for b in boxes}) == 1 and [b["y"] for b in boxes] == sorted(b["y"] for b in boxes)
+                    assert min(b["height"] for b in boxes) >= 44
         finally:
             driver.quit()

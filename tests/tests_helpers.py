@@ -94,13 +94,14 @@ def alive(pid: int) -> bool:
 
 
 def play_videos(driver, page, rate: float = 16.0) -> None:
-    """Play every video of a design's page (`page`: its section) with its own Play button, once
-    each can play, asking `rate` (which the page undoes), and wait until the page counts every
-    one as watched to its end (`data-ended`)."""
+    """Play every video of a design's page (`page`: its section) one after another with its own
+    Play button, once each can play, asking `rate` (which the page undoes), each to its end; then
+    wait until the page counts every one as watched (`data-ended`)."""
     for button in page.find_elements("css selector", ".player .play"):
         wait_for(button.is_enabled, "a video ready to play")
         driver.execute_script("var video = arguments[0].closest('.player').querySelector('video');"
                               "arguments[0].click(); video.playbackRate = arguments[1];", button, rate)
+        wait_for(lambda: button.text == "Play again", "the video's end")
     wait_for(lambda: page.get_attribute("data-ended") == "1", "every video's end")
 
 

@@ -2,7 +2,8 @@
   // watched (`watchVideo`), and the order the videos download in (`deliver`).
   //
   // The player has no native controls: its Play/Pause button and the picture (a click or a tap)
-  // play and pause it; its bar shows how far it played and goes back (never ahead of what was
+  // play and pause it (one video plays at a time: starting one pauses the others, so a page of
+  // several takes as long as all of them); its bar shows how far it played and goes back (never ahead of what was
   // watched); its sound button turns the sound on and off (none where the design plays the
   // motion alone). The video's source is set only when `deliver` asks for it, so a page never
   // downloads the whole session at once; until enough of it has arrived to play to its end
@@ -60,7 +61,11 @@
     }
     play.addEventListener("click", toggle);
     video.addEventListener("click", toggle);  // a click or a tap on the picture
-    video.addEventListener("play", function () { play.textContent = "Pause"; say(""); });
+    video.addEventListener("play", function () {  // one video at a time: the others pause (as HEMVIP's pages)
+      play.textContent = "Pause";
+      say("");
+      PLAYERS.forEach(function (other) { if (other.video !== video && !other.video.paused) { other.video.pause(); } });
+    });
     video.addEventListener("pause", function () { play.textContent = video.ended ? "Play again" : "Play"; });
     video.addEventListener("ended", function () { play.textContent = "Play again"; });
     track.addEventListener("click", function (event) {  // back to a point already watched
