@@ -104,7 +104,7 @@ def test_word_questions_have_one_right_answer_and_small_studies_say_why(tmp_path
     one = load_study(single / "study.toml")
     lone = {**manifest, "study_sha256": hashlib.sha256(one.text.encode()).hexdigest(),
             "sentences": manifest["sentences"][:1]}
-    with pytest.raises(UserError, match="too few words for an attention question.*attention_checks = false"):
+    with pytest.raises(UserError, match="too few words for a comprehension question.*attention_checks = false"):
         plan_batch(one, lone, 2, "https://x")
 
 

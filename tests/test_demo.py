@@ -188,7 +188,7 @@ def test_the_index_the_report_and_the_page_preview_read_on_a_laptop_and_a_phone(
                 cells = driver.execute_script("return Array.from(document.querySelectorAll('td'))"
                                               ".filter(td => /^[-+\u2212]?[\\d.,e+-]+%?$/.test(td.textContent.trim()))"
                                               ".map(td => td.getClientRects().length === 1 && td.offsetHeight < 40)")
-                assert cells and all(cells), (size, page)  # each number on one line
+                assert all(cells) and (cells or page == "index.html"), (size, page)  # each number on one line
         driver.get((out / "page.html").as_uri())
         assert driver.find_element("css selector", "section.step.current").get_attribute("data-kind") == "sentence"
         driver.find_element("css selector", "section.step.current label.option").click()

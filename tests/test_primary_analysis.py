@@ -98,7 +98,7 @@ def test_exclusions_are_counted_per_rule_and_every_table_also_comes_as_latex(tmp
         tex = (tmp_path / "out" / f"{name}.tex").read_text()
         assert tex.startswith("\\begin{tabular}") and "\\toprule" in tex and "\\bottomrule" in tex
     assert "ground\\_truth" in (tmp_path / "out" / "lsd.tex").read_text()  # text escaped for LaTeX
-    assert "<div class='wide'><table" in (tmp_path / "out" / "report.html").read_text()
+    assert "<div class='wide' tabindex='0' role='region' aria-label='a table'><table" in (tmp_path / "out" / "report.html").read_text()
 
 
 def test_every_table_lists_the_indexes_in_the_studys_order(tmp_path, study):

@@ -88,6 +88,11 @@ def served(batches, tmp_path):
     return serve
 
 
+def listed(letters) -> str:
+    """As the page lists videos: "A", "A and B", "A, B and C"."""
+    return letters[0] if len(letters) == 1 else ", ".join(letters[:-1]) + " and " + letters[-1]
+
+
 def play_all(driver, page):
     """Play every video of the page (asking 16x, which the page undoes) and wait for their ends."""
     play_videos(driver, page)
@@ -121,7 +126,7 @@ def test_a_participant_in_a_real_browser(served, design):
                 fieldsets = page.find_elements(By.TAG_NAME, "fieldset")
                 assert fieldsets and all(f.get_attribute("disabled") is not None for f in fieldsets)  # locked
                 driver.find_element(By.ID, "next").click()
-                letters = ", ".join("ABCDE"[:len(videos)])
+                letters = listed("ABCDE"[:len(videos)])
                 assert driver.find_element(By.ID, "error").text == f"Please play videos {letters} to the end first."
                 if design == "parallel":  # GENEA's human-likeness: the motion alone
                     assert all(script("return arguments[0].muted", v) for v in videos)
@@ -147,7 +152,7 @@ def test_a_participant_in_a_real_browser(served, design):
                     driver.find_element(By.ID, "next").click()
                     assert driver.find_element(By.ID, "error").text == (
                         f"Please move the slider of video{'s' if len(sliders) > 2 else ''} "
-                        f"{', '.join('ABCDE'[1:len(sliders)])} (marked in red) to your rating.")
+                        f"{listed('ABCDE'[1:len(sliders)])} (marked in red) to your rating.")
                     assert len(page.find_elements(By.CSS_SELECTOR, ".slider.open .row-error")) == len(sliders) - 1
                     for j, slider in enumerate(sliders):
                         set_slider(slider, asked if j == carrier else 20 + 30 * j)

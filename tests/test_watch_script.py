@@ -156,12 +156,12 @@ def test_time_with_the_tab_hidden_or_the_sound_off_is_recorded_and_not_watched(b
     driver.execute_script("delete document.hidden; v.muted = true;")  # in view again, the sound off
     wait_for(lambda: driver.execute_script("return v.paused"), "the video waiting for its sound")
     assert driver.find_element("css selector", "#here .overlay").text == \
-        "The sound is off: turn it on (the button under the video) to go on."
-    assert driver.find_element("css selector", "#here .sound").text == "Turn sound on"
+        "The sound is off: press Unmute under the video to go on."
+    assert driver.find_element("css selector", "#here .sound").text == "Unmute"
     driver.execute_script("v.play();")
     wait_for(lambda: driver.execute_script("return v.paused"), "no playing without sound")
     driver.find_element("css selector", "#here .sound").click()
-    assert driver.find_element("css selector", "#here .sound").text == "Turn sound off"
+    assert driver.find_element("css selector", "#here .sound").text == "Mute"
     since = time.monotonic() - driver.execute_script("return v.currentTime")
     driver.find_element("css selector", "#here .play").click()
     watch_to_the_end(driver, duration, since)

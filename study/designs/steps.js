@@ -12,6 +12,9 @@
     if (text !== undefined) { node.textContent = text; }
     return node;
   }
+  function listed(items) {  // "A", "A and B", "A, B and C"
+    return items.length > 1 ? items.slice(0, -1).join(", ") + " and " + items[items.length - 1] : items.join("");
+  }
   function hidden(name, value) { return element("input", {type: "hidden", name: name, value: value}); }
   // The form's fields as they were saved (`answers`: name -> value): a choice checked again, a
   // slider moved to its value (its "input" heard, as if moved by hand), every other value set.

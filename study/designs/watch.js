@@ -36,14 +36,14 @@
     bar.appendChild(time);
     var mute = null;
     if (sound) {
-      mute = element("button", {type: "button", "class": "sound"}, "Turn sound off");
+      mute = element("button", {type: "button", "class": "sound"}, "Mute");
       bar.appendChild(mute);
       mute.addEventListener("click", function () {
         if (video.volume === 0) { video.volume = 1; }
         video.muted = !video.muted;
       });
       video.addEventListener("volumechange", function () {
-        mute.textContent = video.muted || video.volume === 0 ? "Turn sound on" : "Turn sound off";
+        mute.textContent = video.muted || video.volume === 0 ? "Unmute" : "Mute";
       });
     } else {  // the motion alone: the sound stays off
       video.muted = true;
@@ -212,7 +212,7 @@
     function heard() {  // without sound where it is needed, the video waits for it
       if (silent() && !video.paused) {
         video.pause();
-        made.say("The sound is off: turn it on (the button under the video) to go on.");
+        made.say("The sound is off: press Unmute under the video to go on.");
       }
     }
     video.addEventListener("timeupdate", function () { count(); heard(); });
