@@ -153,8 +153,9 @@ def test_no_token_a_refused_token_and_no_server_url_are_one_line_each(prolific_b
         publish(folder, FakeProlific())
 
 
-def arrive(client, pid="5f0c" + "a" * 20, study="6a1b" + "b" * 20, session="7c2d" + "c" * 20, **more):
-    return client.get("/start", params={"PROLIFIC_PID": pid, "STUDY_ID": study, "SESSION_ID": session, **more})
+def arrive(client, pid="5f0c" + "a" * 20, study="6a1b" + "b" * 20, session="7c2d" + "c" * 20, headers=None, **more):
+    return client.get("/start", params={"PROLIFIC_PID": pid, "STUDY_ID": study, "SESSION_ID": session, **more},
+                      headers=headers)
 
 
 def test_a_participant_comes_from_prolific_and_is_sent_back_with_the_completion_code(prolific_batch, tmp_path):
@@ -171,6 +172,16 @@ def test_a_participant_comes_from_prolific_and_is_sent_back_with_the_completion_
             page = client.get("/start", params=params)
             assert page.status_code == 400 and "through the study&#x27;s link on Prolific" in page.text
             assert "<script>" not in page.text
+        assert store.progress()["held"] == 0
+        from study.server.app import device_of
+        assert [device_of(ua) for ua in ("Mozilla/5.0 (iPhone; CPU iPhone OS 18_0 like Mac OS X) Mobile/15E148",
+                                         "Mozilla/5.0 (iPad; CPU OS 18_0 like Mac OS X)",
+                                         "Mozilla/5.0 (Windows NT 10.0; Win64; x64) Chrome/150.0")] == \
+            ["mobile", "tablet", "desktop"]
+        # the study's devices (desktop, its default), said to a phone before any slot is taken
+        phone = "Mozilla/5.0 (Linux; Android 14; Pixel 7) AppleWebKit/537.36 (KHTML, like Gecko) Chrome/150.0 Mobile Safari/537.36"
+        page = arrive(client, headers={"User-Agent": phone})
+        assert page.status_code == 403 and "runs on a desktop only, and this browser is on a mobile" in page.text
         assert store.progress()["held"] == 0
         page = arrive(client)
         assert page.status_code == 200 and "form-action 'self' https://app.prolific.com" in \

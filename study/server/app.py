@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import html
+import re
 import secrets
 import time
 import uuid
@@ -51,6 +52,14 @@ MAX_HEADERS = 32 * 1024  # bytes of request headers
 BODY_SECONDS = 20.0  # a body must have arrived this long after its request began
 TOKEN_FIELD = "token"  # the page's form sends the token it was served with
 PILOT_COOKIE = "pilot_participant"  # a pilot's participant without an id, remembered by their browser
+PHONE = re.compile(r"iPhone|iPod|Android.*Mobile|Mobile.*Firefox|Windows Phone|\bMobi\b")  # browsers' own words
+TABLET = re.compile(r"iPad|Android(?!.*Mobile)|Tablet")
+
+
+def device_of(user_agent: str) -> str:
+    """"mobile", "tablet" or "desktop", as the browser names itself (what Prolific's own device
+    filter also reads)."""
+    return "mobile" if PHONE.search(user_agent) else "tablet" if TABLET.search(user_agent) else "desktop"
 PLAIN = "text/plain; charset=utf-8"
 ADMIN_PAGE = (Path(__file__).with_name("admin.html")).read_text(encoding="utf-8")
 END_PAGE = """<!DOCTYPE html>
@@ -77,6 +86,9 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
     rules = exclusion_rules(plan)
     lease_seconds = (None if local else platform.lease_seconds(plan)) or LEASE_SECONDS
     framers = () if local else platform.frame_ancestors
+    # the devices the study runs on (the platform's `devices`, where it has one; a pilot: any)
+    devices = () if local else tuple(d.strip() for d in str(plan.platform_settings.get("devices", "")).split(",")
+                                     if d.strip())
     ends = () if local else platform.end_origins
 
     def page_for(lease) -> HTMLResponse:
@@ -114,6 +126,12 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         if arrival.preview:
             return message_page("Preview", "This task shows short videos with sound and asks about each. "
                                 "Accept it to begin: your own page opens then.")
+        device = device_of(request.headers.get("user-agent", ""))
+        if devices and device not in devices:  # said before any slot is taken
+            return message_page("This study needs a larger screen", f"This study runs on a {' or a '.join(devices)} "
+                                f"only, and this browser is on a {device}: its pages need a larger screen.",
+                                "Please return the study (on Prolific: \"Return\") and take part from a computer if "
+                                "you can; nothing here counts against you.", status=403)
         lease, how = await asyncio.to_thread(store.arrive, arrival.participant, arrival.assignment,
                                              seconds=lease_seconds, details=arrival.details)
         if how == "full":
