@@ -187,7 +187,8 @@ def test_the_index_the_report_and_the_page_preview_read_on_a_laptop_and_a_phone(
                 assert driver.execute_script("return document.documentElement.scrollWidth") <= width, (size, page)
                 cells = driver.execute_script("return Array.from(document.querySelectorAll('td'))"
                                               ".filter(td => /^[-+\u2212]?[\\d.,e+-]+%?$/.test(td.textContent.trim()))"
-                                              ".map(td => td.getClientRects().length === 1 && td.offsetHeight < 40)")
+                                              ".map(td => { var r = document.createRange(); r.selectNodeContents(td);"
+                                              "  return r.getClientRects().length === 1; })")  # its text on one line
                 assert all(cells) and (cells or page == "index.html"), (size, page)  # each number on one line
         driver.get((out / "page.html").as_uri())
         assert driver.find_element("css selector", "section.step.current").get_attribute("data-kind") == "sentence"
