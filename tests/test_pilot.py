@@ -9,8 +9,8 @@ import socket
 
 import pytest
 
-from tests_helpers import (axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos,
-                           wait_for)
+from tests_helpers import (at_each_size, axe_missing, chromium_driver, chromium_missing, every_step_accessible,
+                           play_videos, wait_for)
 
 
 @pytest.fixture(scope="module")
@@ -374,9 +374,7 @@ def test_every_page_has_no_serious_accessibility_problem_on_a_desktop_and_a_phon
     client, store, url, plan = server
     driver = chromium_driver()
     try:
-        for size in ("desktop", "phone"):
-            emulate(driver, size)
-            driver.get(f"{url}/start?participant=A-AXE-{size}")
+        for size in at_each_size(driver, lambda size: f"{url}/start?participant=A-AXE-{size}"):
             assert every_step_accessible(driver) == {}, size
     finally:
         driver.quit()

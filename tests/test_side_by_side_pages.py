@@ -11,8 +11,8 @@ import time
 
 import pytest
 
-from tests_helpers import (axe_missing, chromium_driver, chromium_missing, emulate, every_step_accessible, play_videos,
-                           wait_for)
+from tests_helpers import (at_each_size, axe_missing, chromium_driver, chromium_missing, every_step_accessible,
+                           play_videos, wait_for)
 
 pytestmark = pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 METHODS = {"parallel": ("proposed", "manual", "random"), "appropriateness": ("proposed", "manual"),
@@ -265,9 +265,7 @@ def test_every_page_has_no_serious_accessibility_problem_on_a_desktop_and_a_phon
     with server as (client, store, port):
         driver = chromium_driver()
         try:
-            for size in ("desktop", "phone"):
-                emulate(driver, size)
-                driver.get(f"http://127.0.0.1:{port}/start?participant=A-AXE-{size}")
+            for size in at_each_size(driver, lambda size: f"http://127.0.0.1:{port}/start?participant=A-AXE-{size}"):
                 assert every_step_accessible(driver) == {}, size
         finally:
             driver.quit()
@@ -283,9 +281,7 @@ def test_ordered_options_stay_in_order_in_one_row_or_one_column(served, design):
     with server as (client, store, port):
         driver = chromium_driver()
         try:
-            for size in ("desktop", "phone"):
-                emulate(driver, size)
-                driver.get(f"http://127.0.0.1:{port}/start?participant=A-ORDER-{size}")
+            for size in at_each_size(driver, lambda size: f"http://127.0.0.1:{port}/start?participant=A-ORDER-{size}"):
                 driver.execute_script("document.querySelectorAll('fieldset').forEach(function (f) { f.disabled = false; });")
                 boxes = [o.rect for o in driver.find_elements(By.CSS_SELECTOR, "section.step.current label.option")]
                 assert [o.text for o in driver.find_elements(By.CSS_SELECTOR, "section.step.current label.option")] \

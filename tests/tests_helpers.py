@@ -122,6 +122,14 @@ def emulate(driver, size: str) -> None:
     driver.execute_cdp_cmd("Emulation.setTouchEmulationEnabled", {"enabled": phone, "maxTouchPoints": 5})
 
 
+def at_each_size(driver, address):
+    """The page at `address(size)` opened as a desktop, then as a phone: yields each size's name."""
+    for size in SIZES:
+        emulate(driver, size)
+        driver.get(address(size))
+        yield size
+
+
 def accessibility_problems(driver) -> list[str]:
     """axe-core's serious and critical violations on the page as it is now: "rule: target" each."""
     if not driver.execute_script("return typeof axe !== 'undefined'"):
