@@ -54,7 +54,7 @@ def make_batch(folder: Path) -> Path:
     path.write_text(f'[study]\nseed = 1\nsentences_per_participant = 3\n[sentences]\ntexts = [{texts}]\n'
                     '[methods]\nnames = ["manual", "random"]\n')
     study = load_study(path)
-    build_stimuli(study, folder / "stimuli", progress=True, log=print)
+    build_stimuli(study, folder / "stimuli", progress=False, log=lambda *a: None)
     build_batch(study, folder / "stimuli", 2, "https://example.org/bench", folder / "batch")
     return folder / "batch"
 
@@ -140,7 +140,7 @@ def main() -> None:
             if name.startswith("1.6"):
                 first = table.iloc[0]
                 print(f"goal, the first video without a stall at {name}: "
-                      f"{'met' if first['stalls'] == 0 else 'NOT met'} ({first['stalls']} stalls)")
+                      f"{'met' if first['stalls'] == 0 else 'NOT met'} ({int(first['stalls'])} stalls)")
 
 
 if __name__ == "__main__":

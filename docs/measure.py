@@ -241,7 +241,7 @@ BENCHMARKS = {"bench_demo_full": ("bench_demo.py", ["--full"]), "bench_demo_quic
               "bench_robot": ("bench_robot.py", []), "bench_ingest": ("bench_ingest.py", []),
               "bench_retarget": ("bench_retarget.py", []), "bench_server": ("bench_server.py", []),
               "bench_ordinal_mixed": ("bench_ordinal_mixed.py", []), "bench_cluster": ("bench_cluster.py", []),
-              "bench_alignment": ("bench_alignment.py", []),
+              "bench_alignment": ("bench_alignment.py", []), "bench_delivery": ("bench_delivery.py", []),
               "check_genea": ("check_genea.py", [])}  # needs $GENEA_EVALUATIONS: a checkout of genea_numerical_evaluations
 
 
