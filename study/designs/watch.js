@@ -84,7 +84,8 @@
     video.addEventListener("loadedmetadata", showTime);
     // Playable once the rest will arrive before it is needed: all of it, or, from the rate at
     // which it arrives (seconds of video per second), what is here covers the time the rest
-    // takes, with two seconds to spare.
+    // takes, with up to two seconds to spare; or once the browser stops fetching ahead by itself
+    // (`suspend`: it holds what it needs to play on).
     var firstSeen = null, firstBuffered = 0;
     function buffered() {
       var ranges = video.buffered;
@@ -95,7 +96,7 @@
       if (!duration) { return; }
       if (firstSeen === null) { firstSeen = now; firstBuffered = have; }
       var rate = now - firstSeen > 1 ? (have - firstBuffered) / (now - firstSeen) : 0;
-      state.loaded = have >= duration - 0.05;
+      state.loaded = state.loaded || have >= duration - 0.05;
       // playing from the start, the rest arrives in (duration - have) / rate seconds: before
       // playing reaches it, with `spare` seconds to spare
       var spare = Math.min(2, duration / 4);
@@ -112,14 +113,15 @@
     ["progress", "loadedmetadata", "canplay", "canplaythrough", "durationchange"].forEach(function (kind) {
       video.addEventListener(kind, progress);
     });
-    var stalledSince = null;
     video.addEventListener("waiting", function () {  // it stopped for data: said, not a frozen frame
-      stalledSince = clock();
       say("The connection is slow: the video goes on by itself in a moment.");
     });
-    video.addEventListener("playing", function () { stalledSince = null; say(""); });
+    video.addEventListener("playing", function () { say(""); });
     video.addEventListener("suspend", function () {  // the browser stopped fetching: it has what it wants
-      if (state.ready) { state.loaded = true; box.dispatchEvent(new Event("loaded")); }
+      if (!buffered()) { return; }
+      state.loaded = true;
+      if (!state.ready) { state.ready = true; play.disabled = false; say(""); }
+      box.dispatchEvent(new Event("loaded"));
     });
     video.addEventListener("error", function () {
       state.loaded = true;
