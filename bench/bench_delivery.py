@@ -52,7 +52,10 @@ def make_batch(folder: Path) -> Path:
     texts = ", ".join(f'"{t}"' for t in TEXTS)
     path = folder / "study.toml"
     path.write_text(f'[study]\nseed = 1\nsentences_per_participant = 3\n[sentences]\ntexts = [{texts}]\n'
-                    '[methods]\nnames = ["manual", "random"]\n')
+                    '[methods]\nnames = ["manual", "random"]\n'
+                    # the rated pages from a cold start: only the welcome before them (Next at once), no
+                    # consent or sound check during which the first video would already arrive
+                    '[briefing]\nconsent = ""\naudio_check = false\ndebrief = ""\n')
     study = load_study(path)
     build_stimuli(study, folder / "stimuli", progress=False, log=lambda *a: None)
     build_batch(study, folder / "stimuli", 2, "https://example.org/bench", folder / "batch")

@@ -7,7 +7,8 @@ participant reading the page cannot tell the methods apart by their file names.
 
     batch/
       batch.json        the plan: for each slot its trials (with methods), the design's data
-      videos/           the stimuli under their opaque names, to upload to --base-url
+      videos/           the stimuli under their opaque names, and the audio check's clips
+                        (`study.briefing`), to upload to --base-url
       ...               the platform's files (MTurk: input.csv, layout.html, questions/)
 """
 
@@ -44,6 +45,8 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str, batch_id
         raise UserError("the stimulus set is incomplete; finish it with `gesture-study stimuli build`")
     if participants < 1:
         raise UserError(f"{{param}} must be at least 1, not {participants}", param="participants")
+    from study import briefing
+
     design = get_design(study.design)
     base_url = base_url.rstrip("/")
     # (sentence, method) -> its video; (sentence, method, "mismatched") -> its mismatched one
@@ -59,7 +62,8 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str, batch_id
         trials = tuple(design.trials(slot, videos, settings))
         sentences = dict.fromkeys(s for s, _ in slot.blocks)  # each once, in order (a pairwise page may repeat one)
         slots.append(Slot(slot.index, tuple(Sentence(s, texts[s]) for s in sentences), trials,
-                          design.slot_data(study, slot, trials, texts)))
+                          design.slot_data(study, slot, trials, texts),
+                          briefing.practice_trials(study, design, slot, videos, settings)))
     return Plan(study=study.name, study_sha256=manifest["study_sha256"], batch_id=batch_id or new_batch_id(),
                 design=study.design, platform=study.platform, methods=tuple(study.methods), renderer=study.renderer,
                 sentences=tuple(Sentence(s, t) for s, t in texts.items()), participants=participants,
@@ -67,7 +71,8 @@ def plan_batch(study, manifest: dict, participants: int, base_url: str, batch_id
                 settings=settings, platform_settings=dict(study.platform_settings), exclusions=dict(study.exclusions),
                 slots=tuple(slots), videos={opaque_name(e): e["video"] for e in entries.values()},
                 labels={m: study.label(m) for m in study.methods},
-                colours={m: c for m in study.methods if (c := study.colour(m))}, reference=study.reference)
+                colours={m: c for m in study.methods if (c := study.colour(m))}, reference=study.reference,
+                briefing=briefing.settings(study))
 
 
 def build_batch(study, stimuli: str | Path, participants: int, base_url: str, out: str | Path) -> Plan:
@@ -79,12 +84,23 @@ def build_batch(study, stimuli: str | Path, participants: int, base_url: str, ou
     if not manifest.get("stimuli"):
         raise UserError(f"{stimuli}: no stimulus set here; build one with `gesture-study stimuli build`")
     plan = plan_batch(study, manifest, participants, base_url)
-    write_batch(plan, {opaque: stimuli / name for opaque, name in plan.videos.items()}, out)
+    files = {opaque: stimuli / name for opaque, name in plan.videos.items()}
+    if plan.briefing.get("audio_check") and get_design(plan.design).needs_sound(plan):
+        from core.cache import cache_dir
+        from study.briefing import make_clips
+
+        folder = cache_dir() / "audio_check"
+        folder.mkdir(parents=True, exist_ok=True)
+        clips, made = make_clips(study, plan.base_url, folder)
+        plan = plan.replace(briefing={**plan.briefing, "clips": clips})
+        files.update(made)
+    write_batch(plan, files, out)
     return plan
 
 
 def write_batch(plan: Plan, videos: dict[str, Path], out: str | Path, private: dict[str, str] | None = None) -> None:
-    """The batch folder of `plan`: the plan, the videos (opaque name -> source file), the platform's
+    """The batch folder of `plan`: the plan, the videos and the audio check's clips (opaque name ->
+    source file), the platform's
     files for its published slots and `private` files (mode 0600: the pseudonym key, past
     participants), built in a hidden sibling and renamed into place (`out` must be empty or new)."""
     platform = get_platform(plan.platform)

@@ -73,6 +73,7 @@ class Slot:
     sentences: tuple[Sentence, ...]
     trials: tuple[Trial, ...]
     design: dict = field(default_factory=dict)
+    practice: tuple[Trial, ...] = ()  # the briefing's practice pages (not scored), `study.briefing`
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,9 @@ class Plan:
     labels: dict = field(default_factory=dict)  # method -> how figures and reports name it
     colours: dict = field(default_factory=dict)  # method -> its colour in figures, where it has one
     reference: str = "proposed"  # the method the analysis compares the others with
+    # the briefing ([briefing] of the study file, `study.briefing`) and its audio check's clips
+    # ("clips": name, address, salt, salted hash); a plan made before it has none
+    briefing: dict = field(default_factory=dict)
     folder: Path | None = field(default=None, compare=False)
 
     def published_slots(self) -> list[Slot]:
@@ -117,6 +121,13 @@ class Plan:
         if self.open_slots is not None and int(text) not in self.open_slots:
             raise ValueError(f"slot: {text} is not one this top-up batch published")
         return self.slots[int(text)]
+
+    def served(self, slots: list[Slot] | None = None) -> set[str]:
+        """The published names of the files the batch's pages play (`slots`: default, the published
+        ones): their videos, practice videos and the audio check's clips."""
+        slots = self.published_slots() if slots is None else slots
+        names = {v.video for s in slots for t in (*s.trials, *s.practice) for v in t.shown}
+        return names | {clip["name"] for clip in self.briefing.get("clips", [])}
 
     def replace(self, **changes) -> "Plan":
         return dataclasses.replace(self, **changes)
@@ -165,7 +176,8 @@ def _plan(data: dict, folder: Path | None) -> Plan:
                       for v in t["shown"])
         return once(Trial, t["position"], t["sentence_id"], shown)
 
-    slots = tuple(Slot(s["number"], sentences(s["sentences"]), tuple(trial(t) for t in s["trials"]), dict(s["design"]))
+    slots = tuple(Slot(s["number"], sentences(s["sentences"]), tuple(trial(t) for t in s["trials"]), dict(s["design"]),
+                       tuple(trial(t) for t in s.get("practice", ())))
                   for s in data["slots"])
     open_slots = data.get("open_slots")
     return Plan(study=data["study"], study_sha256=data["study_sha256"], batch_id=data["batch_id"],
@@ -175,7 +187,7 @@ def _plan(data: dict, folder: Path | None) -> Plan:
                 settings=dict(data["settings"]), platform_settings=_platform_settings(data),
                 exclusions=dict(data["exclusions"]), slots=slots, videos=dict(data["videos"]),
                 open_slots=None if open_slots is None else tuple(open_slots), parents=tuple(data.get("parents", ())),
-                folder=folder, **_names(data))
+                briefing=dict(data.get("briefing", {})), folder=folder, **_names(data))
 
 
 def _names(data: dict) -> dict:

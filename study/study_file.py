@@ -20,6 +20,8 @@ from importlib import resources
 from pathlib import Path
 
 from core.errors import UserError, UserNotice
+from study.briefing import TABLE as BRIEFING
+from study.briefing import check_study as check_briefing
 from study.definitions import ENGINES, EXCLUSION_DEFAULTS, FRAME_SIZE, PACES, RENDERERS, RETARGETS, frame_size, method_names
 
 # the tables every study has: table -> key -> (type, default); a type (int, float, str, bool) or a list of one
@@ -33,6 +35,7 @@ SCHEMA = {
     "stimuli": {"renderer": (str, "stick"), "retarget": (str, "ik"), "tts": (str, "piper"), "voice": (str, "en-us"),
                 "pace": (str, "corpus"), "size": (str, "x".join(map(str, FRAME_SIZE)))},
     "exclusions": {key: (type(value), value) for key, value in EXCLUSION_DEFAULTS.items()},
+    "briefing": BRIEFING,
 }
 
 
@@ -73,7 +76,7 @@ class Study:
     voice: str
     pace: str  # "corpus" (the corpus speakers' pace) or "engine" (the engine's own), `study.stimuli.make_stimulus`
     size: tuple[int, int]  # the videos' width and height in pixels
-    tables: dict  # the design's own tables: table -> key -> value
+    tables: dict  # the design's own tables and [briefing]: table -> key -> value
     exclusions: dict  # [exclusions]: the shared rules' settings and the design's
     platform: str
     platform_settings: dict  # [platform] but its name
@@ -208,9 +211,10 @@ def load_study(path: str | Path) -> Study:
                   word_times=s["word_times"], methods=tuple(methods), systems=tuple(systems), reference=reference,
                   checkpoint=_inside(path, m["checkpoint"], where("methods", "checkpoint")), renderer=st["renderer"],
                   retarget=st["retarget"], tts=st["tts"], voice=st["voice"], pace=st["pace"], size=size,
-                  tables={t: values[t] for t in design.tables if t != "exclusions"},
+                  tables={**{t: values[t] for t in design.tables if t != "exclusions"}, "briefing": values["briefing"]},
                   exclusions=dict(values["exclusions"]), platform=platform.name, platform_settings=platform_settings)
     design.check_study(study, where)
+    check_briefing(study, design, where)
     return study
 
 

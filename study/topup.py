@@ -80,7 +80,7 @@ def top_up(batch: str | Path, responses: str | Path, out: str | Path) -> tuple[P
     plan = parent.replace(batch_id=new_batch_id(), parents=(*parent.parents, parent.batch_id),
                           open_slots=tuple(s.number for s in parent.slots if kept[s.number] == 0), folder=None)
     if plan.open_slots:
-        used = {v.video for s in plan.published_slots() for t in s.trials for v in t.shown}
+        used = plan.served()
         people = people_text(past_participants(batch))
         private = {KEY_FILE: (batch / KEY_FILE).read_text(), PARTICIPANTS_FILE: people, KEEP_OUT_FILE: people}
         write_batch(plan, {v: batch / "videos" / v for v in sorted(used)}, out, private=private)

@@ -158,7 +158,9 @@ def test_a_plan_of_version_1_reads_as_the_same_plan_made_today(tmp_path):
     # since (straight-lining, variability) are today's study file's, at their defaults
     added = {"long_string": 8, "long_string_share": 0.5, "min_irv": 0.6}
     assert today.exclusions == {**old.exclusions, **added}
-    assert today.replace(folder=tmp_path, exclusions=old.exclusions) == old
+    # and the briefing, which plans gained since (an old plan has none: its pages show none)
+    assert old.briefing == {} and today.briefing["audio_check"] is True
+    assert today.replace(folder=tmp_path, exclusions=old.exclusions, briefing={}) == old
 
 
 def test_a_damaged_or_older_version_1_plan(tmp_path):

@@ -17,7 +17,7 @@ from cli.main import main
 from study.plan import load_plan
 from study.topup import kept_slots
 from tests_helpers import (SIZES, accessibility_problems, axe_missing, chromium_driver, chromium_missing, decoded_seconds,
-                           emulate)
+                           emulate, pass_briefing)
 
 VOID = {"meta", "img", "br", "input", "link", "hr", "source", "col", "area", "base", "wbr", "track", "embed"}
 
@@ -191,6 +191,10 @@ def test_the_index_the_report_and_the_page_preview_read_on_a_laptop_and_a_phone(
                                               "  return r.getClientRects().length === 1; })")  # its text on one line
                 assert all(cells) and (cells or page == "index.html"), (size, page)  # each number on one line
         driver.get((out / "page.html").as_uri())
+        # the briefing first: the welcome, consent, the sound check (its clip beside the videos)
+        kinds = driver.execute_script("return Array.from(document.querySelectorAll('section.step'), s => s.dataset.kind)")
+        assert kinds[:3] == ["welcome", "consent", "audio"] and kinds[-1] == "debrief"
+        pass_briefing(driver, engine="piper")
         assert driver.find_element("css selector", "section.step.current").get_attribute("data-kind") == "sentence"
         driver.find_element("css selector", "section.step.current label.option").click()
         driver.find_element("id", "next").click()  # a walkthrough goes on to the video

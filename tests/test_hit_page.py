@@ -81,7 +81,10 @@ def test_batch_build_writes_every_file(small_corpus, tmp_path, monkeypatch, caps
     assert "for 7 slots (likert on mturk)" in printed
     rows = list(csv.DictReader(io.StringIO((out / "input.csv").read_text())))
     assert len(rows) == 7 and "${page}" in (out / "layout.html").read_text()
-    assert sorted(p.name for p in (out / "videos").iterdir()) == sorted(plan.videos)
+    # the stimuli under opaque names, and the sound check's clips (`study.briefing`)
+    assert sorted(p.name for p in (out / "videos").iterdir()) == sorted(plan.served())
+    assert set(plan.served()) == set(plan.videos) | {c["name"] for c in plan.briefing["clips"]}
+    assert len(plan.briefing["clips"]) == 8 and all(c["name"].startswith("a_") for c in plan.briefing["clips"])
     assert all(not any(m in name for m in study.methods) for name in plan.videos)
     assert main(["batch", "build", str(study.path), "--stimuli", str(tmp_path / "stimuli"), "--participants", "7",
                  "--base-url", "https://example.org/s1", "--out", str(out)]) == 2

@@ -10,7 +10,7 @@ import socket
 import pytest
 
 from tests_helpers import (at_each_size, axe_missing, chromium_driver, chromium_missing, every_step_accessible,
-                           play_videos, wait_for)
+                           pass_briefing, play_videos, wait_for)
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +104,7 @@ def test_a_participant_in_a_real_browser(server):
     script = lambda code, *args: driver.execute_script(code, *args)  # noqa: E731
     try:
         driver.get(url + "/start?participant=A-BROWSER")
+        pass_briefing(driver)
         shown = driver.find_element(By.CSS_SELECTOR, "section.step.current .sentence").text
         assert shown[0].isupper() and shown.endswith(".")  # the corpus's lowercase text, as a sentence
         videos_seen = 0
@@ -178,6 +179,7 @@ def honest_session(driver, url, store, participant, reload_each_page):
     from selenium.webdriver.common.by import By
 
     driver.get(f"{url}/start?participant={participant}")
+    pass_briefing(driver)
     seen = []
     for _ in range(40):
         page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
@@ -241,6 +243,7 @@ def test_on_a_phone_every_target_is_large_and_nothing_overflows(server):
                                {"width": 390, "height": 844, "deviceScaleFactor": 3, "mobile": True})
         driver.execute_cdp_cmd("Emulation.setTouchEmulationEnabled", {"enabled": True, "maxTouchPoints": 5})
         driver.get(url + "/start?participant=A-PHONE")
+        pass_briefing(driver)
         driver.execute_script("document.querySelectorAll('section.step').forEach(function (s) {"
                               "s.classList.add('current'); });"
                               "document.querySelectorAll('fieldset').forEach(function (f) { f.disabled = false; });")
@@ -271,6 +274,7 @@ def test_a_phone_on_its_side_keeps_the_video_and_its_controls_on_one_screen(serv
         driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
                                {"width": 915, "height": 412, "deviceScaleFactor": 3, "mobile": True})
         driver.get(url + "/start?participant=A-SIDEWAYS")
+        pass_briefing(driver)
         driver.find_element(By.CSS_SELECTOR, "section.step.current label.option").click()
         driver.find_element(By.ID, "next").click()
         page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
@@ -299,6 +303,7 @@ def test_seeking_back_works_as_behind_a_range_capable_server(server):
     driver = chromium_driver()
     try:
         driver.get(url + "/start?participant=A-SEEK")
+        pass_briefing(driver)
         driver.find_element(By.CSS_SELECTOR, "section.step.current label.option").click()  # the sentence's question
         driver.find_element(By.ID, "next").click()
         element = driver.find_element(By.CSS_SELECTOR, "section.step.current video")

@@ -12,7 +12,7 @@ from core.errors import UserError
 from fake_prolific import FakeProlific, study_problems
 from test_pilot import batch  # noqa: F401 - the stimuli the server's tests share
 from test_server_app import answers_for, page_data
-from tests_helpers import chromium_driver, chromium_missing, play_videos
+from tests_helpers import chromium_driver, chromium_missing, pass_briefing, play_videos
 
 SERVER = "https://study.example.org/rating"
 PLATFORM = f'[platform]\nname = "prolific"\nserver_url = "{SERVER}"\nreward = "2.40"\nestimated_minutes = 12\n'
@@ -259,7 +259,7 @@ def test_a_participant_in_chromium_from_prolifics_link_to_its_completion_url(pro
         script = lambda code, *args: driver.execute_script(code, *args)  # noqa: E731
         try:
             driver.get(link)
-            wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "section.step.current"), "the page's script")
+            pass_briefing(driver)
             lease = store.arrive("5f0c" + "9" * 20, "7c2d" + "7" * 20)[0]  # the participant's own lease, returned
             slot = plan.slots[lease.slot]
             checks = slot.design["checks"]
@@ -309,8 +309,10 @@ def test_the_study_templates_prolific_table_is_one_prolific_accepts(tmp_path):
     study = load_study(path)
     assert study.platform == "prolific" and study.platform_settings["estimated_minutes"] == 20
     plan = SimpleNamespace(platform_settings=study.platform_settings, study=study.name, batch_id="b" * 20,
-                           published_slots=lambda: [0] * 60)
-    assert study_problems(study_request(plan)) == []
+                           published_slots=lambda: [0] * 60, briefing={"consent": "...", "clips": [{}]})
+    request = study_request(plan)
+    assert study_problems(request) == []
+    assert [c["code_type"] for c in request["completion_codes"]] == ["COMPLETED", "NO_CONSENT", "INCOMPATIBLE_DEVICE"]
 
 
 def test_a_lease_lasts_prolifics_time_limit_and_a_late_page_is_told_to_return(prolific_batch, tmp_path):

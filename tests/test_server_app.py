@@ -18,7 +18,7 @@ import pytest
 from study.server import app as app_module
 from study.server import run
 from test_pilot import batch  # noqa: F401 - the module's batch fixture: two methods, one sentence each
-from tests_helpers import chromium_driver, chromium_missing, wait_for
+from tests_helpers import chromium_driver, chromium_missing, pass_briefing, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -368,6 +368,7 @@ def test_the_served_page_runs_under_its_content_security_policy(served):
     driver = chromium_driver()
     try:
         driver.get(f"{client.base_url}/start?participant=BROWSER1")
+        pass_briefing(driver)
         wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "section.step.current .sentence"), "the page's script")
         wait_for(lambda: driver.execute_script(
             "var asked = Array.from(document.querySelectorAll('video[src]'));"

@@ -34,7 +34,8 @@ def test_slots_go_in_order_return_to_their_holder_and_free_up_when_a_lease_runs_
     e, how = store.arrive("E", "e1", now=later)
     assert (e.slot, how) == (0, "new")
     assert store.arrive("A", "a1", now=later) == (None, "full")  # A's slot is E's now, and none is free
-    assert store.progress(now=later) == {"slots": 3, "done": 0, "held": 3, "open": 0, "submissions": 0, "refused": 0}
+    assert store.progress(now=later) == {"slots": 3, "done": 0, "held": 3, "open": 0, "submissions": 0, "refused": 0,
+                                          "left": {"no_consent": 0, "screened_out": 0}}
 
 
 def test_a_submission_is_recorded_once_and_its_slot_never_handed_out_again(tmp_path, database):

@@ -12,7 +12,7 @@ import time
 import pytest
 
 from tests_helpers import (at_each_size, axe_missing, chromium_driver, chromium_missing, every_step_accessible,
-                           play_videos, wait_for)
+                           pass_briefing, play_videos, wait_for)
 
 pytestmark = pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
 METHODS = {"parallel": ("proposed", "manual", "random"), "appropriateness": ("proposed", "manual"),
@@ -118,6 +118,7 @@ def test_a_participant_in_a_real_browser(served, design):
         seen_message = None
         try:
             driver.get(f"http://127.0.0.1:{port}/start?participant=A-{design.upper()}")
+            pass_briefing(driver)
             started = time.monotonic()
             for number in range(1, 20):
                 page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
@@ -221,6 +222,7 @@ def test_on_a_phone_the_videos_stack_and_nothing_overflows(served):
                                    {"width": 390, "height": 844, "deviceScaleFactor": 3, "mobile": True})
             driver.execute_cdp_cmd("Emulation.setTouchEmulationEnabled", {"enabled": True, "maxTouchPoints": 5})
             driver.get(f"http://127.0.0.1:{port}/start?participant=A-PHONE")
+            pass_briefing(driver)
             tiles = driver.find_elements(By.CSS_SELECTOR, "section.step.current .tile")
             assert len(tiles) == 3 and tiles[0].rect["y"] < tiles[1].rect["y"] < tiles[2].rect["y"]  # one above another
             assert driver.execute_script("return document.documentElement.scrollWidth") <= 390
@@ -238,6 +240,7 @@ def test_a_reload_after_a_page_resumes_at_the_next_with_its_sliders_as_set(serve
         driver = chromium_driver()
         try:
             driver.get(f"http://127.0.0.1:{port}/start?participant=A-RELOAD")
+            pass_briefing(driver)
             page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
             play_all(driver, page)
             sliders = page.find_elements(By.CSS_SELECTOR, "input[type=range]")

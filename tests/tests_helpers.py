@@ -162,3 +162,63 @@ def every_step_accessible(driver) -> dict[int, list[str]]:
         if problems:
             found[k] = problems
     return found
+
+
+def digits_in(wav: bytes, engine: str = "espeak", voice: str = "en-us") -> str:
+    """The digits a sound-check clip says, read from its WAV bytes as a listener would hear them:
+    each stretch of sound between quiet gaps matched with the engine's own spoken digits (the one
+    that correlates best)."""
+    import io
+    import wave
+
+    import numpy as np
+
+    from study.briefing import spoken_digit
+
+    with wave.open(io.BytesIO(wav), "rb") as w:
+        pcm = np.frombuffer(w.readframes(w.getnframes()), dtype="<i2").astype(float)
+        rate = w.getframerate()
+    quiet = np.abs(pcm) < 1
+    stretches, start, run = [], None, 0
+    for k, q in enumerate(quiet):  # sound between quiet runs of 0.3 s or more
+        run = run + 1 if q else 0
+        if not q and start is None:
+            start = k
+        if start is not None and (run >= 0.3 * rate or k == len(pcm) - 1):
+            stretches.append(pcm[start:k - run + 1])
+            start = None
+    templates = [spoken_digit(d, engine, voice)[0].astype(float) for d in range(10)]
+
+    def likeness(sound, template):
+        n = min(len(sound), len(template))
+        a, b = sound[:n], template[:n]
+        return float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-9)) * n / max(len(sound), len(template))
+
+    return "".join(str(max(range(10), key=lambda d: likeness(s, templates[d]))) for s in stretches)
+
+
+def pass_briefing(driver, engine: str = "espeak", digits=None) -> None:
+    """Through a session's briefing as a participant who hears: Next on the welcome, agree to take
+    part, play the sound check's clip and type the digits it says (read from its served file;
+    `digits`: type these instead), then on to the first page after the briefing."""
+    import urllib.request
+
+    def current():
+        return driver.find_element("css selector", "section.step.current")
+
+    wait_for(lambda: driver.find_elements("css selector", "section.step.current"), "the page's script")
+    while current().get_attribute("data-kind") in ("welcome", "consent", "audio"):
+        page, kind = current(), current().get_attribute("data-kind")
+        if kind == "consent":
+            page.find_element("css selector", "input[value=yes]").click()
+        if kind == "audio":
+            page.find_element("css selector", ".play-clip").click()
+            box = page.find_element("css selector", "input.digits")
+            wait_for(box.is_enabled, "the clip's end")
+            url = driver.execute_script("return arguments[0].querySelector('audio').src", page)
+            with urllib.request.urlopen(url) as response:
+                heard = digits_in(response.read(), engine)
+            box.send_keys(digits if digits is not None else heard)
+        driver.find_element("id", "next").click()
+        if kind == "audio" and digits is not None:
+            return

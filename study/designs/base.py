@@ -15,7 +15,8 @@ page as HTML) and `{{SUBMIT_SCRIPT}}` (`submit.js`: where the form goes, from th
 target in the data, and whether the page is a preview) and `{{WATCH_SCRIPT}}` (`watch.js`: the video player, the
 time it played at normal speed in view and with sound, its plays, the lock until it ended, the
 order the videos download in) with `{{PLAYER_STYLE}}` (`player.css`, the player's looks);
-`page_values` fills any others.
+`{{STEPS_SCRIPT}}` (`steps.js` and `briefing.js`: the session's pages one at a time, the
+briefing's among them, saved as they are finished); `page_values` fills any others.
 """
 
 from __future__ import annotations
@@ -150,8 +151,11 @@ def page_html(design: Design, encoded: str) -> str:
     else:
         package, name = design.template
         page = resources.files(package).joinpath(name).read_text(encoding="utf-8")
-    scripts = {f"{name.upper()}_SCRIPT": resources.files("study.designs").joinpath(f"{name}.js").read_text(encoding="utf-8")
-               for name in ("submit", "watch", "steps")}
+    def script(name):
+        return resources.files("study.designs").joinpath(f"{name}.js").read_text(encoding="utf-8")
+
+    scripts = {f"{name.upper()}_SCRIPT": script(name) for name in ("submit", "watch")}
+    scripts["STEPS_SCRIPT"] = script("steps") + script("briefing")  # the pages in order, the briefing's among them
     scripts["PLAYER_STYLE"] = resources.files("study.designs").joinpath("player.css").read_text(encoding="utf-8")
     for key, value in {**design.page_values(), **scripts}.items():
         page = page.replace("{{" + key + "}}", value)

@@ -29,34 +29,52 @@
       }
     });
   }
-  // `pages` into the form's #steps, one shown at a time; #next moves on once `check(page, report)`
-  // says nothing is left ("" ; else what is, said in #error and, with `report`, marked on the
-  // page); a message goes as soon as what it asked for is done. Each page hears "shown" and
-  // "leaving" (and "restored": finished before a reload); the last one's button submits the form
-  // (never in a `preview`). Where the page data names a `progress` address, each page finished
-  // sends the answers so far there, and `resume` (the first page not finished, the answers
-  // before it) starts the page where the participant was.
-  function runSteps(form, pages, check, preview, data) {
+  // The session's pages into the form's #steps, one shown at a time: the briefing's first pages
+  // (`briefingPages`, where the page data has a `briefing`), the design's `practice` pages, its
+  // rated `pages`, the debrief. #next moves on once the page's check (a briefing page's own, else
+  // `check(page, report)`) says nothing is left ("" ; else what is, said in #error and, with
+  // `report`, marked on the page); a message goes as soon as what it asked for is done. Each page
+  // hears "shown" and "leaving" (and "restored": finished before a reload); the last one's button
+  // submits the form (never in a `preview`). Where the page data names a `progress` address, each
+  // page finished sends the answers so far there, and `resume` (the first page not finished, the
+  // answers before it) starts the page where the participant was. The videos of a page
+  // (`page.videos`, players) load when it or the page before it shows (`deliver`). Fields named
+  // "briefing_..." or "practice_..." are the page's own: never saved or submitted.
+  function runSteps(form, pages, check, preview, data, practice) {
     var steps = document.getElementById("steps"), error = document.getElementById("error");
-    var next = document.getElementById("next"), current = 0;
+    var next = document.getElementById("next"), current = 0, left = false;
+    var brief = data && data.briefing ? briefingPages(data.briefing, function (reason) {
+      left = true;
+      leaveStudy(form, data, reason, preview);
+    }) : {before: [], after: []};
+    (practice || []).forEach(function (page) {
+      page.insertBefore(element("p", {"class": "notice practice-note"}, "A practice page, to see how the pages work: "
+                                  + "its answers are not kept."), page.children[1] || null);
+    });
+    pages = brief.before.concat(practice || [], pages, brief.after);
     pages.forEach(function (page) { steps.appendChild(page); });
+    var own = /^(briefing|practice)_/;
     function save(index) {
       if (!data || !data.progress || preview) { return; }
-      var body = new URLSearchParams(new FormData(form));
+      var body = new URLSearchParams();
+      new FormData(form).forEach(function (value, name) { if (!own.test(name)) { body.append(name, value); } });
       body.set("page", String(index));
       // kept alive: the participant may close the tab at once; a lost save costs only a page again
       fetch(data.progress, {method: "POST", body: body, keepalive: true, credentials: "same-origin"})
         .catch(function () { return null; });
     }
+    function checked(page, report) { return page.check ? page.check(report) : check(page, report); }
+    var wantVideos = deliver(pages.map(function (page) { return page.videos || []; }));
     function show(index) {
       pages.forEach(function (page, k) { page.classList.toggle("current", k === index); });
       pages[index].dispatchEvent(new Event("shown"));
+      wantVideos(index);
       next.textContent = index === pages.length - 1 ? "Submit" : "Next";
       error.textContent = "";
       window.scrollTo(0, 0);
     }
     function recheck() {
-      if (error.textContent) { error.textContent = check(pages[current], false); }
+      if (error.textContent && !left) { error.textContent = checked(pages[current], false); }
     }
     steps.addEventListener("change", recheck);
     steps.addEventListener("input", recheck);
@@ -67,11 +85,19 @@
                                                      : "This is a preview. Accept the task to start.";
         return;
       }
-      var problem = check(pages[current], true);
+      var problem = checked(pages[current], true);
+      if (left) { return; }
       error.textContent = problem;
       if (problem) { return; }
       pages[current].dispatchEvent(new Event("leaving"));
-      if (current === pages.length - 1) { next.disabled = true; form.submit(); return; }
+      if (current === pages.length - 1) {
+        Array.prototype.forEach.call(form.elements, function (input) {
+          if (own.test(input.name || "")) { input.disabled = true; }
+        });
+        next.disabled = true;
+        form.submit();
+        return;
+      }
       current += 1;
       save(current);
       show(current);

@@ -27,11 +27,15 @@ class Pages:
         self._encode, self._html = encode_page_data, page_html
 
     def data(self, slot) -> dict:
+        from study.briefing import page_data as briefing
         from study.submissions import BATCH_FIELD
 
         # the form's fixed fields: the batch's id, so results reaching another batch are refused
         submit = {**self.submit, "values": {BATCH_FIELD: self.plan.batch_id}}
-        return {**self.design.page_data(self.plan, slot), "submit": submit}
+        data = {**self.design.page_data(self.plan, slot), "submit": submit}
+        if self.plan.briefing:  # a plan made before the briefing has none
+            data["briefing"] = briefing(self.plan, self.design, slot)
+        return data
 
     def encoded(self, slot) -> str:
         return self._encode(self.data(slot))
@@ -154,6 +158,12 @@ class Platform(ABC):
         """Where a participant goes once their answers are recorded: None (the server's thank-you
         page), {"redirect": URL} or {"post": URL, "fields": {...}} (a form sent on to the
         platform). `failed_check`: they failed an attention check (`Design.failed_checks`)."""
+        return None
+
+    def leave(self, plan, lease, reason: str) -> dict | None:
+        """Where a participant goes who leaves without answers (`reason`: "no_consent", they
+        declined; "screened_out", the sound check failed): None (the server's page asking them to
+        return the task) or {"redirect": URL}."""
         return None
 
     def check_settings(self, settings: dict, where) -> None:

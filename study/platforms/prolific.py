@@ -5,7 +5,9 @@ placeholders (`?PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_
 which Prolific fills in for each participant. The server gives them the next open slot under a
 lease and, once their answers are recorded, redirects them to Prolific's completion URL with the
 study's completion code, or with the failed-check code when the study file names one and they
-failed an attention check (`Design.failed_checks`), so the experimenter reviews them on Prolific.
+failed an attention check (`Design.failed_checks`), so the experimenter reviews them on Prolific;
+one who declines consent or fails the sound check (`study.briefing`) goes to Prolific with the
+no-consent or screened-out code (the study file's, else made from the batch's id).
 
 The answers stay in the server's database; `responses ingest --db` reads them, or the results
 file the admin page exports (`study.platforms.export`, which simulated participants write too).
@@ -50,7 +52,7 @@ class Prolific(Platform):
                 "description": (str, "Watch short videos with sound and answer questions about each."),
                 "reward": (str, "2.00"), "estimated_minutes": (int, 15), "maximum_minutes": (int, 0),
                 "server_url": (str, ""), "completion_code": (str, ""), "failed_check_code": (str, ""),
-                "devices": (str, "desktop")}
+                "no_consent_code": (str, ""), "screened_out_code": (str, ""), "devices": (str, "desktop")}
     submit = {"action": "/submit", "fields": {}}  # the study server's own form (it adds the lease's token)
     end_origins = ("https://app.prolific.com",)
 
@@ -58,11 +60,13 @@ class Prolific(Platform):
         if not re.fullmatch(r"\d+(\.\d\d)?", settings["reward"]) or float(settings["reward"]) <= 0:
             raise UserError(f"{where('platform', 'reward')}: reward = {settings['reward']!r}; the reward in the "
                             'account\'s currency as text, e.g. "2.50"')
-        for key in ("completion_code", "failed_check_code"):
+        codes = ("completion_code", "failed_check_code", "no_consent_code", "screened_out_code")
+        for k, key in enumerate(codes):
             if settings[key] and not re.fullmatch(r"[A-Za-z0-9]{4,40}", settings[key]):
                 raise UserError(f"{where('platform', key)}: {key} = {settings[key]!r}; 4 to 40 letters and digits")
-        if settings["failed_check_code"] and settings["failed_check_code"] == settings["completion_code"]:
-            raise UserError(f"{where('platform', 'failed_check_code')}: the same as completion_code; give it its own")
+            same = next((other for other in codes[:k] if settings[key] and settings[other] == settings[key]), None)
+            if same:
+                raise UserError(f"{where('platform', key)}: the same as {same}; give it its own")
         url = settings["server_url"]
         parts = urlsplit(url)
         local = parts.hostname in ("127.0.0.1", "localhost", "::1")
@@ -98,6 +102,9 @@ class Prolific(Platform):
         failed = plan.platform_settings["failed_check_code"]
         code = failed if failed and failed_check else completion_code(plan)
         return {"redirect": COMPLETE_URL.format(code=code)}
+
+    def leave(self, plan, lease, reason):
+        return {"redirect": COMPLETE_URL.format(code=leaving_code(plan, reason))}
 
     # results ----------------------------------------------------------------------------------------
     def read_results(self, paths):
@@ -150,6 +157,13 @@ def completion_code(plan) -> str:
     return given or "GS" + hashlib.sha256(f"completed {plan.batch_id}".encode()).hexdigest()[:10].upper()
 
 
+def leaving_code(plan, reason: str) -> str:
+    """The code of a participant who left without answers ("no_consent", "screened_out"): the
+    study file's, else one made from the batch's id."""
+    given = plan.platform_settings.get(f"{reason}_code", "")
+    return given or "GS" + hashlib.sha256(f"{reason} {plan.batch_id}".encode()).hexdigest()[:10].upper()
+
+
 def study_url(plan) -> str:
     """The study's URL on Prolific: the server's `/start` with Prolific's placeholders."""
     base = plan.platform_settings["server_url"].rstrip("/") or "https://SERVER_URL"
@@ -165,6 +179,15 @@ def study_request(plan, keep_out: list[str] = (), blocklist: str = BLOCKLIST_FIL
     if settings["failed_check_code"]:
         codes.append({"code": settings["failed_check_code"], "code_type": "FAILED_ATTENTION_CHECK",
                       "actions": [{"action": "MANUALLY_REVIEW"}]})
+    # who leaves without answers (the briefing, `study.briefing`) is asked to return the study;
+    # failing the sound check is an audio setup the study cannot use, Prolific's incompatible device
+    brief = plan.briefing
+    if brief.get("consent"):
+        codes.append({"code": leaving_code(plan, "no_consent"), "code_type": "NO_CONSENT",
+                      "actions": [{"action": "REQUEST_RETURN"}]})
+    if brief.get("clips"):
+        codes.append({"code": leaving_code(plan, "screened_out"), "code_type": "INCOMPATIBLE_DEVICE",
+                      "actions": [{"action": "REQUEST_RETURN"}]})
     body = {"name": settings["title"], "internal_name": f"gesture-study {plan.study} {plan.batch_id}"[:255],
             "description": settings["description"], "external_study_url": study_url(plan),
             "prolific_id_option": "url_parameters", "completion_codes": codes,

@@ -1,7 +1,9 @@
 """The study server's web application (Starlette, an ASGI app; `study.server.run` serves it with
 uvicorn): a participant arrives (`/start`), is given a slot under a lease (`Store.arrive`) and its
 page, watches the batch's videos (`/videos/NAME`, with byte ranges and caching), and submits
-(`/submit`); each page finished is saved with the lease (`/progress`), so a reload, Back and
+(`/submit`), or leaves without answers when they decline consent or fail the sound check
+(`/leave`: the slot goes back at once, the platform's "no consent" or screened-out end, and
+they are not given a slot again); each page finished is saved with the lease (`/progress`), so a reload, Back and
 Forward or a return continues at the first page not finished with the answers so far (a pilot's
 participant without an id is remembered by a cookie, so a reload does not take a new slot); the admin routes show whoever has the admin token the progress and each slot's
 state (`/admin`), who the exclusion rules would exclude so far (`/admin/exclusions`) and every
@@ -44,7 +46,7 @@ from study.designs import encode_page_data, page_html
 from study.exclusions import exclusion_rules, preview_exclusions
 from study.platforms import Arrival, Pages, local_videos, plain_id
 from study.platforms.export import export_text
-from study.server.store import LEASE_SECONDS, AlreadyRecorded, SlotTaken
+from study.server.store import LEASE_SECONDS, LEFT_REASONS, AlreadyRecorded, HasLeft, SlotTaken
 from study.submissions import BATCH_FIELD, check_submission, page_fields
 
 MAX_BODY = 256 * 1024  # bytes: a whole session's answers are a few kilobytes
@@ -96,6 +98,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         data["submit"] = {"action": "/submit", "fields": {},
                           "values": {BATCH_FIELD: plan.batch_id, TOKEN_FIELD: store.token(lease)}}
         data["progress"] = "/progress"  # where the page saves each finished page's answers
+        data["leave"] = "/leave"  # where a participant who declines or fails the sound check goes
         page, answers = store.progress_of(lease)
         if page:  # a reload or a return: on from the first page not finished, with the answers so far
             data["resume"] = {"page": page, "answers": {k: v for k, v in answers.items() if k != TOKEN_FIELD}}
@@ -139,6 +142,8 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         if how == "done":
             answers = await asyncio.to_thread(store.answers_of, lease)
             return finished(lease, answers, "Already done")
+        if how == "left":  # declined or screened out before: sent on as then, never a slot again
+            return departed(lease, lease.left_reason)
         response = await asyncio.to_thread(page_for, lease)
         if remembered:  # a reload without the id comes back to this participant, not to a new slot
             response.set_cookie(PILOT_COOKIE, remembered, httponly=True, samesite="lax", path="/")
@@ -161,12 +166,46 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         return message_page(title, f"Your answers are recorded as {lease.assignment}.",
                             "That is the whole task: you can close this tab now.")
 
+    def departed(lease, reason: str) -> Response:
+        """Where a participant who left without answers goes: the platform's end for `reason`, or a
+        page saying what to do."""
+        end = None if local else platform.leave(plan, lease, reason)
+        if end and "redirect" in end:
+            return RedirectResponse(end["redirect"], status_code=303)
+        said = ("You chose not to take part, so the study ends here. Thank you for your time."
+                if reason == "no_consent" else
+                "The sound check did not pass, so this study, which needs sound, ends here. Thank you for your time.")
+        if local:
+            return message_page("The study ends here", said, "(A pilot: nothing was recorded but that this "
+                                "participant left; /start?new=1 starts as a new participant.)")
+        return message_page("The study ends here", said, f"Please return the task on {platform.name} (\"Return\"); "
+                            "nothing here counts against you.")
+
+    async def leave(request: Request) -> Response:
+        """A participant leaving without answers (the page's consent declined, its sound check
+        failed): recorded with the lease, the slot given back, the participant sent on."""
+        lease, form = await read_form(request)
+        if lease is None:
+            return form
+        reason = form.get("reason", "")
+        if reason not in LEFT_REASONS:
+            return await refuse(request, 400, f"reason {reason[:40]!r} is not one of {', '.join(LEFT_REASONS)}",
+                                _excerpt(form))
+        try:
+            await asyncio.to_thread(store.leave, lease, reason)
+        except AlreadyRecorded as err:
+            return await refuse(request, 409, str(err), _excerpt(form))
+        fresh = await asyncio.to_thread(store.lease, lease.number)
+        return departed(fresh, fresh.left_reason or reason)
+
+    served = plan.served(list(plan.slots)) | set(plan.videos)  # videos, practice videos, the sound check's clips
+
     async def video(request: Request) -> Response:
         name = request.path_params["name"]
         path = batch / "videos" / name
-        if name not in plan.videos or not path.is_file():  # the plan's own videos only
+        if name not in served or not path.is_file():  # the plan's own files only
             return PlainTextResponse("not found", status_code=404)
-        response = FileResponse(path, media_type="video/mp4")
+        response = FileResponse(path, media_type="audio/wav" if name.endswith(".wav") else "video/mp4")
         response.headers["Cache-Control"] = "public, max-age=86400"
         return response
 
@@ -210,7 +249,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
                                 f"page {page!r} is not a page number", _excerpt(form))
         try:
             await asyncio.to_thread(store.save_progress, lease, int(page), form)
-        except AlreadyRecorded as err:
+        except (AlreadyRecorded, HasLeft) as err:
             return await refuse(request, 409, str(err), _excerpt(form))
         return Response(status_code=204)
 
@@ -221,7 +260,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         try:
             check_submission(plan, design, plan.slots[lease.slot], form)
             await asyncio.to_thread(store.record, lease, form, "local" if local else platform.name)
-        except AlreadyRecorded as err:
+        except (AlreadyRecorded, HasLeft) as err:
             return await refuse(request, 409, str(err), _excerpt(form))
         except SlotTaken as err:  # a person, not a forger: told what to do, in a page
             return await refuse(request, 409, str(err), _excerpt(form), answer=message_page(
@@ -286,6 +325,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
 
     routes = [Route("/", home), Route("/start", start), Route("/videos/{name}", video),
               Route("/submit", submit, methods=["POST"]), Route("/progress", save_progress, methods=["POST"]),
+              Route("/leave", leave, methods=["POST"]),
               Route("/admin", admin),
               Route("/admin/exclusions", admin_exclusions), Route("/admin/export.csv", admin_export),
               Route("/admin/page", admin_page)]

@@ -35,6 +35,8 @@ leases = Table(
     Column("expires", Float, nullable=False),
     Column("completed", Float, nullable=True),
     Column("details", Text, nullable=True),  # JSON: the platform's own values of the arrival (its task, where to end)
+    Column("left", Float, nullable=True),  # when the participant left without answers (declined, screened out)
+    Column("left_reason", String(32), nullable=True),  # "no_consent" or "screened_out"
 )
 submissions = Table(
     "submissions", metadata,

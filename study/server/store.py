@@ -55,6 +55,13 @@ class SlotTaken(ValueError):
     """A lease's answers came after it ran out and its slot went to another participant."""
 
 
+class HasLeft(ValueError):
+    """A lease's participant left the study without answers (declined, screened out) before."""
+
+
+LEFT_REASONS = ("no_consent", "screened_out")  # why a participant may leave without answers
+
+
 @dataclass(frozen=True)
 class Lease:
     """A slot held by a participant: `number` (the lease's own), the slot, who, until when."""
@@ -67,6 +74,7 @@ class Lease:
     expires: float
     completed: float | None = None
     details: dict | None = None  # the platform's own values of the arrival (`Platform.arrival`)
+    left_reason: str | None = None  # why they left without answers (`LEFT_REASONS`), if they did
 
 
 class Store:
@@ -132,8 +140,9 @@ class Store:
 
     def arrive(self, participant: str, assignment: str, now: float | None = None,
                seconds: float = LEASE_SECONDS, details: dict | None = None) -> tuple[Lease | None, str]:
-        """A participant arriving: (their lease, "returning" | "new" | "done") or (None, "full")
-        when every slot is taken or done. A returning participant's lease runs on; one that had
+        """A participant arriving: (their lease, "returning" | "new" | "done" | "left") or (None,
+        "full") when every slot is taken or done; "left": they left the study before (declined
+        consent, failed the sound check) and are not given a slot again. A returning participant's lease runs on; one that had
         expired is renewed when its slot is still free. `details`: the platform's own values of
         this arrival, kept with a new lease."""
         now = time.time() if now is None else now
@@ -143,6 +152,8 @@ class Store:
             if own is not None:
                 if own["completed"] is not None:
                     return _lease(own), "done"
+                if own["left"] is not None:
+                    return _lease(own), "left"
                 holder = db.execute(select(slots.c.lease).where(slots.c.number == own["slot"])).scalar()
                 if holder == own["number"]:  # still theirs (expired or not): it runs on from now
                     db.execute(update(slots).where(slots.c.number == own["slot"]).values(expires=now + seconds))
@@ -175,9 +186,10 @@ class Store:
         now = time.time() if now is None else now
         try:
             with self.engine.begin() as db:
-                done = db.execute(update(leases).where(and_(leases.c.number == lease.number,
-                                                            leases.c.completed.is_(None))).values(completed=now))
+                done = db.execute(update(leases).where(and_(leases.c.number == lease.number, leases.c.completed.is_(None),
+                                                            leases.c.left.is_(None))).values(completed=now))
                 if done.rowcount != 1:
+                    self._refuse_left(db, lease)
                     raise AlreadyRecorded("this page's answers were recorded already")
                 holder = db.execute(select(slots.c.lease, slots.c.done).where(slots.c.number == lease.slot)).first()
                 if holder is None or holder.done or holder.lease != lease.number:
@@ -200,6 +212,7 @@ class Store:
         for _ in range(2):  # two tabs saving the first time at once: one inserts, the other then updates
             try:
                 with self.engine.begin() as db:
+                    self._refuse_left(db, lease)
                     completed = db.execute(select(leases.c.completed).where(leases.c.number == lease.number)).scalar()
                     if completed is not None:
                         raise AlreadyRecorded("this page's answers were recorded already")
@@ -212,6 +225,30 @@ class Store:
                 return
             except IntegrityError:
                 continue
+
+    def leave(self, lease: Lease, reason: str, now: float | None = None) -> None:
+        """The participant leaves without answers (`reason`: one of `LEFT_REASONS`): the lease
+        records it and its slot goes back to the study at once. `AlreadyRecorded` when the lease's
+        answers were recorded; leaving twice keeps the first reason."""
+        if reason not in LEFT_REASONS:
+            raise ValueError(f"reason {reason!r} is not one of {', '.join(LEFT_REASONS)}")
+        now = time.time() if now is None else now
+        with self.engine.begin() as db:
+            marked = db.execute(update(leases).where(and_(leases.c.number == lease.number, leases.c.completed.is_(None),
+                                                          leases.c.left.is_(None))).values(left=now, left_reason=reason))
+            if marked.rowcount != 1:
+                completed = db.execute(select(leases.c.completed).where(leases.c.number == lease.number)).scalar()
+                if completed is not None:
+                    raise AlreadyRecorded("this page's answers were recorded already")
+                return
+            db.execute(update(slots).where(and_(slots.c.number == lease.slot, slots.c.lease == lease.number))
+                       .values(lease=None, expires=None))
+
+    @staticmethod
+    def _refuse_left(db, lease: Lease) -> None:
+        reason = db.execute(select(leases.c.left_reason).where(leases.c.number == lease.number)).scalar()
+        if reason is not None:
+            raise HasLeft(f"this participant left the study before ({reason.replace('_', ' ')})")
 
     def progress_of(self, lease: Lease) -> tuple[int, dict[str, str]]:
         """(the first page a lease's participant has not finished, the answers before it); (0, {})
@@ -260,8 +297,10 @@ class Store:
                 slots.c.done.is_(False), slots.c.lease.is_not(None), slots.c.expires >= now)).scalar()
             recorded = db.execute(select(func.count()).select_from(submissions)).scalar()
             refused = db.execute(select(func.count()).select_from(refusals)).scalar()
+            left = dict(db.execute(select(leases.c.left_reason, func.count()).where(leases.c.left.is_not(None))
+                                   .group_by(leases.c.left_reason)).all())
         return {"slots": total, "done": done, "held": held, "open": total - done - held, "submissions": recorded,
-                "refused": refused}
+                "refused": refused, "left": {reason: left.get(reason, 0) for reason in LEFT_REASONS}}
 
 
     def slot_states(self, now: float | None = None) -> list[dict]:
@@ -286,4 +325,4 @@ def _lease(row) -> Lease | None:
         return None
     return Lease(number=row["number"], slot=row["slot"], participant=row["participant"], assignment=row["assignment"],
                  issued=row["issued"], expires=row["expires"], completed=row["completed"],
-                 details=json.loads(row["details"]) if row["details"] else None)
+                 details=json.loads(row["details"]) if row["details"] else None, left_reason=row.get("left_reason"))
