@@ -272,9 +272,28 @@ def _run_batch_build(args) -> None:
     print(balance_table(plan))
     if cycle_warning(plan):
         warnings.warn(UserNotice(cycle_warning(plan)))
+    minutes = session_minutes(plan)
+    print(f"a session takes about {minutes[0]}{f' to {minutes[1]}' if minutes[1] != minutes[0] else ''} minutes "
+          "(the welcome page says so)")
+    stated = plan.platform_settings.get("estimated_minutes")
+    if stated and stated < minutes[1]:
+        warnings.warn(UserNotice(f"[platform] estimated_minutes = {stated}, but a session takes about {minutes[1]} "
+                                 "minutes; raise it (and the reward) so participants are told and paid for the time"))
     files = sorted(p.relative_to(args.out).parts[0] for p in args.out.iterdir() if not p.name.startswith("."))
+    clips = len(plan.briefing.get("clips", []))
     print(f"wrote {args.out}/: {', '.join(files)} for {len(plan.slots)} slots ({plan.design} on {plan.platform}); "
-          f"{len(plan.videos)} videos/ to upload to {plan.base_url}/")
+          f"{len(plan.videos)} videos{f' and {clips} sound-check clips' if clips else ''} in videos/ to upload to "
+          f"{plan.base_url}/")
+
+
+def session_minutes(plan) -> tuple[int, int]:
+    """The shortest and longest estimated session of the plan's slots, in minutes."""
+    from study.briefing import estimated_minutes
+    from study.designs import get_design
+
+    design = get_design(plan.design)
+    found = [estimated_minutes(plan, design, slot) for slot in plan.slots]
+    return min(found), max(found)
 
 
 def _run_batch_top_up(args) -> None:

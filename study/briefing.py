@@ -58,7 +58,7 @@ ANSWER_SECONDS, TEXT_SECONDS, BRIEFING_SECONDS = 4.0, 45.0, 120.0
 
 def settings(study) -> dict:
     """What the plan keeps of [briefing] (the audio clips are added when the batch is built)."""
-    return {**{key: default for key, (_, default) in TABLE.items()}, **study.tables.get("briefing", {})}
+    return {**{key: default for key, (_, default) in TABLE.items()}, **study.briefing}
 
 
 def check_study(study, design, where) -> None:
@@ -79,7 +79,7 @@ def practice_trials(study, design, slot, videos: dict, settings: dict) -> tuple:
     from study.counterbalance import Slot as ScheduleSlot
     from study.plan import Trial
 
-    if not study.tables.get("briefing", {}).get("practice"):
+    if not study.briefing.get("practice"):
         return ()
     rated = {s for s, _ in slot.blocks}
     spare = sorted({key[0] for key in videos} - rated)

@@ -76,10 +76,11 @@ class Study:
     voice: str
     pace: str  # "corpus" (the corpus speakers' pace) or "engine" (the engine's own), `study.stimuli.make_stimulus`
     size: tuple[int, int]  # the videos' width and height in pixels
-    tables: dict  # the design's own tables and [briefing]: table -> key -> value
+    tables: dict  # the design's own tables: table -> key -> value
     exclusions: dict  # [exclusions]: the shared rules' settings and the design's
     platform: str
     platform_settings: dict  # [platform] but its name
+    briefing: dict  # [briefing]: the pages around the rated ones (`study.briefing`)
 
     @property
     def folder(self) -> Path:
@@ -211,7 +212,7 @@ def load_study(path: str | Path) -> Study:
                   word_times=s["word_times"], methods=tuple(methods), systems=tuple(systems), reference=reference,
                   checkpoint=_inside(path, m["checkpoint"], where("methods", "checkpoint")), renderer=st["renderer"],
                   retarget=st["retarget"], tts=st["tts"], voice=st["voice"], pace=st["pace"], size=size,
-                  tables={**{t: values[t] for t in design.tables if t != "exclusions"}, "briefing": values["briefing"]},
+                  tables={t: values[t] for t in design.tables if t != "exclusions"}, briefing=dict(values["briefing"]),
                   exclusions=dict(values["exclusions"]), platform=platform.name, platform_settings=platform_settings)
     design.check_study(study, where)
     check_briefing(study, design, where)

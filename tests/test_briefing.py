@@ -102,7 +102,7 @@ def test_the_study_file_s_briefing_is_checked(small_corpus):
     from test_stimulus_set import make_study
 
     study = make_study(small_corpus, "briefing_defaults", per=1)
-    assert study.tables["briefing"]["audio_check"] is True and study.tables["briefing"]["consent"].startswith("This is")
+    assert study.briefing["audio_check"] is True and study.briefing["consent"].startswith("This is")
     with pytest.raises(UserError, match=r"\[briefing\] practice.*each participant rates all 2; add a sentence"):
         make_study(small_corpus, "briefing_no_spare", per=2, extra="[briefing]\npractice = true\n")
     with pytest.raises(UserError, match=r"\[briefing\] consnet: unknown key; \[briefing\] has welcome, consent"):
@@ -244,3 +244,35 @@ def test_declining_consent_ends_the_session_and_a_reload_in_the_briefing_resumes
     finally:
         driver.quit()
     assert store.progress()["left"] == {"no_consent": 1, "screened_out": 0} and store.progress()["held"] == 0
+
+
+@pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))
+def test_a_page_the_platform_hosts_says_at_once_when_the_device_is_not_one_the_study_runs_on(batch, tmp_path):
+    """An MTurk HIT's own page (no study server to turn the browser away): with `devices =
+    "desktop"`, a phone is told before anything else and has nothing to go on to; a computer gets
+    the welcome."""
+    from study.designs import get_design
+    from study.platforms import Pages, get_platform
+    from study.plan import load_plan
+
+    plan = load_plan(batch)
+    plan = plan.replace(platform_settings={**plan.platform_settings, "devices": "desktop"})
+    page = tmp_path / "hit.html"
+    page.write_text(Pages(plan, get_design(plan.design), get_platform("mturk")).html(plan.slots[0]))
+    driver = chromium_driver()
+    try:
+        for agent, kind in (("Mozilla/5.0 (Linux; Android 14; Pixel 7) AppleWebKit/537.36 (KHTML, like Gecko) "
+                             "Chrome/120.0 Mobile Safari/537.36", "device"),
+                            ("Mozilla/5.0 (X11; Linux x86_64) AppleWebKit/537.36 (KHTML, like Gecko) Chrome/120.0 "
+                             "Safari/537.36", "welcome")):
+            driver.execute_cdp_cmd("Network.setUserAgentOverride", {"userAgent": agent})
+            driver.get(page.as_uri() + "?assignmentId=A1&workerId=W1")
+            wait_for(lambda: driver.find_elements("css selector", "section.step.current"), "the page's script")
+            shown = driver.find_element("css selector", "section.step.current")
+            assert shown.get_attribute("data-kind") == kind
+            assert driver.find_element("id", "next").is_displayed() == (kind == "welcome")
+            if kind == "device":
+                assert "runs on a desktop only, and this browser is on a mobile" in shown.text
+                assert len(driver.find_elements("css selector", "section.step")) == 1
+    finally:
+        driver.quit()

@@ -78,7 +78,8 @@ def test_batch_build_writes_every_file(small_corpus, tmp_path, monkeypatch, caps
     assert "method x position" in printed and "not a multiple of the design's cycle (6)" in err
     plan = load_plan(out)
     assert len(plan.slots) == 7 and sorted(p.name for p in (out / "questions").iterdir())[0] == "slot0000.xml"
-    assert "for 7 slots (likert on mturk)" in printed
+    assert "for 7 slots (likert on mturk)" in printed and "and 8 sound-check clips in videos/" in printed
+    assert re.search(r"a session takes about \d+( to \d+)? minutes \(the welcome page says so\)", printed)
     rows = list(csv.DictReader(io.StringIO((out / "input.csv").read_text())))
     assert len(rows) == 7 and "${page}" in (out / "layout.html").read_text()
     # the stimuli under opaque names, and the sound check's clips (`study.briefing`)

@@ -10,7 +10,7 @@ import socket
 import pytest
 
 from tests_helpers import (at_each_size, axe_missing, chromium_driver, chromium_missing, every_step_accessible,
-                           pass_briefing, play_videos, wait_for)
+                           briefing_step, pass_briefing, play_videos, wait_for)
 
 
 @pytest.fixture(scope="module")
@@ -173,16 +173,18 @@ def test_a_participant_in_a_real_browser(server):
 
 
 def honest_session(driver, url, store, participant, reload_each_page):
-    """A scripted honest participant's whole session (every video played through with its own
-    button, the same answers each time), with a reload after every page finished when
-    `reload_each_page`; returns their recorded answers and the page indexes seen."""
+    """A scripted honest participant's whole session from the welcome (agreeing, passing the sound
+    check, every video played through with its own button, the same answers each time), with a
+    reload after every page finished when `reload_each_page`; returns their recorded answers and
+    the page indexes seen."""
     from selenium.webdriver.common.by import By
 
     driver.get(f"{url}/start?participant={participant}")
-    pass_briefing(driver)
     seen = []
     for _ in range(40):
+        wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, "section.step.current"), "the page's script")
         page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
+        briefing_step(driver, page)  # the welcome, consent and sound check are pages like the others
         seen.append(driver.execute_script("return Array.from(document.querySelectorAll('section.step'))"
                                           ".indexOf(arguments[0])", page))
         if page.get_attribute("data-kind") == "video":
@@ -199,7 +201,7 @@ def honest_session(driver, url, store, participant, reload_each_page):
         button.click()
         if reload_each_page:  # once the server has the page finished (an event, not a clock), reload
             lease = store.arrive(participant, "")[0]
-            wait_for(lambda: store.progress_of(lease)[0] == seen[-1] + 1, "the page saved")
+            wait_for(lambda: store.progress_of(lease)[0] == seen[-1] + 1, f"page {seen[-1]} saved")
             driver.refresh()
     wait_for(lambda: "recorded as" in driver.page_source, "the end page")
     [sub] = [s for s in store.submissions() if s.participant == participant]

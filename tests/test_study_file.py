@@ -26,8 +26,8 @@ def test_the_shipped_study_is_the_papers(tmp_path, capsys):
     assert (study.pace, study.retarget) == ("corpus", "ik")  # the corpus speakers' pace; NAO within its limits
     assert study.size == (640, 480)
     assert study.corpus is None and study.checkpoint is None and study.platform_settings["reward"] == "3.00"
-    assert study.platform == "mturk" and study.tables["questionnaire"] == {"attention_checks": True, "impressions": True}
-    assert study.tables["briefing"] == {"welcome": "", "consent": DEFAULT_CONSENT, "audio_check": True,
+    assert (study.platform, study.tables) == ("mturk", {"questionnaire": {"attention_checks": True, "impressions": True}})
+    assert study.briefing == {"welcome": "", "consent": DEFAULT_CONSENT, "audio_check": True,
                                         "practice": False, "debrief": DEFAULT_DEBRIEF}
     assert main(["study", "init", "--out", str(path)]) == 2 and "exists" in capsys.readouterr().err
     assert main(["study", "check", str(path)]) == 0

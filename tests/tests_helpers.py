@@ -187,38 +187,56 @@ def digits_in(wav: bytes, engine: str = "espeak", voice: str = "en-us") -> str:
         if start is not None and (run >= 0.3 * rate or k == len(pcm) - 1):
             stretches.append(pcm[start:k - run + 1])
             start = None
-    templates = [spoken_digit(d, engine, voice)[0].astype(float) for d in range(10)]
+    def bands(sound):  # per 20 ms frame, the log energy of 24 frequency bands: how it sounds, not its samples
+        frame = int(0.02 * rate)
+        frames = sound[:len(sound) // frame * frame].reshape(-1, frame) * np.hanning(frame)
+        power = np.abs(np.fft.rfft(frames, axis=1)) ** 2
+        edges = np.unique(np.geomspace(2, power.shape[1], 25).astype(int))
+        return np.log(np.stack([power[:, a:b].sum(axis=1) for a, b in zip(edges, edges[1:])], axis=1) + 1e-3)
 
-    def likeness(sound, template):
-        n = min(len(sound), len(template))
-        a, b = sound[:n], template[:n]
-        return float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-9)) * n / max(len(sound), len(template))
+    def distance(x, y):  # dynamic time warping of two frame sequences, per step
+        cost = np.full((len(x) + 1, len(y) + 1), np.inf)
+        cost[0, 0] = 0
+        local = np.linalg.norm(x[:, None] - y[None], axis=2)
+        for i in range(1, len(x) + 1):
+            for j in range(1, len(y) + 1):
+                cost[i, j] = local[i - 1, j - 1] + min(cost[i - 1, j], cost[i, j - 1], cost[i - 1, j - 1])
+        return cost[-1, -1] / (len(x) + len(y))
 
-    return "".join(str(max(range(10), key=lambda d: likeness(s, templates[d]))) for s in stretches)
+    templates = [bands(spoken_digit(d, engine, voice)[0].astype(float)) for d in range(10)]
+    return "".join(str(min(range(10), key=lambda d: distance(bands(s), templates[d]))) for s in stretches)
+
+
+def briefing_step(driver, page, engine: str = "espeak", digits=None) -> None:
+    """A briefing page's part as a participant who hears does it, short of Next: agree to take
+    part; play the sound check's clip and type the digits it says (read from its served file;
+    `digits`: type these instead)."""
+    import urllib.request
+
+    kind = page.get_attribute("data-kind")
+    if kind == "consent":
+        page.find_element("css selector", "input[value=yes]").click()
+    if kind == "audio":
+        page.find_element("css selector", ".play-clip").click()
+        box = page.find_element("css selector", "input.digits")
+        wait_for(box.is_enabled, "the clip's end")
+        url = driver.execute_script("return arguments[0].querySelector('audio').src", page)
+        with urllib.request.urlopen(url) as response:
+            heard = digits_in(response.read(), engine)
+        box.send_keys(digits if digits is not None else heard)
 
 
 def pass_briefing(driver, engine: str = "espeak", digits=None) -> None:
-    """Through a session's briefing as a participant who hears: Next on the welcome, agree to take
-    part, play the sound check's clip and type the digits it says (read from its served file;
-    `digits`: type these instead), then on to the first page after the briefing."""
-    import urllib.request
-
+    """Through a session's briefing (welcome, consent, sound check: `briefing_step`) on to the
+    first page after it; `digits`: typed for the sound check instead of what it says (then only
+    as far as that check's first answer)."""
     def current():
         return driver.find_element("css selector", "section.step.current")
 
     wait_for(lambda: driver.find_elements("css selector", "section.step.current"), "the page's script")
     while current().get_attribute("data-kind") in ("welcome", "consent", "audio"):
-        page, kind = current(), current().get_attribute("data-kind")
-        if kind == "consent":
-            page.find_element("css selector", "input[value=yes]").click()
-        if kind == "audio":
-            page.find_element("css selector", ".play-clip").click()
-            box = page.find_element("css selector", "input.digits")
-            wait_for(box.is_enabled, "the clip's end")
-            url = driver.execute_script("return arguments[0].querySelector('audio').src", page)
-            with urllib.request.urlopen(url) as response:
-                heard = digits_in(response.read(), engine)
-            box.send_keys(digits if digits is not None else heard)
+        kind = current().get_attribute("data-kind")
+        briefing_step(driver, current(), engine, digits)
         driver.find_element("id", "next").click()
         if kind == "audio" and digits is not None:
             return

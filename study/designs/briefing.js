@@ -44,6 +44,10 @@
       if (p.trim()) { page.appendChild(element("p", {}, p.trim())); }
     });
   }
+  function deviceOf(agent) {  // as the study server names the browser's device (`device_of`)
+    return /iPhone|iPod|Android.*Mobile|Mobile.*Firefox|Windows Phone|\bMobi\b/.test(agent) ? "mobile"
+      : /iPad|Android(?!.*Mobile)|Tablet/.test(agent) ? "tablet" : "desktop";
+  }
   function briefingPages(brief, leave) {
     var before = [], after = [];
     function section(kind, title) {
@@ -51,6 +55,15 @@
       page.appendChild(element("h2", {}, title));
       page.briefing = true;
       return page;
+    }
+    var device = deviceOf(navigator.userAgent);
+    if (brief.devices.length && brief.devices.indexOf(device) < 0) {  // said before anything else (a page the platform hosts)
+      var wrong = section("device", "This study needs a larger screen");
+      wrong.appendChild(element("p", {}, "This study runs on a " + brief.devices.join(" or a ") + " only, and this "
+                                         + "browser is on a " + device + ": its pages need a larger screen."));
+      wrong.appendChild(element("p", {}, "Please return the task (\u201cReturn\u201d) and take part from a computer if "
+                                         + "you can; nothing here counts against you."));
+      return {before: [wrong], after: [], blocked: true};
     }
     var welcome = section("welcome", "Welcome");
     welcome.appendChild(element("p", {}, "In this study you watch short videos of an animated figure speaking and "

@@ -51,7 +51,8 @@
       page.insertBefore(element("p", {"class": "notice practice-note"}, "A practice page, to see how the pages work: "
                                   + "its answers are not kept."), page.children[1] || null);
     });
-    pages = brief.before.concat(practice || [], pages, brief.after);
+    pages = brief.blocked ? brief.before : brief.before.concat(practice || [], pages, brief.after);
+    next.hidden = !!brief.blocked;  // a device the study does not run on: nothing to go on to
     pages.forEach(function (page) { steps.appendChild(page); });
     var own = /^(briefing|practice)_/;
     function save(index) {

@@ -124,6 +124,21 @@ def row_problem(row: dict, extra, sub, ids: tuple[str, str]) -> tuple[str, str] 
     return None
 
 
+DEVICES = ("desktop", "tablet", "mobile")  # what a study may run on ([platform] devices), as Prolific names them
+
+
+def check_devices(settings: dict, where, allow_any: bool = False) -> None:
+    """Refuse a [platform] `devices` that is not some of `DEVICES` separated by commas (`allow_any`:
+    empty means any)."""
+    from core.errors import UserError
+
+    text = settings["devices"]
+    devices = [d.strip() for d in text.split(",")]
+    if (text.strip() or not allow_any) and (not devices or any(d not in DEVICES for d in devices)):
+        raise UserError(f"{where('platform', 'devices')}: devices = {text!r}; some of {', '.join(DEVICES)}, separated "
+                        f"by commas{' (empty: any)' if allow_any else ''}")
+
+
 def plain_id(text) -> bool:
     """An id as platforms make them: 1 to 64 ASCII letters, digits, '-' and '_' (nothing else is
     kept, echoed or looked up)."""

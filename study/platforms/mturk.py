@@ -39,7 +39,7 @@ from pathlib import Path
 from core.errors import UserError
 from core.paths import atomic_output, write_text_atomically
 from core.spreadsheet import spreadsheet_safe_row
-from study.platforms.base import Arrival, Platform, plain_id, read_results_csv, row_submission
+from study.platforms.base import check_devices, Arrival, Platform, plain_id, read_results_csv, row_submission
 from study.submissions import Submission, seconds_of
 
 SANDBOX_ENDPOINT = "https://mturk-requester-sandbox.us-east-1.amazonaws.com"
@@ -67,7 +67,7 @@ class MTurk(Platform):
                 "description": (str, "Watch short videos and answer questions about each."),
                 "keywords": (str, "gesture"), "reward": (str, "1.00"), "assignment_duration_s": (int, 3600),
                 "lifetime_s": (int, 604800), "auto_approval_delay_s": (int, 259200),
-                "question": (str, "html"), "server_url": (str, "")}
+                "question": (str, "html"), "server_url": (str, ""), "devices": (str, "")}
     submit = {"action": "{turkSubmitTo}/mturk/externalSubmit", "defaults": {"turkSubmitTo": "https://www.mturk.com"},
               "fields": {"assignmentId": "assignmentId"}, "preview": {"assignmentId": ["", "ASSIGNMENT_ID_NOT_AVAILABLE"]}}
     form_fields = ("assignmentId",)
@@ -81,6 +81,7 @@ class MTurk(Platform):
         if settings["question"] not in ("html", "external"):
             raise UserError(f"{where('platform', 'question')}: question = {settings['question']!r}; \"html\" (each "
                             "HIT carries its page) or \"external\" (one HIT framing the study server's page)")
+        check_devices(settings, where, allow_any=True)
         url = settings["server_url"]
         if settings["question"] == "external" and not re.fullmatch(r"https://[A-Za-z0-9.-]+(:\d+)?(/[^?#\s]*)?", url):
             raise UserError(f"{where('platform', 'server_url')}: server_url = {url!r}; an ExternalQuestion needs the "

@@ -32,13 +32,12 @@ from urllib.parse import urlsplit
 
 from core.errors import UserError
 from core.paths import write_text_atomically
-from study.platforms.base import Arrival, Platform, plain_id
+from study.platforms.base import Arrival, Platform, check_devices, plain_id
 from study.platforms.export import read_export, write_export
 
 API = "https://api.prolific.com/api/v1/"
 TOKEN_VARIABLE = "PROLIFIC_TOKEN"
 COMPLETE_URL = "https://app.prolific.com/submissions/complete?cc={code}"
-DEVICES = ("desktop", "tablet", "mobile")
 PLACEHOLDERS = "PROLIFIC_PID={{%PROLIFIC_PID%}}&STUDY_ID={{%STUDY_ID%}}&SESSION_ID={{%SESSION_ID%}}"
 BLOCKLIST_FILTER = "custom_blocklist"  # the custom block list's filter id, as the account's filter list names it
 NO_TOKEN = (f"no Prolific API token: set {TOKEN_VARIABLE} (made on Prolific under API tokens); it is read from the "
@@ -74,10 +73,7 @@ class Prolific(Platform):
                     not parts.hostname or parts.query or parts.fragment):
             raise UserError(f"{where('platform', 'server_url')}: server_url = {url!r}; the study server's public "
                             "address, https://HOST[/PATH] (its TLS proxy, docs/hosting.md)")
-        devices = [d.strip() for d in settings["devices"].split(",")]
-        if not devices or any(d not in DEVICES for d in devices):
-            raise UserError(f"{where('platform', 'devices')}: devices = {settings['devices']!r}; some of "
-                            f"{', '.join(DEVICES)}, separated by commas")
+        check_devices(settings, where)
         for key in ("estimated_minutes", "maximum_minutes"):
             if not 0 <= settings[key] <= 24 * 60 or (key == "estimated_minutes" and settings[key] < 1):
                 raise UserError(f"{where('platform', key)}: {key} = {settings[key]}; minutes, "
