@@ -64,7 +64,9 @@
       fetch(data.progress, {method: "POST", body: body, keepalive: true, credentials: "same-origin"})
         .catch(function () { return null; });
     }
-    function checked(page, report) { return page.check ? page.check(report) : check(page, report); }
+    function checked(page, report) {  // a briefing page's own check (none: nothing to do), else the design's
+      return page.briefing ? (page.check ? page.check(report) : "") : check(page, report);
+    }
     var wantVideos = deliver(pages.map(function (page) { return page.videos || []; }));
     function show(index) {
       pages.forEach(function (page, k) { page.classList.toggle("current", k === index); });
