@@ -122,6 +122,10 @@ def test_a_participant_in_a_real_browser(served, design):
             started = time.monotonic()
             for number in range(1, 20):
                 page = driver.find_element(By.CSS_SELECTOR, "section.step.current")
+                if page.get_attribute("data-kind") == "debrief":  # the briefing's last page, then Submit
+                    assert page.find_element(By.TAG_NAME, "h2").text == "Thank you" and "Press Submit" in page.text
+                    driver.find_element(By.ID, "next").click()
+                    break
                 assert page.find_element(By.TAG_NAME, "h2").text.startswith(f"Page {number} of ")
                 videos = page.find_elements(By.TAG_NAME, "video")
                 fieldsets = page.find_elements(By.TAG_NAME, "fieldset")
@@ -173,11 +177,7 @@ def test_a_participant_in_a_real_browser(served, design):
                     assert driver.find_element(By.ID, "error").text == ""
                 if message:
                     seen_message = message
-                button = driver.find_element(By.ID, "next")
-                last = button.text == "Submit"
-                button.click()
-                if last:
-                    break
+                driver.find_element(By.ID, "next").click()
             wait_for(lambda: "recorded as" in driver.page_source, "the end page")
             session = time.monotonic() - started
         finally:
@@ -248,11 +248,13 @@ def test_a_reload_after_a_page_resumes_at_the_next_with_its_sliders_as_set(serve
                 set_slider(slider, 15 + 30 * j)
             driver.find_element(By.ID, "next").click()
             lease = store.arrive("A-RELOAD", "")[0]
-            wait_for(lambda: store.progress_of(lease)[0] == 1, "the first page saved")
+            first = driver.execute_script("return Array.from(document.querySelectorAll('section.step'))"
+                                          ".findIndex(s => s.dataset.kind === 'videos')")  # after the briefing's
+            wait_for(lambda: store.progress_of(lease)[0] == first + 1, "the first page saved")
             driver.refresh()
             current = driver.find_element(By.CSS_SELECTOR, "section.step.current h2").text
             assert current.startswith("Page 2 of ")
-            first = driver.find_elements(By.CSS_SELECTOR, "section.step")[0]
+            first = driver.find_elements(By.CSS_SELECTOR, "section.step")[first]
             values = driver.execute_script("return Array.from(arguments[0].querySelectorAll('input[type=range]'))"
                                            ".map(s => [s.value, s.closest('.slider').dataset.moved])", first)
             assert values == [[str(15 + 30 * j), "1"] for j in range(len(sliders))]
@@ -285,7 +287,10 @@ def test_ordered_options_stay_in_order_in_one_row_or_one_column(served, design):
         driver = chromium_driver()
         try:
             for size in at_each_size(driver, lambda size: f"http://127.0.0.1:{port}/start?participant=A-ORDER-{size}"):
-                driver.execute_script("document.querySelectorAll('fieldset').forEach(function (f) { f.disabled = false; });")
+                driver.execute_script("var first = document.querySelector('section.step[data-kind=videos]');"
+                                      "document.querySelectorAll('section.step').forEach(function (s) {"
+                                      "  s.classList.toggle('current', s === first); });"  # past the briefing
+                                      "document.querySelectorAll('fieldset').forEach(function (f) { f.disabled = false; });")
                 boxes = [o.rect for o in driver.find_elements(By.CSS_SELECTOR, "section.step.current label.option")]
                 assert [o.text for o in driver.find_elements(By.CSS_SELECTOR, "section.step.current label.option")] \
                     == [label for _, label in get_design(design).options(plan)]
