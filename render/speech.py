@@ -203,7 +203,7 @@ def synthesize(text: str, engine: str = "espeak", voice: str = "en-us", rate: in
         finally:
             mp3.unlink(missing_ok=True)
         duration, timed = len(pcm) / sample_rate, []
-    _write_wav(wav_path, pcm, sample_rate)
+    write_wav(wav_path, pcm, sample_rate)
     write_text_atomically(meta_path, json.dumps({"duration": duration, "sample_rate": sample_rate, "words": timed}))
     return Speech(wav_path, duration, sample_rate, Transcript.from_timed(timed) if timed else words)
 
@@ -280,7 +280,8 @@ def _piper_spoken(text: str, spans: list[tuple[float, float]], rate: int) -> lis
 
 
 
-def _write_wav(path: Path, pcm: np.ndarray, sample_rate: int) -> None:
+def write_wav(path: Path, pcm: np.ndarray, sample_rate: int) -> None:
+    """Mono 16-bit PCM to a WAV file, atomically (a temporary name, then the rename)."""
     with atomic_output(path) as tmp, wave.open(str(tmp), "wb") as w:
         w.setnchannels(1)
         w.setsampwidth(2)

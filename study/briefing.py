@@ -61,7 +61,7 @@ def settings(study) -> dict:
     return {**{key: default for key, (_, default) in TABLE.items()}, **study.briefing}
 
 
-def check_study(study, design, where) -> None:
+def check_study(study, where) -> None:
     """Refuse a [briefing] the study cannot run (practice without a sentence to spare)."""
     from core.errors import UserError
 
@@ -182,22 +182,17 @@ def clip_engine(study) -> str:
 def make_clips(study, base_url: str, folder: Path) -> tuple[list[dict], dict[str, Path]]:
     """The batch's audio-check clips: (what the plan keeps of each: its opaque name, address, salt
     and salted hash of its digits; opaque name -> the WAV file made in `folder`)."""
-    from core.paths import atomic_output
-    from render.speech import CACHE_VERSION
+    from core.cache import sha256
+    from render.speech import CACHE_VERSION, write_wav
 
     engine, rng = clip_engine(study), np.random.default_rng([study.seed, 0x5A17])
     kept, files = [], {}
     for digits in draw_digits(study.seed):
-        pcm, rate = clip_pcm(digits, engine, study.voice)
         key = hashlib.sha256(f"{CLIP_VERSION} {CACHE_VERSION} {engine} {study.voice} {digits}".encode()).hexdigest()
         path = folder / f"clip_{key[:24]}.wav"
-        if not path.exists():
-            with atomic_output(path) as tmp, wave.open(str(tmp), "wb") as w:
-                w.setnchannels(1)
-                w.setsampwidth(2)
-                w.setframerate(rate)
-                w.writeframes(pcm.tobytes())
-        name = f"a_{hashlib.sha256(path.read_bytes()).hexdigest()[:16]}.wav"
+        if not path.exists():  # made once per cache: eSpeak NG's samples depend on what it said before
+            write_wav(path, *clip_pcm(digits, engine, study.voice))
+        name = f"a_{sha256(path)[:16]}.wav"
         salt = "".join(f"{b:02x}" for b in rng.integers(0, 256, 8))
         kept.append({"name": name, "url": f"{base_url}/{name}", "salt": salt, "sha256": answer_hash(salt, digits)})
         files[name] = path

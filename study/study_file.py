@@ -215,7 +215,7 @@ def load_study(path: str | Path) -> Study:
                   tables={t: values[t] for t in design.tables if t != "exclusions"}, briefing=dict(values["briefing"]),
                   exclusions=dict(values["exclusions"]), platform=platform.name, platform_settings=platform_settings)
     design.check_study(study, where)
-    check_briefing(study, design, where)
+    check_briefing(study, where)
     return study
 
 
