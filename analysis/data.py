@@ -10,6 +10,7 @@ takes them from the `study.json` ingestion writes beside the responses (`read_st
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -44,15 +45,49 @@ def read_responses(path: str | Path, design: str = "likert") -> pd.DataFrame:
 
 def _spreadsheet_text(data: pd.DataFrame) -> pd.DataFrame:
     """The text of a CSV the toolkit wrote, its cells as they were: a cell a spreadsheet would run
-    as a formula (`=...`, `-x`) was written with one leading `'`, taken off here (the rule of
-    `core.spreadsheet`, repeated: the analysis imports nothing of the toolkit)."""
+    as a formula (`=...`, `-x`, also after a separator inside the cell) was written with one `'`
+    before it, taken off here (the rule of `core.spreadsheet`, repeated: the analysis imports
+    nothing of the toolkit)."""
     for column in data.columns:
         text = data[column]
         if not pd.api.types.is_string_dtype(text):
             continue
         marked = text.str.match(r"'[=+@\t\r'-]", na=False)
         data.loc[marked, column] = text[marked].str[1:]
+        inner = data[column].str.contains("'", regex=False, na=False)  # a piece after a separator, marked
+        data.loc[inner, column] = data.loc[inner, column].str.replace(r"(?<=[,;\t\r\n])(\"*)'(?=[=+@'-])", r"\1",
+                                                                      regex=True)
     return data
+
+
+_NUMBER = r"[+-]?\d+(\.\d+)?([eE][+-]?\d+)?"
+
+
+def _mark_piece(found) -> str:
+    quotes, piece = found.group(1), found.group(2)
+    if piece[0] == "'":
+        return quotes + ("'" + piece if piece[1:2] in ("=", "+", "-", "@", "'") else piece)
+    return quotes + (piece if re.fullmatch(_NUMBER, piece) else "'" + piece)
+
+
+def spreadsheet_csv(table: pd.DataFrame) -> str:
+    """A table as a CSV any spreadsheet opens safely, the toolkit's way (`core.spreadsheet`,
+    repeated: the analysis imports nothing of the toolkit): CRLF line ends, every text cell
+    quoted, a `'` before a cell or a piece after a separator a spreadsheet would run."""
+    import csv
+
+    out = table.copy()
+    for column in out.columns:
+        text = out[column]
+        if not (pd.api.types.is_string_dtype(text) or text.dtype == object):
+            continue
+        strings = text.map(lambda v: isinstance(v, str))
+        cells = text[strings].astype(str)
+        start = (cells.str.match(r"[=+@\t\r-]") & ~cells.str.fullmatch(_NUMBER)) | cells.str.match(r"'[=+@\t\r'-]")
+        cells = cells.where(~start, "'" + cells)
+        cells = cells.str.replace(r"(?<=[,;\t\r\n])(\"*)([=+@'-][^,;\t\r\n]*)", _mark_piece, regex=True)
+        out[column] = text.astype(object).where(~strings, cells)
+    return out.to_csv(index=False, lineterminator="\r\n", quoting=csv.QUOTE_NONNUMERIC)
 
 
 def check_responses(data: pd.DataFrame, source: str = "responses", scale: tuple[float, float] | None = None) -> pd.DataFrame:

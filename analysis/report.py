@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
-from analysis.data import AnalysisError, check_responses, index_scores, method_order
+from analysis.data import AnalysisError, check_responses, index_scores, method_order, spreadsheet_csv
 from analysis.figure import figure6, save_figure, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
@@ -462,7 +462,7 @@ def write_report(report: Report, out: Path, figures: dict) -> None:
     staging = Path(tempfile.mkdtemp(prefix=".analysis-", dir=out.parent))
     try:
         for name, table in report.tables.items():
-            table.to_csv(staging / f"{name}.csv", index=False)
+            (staging / f"{name}.csv").write_text(spreadsheet_csv(table), encoding="utf-8", newline="")
             (staging / f"{name}.tex").write_text(latex_table(table))
         for name, make in figures.items():
             save_figure(make(), staging / name)

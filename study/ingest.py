@@ -44,7 +44,7 @@ from core.errors import UserError
 from core.file_sets import recover, replaced_together
 from core.paths import write_text_atomically
 from core.processes import folder_lock
-from core.spreadsheet import spreadsheet_safe_row, spreadsheet_safe_table, spreadsheet_unsafe_row
+from core.spreadsheet import spreadsheet_safe_table, spreadsheet_unsafe_row, write_csv
 from study.definitions import (ASSIGNMENT_COLUMNS, colour_of, label_of, PARTICIPANT_COLUMNS, PROBLEM_COLUMNS,
                                response_columns)
 from study.designs import get_design
@@ -250,7 +250,8 @@ def _write(stage, out: Path, plan, design, responses, assignments: list[dict]) -
         entry["assignments"], entry["slots"] = " ".join(entry["assignments"]), " ".join(entry["slots"])
         entry["reason"] = "; ".join(reasons.get(entry["participant"], []))
         entry["excluded"] = bool(entry["reason"])
-    pyarrow.csv.write_csv(spreadsheet_safe_table(responses), stage(out / "responses.csv"))  # 7x pandas' speed
+    pyarrow.csv.write_csv(spreadsheet_safe_table(responses), stage(out / "responses.csv"),  # 7x pandas' speed
+                          pyarrow.csv.WriteOptions(eol="\r\n"))  # every text cell quoted, as `core.spreadsheet` asks
     pyarrow.parquet.write_table(responses, stage(out / "responses.parquet"))
     _write_table(stage(out / "assignments.csv"), ASSIGNMENT_COLUMNS, assignments)
     _write_table(stage(out / "participants.csv"), PARTICIPANT_COLUMNS, list(participants.values()))
@@ -263,7 +264,4 @@ def _write(stage, out: Path, plan, design, responses, assignments: list[dict]) -
 
 
 def _write_table(path: Path, columns: list[str], rows: list[dict]) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(spreadsheet_safe_row(row) for row in rows)
+    write_csv(path, columns, rows)

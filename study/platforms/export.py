@@ -6,17 +6,17 @@ a Prolific batch are written in it.
 
     participant, assignment, task, started, submitted, seconds, answer.slot, answer.batch, answer.q1, ...
 
-Times are ISO 8601 (UTC); cells a spreadsheet would run are written as text (`core.spreadsheet`).
+Times are ISO 8601 (UTC); written by the toolkit's CSV writer (`core.spreadsheet`: CRLF line ends,
+every cell a spreadsheet of any locale would split or run quoted or marked as text).
 """
 
 from __future__ import annotations
 
 import csv
-import io
 from pathlib import Path
 
 from core.paths import atomic_output
-from core.spreadsheet import spreadsheet_safe_row
+from core.spreadsheet import csv_text
 from study.platforms.base import read_results_csv, row_submission
 from study.submissions import Submission, seconds_of
 
@@ -28,16 +28,11 @@ def export_text(submissions: list, fields: list[str]) -> str:
     """The results file's text of `submissions`; `fields`: the page's fields, the columns' order
     (a field a submission has and `fields` lacks gets a column after them)."""
     names = list(dict.fromkeys([*fields, *(name for sub in submissions for name in sub.answers)]))
-    out = io.StringIO()
-    writer = csv.DictWriter(out, fieldnames=COLUMNS + [ANSWER + name for name in names], lineterminator="\n")
-    writer.writeheader()
-    for sub in submissions:
-        row = {"participant": sub.participant, "assignment": sub.assignment, "task": sub.task,
-               "started": sub.started, "submitted": sub.submitted,
-               "seconds": "" if sub.seconds is None else f"{sub.seconds:g}",
-               **{ANSWER + name: sub.answers.get(name, "") for name in names}}
-        writer.writerow(spreadsheet_safe_row(row))
-    return out.getvalue()
+    rows = ({"participant": sub.participant, "assignment": sub.assignment, "task": sub.task,
+             "started": sub.started, "submitted": sub.submitted,
+             "seconds": "" if sub.seconds is None else f"{sub.seconds:g}",
+             **{ANSWER + name: sub.answers.get(name, "") for name in names}} for sub in submissions)
+    return csv_text(COLUMNS + [ANSWER + name for name in names], rows)
 
 
 def write_export(submissions: list, path: Path, fields: list[str], append: bool = False) -> Path:
@@ -46,15 +41,15 @@ def write_export(submissions: list, path: Path, fields: list[str], append: bool 
     path = Path(path)
     text = export_text(submissions, fields)
     if append and path.exists():
-        header, _, rows = text.partition("\n")
+        header, _, rows = text.partition("\r\n")
         with open(path, newline="", encoding="utf-8-sig") as f:
-            if next(csv.reader(f), []) != header.split(","):
+            if next(csv.reader(f), []) != next(csv.reader([header])):
                 raise ValueError("it has other columns than this batch's results (another version wrote it)")
-        with open(path, "a", encoding="utf-8") as f:
+        with open(path, "a", encoding="utf-8", newline="") as f:
             f.write(rows)
         return path
     with atomic_output(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_text(text, encoding="utf-8", newline="")
     return path
 
 

@@ -30,7 +30,6 @@ accepting; its id and how many have it are recorded as they go, so a rerun conti
 from __future__ import annotations
 
 import csv
-import io
 import json
 import re
 from datetime import datetime
@@ -38,7 +37,7 @@ from pathlib import Path
 
 from core.errors import UserError
 from core.paths import atomic_output, write_text_atomically
-from core.spreadsheet import spreadsheet_safe_row
+from core.spreadsheet import csv_text
 from study.platforms.base import check_devices, Arrival, Platform, plain_id, read_results_csv, row_submission
 from study.submissions import Submission, seconds_of
 
@@ -93,12 +92,8 @@ class MTurk(Platform):
             return {"questions/external.xml": external_question(plan.platform_settings["server_url"])}
         files = {f"questions/slot{slot.number:04d}.xml": html_question(pages.html(slot))
                  for slot in plan.published_slots()}
-        out = io.StringIO()
-        writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(["slot", "page"])
-        for slot in plan.published_slots():
-            writer.writerow([slot.number, pages.encoded(slot)])
-        return {**files, "layout.html": pages.layout("${page}"), "input.csv": out.getvalue()}
+        rows = ({"slot": slot.number, "page": pages.encoded(slot)} for slot in plan.published_slots())
+        return {**files, "layout.html": pages.layout("${page}"), "input.csv": csv_text(["slot", "page"], rows, safe=False)}
 
     # the study server (an ExternalQuestion) ------------------------------------------------------
     def arrival(self, plan, query):
@@ -136,7 +131,7 @@ class MTurk(Platform):
                         "SubmitTime": _mturk_time(sub.submitted),
                         "WorkTimeInSeconds": "" if sub.seconds is None else str(round(sub.seconds)),
                         "Input.slot": sub.slot, **{f"Answer.{f}": sub.answers.get(f, "") for f in fields}})
-            rows.append(spreadsheet_safe_row(row))  # an id or impression such as "=HYPERLINK(...)" stays text
+            rows.append(row)
         if append:  # a line at a time (the pilot's): the header when the file is new
             new = not path.exists()
             if not new:
@@ -145,15 +140,10 @@ class MTurk(Platform):
                 if header != columns:
                     raise ValueError("it has other columns than this batch's results (another version wrote it)")
             with open(path, "a", newline="", encoding="utf-8") as f:
-                writer = csv.DictWriter(f, fieldnames=columns)
-                if new:
-                    writer.writeheader()
-                writer.writerows(rows)
+                f.write(csv_text(columns, rows, header=new))  # an id or impression such as "=HYPERLINK(...)" stays text
             return path
-        with atomic_output(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
-            writer = csv.DictWriter(f, fieldnames=columns)
-            writer.writeheader()
-            writer.writerows(rows)
+        with atomic_output(path) as tmp:
+            tmp.write_text(csv_text(columns, rows), encoding="utf-8", newline="")
         return path
 
     # publishing -------------------------------------------------------------------------------------
