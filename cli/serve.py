@@ -24,6 +24,10 @@ def add_commands(commands, common) -> None:
     serve.add_argument("--local", action="store_true",
                        help="a lab pilot: anyone opening /start takes a slot (?participant=ID names them) and ends on "
                             "the thank-you page, whatever the batch's platform")
+    serve.add_argument("--places-per-address", type=int, default=None, metavar="N",
+                       help="new places one address may take in an hour (default 3; 0: no limit; a pilot: none)")
+    serve.add_argument("--places-per-minute", type=int, default=None, metavar="N",
+                       help="new places everyone together may take in a minute (default 300; 0: no limit)")
     serve.set_defaults(run=_run_serve)
 
 
@@ -34,5 +38,16 @@ def _run_serve(args) -> None:
         raise UserError(f"--port must be 0 to 65535, not {args.port}")
     if not 1 <= args.processes <= 64:
         raise UserError(f"--processes must be 1 to 64, not {args.processes}")
+    from dataclasses import replace
+
+    from study.server.limits import NO_LIMITS, ArrivalLimits
+
+    given = {"per_address": getattr(args, "places_per_address", None),
+             "per_minute": getattr(args, "places_per_minute", None)}
+    for key, value in given.items():
+        if value is not None and not 0 <= value <= 1_000_000:
+            raise UserError(f"--places-{key.replace('_', '-')} must be 0 to 1000000, not {value}")
+    base = NO_LIMITS if args.local else ArrivalLimits()
+    limits = replace(base, **{k: v for k, v in given.items() if v is not None})
     serve(args.batch, args.db, args.host, args.port, os.environ.get(ADMIN_TOKEN_VARIABLE), local=args.local,
-          processes=args.processes)
+          processes=args.processes, limits=limits, token_variable=ADMIN_TOKEN_VARIABLE)

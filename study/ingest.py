@@ -70,28 +70,39 @@ class Ingested:
     recovered: str | None = None  # what an interrupted ingest before it left: "finished" or "discarded"
 
 
-def pseudonymiser(batch: Path):
-    """A platform's participant id -> a stable pseudonym, keyed by the batch folder's secret (made on first use)."""
-    key_path = batch / KEY_FILE
+def batch_key(batch: Path) -> bytes:
+    """The batch folder's secret (made on first use, mode 0600; a top-up carries its parent's):
+    it keys the pseudonyms and the study server's export's checks (`study.platforms.export`)."""
+    key_path = Path(batch) / KEY_FILE
     if not key_path.exists():
         write_text_atomically(key_path, secrets.token_hex(32), private=True)
-    key = bytes.fromhex(key_path.read_text().strip())
+    return bytes.fromhex(key_path.read_text().strip())
+
+
+def pseudonymiser(batch: Path):
+    """A platform's participant id -> a stable pseudonym, keyed by the batch folder's secret."""
+    key = batch_key(batch)
     return lambda person: "P" + hmac.new(key, person.encode(), hashlib.sha256).hexdigest()[:12]
 
 
+PLAIN_ID = re.compile(r'[!#-~]+')  # printable ASCII but the space and the quote: written as it is
+
+
 def people_text(people) -> str:
-    """Platform ids one per line: as they are when plain, JSON-quoted when they hold anything else
-    (spaces, quotes, line breaks, a leading quote), so every id comes back as it was."""
-    plain = re.compile(r'[^\s"]+')
-    return "".join((p if plain.fullmatch(p) else json.dumps(p, ensure_ascii=False)) + "\n" for p in sorted(people))
+    """Platform ids one per line: as they are when plain (`PLAIN_ID`), else a JSON string with
+    every character past ASCII escaped (`"\\u2028"`), so no line break of any kind (CR, LF,
+    U+2028, U+2029, U+0085, ...) is inside a line and every id comes back as it was."""
+    return "".join((p if PLAIN_ID.fullmatch(p) else json.dumps(p, ensure_ascii=True)) + "\n" for p in sorted(people))
 
 
 def read_people(path: Path) -> list[str]:
-    """The ids of a list `people_text` wrote (empty when there is none)."""
+    """The ids of a list `people_text` wrote (empty when there is none), or an older version: plain
+    ids as they are, the others JSON-quoted. Split at LF only: an older list held U+2028 and its
+    kind unescaped inside its quotes."""
     if not path.exists():
         return []
-    return [json.loads(line) if line.startswith('"') else line for line in path.read_text(encoding="utf-8").splitlines()
-            if line]
+    lines = (line.removesuffix("\r") for line in path.read_text(encoding="utf-8").split("\n"))
+    return [json.loads(line) if line.startswith('"') else line for line in lines if line]
 
 
 def past_participants(batch: Path) -> set[str]:
@@ -133,7 +144,8 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path, db: st
         recovered = recover(out / JOURNAL)  # what an interrupted ingest left: finished, or undone
         submissions = []
         for path in map(Path, results):  # the platform's results, or the study server's export of any batch
-            submissions += read_export([path], platform.name) if is_export(path) else platform.read_results([path])
+            submissions += read_export([path], platform.name, batch_key(batch)) if is_export(path) else \
+                platform.read_results([path])
         if db is not None:
             submissions += _server_submissions(plan, batch, db)
         done = _ingest_locked(submissions, results, plan, design, batch, out)
@@ -168,7 +180,7 @@ def _ingest_locked(submissions, results, plan, design, batch: Path, out: Path) -
         try:
             digest = answers_digest(sub.answers)
             if sub.assignment in seen:
-                if seen[sub.assignment] != digest:
+                if seen[sub.assignment] not in (digest, answers_digest(sub.answers, legacy=True)):
                     raise ValueError("a second copy of this assignment with other answers")
                 done.already.append(sub.assignment)
                 continue

@@ -117,9 +117,12 @@ def page_fields(plan, design, slot) -> list[str]:
     return [*design.fields(plan, slot), BATCH_FIELD]
 
 
-def answers_digest(answers: dict[str, str]) -> str:
-    """A hash of a submission's answers, whatever the order of the file's columns."""
-    return hashlib.sha256("\x1e".join(sorted(f"{k}\x1f{v}" for k, v in answers.items())).encode()).hexdigest()
+def answers_digest(answers: dict[str, str], legacy: bool = False) -> str:
+    """A hash of a submission's answers, whatever the order of the file's columns; an empty
+    answer counts as none (an optional field a page did not send: the server's export writes it
+    empty, its database leaves it out). `legacy`: as ingests before that counted empty answers."""
+    kept = answers.items() if legacy else ((k, v) for k, v in answers.items() if v != "")
+    return hashlib.sha256("\x1e".join(sorted(f"{k}\x1f{v}" for k, v in kept)).encode()).hexdigest()
 
 
 def seconds_of(text: str) -> float | None:

@@ -88,7 +88,8 @@ def test_submissions_are_checked_recorded_once_or_refused_and_logged(server):
     assert done.status_code == 200 and f"recorded as {sub.assignment}" in done.text and "A-TEST-1" not in done.text
     assert (sub.participant, sub.slot, sub.answers["check_instructed"]) == (
         "A-TEST-1", str(slot), str(plan.slots[slot].design["checks"]["instructed"]["answer"]))
-    assert client.post("/submit", data=form).status_code == 409 and len(recorded(store)) == 1
+    again = client.post("/submit", data=form)  # a resend after a lost answer: the same end, recorded once
+    assert (again.status_code, again.text) == (200, done.text) and len(recorded(store)) == 1
 
 
 @pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))

@@ -18,7 +18,7 @@ import pytest
 from study.server import app as app_module
 from study.server import run
 from test_pilot import batch  # noqa: F401 - the module's batch fixture: two methods, one sentence each
-from tests_helpers import chromium_driver, chromium_missing, pass_briefing, wait_for
+from tests_helpers import browser, chromium_driver, chromium_missing, pass_briefing, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -34,12 +34,16 @@ def big_batch(batch, small_corpus, tmp_path_factory):  # noqa: F811
 
 
 @contextlib.contextmanager
-def serving(folder, local=True, db=None):
+def serving(folder, local=True, db=None, limits=None):
     """The study server of a batch folder on a free port, in this process: (an httpx client of
-    it, its store, its port); `db`: its database's URL (None: SQLite in the folder)."""
+    it sending what a browser sends, its store, its port); `db`: its database's URL (None: SQLite
+    in the folder); `limits`: how often an address may take a place (None: no limits, as the
+    tests of one address arrive as many participants)."""
     import uvicorn
 
-    app, store, token = run.build(folder, db, admin_token="ADMIN", local=local)
+    from study.server.limits import NO_LIMITS
+
+    app, store, token = run.build(folder, db, admin_token="ADMIN", local=local, limits=limits or NO_LIMITS)
     server = uvicorn.Server(run.config(app, "127.0.0.1", 0))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
@@ -47,7 +51,8 @@ def serving(folder, local=True, db=None):
         thread.join(0.01)
     port = server.servers[0].sockets[0].getsockname()[1]
     try:
-        with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30) as client:
+        base = f"http://127.0.0.1:{port}"
+        with httpx.Client(base_url=base, timeout=30, headers=browser(base)) as client:
             yield client, store, port
     finally:
         server.should_exit = True
@@ -106,7 +111,7 @@ def test_a_participant_arrives_gets_a_slot_and_submits_once(served):
     csp = first.headers["content-security-policy"]
     nonce = re.search(r"'nonce-([^']+)'", csp).group(1)
     assert f'<script nonce="{nonce}">' in first.text and "default-src 'none'" in csp and "frame-ancestors 'none'" in csp
-    assert first.headers["referrer-policy"] == "no-referrer" and first.headers["x-content-type-options"] == "nosniff"
+    assert first.headers["referrer-policy"] == "same-origin" and first.headers["x-content-type-options"] == "nosniff"
     data = page_data(first.text)
     assert data["submit"]["action"] == "/submit" and set(data["submit"]["values"]) == {"batch", "token"}
     again = page_data(client.get("/start", params={"participant": "P1"}).text)
@@ -114,14 +119,13 @@ def test_a_participant_arrives_gets_a_slot_and_submits_once(served):
     form = answers_for(store, data, store.lease_of_token(data["submit"]["values"]["token"]).slot)
     done = client.post("/submit", data=form)
     assert done.status_code == 200 and "Your answers are recorded as PILOT-" in done.text and "P1" not in done.text
-    replay = client.post("/submit", data=form)
-    assert replay.status_code == 409 and replay.text == "not recorded: this page's answers were recorded already"
-    assert replay.headers["content-type"].startswith("text/plain")
+    replay = client.post("/submit", data={**form, "v1_likeability_0": "1"})  # a second tab's other answers
+    assert replay.status_code == 200 and replay.text == done.text  # sent on as the first was: never unpaid
     assert "Already done" in client.get("/start", params={"participant": "P1"}).text
     records = store.submissions()
     assert len(records) == 1 and records[0].participant == "P1" and records[0].answers["slot"] == form["slot"]
-    assert "token" not in records[0].answers
-    assert store.progress()["refused"] == 1
+    assert "token" not in records[0].answers and records[0].answers["v1_likeability_0"] == form["v1_likeability_0"]
+    assert store.progress()["refused"] == 0
 
 
 def test_finished_pages_are_saved_with_the_lease_and_the_page_resumes_from_them(served):
@@ -227,7 +231,7 @@ def test_fifty_submissions_at_once_are_all_recorded(served):
         forms.append(answers_for(store, data, store.lease_of_token(data["submit"]["values"]["token"]).slot))
 
     def submit(form):
-        with httpx.Client(base_url=client.base_url, timeout=60) as own:
+        with httpx.Client(base_url=client.base_url, timeout=60, headers=client.headers) as own:
             return own.post("/submit", data=form).status_code
 
     with ThreadPoolExecutor(50) as pool:

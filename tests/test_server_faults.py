@@ -16,6 +16,7 @@ import httpx
 
 from test_pilot import batch  # noqa: F401 - the fixtures the server's tests share
 from test_server_app import answers_for, big_batch, page_data  # noqa: F401
+from tests_helpers import browser
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,7 +44,7 @@ def test_a_server_killed_mid_submission_loses_nothing_and_doubles_nothing(big_ba
     store = Store.open(load_plan(folder), database)
     base = f"http://127.0.0.1:{port}"
     forms = {}
-    with httpx.Client(base_url=base, timeout=30) as client:
+    with httpx.Client(base_url=base, timeout=30, headers=browser(base)) as client:
         for n in range(40):
             data = page_data(client.get("/start", params={"participant": f"K{n}"}).text)
             forms[f"K{n}"] = answers_for(store, data, store.lease_of_token(data["submit"]["values"]["token"]).slot)
@@ -51,7 +52,7 @@ def test_a_server_killed_mid_submission_loses_nothing_and_doubles_nothing(big_ba
 
     def submit(person):
         try:
-            with httpx.Client(base_url=base, timeout=30) as own:
+            with httpx.Client(base_url=base, timeout=30, headers=browser(base)) as own:
                 if own.post("/submit", data=forms[person]).status_code == 200:
                     succeeded.add(person)
                     if len(succeeded) >= 15:
@@ -71,7 +72,7 @@ def test_a_server_killed_mid_submission_loses_nothing_and_doubles_nothing(big_ba
     assert len(recorded) < len(forms)  # and it died before all were in
     server = start_server(folder, port, database)
     try:
-        with httpx.Client(base_url=base, timeout=30) as client:
+        with httpx.Client(base_url=base, timeout=30, headers=browser(base)) as client:
             for person, form in forms.items():
                 again = page_data(client.get("/start", params={"participant": person}).text)
                 if person not in recorded:  # their own lease back, the same token

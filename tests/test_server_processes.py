@@ -18,7 +18,7 @@ import pytest
 
 from test_pilot import batch  # noqa: F401 - the fixtures the server's tests share
 from test_server_app import answers_for, big_batch, page_data  # noqa: F401
-from tests_helpers import alive, living_descendants, wait_for
+from tests_helpers import alive, browser, living_descendants, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,7 +71,7 @@ def test_two_server_processes_on_one_database_share_the_work_and_double_nothing(
             """Fetch the page and submit, again after a connection the killed process dropped."""
             for _ in range(20):
                 try:
-                    with httpx.Client(base_url=base, timeout=30) as own:
+                    with httpx.Client(base_url=base, timeout=30, headers=browser(base)) as own:
                         data = page_data(own.get("/start", params={"participant": person}).text)
                         if not data:  # "already done": their submission is in
                             return

@@ -8,6 +8,14 @@ import imageio_ffmpeg
 import numpy as np
 
 
+def browser(base: str) -> dict:
+    """The headers a browser sends on the study server's pages: it asks for HTML when it opens a
+    page, and names the page's origin when it posts a form (the server needs both)."""
+    return {"Accept": "text/html,application/xhtml+xml,application/xml;q=0.9,*/*;q=0.8",
+            "User-Agent": "Mozilla/5.0 (X11; Linux x86_64) AppleWebKit/537.36 (KHTML, like Gecko) Chrome/140.0",
+            "Origin": base.rstrip("/")}
+
+
 def colour_share(image: np.ndarray, rgb, tolerance: int = 30) -> float:
     """Share of pixels within `tolerance` of a colour."""
     return float(np.mean(np.all(np.abs(image.astype(int) - np.array(rgb)) <= tolerance, axis=-1)))

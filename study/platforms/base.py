@@ -163,6 +163,11 @@ class Platform(ABC):
         ValueError, in words for the participant, when the link lacks what the platform adds."""
         raise ValueError(f"this study's pages are not served here ({self.name} shows them itself)")
 
+    def serving_notes(self, plan) -> list[str]:
+        """Lines the study server prints as it starts: what the operator should know of this
+        platform's arrivals now (nothing by default)."""
+        return []
+
     def lease_seconds(self, plan) -> float | None:
         """How long a participant of this platform holds a slot: the platform's own time limit for
         the task when it has one (a slot is not offered again while the platform still lets the

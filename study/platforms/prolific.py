@@ -88,7 +88,16 @@ class Prolific(Platform):
         ids = {key: query.get(key, "") for key in ("PROLIFIC_PID", "STUDY_ID", "SESSION_ID")}
         if not all(plain_id(v) for v in ids.values()):
             raise ValueError("This page opens through the study's link on Prolific: please start the study there.")
+        published = published_study(plan)
+        if published and ids["STUDY_ID"] != published:  # a link made up, or another study's
+            raise ValueError("This link is not this study's link on Prolific: please start the study there.")
         return Arrival(participant=ids["PROLIFIC_PID"], assignment=ids["SESSION_ID"], details={"task": ids["STUDY_ID"]})
+
+    def serving_notes(self, plan):
+        if not published_study(plan):
+            return ["the batch is not published on Prolific yet (batch publish): until it is, arrivals' STUDY_ID "
+                    "is not compared with the study's"]
+        return []
 
     def lease_seconds(self, plan):
         minutes = plan.platform_settings["maximum_minutes"]  # Prolific times a participant out after it
@@ -107,7 +116,9 @@ class Prolific(Platform):
         return read_export(paths, self.name)
 
     def write_results(self, plan, submissions, path, fields, append=False):
-        return write_export(submissions, path, fields, append)
+        from study.ingest import batch_key
+
+        return write_export(submissions, path, fields, append, key=batch_key(Path(plan.folder)) if plan.folder else None)
 
     # publishing -------------------------------------------------------------------------------------
     def confirm(self, plan, count):
@@ -144,6 +155,15 @@ class Prolific(Platform):
             log(f"the study is a draft: check it on Prolific, then publish there or with --live; its id is in "
                 f"{record_path}")
         return record
+
+
+def published_study(plan) -> str:
+    """The id of the batch's study on Prolific, as `batch publish` recorded it ("" before), read at
+    each arrival, so a study published while the server runs is checked from then on."""
+    try:
+        return str(json.loads((Path(plan.folder) / "published.json").read_text()).get("study") or "")
+    except (OSError, ValueError, AttributeError, TypeError):
+        return ""
 
 
 def completion_code(plan) -> str:

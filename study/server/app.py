@@ -15,10 +15,13 @@ Hardened as a public service, each rule tested (`tests/test_server_app.py`):
   one lease, used once), for the slot that lease holds, checked against the plan (every answer
   present and of its kind); anything else is refused with a plain-text reason and logged in the
   database (`refusals`), never half recorded;
-- a form posted from a page of another site (the browser's `Origin`) is refused;
+- a form posted from anywhere but this server's own pages is refused: the browser's `Origin` must
+  name this server (no Origin, or "null", as a sandboxed frame of another site sends, is refused);
 - every response's text is escaped or plain text; a Content-Security-Policy allows only this
   server's own scripts (the page's one inline script carries a fresh nonce), media and forms, and
-  no framing; no referrer leaves the page (its address holds the participant's ids);
+  no framing; no referrer leaves for another site (the page's address holds the participant's
+  ids; `same-origin`, not `no-referrer`, as under `no-referrer` a browser names its form's origin
+  "null");
 - a body larger than `MAX_BODY` or slower than `BODY_SECONDS` to arrive is refused (413, 408)
   before any of it is parsed, headers over `MAX_HEADERS` too (431; `study.server.run` drops
   connections whose headers are slow); a form with a field twice is refused.
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import asyncio
 import html
+import math
 import re
 import secrets
 import time
@@ -46,6 +50,7 @@ from study.designs import encode_page_data, page_html
 from study.exclusions import exclusion_rules, preview_exclusions
 from study.platforms import Arrival, Pages, local_videos, plain_id
 from study.platforms.export import export_text
+from study.server.limits import NO_LIMITS, ArrivalLimits, SlidingLimit, minutes
 from study.server.store import LEASE_SECONDS, LEFT_REASONS, AlreadyRecorded, HasLeft, SlotTaken
 from study.submissions import BATCH_FIELD, check_submission, page_fields
 
@@ -77,11 +82,13 @@ def message_page(title: str, *paragraphs: str, status: int = 200) -> HTMLRespons
     return HTMLResponse(END_PAGE.format(title=html.escape(title), body=body), status_code=status)
 
 
-def make_app(plan, design, platform, store, admin_token: str, base_url: str = "", local: bool = False) -> Starlette:
+def make_app(plan, design, platform, store, admin_token: str, base_url: str = "", local: bool = False,
+             limits: ArrivalLimits | None = None) -> Starlette:
     """The application for one batch (`plan`), its design and platform, kept in `store`; `local`:
     a pilot (anyone opening `/start` is a participant, under `?participant=ID` or a new id, and
     ends on the thank-you page), else participants arrive and leave as their platform says
-    (`Platform.arrival`, `Platform.finish`)."""
+    (`Platform.arrival`, `Platform.finish`); `limits`: how often an address may take a new place
+    and try an admin token (default: `ArrivalLimits()`, a pilot none)."""
     batch = Path(plan.folder)
     pages = Pages(plan, design, platform)
     own_origins = {base_url.rstrip("/")} if base_url else set()
@@ -92,6 +99,10 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
     devices = () if local else tuple(d.strip() for d in str(plan.platform_settings.get("devices", "")).split(",")
                                      if d.strip())
     ends = () if local else platform.end_origins
+    limits = limits or (NO_LIMITS if local else ArrivalLimits())
+    per_address = SlidingLimit(limits.per_address, limits.address_seconds)
+    everyone = SlidingLimit(limits.per_minute, 60.0)
+    wrong_tokens = SlidingLimit(limits.wrong_tokens, limits.token_seconds)
 
     def page_for(lease) -> HTMLResponse:
         data = pages.data(plan.slots[lease.slot])
@@ -113,6 +124,12 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         return response
 
     async def start(request: Request) -> Response:
+        if request.method == "HEAD":  # a link checker or a preloader: nobody takes a place
+            return HTMLResponse("")
+        twice = sorted(name for name, n in Counter(k for k, _ in request.query_params.multi_items()).items() if n > 1)
+        if twice:
+            return message_page("Please start from the study's link", f"The link names {twice[0][:40]} twice; open "
+                                "the study from its own link.", status=400)
         remembered = None
         if local:  # a pilot: whoever opens the page, under the id they give, the one this browser had, or a new one
             participant = request.query_params.get("participant", "")
@@ -135,8 +152,32 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
                                 f"only, and this browser is on a {device}: its pages need a larger screen.",
                                 "Please return the study (on Prolific: \"Return\") and take part from a computer if "
                                 "you can; nothing here counts against you.", status=403)
+        if "text/html" not in request.headers.get("accept", ""):  # a browser opening the page, not a script
+            return message_page("Please open this page in a web browser", "This study's page opens in a web "
+                                "browser, from the study's link.", status=400)
+        address = request.client.host if request.client else ""
+        waits = max(per_address.wait(address), everyone.wait(""))
+        if waits:  # said before a place is taken; who holds one already comes back to it in `arrive`
+            held = await asyncio.to_thread(store.holds_place, arrival.participant)
+            if not held:
+                response = message_page("Please try again later", f"Too many places in this study were started "
+                                        f"{'from your network' if per_address.wait(address) else 'at once'} just now. "
+                                        f"Please try again in {minutes(waits)} minute{'s' if minutes(waits) > 1 else ''}, "
+                                        "or return the task on the platform you came from; nothing here counts "
+                                        "against you.", status=429)
+                response.headers["Retry-After"] = str(math.ceil(waits))
+                return response
+        per_address.add(address)
+        everyone.add("")
         lease, how = await asyncio.to_thread(store.arrive, arrival.participant, arrival.assignment,
-                                             seconds=lease_seconds, details=arrival.details)
+                                             seconds=lease_seconds, details=arrival.details, latest=not local)
+        if how != "new":  # no new place taken: not counted
+            per_address.take_back(address)
+            everyone.take_back("")
+        if how == "foreign":
+            return message_page("Please start from the study's link", "This link's session belongs to another "
+                                "participant. Please open the study from its own link on the platform you came "
+                                "from.", status=409)
         if how == "full":
             return message_page("The study is full", "Every place in this study is taken: thank you for your time.")
         if how == "done":
@@ -193,8 +234,8 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
                                 _excerpt(form))
         try:
             await asyncio.to_thread(store.leave, lease, reason)
-        except AlreadyRecorded as err:
-            return await refuse(request, 409, str(err), _excerpt(form))
+        except AlreadyRecorded:
+            return await sent_on_again(lease)
         fresh = await asyncio.to_thread(store.lease, lease.number)
         return departed(fresh, fresh.left_reason or reason)
 
@@ -212,15 +253,18 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
     async def read_form(request: Request):
         """A form posted by one of this server's pages: (its lease, its fields but the token), or
         the refusal to answer with."""
-        origin = request.headers.get("origin")
-        if origin not in (None, "null") and origin != f"{request.url.scheme}://{request.url.netloc}" \
-                and origin not in own_origins:
-            return None, await refuse(request, 403, "submissions come from this server's own pages", origin or "")
+        origin = request.headers.get("origin")  # every browser names it on a form's POST; "null": a sandboxed frame
+        if origin != f"{request.url.scheme}://{request.url.netloc}" and origin not in own_origins:
+            return None, await refuse(request, 403, "submissions come from this server's own pages",
+                                      "no Origin" if origin is None else origin)
         body = request.state.body
-        try:
-            pairs = parse_qsl(body.decode("utf-8"), keep_blank_values=True, strict_parsing=bool(body))
+        try:  # the bytes percent-encoded must be UTF-8 too, as the raw ones must
+            pairs = parse_qsl(body.decode("utf-8"), keep_blank_values=True, strict_parsing=bool(body), errors="strict")
         except (UnicodeDecodeError, ValueError):
-            return None, await refuse(request, 400, "the form could not be read", body[:200].decode("utf-8", "replace"))
+            return None, await refuse(request, 400, "the form could not be read (not URL-encoded UTF-8)",
+                                      body[:200].decode("utf-8", "replace"))
+        if any("\x00" in k or "\x00" in v for k, v in pairs):
+            return None, await refuse(request, 400, "the form holds a NUL character, which no page sends", "")
         form = dict(pairs)
         if len(form) != len(pairs):
             twice = sorted(name for name, n in Counter(name for name, _ in pairs).items() if n > 1)
@@ -260,7 +304,9 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         try:
             check_submission(plan, design, plan.slots[lease.slot], form)
             await asyncio.to_thread(store.record, lease, form, "local" if local else platform.name)
-        except (AlreadyRecorded, HasLeft) as err:
+        except AlreadyRecorded:  # a resend after a lost answer, a second tab: sent on as the first was
+            return await sent_on_again(lease)
+        except HasLeft as err:
             return await refuse(request, 409, str(err), _excerpt(form))
         except SlotTaken as err:  # a person, not a forger: told what to do, in a page
             return await refuse(request, 409, str(err), _excerpt(form), answer=message_page(
@@ -271,16 +317,35 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
             return await refuse(request, 400, str(err), _excerpt(form))
         return finished(lease, form)
 
+    async def sent_on_again(lease) -> Response:
+        """The end of a participant whose answers are recorded already, as they were sent on then."""
+        fresh = await asyncio.to_thread(store.lease, lease.number)
+        answers = await asyncio.to_thread(store.answers_of, fresh)
+        return finished(fresh, answers)
+
     async def refuse(request: Request, status: int, reason: str, detail: str, answer: Response | None = None) -> Response:
         """Log a refused request; answer it with `answer`, else the reason in plain text."""
         await asyncio.to_thread(store.refuse, request.url.path, reason, detail)
         return answer or PlainTextResponse(f"not recorded: {reason}", status_code=status)
 
     def admitted(request: Request) -> bool:
+        """Whether the request carries the admin token (an address that gave wrong ones too often is
+        not asked: `locked` says when to try again)."""
+        address = request.client.host if request.client else ""
+        request.state.address = address
+        if wrong_tokens.wait(address):
+            return False
         given = request.headers.get("authorization", "").removeprefix("Bearer ").strip()
-        return bool(admin_token) and secrets.compare_digest(given.encode(), admin_token.encode())
+        right = bool(admin_token) and secrets.compare_digest(given.encode(), admin_token.encode())
+        if not right:
+            wrong_tokens.add(address)
+        return right
 
-    def locked() -> Response:
+    def locked(request: Request) -> Response:
+        waits = wrong_tokens.wait(request.state.address)
+        if waits:
+            return PlainTextResponse(f"too many wrong admin tokens from this address: try again in {minutes(waits)} "
+                                     "minute(s)", status_code=429, headers={"Retry-After": str(math.ceil(waits))})
         return PlainTextResponse("the admin page needs the admin token (Authorization: Bearer TOKEN)", status_code=401)
 
     async def admin_page(request: Request) -> Response:
@@ -291,7 +356,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
     async def admin(request: Request) -> Response:
         """Progress, each slot's state and the last refusals (JSON)."""
         if not admitted(request):
-            return locked()
+            return locked(request)
         progress = await asyncio.to_thread(store.progress)
         states = await asyncio.to_thread(store.slot_states)
         refused = await asyncio.to_thread(store.recent_refusals)
@@ -300,17 +365,20 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
     async def admin_exclusions(request: Request) -> Response:
         """Who the study's exclusion rules would exclude so far, with the platform's ids (JSON)."""
         if not admitted(request):
-            return locked()
+            return locked(request)
         submitted = await asyncio.to_thread(store.submissions)
         return JSONResponse(await asyncio.to_thread(preview_exclusions, plan, submitted))
 
     async def admin_export(request: Request) -> Response:
         """Every submission as the server's results file (CSV), for `responses ingest` elsewhere."""
         if not admitted(request):
-            return locked()
+            return locked(request)
         submitted = await asyncio.to_thread(store.submissions)
         fields = page_fields(plan, design, plan.published_slots()[0]) if plan.published_slots() else []
-        return Response(export_text(submitted, fields), media_type="text/csv; charset=utf-8", headers={
+        from study.ingest import batch_key
+
+        key = await asyncio.to_thread(batch_key, batch)
+        return Response(export_text(submitted, fields, key), media_type="text/csv; charset=utf-8", headers={
             "Content-Disposition": f'attachment; filename="{plan.batch_id}-results.csv"'})
 
     async def home(request: Request) -> Response:
@@ -330,6 +398,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
               Route("/admin/exclusions", admin_exclusions), Route("/admin/export.csv", admin_export),
               Route("/admin/page", admin_page)]
     app = Starlette(routes=routes, exception_handlers={404: _not_found, 405: _not_allowed})
+    app.router.redirect_slashes = False  # its redirect would name the request's own Host header
     return _hardened(app, _policy(None, framers, ends), framed=bool(framers))
 
 
@@ -360,7 +429,7 @@ def _hardened(app, default_policy: str, framed: bool = False):
     """The app behind the body limits and the security headers (an ASGI middleware);
     `default_policy`: the CSP of responses that set none; `framed`: the page may be framed (by
     the origins the policy names), so no X-Frame-Options."""
-    fixed = [(b"x-content-type-options", b"nosniff"), (b"referrer-policy", b"no-referrer"),
+    fixed = [(b"x-content-type-options", b"nosniff"), (b"referrer-policy", b"same-origin"),
              (b"content-security-policy", default_policy.encode()), (b"cache-control", b"no-store")]
     if not framed:
         fixed.append((b"x-frame-options", b"DENY"))

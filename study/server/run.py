@@ -75,9 +75,9 @@ def config(app, host: str = "127.0.0.1", port: int = 8000):
 
 
 def build(batch: str | Path, db: str | None = None, admin_token: str | None = None, base_url: str = "",
-          local: bool = False):
+          local: bool = False, limits=None):
     """The app for a batch folder and its store, and the admin token (a new one unless given);
-    `local`: a pilot (`make_app`)."""
+    `local`: a pilot, `limits`: `study.server.limits.ArrivalLimits` (`make_app`)."""
     from study.designs import get_design
     from study.plan import load_plan
     from study.platforms import get_platform
@@ -91,14 +91,41 @@ def build(batch: str | Path, db: str | None = None, admin_token: str | None = No
     if public and not base_url:
         parts = urlsplit(public)
         base_url = f"{parts.scheme}://{parts.netloc}"
-    app = make_app(plan, get_design(plan.design), get_platform(plan.platform), store, token, base_url, local)
+    app = make_app(plan, get_design(plan.design), get_platform(plan.platform), store, token, base_url, local, limits)
     return app, store, token
 
 
+MIN_TOKEN_CHARACTERS, MIN_TOKEN_BITS = 24, 100
+
+
+def token_bits(token: str) -> float:
+    """An estimate of a token's entropy: its length times the Shannon entropy of its characters
+    (a random hex or base64 token of 32 characters: about 120-150 bits; "change-me": 28)."""
+    import math
+    from collections import Counter
+
+    counts = Counter(token)
+    return len(token) * -sum(n / len(token) * math.log2(n / len(token)) for n in counts.values()) if token else 0.0
+
+
+def check_admin_token(token: str, variable: str) -> None:
+    """Refuse a given admin token a script could guess, in one line."""
+    from core.errors import UserError
+
+    bits = token_bits(token)
+    if len(token) < MIN_TOKEN_CHARACTERS or bits < MIN_TOKEN_BITS:
+        raise UserError(f"{variable} is too weak to guard the admin routes ({len(token)} characters, about {bits:.0f} "
+                        f"bits); give one of at least {MIN_TOKEN_CHARACTERS} characters and {MIN_TOKEN_BITS} bits, "
+                        "e.g. $(openssl rand -hex 24), or leave it unset for a new one at each start")
+
+
 def serve(batch: str | Path, db: str | None = None, host: str = "127.0.0.1", port: int = 8000,
-          admin_token: str | None = None, log=None, local: bool = False, processes: int = 1) -> None:
-    """Serve a batch until interrupted, printing its progress as it changes; `local`: a pilot
-    (`make_app`); `processes`: server processes on one port (PostgreSQL only)."""
+          admin_token: str | None = None, log=None, local: bool = False, processes: int = 1, limits=None,
+          token_variable: str = "the admin token") -> None:
+    """Serve a batch until interrupted, printing its progress as it changes; `local`: a pilot,
+    `limits`: how often an address may take a place (`make_app`); `processes`: server processes
+    on one port (PostgreSQL only). A given `admin_token` (from `token_variable`) is checked and
+    never printed; a new one is printed."""
     log = log or (lambda line: print(line, flush=True))
     import uvicorn
 
@@ -107,19 +134,29 @@ def serve(batch: str | Path, db: str | None = None, host: str = "127.0.0.1", por
     if processes > 1 and not (db or "").startswith(("postgresql:", "postgresql+")):
         raise UserError(f"--processes {processes} needs a PostgreSQL database (--db postgresql://...): SQLite takes "
                         "one writer at a time; serve SQLite with one process")
-    app, store, token = build(batch, db, admin_token, local=local)  # checked (and migrated) once, here
+    if admin_token is not None:
+        check_admin_token(admin_token, token_variable)
+    app, store, token = build(batch, db, admin_token, local=local, limits=limits)  # checked (and migrated) once, here
     listening = _socket(host, port, shared=processes > 1)
     port = listening.getsockname()[1]
     progress = store.progress()
     started = (f"serving {Path(batch)}{' as a pilot' if local else ''} on http://{host}:{port}/start "
                f"({progress['done']} of {progress['slots']} slots done)")
+    told = f"admin token from {token_variable}" if admin_token is not None else f"admin token {token}"
+    if not local:
+        from study.plan import load_plan
+        from study.platforms import get_platform
+
+        plan = load_plan(batch)
+        for note in get_platform(plan.platform).serving_notes(plan):
+            log(f"note: {note}")
     if processes == 1:
         listening.listen(BACKLOG)
-        log(f"{started}; admin token {token}; Ctrl-C stops")
+        log(f"{started}; {told}; Ctrl-C stops")
         asyncio.run(_serve(uvicorn.Server(config(app, host, port)), listening, store, log))
         return
-    _serve_processes(processes, (str(batch), db, token, host, port, local), listening, store, log,
-                     f"{started} by {processes} processes; admin token {token}; Ctrl-C stops")
+    _serve_processes(processes, (str(batch), db, token, host, port, local, limits), listening, store, log,
+                     f"{started} by {processes} processes; {told}; Ctrl-C stops")
 
 
 def _socket(host: str, port: int, shared: bool):
@@ -194,7 +231,7 @@ def _wait_ready(ready, children) -> None:
         return
 
 
-def _serve_one(batch, db, token, host, port, local, parent, ready) -> None:
+def _serve_one(batch, db, token, host, port, local, limits, parent, ready) -> None:
     """One of several server processes (spawned): its own app and database connection, its own
     socket on the shared port; it ends when the process that started it does."""
     import uvicorn
@@ -204,7 +241,7 @@ def _serve_one(batch, db, token, host, port, local, parent, ready) -> None:
 
     die_with_parent(parent)
     try:
-        app, _, _ = build(batch, db, token, local=local)
+        app, _, _ = build(batch, db, token, local=local, limits=limits)
         listening = _socket(host, port, shared=True)
         listening.listen(BACKLOG)
     except UserError as err:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import hmac
 import json
+import os
 import secrets
 import time
 from dataclasses import dataclass
@@ -87,6 +88,8 @@ class Store:
     @classmethod
     def open(cls, plan, url: str | None = None) -> "Store":
         url = database_url(plan.folder, url)
+        if url.startswith("sqlite:///"):
+            _private_file(Path(url[len("sqlite:///"):]))
         engine = schema.engine_for(url)
         try:
             schema.upgrade(engine)
@@ -139,14 +142,24 @@ class Store:
         return _lease(row)
 
     def arrive(self, participant: str, assignment: str, now: float | None = None,
-               seconds: float = LEASE_SECONDS, details: dict | None = None) -> tuple[Lease | None, str]:
+               seconds: float = LEASE_SECONDS, details: dict | None = None,
+               latest: bool = False) -> tuple[Lease | None, str]:
         """A participant arriving: (their lease, "returning" | "new" | "done" | "left") or (None,
-        "full") when every slot is taken or done; "left": they left the study before (declined
-        consent, failed the sound check) and are not given a slot again. A returning participant's lease runs on; one that had
-        expired is renewed when its slot is still free. `details`: the platform's own values of
-        this arrival, kept with a new lease."""
+        "full") when every slot is taken or done, (None, "foreign") when `assignment` is another
+        participant's; "left": they left the study before (declined consent, failed the sound
+        check) and are not given a slot again. A returning participant's lease runs on; one that
+        had expired is renewed when its slot is still free. `details`: the platform's own values of
+        this arrival, kept with a new lease; `latest`: a returning participant's lease takes this
+        arrival's assignment and details (a worker who accepted the HIT again submits the new
+        assignment, at the site it came from)."""
         now = time.time() if now is None else now
+        text = json.dumps(details, sort_keys=True) if details else None
         with self.engine.begin() as db:
+            if latest:  # a session or assignment id reused under another participant takes nothing
+                other = db.execute(select(leases.c.number).where(leases.c.assignment == assignment,
+                                                                 leases.c.participant != participant).limit(1)).first()
+                if other is not None:
+                    return None, "foreign"
             own = db.execute(leases.select().where(leases.c.participant == participant)
                              .order_by(leases.c.number.desc())).mappings().first()
             if own is not None:
@@ -156,9 +169,12 @@ class Store:
                     return _lease(own), "left"
                 holder = db.execute(select(slots.c.lease).where(slots.c.number == own["slot"])).scalar()
                 if holder == own["number"]:  # still theirs (expired or not): it runs on from now
+                    values = {"expires": now + seconds}
+                    if latest and (own["assignment"], own["details"]) != (assignment, text):
+                        values.update(assignment=assignment, details=text)
                     db.execute(update(slots).where(slots.c.number == own["slot"]).values(expires=now + seconds))
-                    db.execute(update(leases).where(leases.c.number == own["number"]).values(expires=now + seconds))
-                    return _lease({**own, "expires": now + seconds}), "returning"
+                    db.execute(update(leases).where(leases.c.number == own["number"]).values(**values))
+                    return _lease({**own, **values}), "returning"
             for _ in range(20):  # another server may take the slot chosen: then the next
                 free = and_(slots.c.done.is_(False), or_(slots.c.lease.is_(None), slots.c.expires < now))
                 choice = select(slots.c.number).where(free).order_by(slots.c.number).limit(1)
@@ -169,7 +185,7 @@ class Store:
                     return None, "full"
                 lease_number = db.execute(leases.insert().values(
                     slot=number, participant=participant, assignment=assignment, issued=now, expires=now + seconds,
-                    details=json.dumps(details, sort_keys=True) if details else None).returning(leases.c.number)).scalar()
+                    details=text).returning(leases.c.number)).scalar()
                 taken = db.execute(update(slots).where(and_(slots.c.number == number, free))
                                    .values(lease=lease_number, expires=now + seconds))
                 if taken.rowcount == 1:
@@ -263,11 +279,21 @@ class Store:
             text = db.execute(select(submissions.c.answers).where(submissions.c.lease == lease.number)).scalar()
         return json.loads(text) if text else {}
 
+    def holds_place(self, participant: str) -> bool:
+        """Whether `participant` was given a place before (held, done or left): they come back to it."""
+        with self.engine.connect() as db:
+            return db.execute(select(leases.c.number).where(leases.c.participant == participant).limit(1)).first() \
+                is not None
+
     def refuse(self, route: str, reason: str, detail: str = "", now: float | None = None) -> None:
-        """Log a refused request: when, where, why, and its start."""
+        """Log a refused request: when, where, why, and its start (a NUL written as `\\x00`: PostgreSQL's
+        text holds none)."""
+        def text(value: str, size: int) -> str:
+            return value.replace("\x00", "\\x00")[:size]
+
         with self.engine.begin() as db:
-            db.execute(refusals.insert().values(at=time.time() if now is None else now, route=route[:200],
-                                                reason=reason[:500], detail=detail[:REFUSAL_DETAIL]))
+            db.execute(refusals.insert().values(at=time.time() if now is None else now, route=text(route, 200),
+                                                reason=text(reason, 500), detail=text(detail, REFUSAL_DETAIL)))
 
     def submissions(self) -> list:
         """Every recorded submission as `study.submissions.Submission`s, in the order recorded."""
@@ -318,6 +344,26 @@ class Store:
         with self.engine.connect() as db:
             rows = db.execute(refusals.select().order_by(refusals.c.number.desc()).limit(count)).mappings().all()
         return [{"at": r["at"], "route": r["route"], "reason": r["reason"]} for r in rows]
+
+
+def _private_file(path: Path) -> None:
+    """The SQLite file made, or kept, readable by its owner only (mode 0600: it holds the
+    participants' platform ids and the secret that signs tokens); SQLite gives its -wal and -shm
+    files the database file's mode."""
+    if not path.parent.is_dir():
+        return  # the store's own error names it
+    try:
+        os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+    except FileExistsError:
+        pass
+    except OSError:
+        return  # an unwritable folder: the store's own error names it
+    for made in (path, path.with_name(path.name + "-wal"), path.with_name(path.name + "-shm")):
+        try:
+            if made.exists() and made.stat().st_mode & 0o077 and made.stat().st_uid == os.getuid():
+                os.chmod(made, 0o600)
+        except OSError:
+            pass
 
 
 def _lease(row) -> Lease | None:
