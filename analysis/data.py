@@ -67,7 +67,7 @@ def _mark_piece(found) -> str:
     quotes, piece = found.group(1), found.group(2)
     if piece[0] == "'":
         return quotes + ("'" + piece if piece[1:2] in ("=", "+", "-", "@", "'") else piece)
-    return quotes + (piece if re.fullmatch(_NUMBER, piece) else "'" + piece)
+    return quotes + "'" + piece  # a number too: read with another separator, the cell runs on past our `,`
 
 
 def spreadsheet_csv(table: pd.DataFrame) -> str:

@@ -108,7 +108,9 @@ async def load(port, plan, design, store, mode: str):
     times = {"page": [], "submit": [], "resent": []}
     # connections idle longer than the server keeps them (5 s) are not reused, as a browser would not
     limits = httpx.Limits(max_connections=PARTICIPANTS, max_keepalive_connections=PARTICIPANTS, keepalive_expiry=1.0)
-    async with httpx.AsyncClient(base_url=f"http://127.0.0.1:{port}", limits=limits, timeout=300) as client:
+    base = f"http://127.0.0.1:{port}"
+    browser = {"Accept": "text/html,*/*;q=0.8", "Origin": base}  # what a browser sends: the server needs both
+    async with httpx.AsyncClient(base_url=base, limits=limits, timeout=300, headers=browser) as client:
         started = time.perf_counter()
         answered = await asyncio.gather(*(
             participant(client, f"{mode}{n}", plan, design, store, times,

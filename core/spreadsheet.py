@@ -8,7 +8,8 @@ LibreOffice and Google Sheets ("CSV injection"): a participant's impression or i
 spreadsheet reading the file with another separator than it was written with (`;` in
 comma-decimal locales) starts a cell after each `;` or tab inside a cell, and a broken line after
 each line break: so each piece of a cell after a `,`, `;`, tab, CR or LF that starts with `=`, `+`,
-`-` or `@` gets the `'` too (`fine;=1+1` is written `fine;'=1+1`). The rule is reversible: a cell,
+`-` or `@` gets the `'` too, a number as well (`fine;=1+1` is written `fine;'=1+1`, `1;-2` as
+`1;'-2`: read with `;`, the piece runs on past the cell's end to the next `;`). The rule is reversible: a cell,
 or a piece, that already starts with `'` and one of those characters gets one more, and the
 toolkit's readers take exactly one off, so every value comes back as it was.
 
@@ -43,7 +44,7 @@ def _mark_piece(found) -> str:
     quotes, piece = found.groups()
     if piece[0] == "'":
         return quotes + ("'" + piece if piece[1:2] in ("=", "+", "-", "@", "'") else piece)
-    return quotes + (piece if _NUMBER.fullmatch(piece) else "'" + piece)
+    return quotes + "'" + piece  # a number too: read with another separator, the cell runs on past our `,`
 
 
 def spreadsheet_safe(cell):

@@ -1,6 +1,7 @@
 """The study server killed with kill -9 in the middle of submissions and started again: every
 submission answered with success is in the database, none twice, and the rest go in when sent
-again; every participant gets their own slot back."""
+again; every participant gets their own slot back, and one recorded whose answer never came gets
+their end page (their code) when the browser sends the form again."""
 
 import os
 import shutil
@@ -78,9 +79,10 @@ def test_a_server_killed_mid_submission_loses_nothing_and_doubles_nothing(big_ba
                 if person not in recorded:  # their own lease back, the same token
                     assert again["submit"]["values"]["token"] == form["token"]
                     assert client.post("/submit", data=form).status_code == 200
-                else:
+                else:  # recorded, though their answer may have been lost: the end again, their code, not doubled
                     assert again == {}  # "already done": no page
-                    assert client.post("/submit", data=form).status_code == 409  # sent again: refused, not doubled
+                    resent = client.post("/submit", data=form)
+                    assert resent.status_code == 200 and "Your answers are recorded as PILOT-" in resent.text
     finally:
         server.terminate()
         server.wait()

@@ -333,7 +333,8 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         not asked: `locked` says when to try again)."""
         address = request.client.host if request.client else ""
         request.state.address = address
-        if wrong_tokens.wait(address):
+        request.state.locked = bool(wrong_tokens.wait(address))
+        if request.state.locked:
             return False
         given = request.headers.get("authorization", "").removeprefix("Bearer ").strip()
         right = bool(admin_token) and secrets.compare_digest(given.encode(), admin_token.encode())
@@ -343,7 +344,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
 
     def locked(request: Request) -> Response:
         waits = wrong_tokens.wait(request.state.address)
-        if waits:
+        if request.state.locked:
             return PlainTextResponse(f"too many wrong admin tokens from this address: try again in {minutes(waits)} "
                                      "minute(s)", status_code=429, headers={"Retry-After": str(math.ceil(waits))})
         return PlainTextResponse("the admin page needs the admin token (Authorization: Bearer TOKEN)", status_code=401)

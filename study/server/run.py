@@ -100,12 +100,12 @@ MIN_TOKEN_CHARACTERS, MIN_TOKEN_BITS = 24, 100
 
 def token_bits(token: str) -> float:
     """An estimate of a token's entropy: its length times the Shannon entropy of its characters
-    (a random hex or base64 token of 32 characters: about 120-150 bits; "change-me": 28)."""
+    (a random hex or base64 token of 32 characters: about 120-150 bits; "change-me": 27)."""
     import math
     from collections import Counter
 
     counts = Counter(token)
-    return len(token) * -sum(n / len(token) * math.log2(n / len(token)) for n in counts.values()) if token else 0.0
+    return len(token) * sum(n / len(token) * math.log2(len(token) / n) for n in counts.values()) if token else 0.0
 
 
 def check_admin_token(token: str, variable: str) -> None:
