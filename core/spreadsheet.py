@@ -129,8 +129,3 @@ def write_csv(path: str | Path, columns: list[str], rows, safe: bool = True) -> 
     Path(path).write_text(csv_text(columns, rows, safe), encoding="utf-8", newline="")
     return Path(path)
 
-
-def frame_csv_text(frame) -> str:
-    """A pandas table as the toolkit's CSV (its index left out)."""
-    columns = [str(c) for c in frame.columns]
-    return csv_text(columns, (dict(zip(columns, values)) for values in frame.itertuples(index=False, name=None)))

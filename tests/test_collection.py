@@ -208,6 +208,10 @@ def test_prolific_arrivals_are_held_to_the_published_study_and_limited_per_addre
         def held():
             return store.progress()["held"]
 
+        for hostile in HOSTILE_IDS:  # no platform makes such ids: a page saying where to start, no place taken
+            for key in ("pid", "session"):
+                page = arrive(client, **{key: hostile})
+                assert page.status_code == 400 and "start the study there" in page.text, (key, hostile)
         other = arrive(client, study="6a1bOTHERSTUDY")
         assert other.status_code == 400 and "not this study&#x27;s link on Prolific" in other.text and held() == 0
         twice = client.get(f"/start?PROLIFIC_PID=P1&PROLIFIC_PID=P2&STUDY_ID={STUDY}&SESSION_ID=S1")
@@ -226,7 +230,8 @@ def test_prolific_arrivals_are_held_to_the_published_study_and_limited_per_addre
         reused = arrive(client, pid="P4", session="S1", headers={"X-Forwarded-For": "198.51.100.8"})
         assert reused.status_code == 409 and "belongs to another participant" in reused.text and held() == 3
         assert client.get("/start/").status_code == 404 and "location" not in client.get("/start/").headers
-    with serving(folder, local=False, db=database, limits=ArrivalLimits(per_address=0, per_minute=1)) as (client, store, _):
+    crowded = ArrivalLimits(per_address=0, per_minute=1)
+    with serving(folder, local=False, db=database, limits=crowded) as (client, store, _):
         assert arrive(client, pid="P5", session="S5").status_code == 200
         crowd = arrive(client, pid="P6", session="S6", headers={"X-Forwarded-For": "192.0.2.9"})
         assert crowd.status_code == 429 and "at once" in crowd.text

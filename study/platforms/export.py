@@ -87,7 +87,8 @@ def read_export(paths: list[Path], platform: str, key: bytes | None = None) -> l
     """Every row of the results files as Submissions (a row it cannot use carries its problem);
     `key`: the batch's secret, against which each row's `check` is held."""
     return read_results_csv(paths, tuple(COLUMNS), f"a study server results file of {platform}; export it from the "
-                            "server (its admin page) or ingest with --db", lambda row, source: _submission(row, source, key))
+                            "server (its admin page) or ingest with --db",
+                            lambda row, source: _submission(row, source, key))
 
 
 def _submission(row: dict, source: tuple[str, int], key: bytes | None = None) -> Submission:

@@ -93,7 +93,8 @@ class MTurk(Platform):
         files = {f"questions/slot{slot.number:04d}.xml": html_question(pages.html(slot))
                  for slot in plan.published_slots()}
         rows = ({"slot": slot.number, "page": pages.encoded(slot)} for slot in plan.published_slots())
-        return {**files, "layout.html": pages.layout("${page}"), "input.csv": csv_text(["slot", "page"], rows, safe=False)}
+        inputs = csv_text(["slot", "page"], rows, safe=False)  # base64 MTurk reads, no spreadsheet
+        return {**files, "layout.html": pages.layout("${page}"), "input.csv": inputs}
 
     # the study server (an ExternalQuestion) ------------------------------------------------------
     def arrival(self, plan, query):

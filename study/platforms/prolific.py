@@ -118,7 +118,8 @@ class Prolific(Platform):
     def write_results(self, plan, submissions, path, fields, append=False):
         from study.ingest import batch_key
 
-        return write_export(submissions, path, fields, append, key=batch_key(Path(plan.folder)) if plan.folder else None)
+        key = batch_key(Path(plan.folder)) if plan.folder else None  # signs each row, as the server's export
+        return write_export(submissions, path, fields, append, key=key)
 
     # publishing -------------------------------------------------------------------------------------
     def confirm(self, plan, count):

@@ -160,11 +160,11 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
         if waits:  # said before a place is taken; who holds one already comes back to it in `arrive`
             held = await asyncio.to_thread(store.holds_place, arrival.participant)
             if not held:
+                later = f"{minutes(waits)} minute{'s' if minutes(waits) > 1 else ''}"
                 response = message_page("Please try again later", f"Too many places in this study were started "
                                         f"{'from your network' if per_address.wait(address) else 'at once'} just now. "
-                                        f"Please try again in {minutes(waits)} minute{'s' if minutes(waits) > 1 else ''}, "
-                                        "or return the task on the platform you came from; nothing here counts "
-                                        "against you.", status=429)
+                                        f"Please try again in {later}, or return the task on the platform you came "
+                                        "from; nothing here counts against you.", status=429)
                 response.headers["Retry-After"] = str(math.ceil(waits))
                 return response
         per_address.add(address)
