@@ -64,7 +64,8 @@ def serve_then_stop(line: str, folder: Path, env: dict) -> str:
             except OSError:
                 time.sleep(0.1)
         assert 'href="/start?new=1"' in page, page[:500]  # the pilot's way in
-        hit = urllib.request.urlopen(address.group(1) + "start", timeout=5).read().decode()
+        opened = urllib.request.Request(address.group(1) + "start", headers={"Accept": "text/html"})  # as a browser
+        hit = urllib.request.urlopen(opened, timeout=5).read().decode()
         assert "<form" in hit and "setUpSubmission" in hit  # the page, posting back to the server
         video = next(iter(json.loads((folder / "batch" / "batch.json").read_text())["videos"]))
         data = urllib.request.urlopen(f"{address.group(1)}videos/{video}", timeout=5).read()

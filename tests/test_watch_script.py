@@ -134,7 +134,11 @@ def test_the_bar_goes_back_to_what_was_watched_and_a_tap_on_the_picture_plays_an
     assert driver.execute_script("return window.seekedTo") < 0.3 < at
     tap(driver, box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     wait_for(lambda: not driver.execute_script("return v.paused"), "played again by a tap")
-    assert driver.find_element("css selector", "#here .play").text == "Pause"
+    # the button follows the video's own events: waited for, as a loaded machine delivers them late
+    # (or the short video may have played to its end meanwhile, the button back at Play)
+    wait_for(lambda: driver.find_element("css selector", "#here .play").text == "Pause" or
+             driver.execute_script("return v.ended"), "the button saying Pause while it plays")
+    assert driver.execute_script("return v.ended") or driver.find_element("css selector", "#here .play").text == "Pause"
 
 
 @needs_chromium
