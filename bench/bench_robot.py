@@ -23,7 +23,7 @@ from model.seq2seq.generate import GestureGenerator
 from render.speech import synthesize
 from render.video import encode_frames
 from robot_sim import mjcf
-from robot_sim.nao import HIGH, LOW
+from robot_sim.nao_spec import HIGH, LOW
 from robot_sim.simulator import NaoSimulator
 from robot_sim.speak import plan_speech
 

@@ -276,7 +276,8 @@ def _evaluation(out: Path, corpus_dir: Path, corpus, seed: int, max_clips: int |
     from model.evaluation.feature_model import DEFAULT_PATH as FEATURE_MODEL
     from model.evaluation.harness import BOOTSTRAP
     from model.seq2seq.generate import DEFAULT_CHECKPOINT, GENERATION_VERSION
-    from study.stimulus_set import corpus_fingerprint, sha256, tool_version
+    from core.version import tool_version
+    from study.stimulus_set import corpus_fingerprint, sha256
 
     key = hashlib.sha256(json.dumps([tool_version(), sha256(Path(DEFAULT_CHECKPOINT)), GENERATION_VERSION,
                                      sha256(FEATURE_MODEL), corpus_fingerprint(corpus_dir), seed, max_clips,

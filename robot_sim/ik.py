@@ -11,7 +11,7 @@ solve a bounded least-squares problem (`scipy.optimize.least_squares`):
   the forearm's direction times NAO's forearm from there (so a reachable pose is reproduced
   exactly, as by copying directions);
 - the bounds: each joint's range intersected with what its motor reaches from the previous
-  frame's angle within one frame (`robot_sim.simulator.MAX_SPEED`);
+  frame's angle within one frame (`robot_sim.nao_spec.MAX_SPEED`);
 - no penetration: points along the upper arm, forearm and hand kept `CLEARANCE` outside the torso
   (a box) and the head (a sphere), the simulated NAO's own shapes (`robot_sim.nao`), as a steep
   penalty;
@@ -28,7 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from core.skeleton import L_ELBOW, L_SHOULDER, L_WRIST, R_ELBOW, R_SHOULDER, R_WRIST
-from robot_sim import nao
+from robot_sim import nao_spec as spec
+from robot_sim.directions import arm_angles, head_yaw, to_nao_axes
 
 CLEARANCE = 0.01  # m: the arm's surface at least this far from the torso's and head's
 POSITION_UNIT = 0.01  # m: residuals in centimetres
@@ -39,9 +40,7 @@ ARM = {"L": slice(2, 6), "R": slice(7, 11)}  # the four solved angles of each ar
 
 
 def _max_speed() -> np.ndarray:
-    from robot_sim.simulator import MAX_SPEED
-
-    return MAX_SPEED
+    return spec.MAX_SPEED
 
 
 def arm_points(q: np.ndarray, side: str) -> dict[str, np.ndarray]:
@@ -49,30 +48,30 @@ def arm_points(q: np.ndarray, side: str) -> dict[str, np.ndarray]:
     for its four angles `q` (pitch, roll, elbow yaw, elbow roll), wrist yaw 0."""
     y = 1.0 if side == "L" else -1.0
     pitch, roll, yaw, bend = q
-    shoulder = np.array([0.0, y * nao.SHOULDER_OFFSET_Y, nao.SHOULDER_OFFSET_Z])
-    r_shoulder = nao._rot_y(pitch) @ nao._rot_z(roll)
-    elbow = shoulder + r_shoulder @ np.array([nao.UPPER_ARM, y * nao.ELBOW_OFFSET_Y, 0.0])
-    r_elbow = r_shoulder @ nao._rot_x(yaw) @ nao._rot_z(bend)
-    wrist = elbow + r_elbow[:, 0] * nao.LOWER_ARM
-    hand = wrist + r_elbow @ np.array([nao.HAND_OFFSET_X, 0.0, -nao.HAND_OFFSET_Z])
+    shoulder = np.array([0.0, y * spec.SHOULDER_OFFSET_Y, spec.SHOULDER_OFFSET_Z])
+    r_shoulder = spec.rot_y(pitch) @ spec.rot_z(roll)
+    elbow = shoulder + r_shoulder @ np.array([spec.UPPER_ARM, y * spec.ELBOW_OFFSET_Y, 0.0])
+    r_elbow = r_shoulder @ spec.rot_x(yaw) @ spec.rot_z(bend)
+    wrist = elbow + r_elbow[:, 0] * spec.LOWER_ARM
+    hand = wrist + r_elbow @ np.array([spec.HAND_OFFSET_X, 0.0, -spec.HAND_OFFSET_Z])
     # the arm as its axes see it (the elbow's 15 mm side offset left out): where the human arm's
     # directions are copied exactly, these are exactly on the targets
-    axis_elbow = shoulder + r_shoulder[:, 0] * nao.UPPER_ARM
+    axis_elbow = shoulder + r_shoulder[:, 0] * spec.UPPER_ARM
     touch = np.array([0.5 * (shoulder + elbow), elbow, 0.5 * (elbow + wrist), wrist, 0.5 * (wrist + hand), hand])
     return {"shoulder": shoulder, "elbow": elbow, "wrist": wrist, "hand": hand,
-            "axis_elbow": axis_elbow, "axis_wrist": axis_elbow + r_elbow[:, 0] * nao.LOWER_ARM, "touch": touch}
+            "axis_elbow": axis_elbow, "axis_wrist": axis_elbow + r_elbow[:, 0] * spec.LOWER_ARM, "touch": touch}
 
 
-TOUCH_RADII = np.array([nao.UPPER_ARM_RADIUS, nao.UPPER_ARM_RADIUS, nao.FOREARM_RADIUS, nao.FOREARM_RADIUS,
-                        nao.HAND_RADIUS, nao.HAND_RADIUS])  # the arm's surface around each point of `touch`
+TOUCH_RADII = np.array([spec.UPPER_ARM_RADIUS, spec.UPPER_ARM_RADIUS, spec.FOREARM_RADIUS, spec.FOREARM_RADIUS,
+                        spec.HAND_RADIUS, spec.HAND_RADIUS])  # the arm's surface around each point of `touch`
 
 
 def body_distance(points: np.ndarray) -> np.ndarray:
     """The distance (m) from each point (..., 3) to NAO's torso box, thighs box or head sphere,
     whichever is nearest; negative inside."""
-    head = np.sqrt(((points - nao.HEAD_CENTRE) ** 2).sum(-1)) - nao.HEAD_RADIUS
-    return np.minimum(np.minimum(_box_distance(points, nao.TORSO_CENTRE, nao.TORSO_HALF),
-                                 _box_distance(points, nao.THIGHS_CENTRE, nao.THIGHS_HALF)), head)
+    head = np.sqrt(((points - spec.HEAD_CENTRE) ** 2).sum(-1)) - spec.HEAD_RADIUS
+    return np.minimum(np.minimum(_box_distance(points, spec.TORSO_CENTRE, spec.TORSO_HALF),
+                                 _box_distance(points, spec.THIGHS_CENTRE, spec.THIGHS_HALF)), head)
 
 
 def _box_distance(points: np.ndarray, centre: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -90,15 +89,15 @@ def arm_targets(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, side
     """Where NAO's elbow and wrist go for one human arm (NAO axes): its directions times NAO's
     link lengths from NAO's shoulder; a bone of no length keeps the previous target's direction."""
     y = 1.0 if side == "L" else -1.0
-    base = np.array([0.0, y * nao.SHOULDER_OFFSET_Y, nao.SHOULDER_OFFSET_Z])
-    upper = nao._unit(elbow - shoulder)
-    fore = nao._unit(wrist - elbow)
+    base = np.array([0.0, y * spec.SHOULDER_OFFSET_Y, spec.SHOULDER_OFFSET_Z])
+    upper = spec.unit(elbow - shoulder)
+    fore = spec.unit(wrist - elbow)
     if upper is None:
         upper = previous["upper"] if previous else np.array([0.0, 0.0, -1.0])
     if fore is None:
         fore = previous["fore"] if previous else upper
-    target_elbow = base + upper * nao.UPPER_ARM
-    return {"elbow": target_elbow, "wrist": target_elbow + fore * nao.LOWER_ARM, "upper": upper, "fore": fore}
+    target_elbow = base + upper * spec.UPPER_ARM
+    return {"elbow": target_elbow, "wrist": target_elbow + fore * spec.LOWER_ARM, "upper": upper, "fore": fore}
 
 
 def solve_arm(target: dict, side: str, previous: np.ndarray, low: np.ndarray, high: np.ndarray,
@@ -127,24 +126,24 @@ def retarget_ik(poses3d: np.ndarray, fps: float | None, previous: np.ndarray) ->
     no speed bound); `previous`: the angles before the first frame. Head as by copying directions."""
 
     step = None if fps is None else _max_speed() / fps
-    out = np.empty((len(poses3d), len(nao.JOINTS)))
+    out = np.empty((len(poses3d), len(spec.JOINTS)))
     targets = {"L": None, "R": None}
     for t, p in enumerate(poses3d):
         angles = previous.copy()
-        angles[0] = nao._head_yaw(p, previous[0])
+        angles[0] = head_yaw(p, previous[0])
         angles[[1, 6, 11]] = 0.0  # head pitch and wrist yaw, as in the paper
         for side, (s, e, w) in (("L", (L_SHOULDER, L_ELBOW, L_WRIST)), ("R", (R_SHOULDER, R_ELBOW, R_WRIST))):
             joints = ARM[side]
-            low, high = nao.LOW[joints].copy(), nao.HIGH[joints].copy()
+            low, high = spec.LOW[joints].copy(), spec.HIGH[joints].copy()
             if step is not None and t > 0:  # what the motors reach in one frame
                 low = np.maximum(low, previous[joints] - step[joints])
                 high = np.minimum(high, previous[joints] + step[joints])
             targets[side] = arm_targets(p[s], p[e], p[w], side, targets[side])
-            copied = nao._arm(p[s], p[e], p[w], side, previous[joints])
+            copied = arm_angles(p[s], p[e], p[w], side, previous[joints])
             angles[joints] = solve_arm(targets[side], side, previous[joints], low, high, copied)
         if step is not None and t > 0:
             angles[0] = np.clip(angles[0], previous[0] - step[0], previous[0] + step[0])
-        out[t] = np.clip(angles, nao.LOW, nao.HIGH)
+        out[t] = np.clip(angles, spec.LOW, spec.HIGH)
         previous = out[t]
     return out
 
@@ -156,10 +155,10 @@ def quality(poses3d: np.ndarray, retargeted, fps: float) -> dict:
     the human pose out of NAO's reach (`out_of_reach`: copying directions would pass a limit), the
     mean elbow and wrist distance (m) from their targets, the share of frames with some part of an
     arm inside the torso or head (`inside`), the deepest such point (m), and the fastest joint (rad/s)."""
-    p = nao.to_nao_axes(np.asarray(poses3d, dtype=np.float64))
+    p = to_nao_axes(np.asarray(poses3d, dtype=np.float64))
     angles = retargeted.angles
     arm = np.r_[2:6, 7:11]
-    near = (angles[:, arm] < nao.LOW[arm] + AT_LIMIT) | (angles[:, arm] > nao.HIGH[arm] - AT_LIMIT)
+    near = (angles[:, arm] < spec.LOW[arm] + AT_LIMIT) | (angles[:, arm] > spec.HIGH[arm] - AT_LIMIT)
     beyond = retargeted.beyond[:, arm].any(axis=1)  # found while retargeting, either way
 
     elbow_error, wrist_error, inside, deepest = [], [], 0, 0.0
@@ -177,6 +176,6 @@ def quality(poses3d: np.ndarray, retargeted, fps: float) -> dict:
     speed = np.abs(np.diff(angles, axis=0)).max() * fps if len(angles) > 1 else 0.0
     return {"at_limit": float(near.any(axis=1).mean()), "out_of_reach": float(beyond.mean()),
             "at_limit_within_reach": float(near.any(axis=1)[~beyond].mean()) if (~beyond).any() else 0.0,
-            "joints_at_limit": {nao.JOINTS[j]: float(near[:, k].mean()) for k, j in enumerate(arm)},
+            "joints_at_limit": {spec.JOINTS[j]: float(near[:, k].mean()) for k, j in enumerate(arm)},
             "elbow_error": float(np.mean(elbow_error)), "wrist_error": float(np.mean(wrist_error)),
             "inside": inside / len(p), "deepest": deepest, "speed": float(speed)}

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robot_sim.nao import (ELBOW_OFFSET_Y, FOOT, FOREARM_RADIUS, HAND_OFFSET_X, HAND_OFFSET_Z, HEAD_CENTRE,
+from robot_sim.nao_spec import (ELBOW_OFFSET_Y, FOOT, FOREARM_RADIUS, HAND_OFFSET_X, HAND_OFFSET_Z, HEAD_CENTRE,
                            HEAD_RADIUS, HIP_Y, HIP_Z, LIMITS, LOWER_ARM, NECK_OFFSET_Z, SHOULDER_OFFSET_Y,
                            SHOULDER_OFFSET_Z, THIGH, THIGH_HALF, THIGHS_CENTRE, TIBIA, TORSO_CENTRE, TORSO_HALF,
                            UPPER_ARM, UPPER_ARM_RADIUS)

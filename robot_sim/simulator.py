@@ -26,9 +26,7 @@ import numpy as np
 
 from core.errors import UserError
 from robot_sim.mjcf import CAMERA_DISTANCE, CAMERA_FOVY, SAMPLES, TIMESTEP, camera_pixels, nao_mjcf
-from robot_sim.nao import HIGH, JOINTS, LOW, REST
-
-MAX_SPEED = np.array([8.27, 7.19, 8.27, 7.19, 8.27, 7.19, 24.6, 8.27, 7.19, 8.27, 7.19, 24.6])  # rad/s, JOINTS' order
+from robot_sim.nao_spec import HIGH, JOINTS, LOW, MAX_SPEED, REST
 
 
 def import_mujoco():

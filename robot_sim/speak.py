@@ -36,7 +36,8 @@ import numpy as np
 from core.chunking import FPS
 from core.paths import write_text_atomically
 from core.types import Speech
-from robot_sim.nao import HIGH, JOINTS, LOW, Retargeted
+from robot_sim.nao import Retargeted
+from robot_sim.nao_spec import HIGH, JOINTS, LOW, MAX_SPEED
 
 VIDEO_FPS = 30
 
@@ -91,8 +92,6 @@ def naoqi_arguments(plan: SpeechPlan) -> dict:
 def export_naoqi(plan: SpeechPlan, path: str | Path) -> tuple[Path, Path]:
     """The plan as JSON for a real NAO, and `play_on_nao.py` beside it; both written atomically."""
     path = Path(path)
-    from robot_sim.simulator import MAX_SPEED
-
     from core.chunking import spread_words
 
     transcript = plan.speech.transcript

@@ -170,7 +170,7 @@ def _dask_client(cluster, log):
 def _version() -> str:
     """What must be the same on a worker as on the client: the toolkit's version, its video format."""
     from render.video import FORMAT_VERSION
-    from study.stimulus_set import tool_version
+    from core.version import tool_version
 
     return f"{tool_version()}/{FORMAT_VERSION}"
 

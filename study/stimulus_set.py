@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 from concurrent.futures import as_completed
-from importlib import metadata, resources
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +28,7 @@ from core.cache import sha256
 from core.errors import UserError
 from core.paths import file_stem, write_text_atomically
 from core.processes import folder_lock
+from core.version import tool_version
 from study.sentences import Sentence, study_sentences
 
 MANIFEST = "manifest.json"
@@ -306,9 +307,3 @@ def _intact(out: Path, entry: dict) -> bool:
     path = out / entry.get("video", "")
     return path.is_file() and entry.get("video") and sha256(path) == entry.get("sha256")
 
-
-def tool_version() -> str:
-    try:
-        return metadata.version("gesture-study")
-    except metadata.PackageNotFoundError:
-        return "unknown"

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from robot_sim import play_on_nao
-from robot_sim.nao import HIGH, JOINTS, LOW
-from robot_sim.simulator import MAX_SPEED
+from robot_sim.nao_spec import HIGH, JOINTS, LOW, MAX_SPEED
 
 qi = pytest.importorskip("qi", reason="NAOqi's Python 3 SDK (qi) is installed by ./dev test")
 

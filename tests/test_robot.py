@@ -13,8 +13,9 @@ from core import Motion, UserError
 from robot_sim.lifting import (LIFTED, LiftConfig, LiftWeights, _fold, evaluate_lifting, lift, load_panoptic,
                                normalise_3d, rotate_about_vertical, train_lifting, training_poses)
 from robot_sim import mjcf
-from robot_sim.nao import HIGH, HOWS, JOINTS, LIMITS, LOW, forward_kinematics, retarget
-from robot_sim.simulator import MAX_SPEED, NaoSimulator, tracking_error
+from robot_sim.nao import HOWS, retarget
+from robot_sim.nao_spec import HIGH, JOINTS, LIMITS, LOW, MAX_SPEED, forward_kinematics
+from robot_sim.simulator import NaoSimulator, tracking_error
 
 
 def body(v):

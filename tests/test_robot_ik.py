@@ -6,9 +6,10 @@ import itertools
 
 import numpy as np
 
-from robot_sim import ik, nao
-from robot_sim.nao import HIGH, LOW, forward_kinematics, retarget
-from robot_sim.simulator import MAX_SPEED
+from robot_sim import ik
+from robot_sim.directions import to_nao_axes
+from robot_sim.nao import retarget
+from robot_sim.nao_spec import HIGH, LOW, MAX_SPEED, forward_kinematics
 from study.stimulus_set import unequal_distortion
 from test_robot import angle_between, body, poses_of
 
@@ -82,7 +83,7 @@ def test_out_of_reach_the_wrist_is_as_near_as_a_brute_force_search_finds():
     result = retarget(pose, how="ik")
     quality = ik.quality(pose, result, 12)
     assert quality["out_of_reach"] == 1 and quality["joints_at_limit"]["RElbowRoll"] == 1
-    p = nao.to_nao_axes(pose)[0]
+    p = to_nao_axes(pose)[0]
     target = ik.arm_targets(p[2], p[3], p[4], "R")
 
     def cost(q):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from robot_sim import mjcf
-from robot_sim.nao import (HEAD_CENTRE, HEAD_RADIUS, HIGH, JOINTS, LOW, REST, THIGHS_CENTRE, THIGHS_HALF, TORSO_CENTRE,
+from robot_sim.nao_spec import (HEAD_CENTRE, HEAD_RADIUS, HIGH, JOINTS, LOW, REST, THIGHS_CENTRE, THIGHS_HALF, TORSO_CENTRE,
                            TORSO_HALF)
 from robot_sim.simulator import NaoSimulator, despeckle, import_mujoco
 
@@ -116,7 +116,7 @@ def test_no_hand_reaches_below_the_thighs_box():
     """The retargeting knows the torso and thighs boxes and the head sphere: nothing lower (knees,
     shins, feet) is within any hand's reach, and a hand that touches the thighs is kept out."""
     from robot_sim.ik import body_distance
-    from robot_sim.nao import forward_kinematics
+    from robot_sim.nao_spec import forward_kinematics
 
     rng = np.random.default_rng(3)
     angles = np.concatenate([rng.uniform(LOW, HIGH, (20000, 12)), REST[None]])
