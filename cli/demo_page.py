@@ -73,7 +73,8 @@ def write_preview(out: Path, plan) -> Path:
     import json
 
     from study.designs import encode_page_data, get_design, page_html
-    from study.platforms import Pages, get_platform
+    from study.pages import Pages
+    from study.platforms import get_platform
 
     design = get_design(plan.design)
     data = Pages(plan, design, get_platform(plan.platform)).data(plan.slots[0])

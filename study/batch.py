@@ -22,8 +22,9 @@ from pathlib import Path
 from core.errors import UserError
 from core.paths import atomic_folder, write_text_atomically
 from study.designs import get_design
+from study.pages import Pages
 from study.plan import PLAN_FILE, Plan, Sentence, Shown, Slot
-from study.platforms import Pages, get_platform
+from study.platforms import get_platform
 
 
 def opaque_name(entry: dict) -> str:

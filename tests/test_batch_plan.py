@@ -12,7 +12,7 @@ from core import UserError
 from study.batch import balance_table, cycle_warning, plan_batch
 from study.designs import encode_page_data, get_design
 from study.designs.likert import words_of
-from study.platforms import Pages
+from study.pages import Pages
 from study.platforms.mturk import MTURK
 from study.study_file import load_study
 

@@ -252,7 +252,8 @@ def test_a_page_the_platform_hosts_says_at_once_when_the_device_is_not_one_the_s
     "desktop"`, a phone is told before anything else and has nothing to go on to; a computer gets
     the welcome."""
     from study.designs import get_design
-    from study.platforms import Pages, get_platform
+    from study.pages import Pages
+    from study.platforms import get_platform
     from study.plan import load_plan
 
     plan = load_plan(batch)

@@ -2,8 +2,8 @@
 behind one class (`base.Platform`) and one registry: `get_platform(name)`, `register_platform(platform)` at run time, and platforms another
 package declares under the entry-point group `gesture_study.platforms`."""
 
-from study.platforms.base import Arrival, Pages, Platform, local_videos, plain_id
 from core.registry import Registry
+from study.platforms.base import Arrival, Platform, plain_id
 
 PLATFORMS = Registry("platform", "gesture_study.platforms", {"mturk": "study.platforms.mturk:MTURK",
                                                                   "prolific": "study.platforms.prolific:PROLIFIC"})
@@ -19,4 +19,4 @@ def register_platform(platform: Platform) -> Platform:
     return PLATFORMS.register(platform() if isinstance(platform, type) else platform)
 
 
-__all__ = ["PLATFORMS", "Arrival", "Pages", "plain_id", "Platform", "get_platform", "local_videos", "register_platform"]
+__all__ = ["PLATFORMS", "Arrival", "plain_id", "Platform", "get_platform", "register_platform"]

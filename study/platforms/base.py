@@ -16,49 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 
-class Pages:
-    """A batch's pages as a platform asks for them: a slot's page, its data alone (base64), or the
-    page with a placeholder where the data goes (a platform's layout template)."""
-
-    def __init__(self, plan, design, platform):
-        from study.designs.base import encode_page_data, page_html
-
-        self.plan, self.design, self.submit = plan, design, platform.submit
-        self._encode, self._html = encode_page_data, page_html
-
-    def data(self, slot) -> dict:
-        from study.briefing import page_data as briefing
-        from study.submissions import BATCH_FIELD
-
-        # the form's fixed fields: the batch's id, so results reaching another batch are refused
-        submit = {**self.submit, "values": {BATCH_FIELD: self.plan.batch_id}}
-        data = {**self.design.page_data(self.plan, slot), "submit": submit}
-        if self.plan.briefing:  # a plan made before the briefing has none
-            data["briefing"] = briefing(self.plan, self.design, slot)
-        return data
-
-    def encoded(self, slot) -> str:
-        return self._encode(self.data(slot))
-
-    def html(self, slot) -> str:
-        return self._html(self.design, self.encoded(slot))
-
-    def layout(self, placeholder: str) -> str:
-        return self._html(self.design, placeholder)
-
-
-def local_videos(data, base: str):
-    """Page data with every video address under the batch's base URL pointed at the serving
-    server's own `/videos/` (a pilot, the study server)."""
-    if isinstance(data, dict):
-        return {k: local_videos(v, base) for k, v in data.items()}
-    if isinstance(data, list):
-        return [local_videos(v, base) for v in data]
-    if isinstance(data, str) and data.startswith(base):
-        return "/videos/" + data[len(base):]
-    return data
-
-
 @dataclass(frozen=True)
 class Arrival:
     """A participant arriving at the study server, as their platform's link names them."""
@@ -189,8 +146,9 @@ class Platform(ABC):
     def check_settings(self, settings: dict, where) -> None:
         """Refuse settings the platform would refuse (a UserError naming the key, `where("platform", key)`)."""
 
-    def batch_files(self, plan, pages: Pages) -> dict[str, str]:
-        """The files the batch needs on the platform: relative path -> text."""
+    def batch_files(self, plan, pages) -> dict[str, str]:
+        """The files the batch needs on the platform (`pages`: the batch's `study.pages.Pages`):
+        relative path -> text."""
         return {}
 
     @abstractmethod

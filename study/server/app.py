@@ -48,7 +48,8 @@ from starlette.routing import Route
 
 from study.designs import encode_page_data, page_html
 from study.exclusions import exclusion_rules, preview_exclusions
-from study.platforms import Arrival, Pages, local_videos, plain_id
+from study.pages import Pages, local_videos
+from study.platforms import Arrival, plain_id
 from study.platforms.export import export_text
 from study.server.limits import NO_LIMITS, ArrivalLimits, SlidingLimit, minutes
 from study.server.store import LEASE_SECONDS, LEFT_REASONS, AlreadyRecorded, HasLeft, SlotTaken
