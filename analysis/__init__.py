@@ -30,7 +30,7 @@ _WHERE = {
     "analyze_design": "design_report", "judgements": "design_report",
     "page_wilcoxon": "parallel", "rating_summary": "parallel", "significance_matrix": "parallel",
     "paired_comparisons": "repeated", "participant_means": "repeated", "rm_anova": "repeated",
-    "cronbach_alpha": "reliability", "Report": "report", "analyze": "report", "apa_p": "report",
+    "cronbach_alpha": "reliability", "Report": "reporting", "analyze": "report", "apa_p": "reporting",
     "PAPER_LIKE_EFFECTS": "simulate", "PAPER_LIKE_ITEMS": "simulate", "PAPER_LIKE_METHODS": "simulate",
     "SimulationConfig": "simulate", "power_analysis": "simulate",
     "simulate_ratings": "simulate",

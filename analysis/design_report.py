@@ -21,7 +21,7 @@ import pandas as pd
 
 from analysis.data import method_order, require_columns
 from analysis.errors import AnalysisError
-from analysis.report import Report, _check_out, _exclusions, _kept, apa_number, apa_p, write_report
+from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
 
 DESIGNS = ("parallel", "appropriateness", "pairwise")
 MEASURE = {"parallel": "score", "appropriateness": "response", "pairwise": "preferred"}
@@ -57,12 +57,12 @@ def analyze_design(responses: pd.DataFrame, design: str, out: str | Path | None 
     if design not in DESIGNS:
         raise AnalysisError(f"unknown design {design!r}; the side-by-side designs are {', '.join(DESIGNS)}")
     if out is not None:
-        _check_out(Path(out))
+        check_out(Path(out))
     require_columns(responses, ("participant", "sentence_id", "method", MEASURE[design]), f"the {design} analysis")
     if responses.empty:
         raise AnalysisError("no responses to analyse")
     if participants is not None:
-        responses = _kept(responses, participants, keep_excluded)
+        responses = kept_responses(responses, participants, keep_excluded)
     labels = labels or {}
     report = Report()
     b = report.blocks
@@ -72,7 +72,7 @@ def analyze_design(responses: pd.DataFrame, design: str, out: str | Path | None 
     if note:
         b.append(("p", note))
     if participants is not None:
-        report.tables["exclusions"] = _exclusions(participants)
+        report.tables["exclusions"] = exclusion_table(participants)
         kept = int(report.tables["exclusions"].set_index("reason").loc["kept", "participants"])
         b.append(("h2", "Participants"))
         b.append(("p", f"{len(participants)} took part, {kept} were kept"

@@ -28,21 +28,17 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
-import shutil
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from cli.demo_stages import (BASE_URL, SIMULATED, Stages, batch_reusable, check_out, clear_downstream, demo_corpus,
+                             set_line, stimulus_files)
 from cli.options import positive_float
 from core.errors import UserError
-from core.paths import check_output_folder, write_text_atomically
+from core.paths import write_text_atomically
 
 DEMO_SENTENCE = "so today i want to show you how we can hold the whole world in our hands and never give up on big ideas"
-BASE_URL = "https://example.org/gesture-study-demo"  # a placeholder: the demo's batch is piloted, not published
-MARK = ".gesture-study-demo"  # says OUT is a demo's folder, whose outputs a rerun may replace
-SIMULATED = "SIMULATED participants: no person rated these videos"
 
 
 def add_commands(commands, common) -> None:
@@ -84,26 +80,6 @@ FULL = DemoSize(None, 60, 0.25, None)
 QUICK = DemoSize(2, 20, 0.25, 12)
 
 
-class _Stages:
-    """Numbered stage headers, their times and whether each made or reused its outputs."""
-
-    def __init__(self, total: int):
-        self.total, self.done = total, []
-
-    @contextmanager
-    def __call__(self, title: str):
-        print(f"{len(self.done) + 1}/{self.total}. {title}", flush=True)
-        record = {"stage": title, "reused": False}
-        start = time.perf_counter()
-        yield record
-        record["seconds"] = round(time.perf_counter() - start, 1)
-        self.done.append(record)
-
-    @staticmethod
-    def note(text: str) -> None:
-        print("   " + str(text).replace("\n", "\n   "), flush=True)
-
-
 def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) -> dict:
     """Run the whole study on the embedded defaults into `out`; returns the summary (also
     `out/summary.json`)."""
@@ -112,15 +88,15 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
     from model.synthetic.corpus import SyntheticConfig
 
     out = Path(out)
-    _check_out(out)
+    check_out(out)
     size = QUICK if quick else FULL
     config = SyntheticConfig(hours=hours, seed=seed)
-    stage, note = _Stages(10), _Stages.note
+    stage, note = Stages(10), Stages.note
     started = time.perf_counter()
     summary: dict = {"quick": quick, "hours": hours, "seed": seed, "simulated": SIMULATED}
 
     with stage("corpus: the synthetic TED-format corpus and its Table I") as record:
-        corpus_dir, record["reused"] = _corpus(out, config)
+        corpus_dir, record["reused"] = demo_corpus(out, config)
         from model.corpus.stats import corpus_stats
         from model.corpus.ted import load_corpus
 
@@ -173,13 +149,13 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
         manifests, reused = {}, []
         for renderer, path in studies.items():
             folder = out / f"stimuli_{renderer}"
-            before = _stimulus_files(folder)
+            before = stimulus_files(folder)
             # the robot's videos in two processes: the renderer leaves a core part idle (1.35x the videos
             # a second on 2 cores, bench/bench_robot.py's machine); the stick figure's gain nothing
             workers = NAO_WORKERS if renderer == "nao" else 1
             manifests[renderer] = build_stimuli(load_study(path), folder, corpus=corpus, workers=workers,
                                                 log=lambda line: note(f"{renderer}: {line}"))
-            reused.append(before == _stimulus_files(folder))
+            reused.append(before == stimulus_files(folder))
         record["reused"] = all(reused)
         summary["stimuli"] = {r: {"folder": str(out / f"stimuli_{r}"), "videos": len(m["stimuli"])}
                               for r, m in manifests.items()}
@@ -189,9 +165,9 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
         from study.plan import load_plan
 
         study = load_study(studies["stick"])
-        record["reused"] = _batch_reusable(out / "batch", study, manifests["stick"], size)
+        record["reused"] = batch_reusable(out / "batch", study, manifests["stick"], size.participants)
         if not record["reused"]:
-            _clear_downstream(out)
+            clear_downstream(out)
             build_batch(study, out / "stimuli_stick", size.participants, BASE_URL, out / "batch")
         plan = load_plan(out / "batch")
         note(("reused the batch (same study file and stimuli)\n" if record["reused"] else "")
@@ -208,7 +184,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
         record["reused"] = all(r["reused"] for r in rounds) if rounds else not added  # none needed: as the crowd
         participants = pd.read_csv(out / "responses" / "participants.csv")
         kept = int((~participants["excluded"]).sum())
-        from analysis.report import exclusion_counts
+        from analysis.reporting import exclusion_counts
 
         reasons = exclusion_counts(participants.loc[participants["excluded"], "reason"])  # by rule, with its figures
         note(f"{len(participants)} simulated participants, {kept} kept; excluded for: "
@@ -240,35 +216,6 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
     write_text_atomically(out / "summary.json", json.dumps(summary, indent=1, ensure_ascii=False))
     _print_summary(out, summary)
     return summary
-
-
-def _check_out(out: Path) -> None:
-    check_output_folder(out, "--out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UserError(f"{out}: cannot create the output folder ({err.strerror}); choose another --out") from err
-    if not (out / MARK).exists():
-        if any(out.iterdir()):
-            raise UserError(f"{out} is not empty and not a demo's folder; choose another --out (a new or empty folder)")
-        (out / MARK).write_text("made by gesture-study demo: a rerun reuses and replaces what is here\n")
-
-
-def _corpus(out: Path, config) -> tuple[Path, bool]:
-    """The default corpus from the cache; another size or seed in OUT/corpus (the study file's
-    paths stay inside its folder)."""
-    from model.synthetic.corpus import SyntheticConfig, default_corpus, default_corpus_path, make_corpus
-
-    if config == SyntheticConfig():
-        cached = (default_corpus_path(config) / "synthetic.json").exists()
-        return default_corpus(config), cached
-    path = out / "corpus"
-    if (path / "synthetic.json").exists():
-        made_with = json.loads((path / "synthetic.json").read_text()).get("config", {})
-        if made_with.get("hours") != config.hours or made_with.get("seed") != config.seed:
-            raise UserError(f"{path} holds a corpus of other --hours or --seed; choose another --out")
-        return path, True
-    return make_corpus(path, config), False
 
 
 def _evaluation(out: Path, corpus_dir: Path, corpus, seed: int, max_clips: int | None) -> tuple[dict, bool]:
@@ -312,49 +259,17 @@ def _write_studies(out: Path, corpus, config, size: DemoSize) -> dict[str, Path]
         if len(ids) < size.shortest_sentences:
             raise UserError(f"the corpus's test split has {len(ids)} sentences of 6 words or more; --quick needs "
                             f"{size.shortest_sentences}: give a larger --hours")
-        text = _set(text, "draw", f"ids = {json.dumps(ids)}  # the demo's --quick: its shortest test sentences")
+        text = set_line(text, "draw", f"ids = {json.dumps(ids)}  # the demo's --quick: its shortest test sentences")
     if config != SyntheticConfig():
-        text = _set(text, "corpus", 'corpus = "corpus"  # the demo\'s own corpus (--hours, --seed)')
+        text = set_line(text, "corpus", 'corpus = "corpus"  # the demo\'s own corpus (--hours, --seed)')
     paths = {}
     for renderer in ("stick", "nao"):
         path = out / f"study_{renderer}.toml"
-        wanted = _set(text, "renderer", f'renderer = "{renderer}"')
+        wanted = set_line(text, "renderer", f'renderer = "{renderer}"')
         if not path.exists() or path.read_text() != wanted:
             write_text_atomically(path, wanted)
         paths[renderer] = path
     return paths
-
-
-def _set(text: str, key: str, line: str) -> str:
-    """The study file's text with the line of `key` replaced."""
-    new, n = re.subn(rf"^{key} = .*$", line.replace("\\", r"\\"), text, count=1, flags=re.M)
-    assert n == 1, f"the shipped study file has no {key} line"
-    return new
-
-
-def _batch_reusable(batch: Path, study, manifest: dict, size: DemoSize) -> bool:
-    """Whether OUT/batch was built from this study file, these stimuli and these settings."""
-    from study.batch import opaque_name
-    from study.plan import load_plan
-
-    try:
-        plan = load_plan(batch)
-    except UserError:
-        return False
-    return (plan.study_sha256 == hashlib.sha256(study.text.encode()).hexdigest()
-            and len(plan.slots) == size.participants and plan.base_url == BASE_URL
-            and set(plan.videos) == {opaque_name(e) for e in manifest["stimuli"]})
-
-
-def _clear_downstream(out: Path, keep_batch: bool = False) -> None:
-    """A new batch (or new answers to it): the old simulated results, responses, top-ups and
-    analysis go (the demo's own outputs: `_check_out` made sure OUT is a demo's folder)."""
-    for path in [*([] if keep_batch else [out / "batch"]), out / "responses", out / "analysis", *out.glob("topup*"),
-                 *out.glob("results_*.csv")]:
-        if path.is_dir():
-            shutil.rmtree(path)
-        elif path.exists():
-            path.unlink()
 
 
 def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive: float, seed: int, note) -> int:
@@ -374,7 +289,7 @@ def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive:
             raise RuntimeError(f"{results} was simulated with other answers after its batch's were ingested")
         note(f"{results.name} has other answers than when it was ingested: the responses are made anew")
         kept = results.read_bytes()
-        _clear_downstream(out, keep_batch=True)
+        clear_downstream(out, keep_batch=True)
         results.write_bytes(kept)
     done = ingest([results], batch, out / "responses")
     if done.problems:
@@ -411,13 +326,6 @@ def _top_ups(out: Path, size: DemoSize, seed: int, note) -> list[dict]:
     note("every slot has a kept participant: the design's balance is back" if not short else
          f"after {len(rounds)} top-ups, slots {', '.join(map(str, short))} still have no kept participant")
     return rounds
-
-
-def _stimulus_files(folder: Path) -> list:
-    """The stimulus set's finished files (name, sha256), as its manifest lists them."""
-    from study.stimulus_set import read_manifest
-
-    return [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]] if folder.is_dir() else []
 
 
 def _print_summary(out: Path, summary: dict) -> None:

@@ -23,7 +23,6 @@ import json
 import re
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 from core.paths import write_text_atomically
 
@@ -40,7 +39,8 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
     import pandas as pd
 
     from analysis import analyze, read_responses, read_study
-    from cli.demo import BASE_URL, SIMULATED, _batch_reusable, _check_out, _clear_downstream, _corpus, _Stages
+    from cli.demo_stages import (BASE_URL, SIMULATED, Stages, batch_reusable, check_out, clear_downstream, demo_corpus,
+                                 stimulus_files)
     from cli.study import answer_model
     from model.corpus.ted import load_corpus
     from model.synthetic.corpus import SyntheticConfig
@@ -52,15 +52,15 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
     from study.study_file import load_study
 
     out = Path(out)
-    _check_out(out)
+    check_out(out)
     config = SyntheticConfig(hours=hours, seed=seed)
-    stage, note = _Stages(6), _Stages.note
+    stage, note = Stages(6), Stages.note
     started = time.perf_counter()
     participants = PARTICIPANTS[quick]
     summary: dict = {"design": design, "quick": quick, "hours": hours, "seed": seed, "simulated": SIMULATED}
 
     with stage("corpus: the synthetic TED-format corpus") as record:
-        corpus_dir, record["reused"] = _corpus(out, config)
+        corpus_dir, record["reused"] = demo_corpus(out, config)
         corpus = load_corpus(corpus_dir, progress=True)
         note(f"{corpus_dir} ({'from the cache' if record['reused'] else 'generated'})")
 
@@ -68,15 +68,15 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
         study_path = _write_study(out, design, corpus, config, quick)
         study = load_study(study_path)
         folder = out / "stimuli"
-        before = _files(folder)
+        before = stimulus_files(folder)
         manifest = build_stimuli(study, folder, corpus=corpus, log=note)
-        record["reused"] = before == _files(folder)
+        record["reused"] = before == stimulus_files(folder)
         summary["stimuli"] = {"folder": str(folder), "videos": len(manifest["stimuli"]), "study": str(study_path)}
 
     with stage(f"batch: the counterbalanced MTurk batch of {design} pages") as record:
-        record["reused"] = _batch_reusable(out / "batch", study, manifest, SimpleNamespace(participants=participants))
+        record["reused"] = batch_reusable(out / "batch", study, manifest, participants)
         if not record["reused"]:
-            _clear_downstream(out)
+            clear_downstream(out)
             build_batch(study, folder, participants, BASE_URL, out / "batch")
         plan = load_plan(out / "batch")
         note(balance_table(plan))
@@ -90,7 +90,7 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
         done = ingest([results], out / "batch", out / "responses")
         record["reused"] = not done.added
         kept = pd.read_csv(out / "responses" / "participants.csv")
-        from analysis.report import exclusion_counts
+        from analysis.reporting import exclusion_counts
 
         reasons = exclusion_counts(kept.loc[kept["excluded"], "reason"])
         note(f"{len(done.added)} added, {len(done.already)} already there; {int((~kept['excluded']).sum())} of "
@@ -125,7 +125,7 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
 def _write_study(out: Path, design: str, corpus, config, quick: bool) -> Path:
     """The design's shipped study file (the two shortest test sentences with --quick)."""
     from baselines.ground_truth import sentence_id
-    from cli.demo import _set
+    from cli.demo_stages import set_line
     from model.synthetic.corpus import SyntheticConfig
     from study.study_file import default_study_text
 
@@ -133,21 +133,15 @@ def _write_study(out: Path, design: str, corpus, config, quick: bool) -> Path:
     if quick:
         clips = sorted(corpus.split("test"), key=lambda c: (c.motion.duration, sentence_id(c)))
         ids = [sentence_id(c) for c in clips[:2]]
-        text = _set(text, "draw", f"ids = {json.dumps(ids)}  # the demo's --quick: its shortest test sentences")
+        text = set_line(text, "draw", f"ids = {json.dumps(ids)}  # the demo's --quick: its shortest test sentences")
         text = re.sub(r"^sentences_per_participant = \d+", "sentences_per_participant = "
                       f"{1 if design == 'pairwise' else 2}", text, count=1, flags=re.M)
     if config != SyntheticConfig():
-        text = _set(text, "corpus", 'corpus = "corpus"  # the demo\'s own corpus (--hours, --seed)')
+        text = set_line(text, "corpus", 'corpus = "corpus"  # the demo\'s own corpus (--hours, --seed)')
     path = out / f"study_{design}.toml"
     if not path.exists() or path.read_text() != text:
         write_text_atomically(path, text)
     return path
-
-
-def _files(folder: Path) -> list:
-    from study.stimulus_set import read_manifest
-
-    return [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]] if folder.is_dir() else []
 
 
 def _effects_text(effects: dict) -> str:

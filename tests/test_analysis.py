@@ -13,7 +13,7 @@ import analysis
 from analysis import (AnalysisError, analyze, anova_oneway, cronbach_alpha, eta_squared_ci, fisher_lsd, friedman_test,
                       index_scores, mixed_model, pairwise_effect_sizes, power_analysis, simulate_ratings, wilcoxon_holm)
 from analysis.figure import significance_marker
-from analysis.report import apa_p
+from analysis.reporting import apa_p
 from cli.main import main
 
 

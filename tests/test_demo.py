@@ -257,18 +257,19 @@ def test_another_corpus_size_lives_in_the_demos_folder_where_its_study_files_fin
     from core.errors import UserError
     from model.synthetic.corpus import SyntheticConfig
     from model.corpus.ted import load_corpus
-    from cli.demo import QUICK, _corpus, _write_studies
+    from cli.demo import QUICK, _write_studies
+    from cli.demo_stages import demo_corpus
     from study.study_file import load_study
 
     with pytest.raises(UserError, match="test split has 0 sentences of 6 words or more; --quick needs 2: give a larger"):
-        _write_studies(tmp_path, load_corpus(_corpus(tmp_path / "tiny", SyntheticConfig(0.02, seed=3))[0],
+        _write_studies(tmp_path, load_corpus(demo_corpus(tmp_path / "tiny", SyntheticConfig(0.02, seed=3))[0],
                                              progress=False), SyntheticConfig(0.02, seed=3), QUICK)
     config = SyntheticConfig(hours=0.3, seed=4)
-    path, reused = _corpus(tmp_path, config)
+    path, reused = demo_corpus(tmp_path, config)
     assert path == tmp_path / "corpus" and not reused and (path / "synthetic.json").exists()
-    assert _corpus(tmp_path, config) == (path, True)
+    assert demo_corpus(tmp_path, config) == (path, True)
     with pytest.raises(UserError, match="holds a corpus of other --hours or --seed; choose another --out"):
-        _corpus(tmp_path, SyntheticConfig(hours=0.4, seed=4))
+        demo_corpus(tmp_path, SyntheticConfig(hours=0.4, seed=4))
     studies = _write_studies(tmp_path, load_corpus(path, progress=False), config, QUICK)
     for renderer, study_path in studies.items():
         study = load_study(study_path)

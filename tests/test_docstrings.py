@@ -7,7 +7,7 @@ import importlib
 import pytest
 
 MODULES = ["analysis.ordinal_mixed", "core.types", "core.paths", "study.counterbalance", "core.chunking", "model.pca", "model.seq2seq.generate", "analysis", "analysis.anova", "analysis.data",
-           "analysis.figure", "analysis.reliability", "analysis.report", "analysis.simulate", "robot_sim.nao", "robot_sim.lifting",
+           "analysis.figure", "analysis.reliability", "analysis.report", "analysis.reporting", "analysis.simulate", "robot_sim.nao", "robot_sim.lifting",
            "study.simulate_workers", "study.submissions", "study.questionnaire", "core.errors", "analysis.preference",
            "analysis.parallel", "analysis.appropriateness", "analysis.design_figures", "analysis.planning",
            "analysis.design_report", "study.designs.appropriateness", "analysis.repeated", "analysis.correction"]
