@@ -10,7 +10,6 @@ takes them from the `study.json` ingestion writes beside the responses (`read_st
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import pandas as pd

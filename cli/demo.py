@@ -36,7 +36,7 @@ from cli.demo_stages import (BASE_URL, SIMULATED, Stages, batch_reusable, check_
                              set_line, stimulus_files)
 from cli.options import positive_float
 from core.errors import UserError
-from core.paths import write_text_atomically
+from core.paths import check_output_folder, write_text_atomically
 
 DEMO_SENTENCE = "so today i want to show you how we can hold the whole world in our hands and never give up on big ideas"
 
