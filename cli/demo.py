@@ -303,7 +303,8 @@ def _simulate_and_ingest(out: Path, batch: Path, participants: int, inattentive:
 
 def _top_ups(out: Path, size: DemoSize, seed: int, note) -> list[dict]:
     """Top-up rounds until every slot has a kept participant (or the rounds run out)."""
-    from study.plan import PLAN_FILE, load_plan
+    from study.batch_folder import PLAN_FILE
+    from study.plan import load_plan
     from study.topup import kept_slots, top_up
 
     rounds, parent = [], out / "batch"

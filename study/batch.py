@@ -23,7 +23,8 @@ from core.errors import UserError
 from core.paths import atomic_folder, write_text_atomically
 from study.designs import get_design
 from study.pages import Pages
-from study.plan import PLAN_FILE, Plan, Sentence, Shown, Slot
+from study.batch_folder import PLAN_FILE, VIDEOS
+from study.plan import Plan, Sentence, Shown, Slot
 from study.platforms import get_platform
 
 
@@ -107,9 +108,9 @@ def write_batch(plan: Plan, videos: dict[str, Path], out: str | Path, private: d
     platform = get_platform(plan.platform)
     files = platform.batch_files(plan, Pages(plan, get_design(plan.design), platform))
     with atomic_folder(out, record=PLAN_FILE) as tmp:
-        (tmp / "videos").mkdir()
+        (tmp / VIDEOS).mkdir()
         for opaque, source in videos.items():
-            shutil.copyfile(source, tmp / "videos" / opaque)
+            shutil.copyfile(source, tmp / VIDEOS / opaque)
         for name, text in files.items():
             (tmp / name).parent.mkdir(parents=True, exist_ok=True)
             (tmp / name).write_text(text, encoding="utf-8")

@@ -45,6 +45,7 @@ from core.file_sets import recover, replaced_together
 from core.paths import write_text_atomically
 from core.processes import folder_lock
 from core.spreadsheet import spreadsheet_safe_table, spreadsheet_unsafe_row, write_csv
+from study.batch_folder import DATABASE_FILE, KEY_FILE, PARTICIPANTS_FILE
 from study.definitions import (ASSIGNMENT_COLUMNS, colour_of, label_of, PARTICIPANT_COLUMNS, PROBLEM_COLUMNS,
                                response_columns)
 from study.designs import get_design
@@ -53,9 +54,6 @@ from study.platforms import get_platform
 from study.platforms.export import is_export, read_export
 from study.submissions import answers_digest, check_submission
 
-KEY_FILE = ".pseudonym_key"  # in the batch folder; outputs never hold it
-PARTICIPANTS_FILE = ".past_workers"  # in the batch folder: the platform ids that took part (this batch and before)
-KEEP_OUT_FILE = ".keep_out"  # in a top-up's folder: the ids it keeps out, fixed when it is made
 JOURNAL = ".ingest-journal"  # in the responses folder while an ingest replaces its tables (`core.file_sets`)
 OUTPUTS = ("responses.csv", "responses.parquet", "assignments.csv", "participants.csv", "problems.csv", "study.json")
 
@@ -154,7 +152,7 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path, db: st
 
 
 def _server_submissions(plan, batch: Path, db: str) -> list:
-    from study.server.store import DATABASE_FILE, Store
+    from study.server.store import Store
 
     if not db and not (batch / DATABASE_FILE).is_file():
         raise UserError(f"{{param}}: {batch} has no study server database ({DATABASE_FILE}); serve the batch first "

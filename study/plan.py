@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from core.errors import UserError
+from study.batch_folder import PLAN_FILE
 from study.submissions import whole_number
 
-PLAN_FILE = "batch.json"
 PLAN_VERSION = 2
 
 

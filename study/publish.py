@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from study.ingest import KEEP_OUT_FILE, read_people
+from study.batch_folder import KEEP_OUT_FILE
+from study.ingest import read_people
 from study.plan import load_plan
 from study.platforms import get_platform
 

@@ -26,7 +26,8 @@ from pathlib import Path
 
 from core.errors import UserError
 from study.batch import new_batch_id, write_batch
-from study.ingest import KEEP_OUT_FILE, KEY_FILE, PARTICIPANTS_FILE, past_participants, people_text
+from study.batch_folder import KEEP_OUT_FILE, KEY_FILE, PARTICIPANTS_FILE, video_path
+from study.ingest import past_participants, people_text
 from study.plan import Plan, load_plan
 
 
@@ -83,7 +84,7 @@ def top_up(batch: str | Path, responses: str | Path, out: str | Path) -> tuple[P
         used = plan.served()
         people = people_text(past_participants(batch))
         private = {KEY_FILE: (batch / KEY_FILE).read_text(), PARTICIPANTS_FILE: people, KEEP_OUT_FILE: people}
-        write_batch(plan, {v: batch / "videos" / v for v in sorted(used)}, out, private=private)
+        write_batch(plan, {v: video_path(batch, v) for v in sorted(used)}, out, private=private)
     return plan, kept
 
 

@@ -395,6 +395,11 @@ def test_hostile_ids_go_through_every_ingest_route_top_up_and_block_list_unchang
     prolific = load_plan(prolific_batch)  # the block list a Prolific top-up's draft study carries
     blocked = study_request(prolific, read_people(tmp_path / "topup" / ".keep_out"))["filters"][0]["selected_values"]
     assert set(blocked) == everyone
+    from study.batch_folder import PRIVATE
+
+    private = [path for folder_ in (folder, tmp_path / "topup") for path in folder_.iterdir() if path.name in PRIVATE]
+    assert {p.name for p in private} == set(PRIVATE)  # the database, the key, the ids taken part, the keep-out list
+    assert {oct(p.stat().st_mode & 0o777) for p in private} == {"0o600"}
     old = tmp_path / "old_list"  # a list an older version wrote: plain ids, the others JSON with U+2028 raw
     old.write_text('PLAIN1\n"two words"\n"ls\u2028id"\n', encoding="utf-8")
     assert read_people(old) == ["PLAIN1", "two words", "ls\u2028id"]

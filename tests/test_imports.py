@@ -56,7 +56,7 @@ def test_light_modules_do_not_import_torch():
 
 
 def test_the_plan_the_scale_and_the_unflip_each_live_in_one_place():
-    """`batch.json` is named (and so read) by study/plan.py alone; the questionnaire's scale is
+    """`batch.json` is named by the batch folder's layout alone (study/batch_folder.py); the questionnaire's scale is
     defined once and the unflip written once (study/questionnaire.py)."""
     named, scales, unflips = [], [], []
     for package in sorted(OURS):
@@ -73,7 +73,7 @@ def test_the_plan_the_scale_and_the_unflip_each_live_in_one_place():
                 if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Sub) and \
                         isinstance(node.left, ast.Constant) and node.left.value == 6:  # "6 - answer", by hand
                     unflips.append(where)
-    assert named == ["study/plan.py"]
+    assert named == ["study/batch_folder.py"]
     assert scales == ["study/questionnaire.py"] and unflips == ["study/questionnaire.py"]
 
 

@@ -119,3 +119,14 @@ def test_an_external_question_needs_the_servers_https_address(tmp_path, extra, s
     with pytest.raises(UserError) as err:
         study_and_manifest(tmp_path, extra)
     assert says in str(err.value)
+
+
+def test_a_publishing_record_that_cannot_be_read_stops_publishing_in_one_line(tmp_path):
+    """Taken for "not published", a damaged record would publish the batch a second time."""
+    batch, _ = a_batch(tmp_path)
+    (batch / "published.json").write_text('{"hits": {"0": {"HITId": "HIT0"')  # cut off mid-write by an old copy
+    client, stubber = stubbed_client()  # no call expected: any would fail the stub
+    with stubber, pytest.raises(UserError, match=r"published.json: cannot read the batch's publishing record \("
+                                                 r".*\); restore it from a backup"):
+        publish(batch, client=client, log=lambda *a: None)
+    stubber.assert_no_pending_responses()

@@ -36,8 +36,9 @@ from datetime import datetime
 from pathlib import Path
 
 from core.errors import UserError
-from core.paths import atomic_output, write_text_atomically
+from core.paths import atomic_output
 from core.spreadsheet import csv_text
+from study.batch_folder import PUBLISHED, read_published, save_published
 from study.platforms.base import check_devices, Arrival, Platform, plain_id, read_results_csv, row_submission
 from study.submissions import Submission, seconds_of
 
@@ -157,8 +158,8 @@ class MTurk(Platform):
         from botocore.exceptions import BotoCoreError, ClientError, NoCredentialsError
 
         where = "live" if live else "sandbox"
-        record_path = batch / "published.json"
-        record = json.loads(record_path.read_text()) if record_path.exists() else {"hits": {}}
+        record_path = batch / PUBLISHED
+        record = read_published(batch) or {"hits": {}}
         if record.get("hits") and record.get("where") not in (None, where):
             raise UserError(f"{batch} was published to the {record['where']}; a batch goes to one place "
                             "(build another for the other)")
@@ -180,7 +181,7 @@ class MTurk(Platform):
             hit = _create_hit(client, hit_request(plan, slot, question, qualification), f"HIT {slot.number}")
             record["hits"][str(slot.number)] = {"HITId": hit["HITId"], "HITTypeId": hit.get("HITTypeId", ""),
                                                 "HITGroupId": hit.get("HITGroupId", "")}
-            _save(record, record_path)
+            save_published(batch, record)
         log(f"{len(record['hits'])} HITs in the {where}; their ids are in {record_path}")
         return record
 
@@ -203,7 +204,7 @@ class MTurk(Platform):
         hit = _create_hit(client, {**request, "MaxAssignments": slots}, "the HIT")
         record["hits"]["external"] = {"HITId": hit["HITId"], "HITTypeId": hit.get("HITTypeId", ""),
                                       "HITGroupId": hit.get("HITGroupId", ""), "assignments": slots}
-        _save(record, record_path)
+        save_published(batch, record)
         log(f"1 HIT with {slots} assignments in the {where}, framing {plan.platform_settings['server_url']}/start; "
             f"its id is in {record_path}")
         return record
@@ -324,10 +325,6 @@ def hit_request(plan, slot, question: str, keep_out: str | None = None) -> dict:
             "UniqueRequestToken": f"{plan.batch_id}-{slot.number if slot else 'external'}"}
 
 
-def _save(record: dict, path: Path) -> None:
-    write_text_atomically(path, json.dumps(record, indent=1))
-
-
 def _keep_out(client, batch: Path, plan, record: dict, workers: list[str], log) -> str | None:
     """A top-up's qualification type, granted to every past worker; its id (None: nobody to keep out)."""
     from botocore.exceptions import ClientError
@@ -350,7 +347,7 @@ def _keep_out(client, batch: Path, plan, record: dict, workers: list[str], log) 
             if not ids:
                 raise
             done["qualification"] = ids[0]
-        _save(record, batch / "published.json")
+        save_published(batch, record)
     for worker in workers[done["granted"] + done["unknown"]:]:
         try:
             client.associate_qualification_with_worker(QualificationTypeId=done["qualification"], WorkerId=worker,
@@ -360,7 +357,7 @@ def _keep_out(client, batch: Path, plan, record: dict, workers: list[str], log) 
             if "does not exist" not in str(err).lower():
                 raise
             done["unknown"] += 1  # a WorkerId MTurk does not know (a simulated one): nobody to keep out
-        _save(record, batch / "published.json")
+        save_published(batch, record)
     log(f"{done['granted']} past workers kept out by qualification {done['qualification']}"
         + (f" ({done['unknown']} WorkerIds MTurk does not know)" if done["unknown"] else ""))
     return done["qualification"]

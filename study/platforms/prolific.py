@@ -31,7 +31,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from core.errors import UserError
-from core.paths import write_text_atomically
+from study.batch_folder import PUBLISHED, read_published, save_published
 from study.platforms.base import Arrival, Platform, check_devices, plain_id
 from study.platforms.export import read_export, write_export
 
@@ -131,8 +131,7 @@ class Prolific(Platform):
         if not plan.platform_settings["server_url"]:
             raise UserError("[platform] server_url is empty: Prolific sends participants to the study server's public "
                             "address; give it in the study file and build the batch again")
-        record_path = batch / "published.json"
-        record = json.loads(record_path.read_text()) if record_path.exists() else {}
+        record = read_published(batch)
         owned = client is None
         client = prolific_client() if owned else client
         try:
@@ -141,20 +140,20 @@ class Prolific(Platform):
                 found = _existing(client, body["internal_name"])
                 study = found or _call(client, "POST", "studies/", json=body)
                 record = {"where": "draft", "study": study["id"], "keep_out": len(keep_out)}
-                _save(record, record_path)
+                save_published(batch, record)
                 log(f"{'found' if found else 'created'} the draft study {study['id']} on Prolific "
                     f"({body['total_available_places']} places)")
             if live and record["where"] != "live":
                 _call(client, "POST", f"studies/{record['study']}/transition/", json={"action": "PUBLISH"})
                 record["where"] = "live"
-                _save(record, record_path)
+                save_published(batch, record)
                 log(f"published study {record['study']} on Prolific: participants can start it now")
         finally:
             if owned:
                 client.close()
         if record["where"] == "draft":
             log(f"the study is a draft: check it on Prolific, then publish there or with --live; its id is in "
-                f"{record_path}")
+                f"{batch / PUBLISHED}")
         return record
 
 
@@ -162,8 +161,8 @@ def published_study(plan) -> str:
     """The id of the batch's study on Prolific, as `batch publish` recorded it ("" before), read at
     each arrival, so a study published while the server runs is checked from then on."""
     try:
-        return str(json.loads((Path(plan.folder) / "published.json").read_text()).get("study") or "")
-    except (OSError, ValueError, AttributeError, TypeError):
+        return str(read_published(plan.folder).get("study") or "")
+    except UserError:  # a record that cannot be read: `batch publish` says so; arrivals are not checked
         return ""
 
 
@@ -261,10 +260,6 @@ def _blocklist_filter(client) -> str:
     raise UserError("Prolific lists no participant block list among this account's filters, so past participants "
                     "cannot be kept out from here: create the study on Prolific's own page with the ids of the "
                     "top-up's .keep_out file under Custom Blocklist")
-
-
-def _save(record: dict, path: Path) -> None:
-    write_text_atomically(path, json.dumps(record, indent=1))
 
 
 PROLIFIC = Prolific()

@@ -46,6 +46,7 @@ from starlette.responses import (FileResponse, HTMLResponse, JSONResponse, Plain
                                  Response)
 from starlette.routing import Route
 
+from study.batch_folder import video_path
 from study.designs import encode_page_data, page_html
 from study.exclusions import exclusion_rules, preview_exclusions
 from study.pages import Pages, local_videos
@@ -244,7 +245,7 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
 
     async def video(request: Request) -> Response:
         name = request.path_params["name"]
-        path = batch / "videos" / name
+        path = video_path(batch, name)
         if name not in served or not path.is_file():  # the plan's own files only
             return PlainTextResponse("not found", status_code=404)
         response = FileResponse(path, media_type="audio/wav" if name.endswith(".wav") else "video/mp4")

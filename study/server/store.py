@@ -30,10 +30,10 @@ from sqlalchemy import and_, func, or_, select, update
 from sqlalchemy.exc import IntegrityError, OperationalError
 
 from core.errors import UserError
+from study.batch_folder import DATABASE_FILE
 from study.server import schema
 from study.server.schema import leases, progress, refusals, slots, submissions
 
-DATABASE_FILE = "study.sqlite"  # in the batch folder, the default database
 LEASE_SECONDS = 3600.0  # how long a participant holds a slot before it is offered again
 REFUSAL_DETAIL = 2000  # characters of a refused request kept with the reason
 
