@@ -1,7 +1,8 @@
 """The `gesture-study` command line: one entry point, each step also a Python function.
 
-One module per command group (`cli.corpus`, `cli.model`, `cli.stimulus`, `cli.figures`,
-`cli.robot`, `cli.study`, `cli.analyze`, `cli.demo`), options they share in `cli.options`. Mistakes
+One module per command group (`cli.demo`, `cli.corpus`, `cli.study`, `cli.serve`, `cli.robot`,
+`cli.figures`, `cli.model`, `cli.stimulus`, `cli.analyze`: `GROUPS`, the order `--help` lists
+them in), options they share in `cli.options`. Mistakes
 a user can fix end with a one-line message naming the fix and exit code 2; `--debug` shows the
 traceback instead. A library error names the parameter at fault (`core.errors.UserError`); here it
 names the command's flag: the option of that name, or the command's own `flags` for a parameter
