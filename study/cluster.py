@@ -50,8 +50,8 @@ def parse_cluster(text: str | None) -> str | int | None:
 
 class Encoders:
     """Submit videos to encode and collect them as they finish, wherever they run. `submit(fn,
-    job)` returns a `concurrent.futures.Future`; `capacity` says how many may be in flight at once
-    (so the client never holds the whole set's stimuli)."""
+    job)` (a `study.stimuli.EncodeJob`) returns a `concurrent.futures.Future`; `capacity` says how
+    many may be in flight at once (so the client never holds the whole set's stimuli)."""
 
     def __init__(self, pool=None, client=None, folder: Path | None = None, capacity: int = 1):
         self.pool, self.client, self.folder, self.capacity = pool, client, folder, capacity
@@ -65,8 +65,7 @@ class Encoders:
     def submit(self, fn, job) -> Future:
         if self.client is None:
             return self.pool.submit(fn, job)
-        stimulus = job[0]
-        wav = Path(stimulus.speech.wav_path).read_bytes()  # shipped: the speech cache is the client's
+        wav = Path(job.stimulus.speech.wav_path).read_bytes()  # shipped: the speech cache is the client's
         task = self.client.submit(_run_shipped, fn, job, wav, str(self.folder), self.token, self.version,
                                   pure=False)
         # a Dask future as a concurrent one, settled (in the client's thread) when the task ends
@@ -80,7 +79,7 @@ class Encoders:
                 future.set_result(done.result())
             except BaseException as err:  # the task's error, a worker that died too often, a cancellation
                 if type(err).__name__ == "KilledWorker":
-                    err = UserError(f"{Path(job[1]).name}: every worker that took it died while encoding it "
+                    err = UserError(f"{Path(job.path).name}: every worker that took it died while encoding it "
                                     f"({err}); look at the workers' logs (memory, time limits), then build again")
                 future.set_exception(err)
 
@@ -203,12 +202,11 @@ def _run_shipped(fn, job, wav: bytes, folder: str, token: str, version: str):
     problem = _check_worker(folder, token, version)
     if problem:
         raise UserError(f"--cluster: worker on {os.uname().nodename}: {problem}")
-    stimulus = job[0]
     with tempfile.TemporaryDirectory(prefix="gesture-study-task-") as here:
         wav_path = Path(here) / "speech.wav"
         wav_path.write_bytes(wav)
-        shipped = replace(stimulus, speech=replace(stimulus.speech, wav_path=wav_path))
-        return fn((shipped, *job[1:]))
+        speech = replace(job.stimulus.speech, wav_path=wav_path)
+        return fn(replace(job, stimulus=replace(job.stimulus, speech=speech)))
 
 
 def dask_setup(worker) -> None:

@@ -209,6 +209,23 @@ def corpus_pace(corpus) -> float:
     return words / seconds
 
 
+@dataclass(frozen=True)
+class EncodeJob:
+    """One stimulus video to encode, in this process, a worker process or a cluster's worker (so
+    it is plain data: picklable, its speech a file the cluster ships): `write_stimulus_video`'s
+    arguments."""
+
+    stimulus: Stimulus
+    path: str  # the video's final name
+    renderer: str = "stick"
+    retarget: str = "ik"
+    size: tuple[int, int] = FRAME_SIZE
+
+    def encode(self):
+        """The video, written (`write_stimulus_video`)."""
+        return write_stimulus_video(self.stimulus, self.path, self.renderer, self.retarget, self.size)
+
+
 def write_stimulus_video(stimulus: Stimulus, path: str | Path, renderer: str = "stick", retarget: str = "ik",
                          size: tuple[int, int] = FRAME_SIZE):
     """The stimulus as an mp4 with its speech, `size` (width, height) pixels: the stick figure

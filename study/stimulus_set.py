@@ -143,7 +143,7 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
     from tqdm import tqdm
 
     from study.cluster import wait_for_room
-    from study.stimuli import make_mismatched, make_stimulus
+    from study.stimuli import EncodeJob, make_mismatched, make_stimulus
 
     todo = [w for w in asked if _key_of(w, study.renderer) not in entries]
     if asked:
@@ -173,7 +173,7 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
                 stimulus, held = make_mismatched(sentence.text, method, other.text, methods, sentence=sentence.id,
                                                  other=other.id, **options)
             name = stimulus_name(sentence, method, study.renderer, other)
-            job = (stimulus, str(out / name), study.renderer, study.retarget, study.size)
+            job = EncodeJob(stimulus, str(out / name), study.renderer, study.retarget, study.size)
             entry = {"sentence_id": sentence.id, "text": sentence.text, "method": method, "renderer": study.renderer,
                      "seed": study.seed, "video": name, "duration": round(stimulus.speech.duration, 4),
                      **({"audio": Path(sentence.audio).name} if stimulus.speech.recorded else
@@ -215,12 +215,9 @@ def _key_of(wanted: tuple, renderer: str) -> tuple:
 
 
 def _encode_one(job) -> dict | None:
-    """One video (in a worker process or this one); a robot video's fidelity (`robot_sim.ik.quality`),
-    rounded for the manifest."""
-    from study.stimuli import write_stimulus_video
-
-    stimulus, path, renderer, retarget, size = job
-    made = write_stimulus_video(stimulus, path, renderer, retarget, size)
+    """One video (`study.stimuli.EncodeJob`, in a worker process or this one); a robot video's
+    fidelity (`robot_sim.ik.quality`), rounded for the manifest."""
+    made = job.encode()
     quality = getattr(made, "quality", None)
     if not quality:
         return None

@@ -197,7 +197,7 @@ def test_a_failed_video_stops_the_build_and_the_finished_ones_are_kept(small_cor
 
 
 def _encode_or_fail_on_random(job):  # at module level: a worker process runs it
-    if "__random__" in job[1]:
+    if "__random__" in job.path:
         raise UserError("no video for random")
     return encode_one(job)
 
