@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from baselines.ground_truth import sentence_id
+from model.corpus.ted import sentence_id
 from baselines.registry import GENERATIVE_METHODS, get_method
 from core.errors import UserError
 

@@ -8,15 +8,7 @@ import warnings
 from baselines.registry import Method
 from core.errors import UserError, UserNotice
 from core.types import Motion, Transcript
-
-
-def sentence_id(clip) -> str:
-    return f"{clip.vid}:{clip.clip_index}"
-
-
-def sentence_ids(corpus, split: str = "test") -> list[str]:
-    """The ids ("vid:clip_index") of the sentences a study can use: the test split's clips."""
-    return [sentence_id(c) for c in corpus.split(split)]
+from model.corpus.ted import sentence_id
 
 
 MAX_STRETCH = 1.5  # beyond this speed-up or slow-down, generate warns

@@ -26,7 +26,7 @@ def main():
 
 def measure(how: str, n_sentences: int) -> None:
 
-    from baselines.ground_truth import sentence_id
+    from model.corpus.ted import sentence_id
     from core.types import Transcript
     from model.corpus.source import CorpusSource
     from robot_sim.lifting import lift

@@ -58,7 +58,7 @@ def _run_stats(args) -> None:
 
 
 def _run_sentences(args) -> None:
-    from baselines.ground_truth import sentence_id
+    from model.corpus.ted import sentence_id
 
     clips = corpus_source(args).load(progress=not args.json, splits=(args.split,)).split(args.split)
     rows = [{"id": sentence_id(c), "seconds": round(c.motion.duration, 2), "words": c.transcript.text} for c in clips]

@@ -247,7 +247,7 @@ def _evaluation(out: Path, corpus_dir: Path, corpus, seed: int, max_clips: int |
 
 def _write_studies(out: Path, corpus, config, size: DemoSize) -> dict[str, Path]:
     """The demo's study files: the paper's (stick figures) and the same with the simulated NAO."""
-    from baselines.ground_truth import sentence_id
+    from model.corpus.ted import sentence_id
     from model.synthetic.corpus import SyntheticConfig
     from study.study_file import default_study_text
 

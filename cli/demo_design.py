@@ -124,7 +124,7 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
 
 def _write_study(out: Path, design: str, corpus, config, quick: bool) -> Path:
     """The design's shipped study file (the two shortest test sentences with --quick)."""
-    from baselines.ground_truth import sentence_id
+    from model.corpus.ted import sentence_id
     from cli.demo_stages import set_line
     from model.synthetic.corpus import SyntheticConfig
     from study.study_file import default_study_text

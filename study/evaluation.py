@@ -43,7 +43,7 @@ def evaluate_study(study, seed: int = 0, bootstrap: int = 2000, features="defaul
                    progress: bool = True):
     """Every method of the study but ground truth against its ground truth (see the module's
     docstring); returns a `model.evaluation.harness.EvaluationResult`."""
-    from baselines.ground_truth import sentence_id
+    from model.corpus.ted import sentence_id
     from model.corpus.source import CorpusSource
     from model.corpus.ted import Corpus
     from model.evaluation.harness import evaluate_generators

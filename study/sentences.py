@@ -67,7 +67,7 @@ def study_sentences(study, corpus=None) -> list[Sentence]:
 
 def test_sentences(study, corpus) -> list[Sentence]:
     """Test sentences of the corpus: drawn at random (seeded) or named by id."""
-    from baselines.ground_truth import sentence_id
+    from model.corpus.ted import sentence_id
 
     clips = {sentence_id(c): c for c in corpus.split("test")}
     if study.draw:

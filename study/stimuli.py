@@ -71,7 +71,7 @@ class Methods:
         if sentence is None:
             return None
         if self._clips is None:
-            from baselines.ground_truth import sentence_id
+            from model.corpus.ted import sentence_id
 
             self._clips = {sentence_id(c): c for c in self.corpus.split("test")}
         return self._clips.get(sentence)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from baselines import METHODS, get_method, sentence_rng
-from baselines.ground_truth import sentence_ids
+from model.corpus.ted import sentence_ids
 from core import Transcript, UserError
 from model.corpus.ted import load_corpus
 

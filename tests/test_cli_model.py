@@ -84,7 +84,7 @@ def test_infinite_or_zero_numbers_are_refused(capsys):
 
 
 def test_generate_writes_each_format_for_each_method(small_corpus, tmp_path, capsys):
-    from baselines.ground_truth import sentence_ids
+    from model.corpus.ted import sentence_ids
     from core import Motion
     from model.corpus.ted import load_corpus
 
@@ -163,7 +163,7 @@ def test_training_without_a_validation_split_says_so(tmp_path, capsys):
 
 
 def test_corpus_sentences_lists_the_ids_ground_truth_takes(small_corpus, tmp_path, capsys):
-    from baselines.ground_truth import sentence_ids
+    from model.corpus.ted import sentence_ids
     from model.corpus.ted import load_corpus
 
     assert main(["corpus", "sentences", "--corpus", str(small_corpus), "--json"]) == 0

@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 
-from baselines.ground_truth import sentence_id
+from model.corpus.ted import sentence_id
 from cli.main import main
 from core.motion_io import write_motion
 from core.paths import file_part

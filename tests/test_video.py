@@ -203,7 +203,7 @@ def test_a_high_definition_video_is_drawn_at_its_size(robot, tmp_path, monkeypat
 
 
 def test_compare_shows_every_method_with_one_audio_track(tmp_path, monkeypatch, small_corpus, capsys):
-    from baselines.ground_truth import sentence_ids
+    from model.corpus.ted import sentence_ids
     from model.corpus.ted import load_corpus
 
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))

@@ -81,6 +81,17 @@ class Corpus:
         return [c for c in self.clips if c.split == name]
 
 
+def sentence_id(clip: Clip) -> str:
+    """A clip as a sentence of a study: "vid:clip_index", as study files, manifests and results
+    name it."""
+    return f"{clip.vid}:{clip.clip_index}"
+
+
+def sentence_ids(corpus: Corpus, split: str = "test") -> list[str]:
+    """The ids of the sentences a study can use: the test split's clips."""
+    return [sentence_id(c) for c in corpus.split(split)]
+
+
 def corpus_files(path: str | Path) -> dict[str, Path]:
     """The split pickles at `path`: a folder of `ted_gesture_dataset_{split}.pickle` or one file."""
     path = Path(path)
