@@ -19,7 +19,7 @@ import importlib
 _WHERE = {
     "anova_oneway": "anova", "eta_squared_ci": "anova", "fisher_lsd": "anova", "pairwise_effect_sizes": "anova",
     "AnalysisError": "errors", "check_responses": "data", "index_scores": "data", "method_order": "data",
-    "read_responses": "data", "read_study": "data",
+    "read_responses": "data", "read_study": "data", "StudyRecord": "data",
     "figure6": "figure", "save_figure": "figure", "summary_table": "figure", "mixed_model": "mixed",
     "friedman_test": "ordinal", "ordinal_model": "ordinal", "wilcoxon_holm": "ordinal",
     "ordinal_mixed_model": "ordinal_mixed",

@@ -10,6 +10,7 @@ takes them from the `study.json` ingestion writes beside the responses (`read_st
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import pandas as pd
@@ -150,37 +151,79 @@ def method_order(values, order=None) -> list:
     return first + [m for m in present if m not in first]
 
 
-def read_study(folder: str | Path) -> dict:
-    """What the study's ingestion recorded for the analysis beside its responses (`study.json`):
-    as keyword arguments for `analyze` (`scale`, `order`, `labels`, `colours`, `indexes`,
-    `index_names`, `design`, `reference`: the method the others are compared with); empty when
-    there is none.
+STUDY_RECORD = "study.json"  # beside the responses
+STUDY_RECORD_VERSION = 2  # 1: the records written before they said their version
 
-    >>> read_study("no-such-folder")
-    {}
+
+@dataclass(frozen=True)
+class StudyRecord:
+    """What ingestion records of a study beside its responses (`responses/study.json`), under the
+    same names in the file and here; `read_study` reads it, `analyze(study=...)` takes it.
+
+    >>> record = StudyRecord(design="pairwise", methods=("proposed", "random"), reference="proposed")
+    >>> record.options()["order"], record.options()["design"]
+    (['proposed', 'random'], 'pairwise')
+    """
+
+    study: str = ""  # the study file's name
+    design: str = "likert"
+    scale: tuple[float, float] | None = None  # the lowest and highest answer
+    methods: tuple[str, ...] | None = None  # in the study's order
+    method_labels: dict[str, str] = field(default_factory=dict)
+    method_colours: dict[str, str] = field(default_factory=dict)
+    reference: str = "proposed"  # the method the others are compared with
+    indexes: tuple[str, ...] | None = None  # in the study's order
+    index_names: dict[str, str] = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)  # a design's own values (the parallel design's bands, ...)
+    version: int = STUDY_RECORD_VERSION
+
+    def options(self) -> dict:
+        """The record as `analyze`'s keyword arguments."""
+        return {"design": self.design, "scale": self.scale, "order": list(self.methods) if self.methods else None,
+                "labels": dict(self.method_labels), "colours": dict(self.method_colours), "reference": self.reference,
+                "indexes": list(self.indexes) if self.indexes else None, "index_names": dict(self.index_names)}
+
+
+def read_study(folder: str | Path) -> StudyRecord | None:
+    """The study record ingestion wrote beside its responses (`study.json`; None when there is
+    none), of this version or an earlier one; an `AnalysisError` when it cannot be read.
+
+    >>> read_study("no-such-folder") is None
+    True
     """
     import json
 
-    path = Path(folder) / "study.json"
+    path = Path(folder) / STUDY_RECORD
     if not path.is_file():
-        return {}
+        return None
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(data, dict):
+            raise ValueError("not a JSON object")
+        version = data.get("version", 1)
+        if not isinstance(version, int) or version > STUDY_RECORD_VERSION:
+            raise ValueError(f"version {version!r}, newer than this toolkit's {STUDY_RECORD_VERSION}: update it")
         scale = data.get("scale")
         if scale is not None and not (len(scale) == 2 and all(isinstance(x, (int, float)) for x in scale)):
             raise ValueError(f"scale {scale!r} is not [lowest, highest]")
-        options = {"scale": tuple(scale) if scale else None, "order": data.get("methods"),
-                   "labels": data.get("method_labels"), "colours": data.get("method_colours"),
-                   "indexes": data.get("indexes"), "index_names": data.get("index_names"), "design": data.get("design"),
-                   "reference": data.get("reference", "proposed")}
-        for key in ("order", "indexes"):
-            if options[key] is not None and not isinstance(options[key], list):
+        for key in ("methods", "indexes"):
+            if data.get(key) is not None and not isinstance(data[key], list):
                 raise ValueError(f"{key} is not a list")
-        if options["design"] is not None and not isinstance(options["design"], str):
+        if not isinstance(data.get("design", "likert"), str):
             raise ValueError("design is not a name")
-        for key in ("labels", "colours", "index_names"):
-            if options[key] is not None and not isinstance(options[key], dict):
+        for key in ("method_labels", "method_colours", "index_names"):
+            if data.get(key) is not None and not isinstance(data[key], dict):
                 raise ValueError(f"{key} is not an object")
+        known = {f.name for f in fields(StudyRecord)} - {"extra", "version"}
+        return StudyRecord(study=str(data.get("study", "")), design=data.get("design") or "likert",
+                           scale=tuple(scale) if scale else None,
+                           methods=tuple(data["methods"]) if data.get("methods") else None,
+                           method_labels=dict(data.get("method_labels") or {}),
+                           method_colours=dict(data.get("method_colours") or {}),
+                           reference=data.get("reference") or "proposed",
+                           indexes=tuple(data["indexes"]) if data.get("indexes") else None,
+                           index_names=dict(data.get("index_names") or {}),
+                           extra={k: v for k, v in data.items() if k not in known | {"extra", "version"}},
+                           version=STUDY_RECORD_VERSION)
     except (OSError, ValueError, TypeError, AttributeError) as err:
         raise AnalysisError(f"{path}: not a readable study record ({err}); ingest the results again") from err
-    return {k: v for k, v in options.items() if v is not None}

@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
-from analysis.data import AnalysisError, check_responses, index_scores, method_order
+from analysis.data import AnalysisError, StudyRecord, check_responses, index_scores, method_order
 from analysis.figure import figure6, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
@@ -22,10 +22,11 @@ from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_t
 
 
 def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants: pd.DataFrame | None = None,
-            title: str | None = None, note: str | None = None, reference: str = "proposed",
-            scale: tuple[float, float] | None = None, keep_excluded: bool = False, order=None,
-            labels: dict | None = None, colours: dict | None = None, indexes=None,
-            index_names: dict | None = None, design: str = "likert", bayes_factors: bool = False) -> Report:
+            study: StudyRecord | None = None, *, title: str | None = None, note: str | None = None,
+            keep_excluded: bool = False, bayes_factors: bool = False, reference: str | None = None,
+            scale: tuple[float, float] | None = None, order=None, labels: dict | None = None,
+            colours: dict | None = None, indexes=None, index_names: dict | None = None,
+            design: str | None = None) -> Report:
     """Run every analysis on a tidy responses table; with `out`, write the tables, Figure 6 and
     report.md / report.html there (all written to a temporary folder first and moved in at the
     end, so an error leaves nothing half-written).
@@ -34,13 +35,22 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     study's ingestion: the analysis then uses the kept participants only (as the paper did; with
     `keep_excluded` everyone, for a sensitivity check) and the report summarises the exclusions.
     `scale`: the lowest and highest answer (the paper's 1-5); a score outside it stops the
-    analysis, naming its rows (None: not checked). How the study names things, as data
-    (`read_study(folder)` gives all of them for an ingested study): `order`, the methods' order
-    (every table lists them so); their `labels` and
-    `colours`; the `indexes` in order and their `index_names`; the study's `design` (the paper's
-    "likert"; a side-by-side design's study goes to `analysis.design_report.analyze_design`);
-    `bayes_factors`: each paired comparison also with its JZS Bayes factor (`paired_comparisons`).
+    analysis, naming its rows (None: not checked). How the study names things, as data: `study`,
+    the record ingestion wrote (`read_study(folder)`), gives them all; each may also be given on
+    its own, and then wins: `order`, the methods' order (every table lists them so); their
+    `labels` and `colours`; the `indexes` in order and their `index_names`; `reference`, the
+    method the others are compared with (default "proposed"); the study's `design` (the paper's
+    "likert", the default; a side-by-side design's study goes to
+    `analysis.design_report.analyze_design`); `bayes_factors`: each paired comparison also with
+    its JZS Bayes factor (`paired_comparisons`).
     """
+    known = study.options() if study is not None else {}
+    given = {"scale": scale, "order": order, "labels": labels, "colours": colours, "indexes": indexes,
+             "index_names": index_names, "reference": reference, "design": design}
+    chosen = {k: v if v is not None else known.get(k) for k, v in given.items()}
+    scale, order, labels, colours = chosen["scale"], chosen["order"], chosen["labels"], chosen["colours"]
+    indexes, index_names = chosen["indexes"], chosen["index_names"]
+    reference, design = chosen["reference"] or "proposed", chosen["design"] or "likert"
     if design != "likert":
         from analysis.design_report import analyze_design
 

@@ -39,7 +39,7 @@ def _run_analyze(args) -> None:
 
     check_output_folder(args.out, "--out")
     study = read_study(args.responses.parent)  # the study's design, scale, method order, labels and index names
-    responses = read_responses(args.responses, study.get("design", "likert"))
+    responses = read_responses(args.responses, study.design if study else "likert")
     if not study and args.scale is None:
         warnings.warn(UserNotice(f"no study.json beside {args.responses} (ingest writes it): the scores are not "
                                  "checked against a scale and the methods come in the data's order; give --scale LOW "
@@ -49,18 +49,15 @@ def _run_analyze(args) -> None:
         if not args.participants.exists():
             raise AnalysisError(f"{args.participants}: no such file; give the participants table or leave --participants out")
         participants = pd.read_csv(args.participants)
-    if args.scale is not None:
-        if not args.scale[0] < args.scale[1]:
-            raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
-        study["scale"] = tuple(args.scale)
-    options = {"bayes_factors": True} if args.bayes_factors else {}
-    if options and study.get("design", "likert") != "likert":
+    if args.scale is not None and not args.scale[0] < args.scale[1]:
+        raise UserError(f"--scale {args.scale[0]:g} {args.scale[1]:g}: the lowest answer must be below the highest")
+    design = study.design if study else "likert"
+    if args.bayes_factors and design != "likert":
         raise UserError("--bayes-factors is for the paper's design's paired comparisons; leave it out for a "
-                        f"{study['design']} study")
-    reference = args.reference or study.pop("reference", None) or "proposed"
-    study.pop("reference", None)
-    report = analyze(responses, args.out, participants=participants, title=args.title, reference=reference,
-                     keep_excluded=args.keep_excluded, **options, **study)
+                        f"{design} study")
+    report = analyze(responses, args.out, participants=participants, study=study, title=args.title,
+                     reference=args.reference, scale=tuple(args.scale) if args.scale else None,
+                     keep_excluded=args.keep_excluded, bayes_factors=args.bayes_factors)
     for line in report.primary_lines() + report.anova_lines():
         print(line)
     figures = ", ".join(sorted(p.name for p in report.files if p.suffix == ".png"))

@@ -199,7 +199,7 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
                          participants=participants, title=f"Analysis of a simulated study ({SIMULATED})",
                          note="The ratings come from simulated workers (gesture-study simulate, effects shaped like "
                               "the paper's Fig. 6) answering the demo's batch; they show the analysis, not a result.",
-                         **read_study(out / "responses"))
+                         study=read_study(out / "responses"))
         for line in report.primary_lines() + report.anova_lines():  # the primary test, then the paper's
             note(line)
         summary["analysis"] = {"report": str(out / "analysis" / "report.html"),

@@ -104,7 +104,7 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
         report = analyze(read_responses(out / "responses" / "responses.parquet", design), out / "analysis",
                          participants=kept, note=f"{SIMULATED}: simulated participants with known effects "
                          f"({_effects_text(model.effects)}) answered the demo's batch; the report shows the "
-                         "analysis, not a result.", **study_record)
+                         "analysis, not a result.", study=study_record)
         for line in report.headlines:
             note(line)
         summary["analysis"] = {"report": str(out / "analysis" / "report.html"), "headlines": report.headlines}

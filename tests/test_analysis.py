@@ -353,8 +353,9 @@ def test_scores_outside_the_scale_are_refused(bad, tmp_path, capsys):
 @pytest.mark.parametrize("record, reason", [("[]", "not a readable study record"),
                                             ('{"scale": 5}', "not a readable study record"),
                                             ('{"scale": [1, "high"]}', "is not \\[lowest, highest\\]"),
-                                            ('{"methods": "proposed"}', "order is not a list"),
+                                            ('{"methods": "proposed"}', "methods is not a list"),
                                             ('{"design": 3}', "design is not a name"),
+                                            ('{"version": 3}', "version 3, newer than this toolkit's 2: update it"),
                                             ("{broken", "not a readable study record")])
 def test_a_damaged_study_record_is_one_line(record, reason, tmp_path):
     (tmp_path / "study.json").write_text(record)

@@ -244,9 +244,17 @@ def test_simulated_participants_with_known_effects_are_recovered_in_order(design
     participants = pd.read_csv(tmp_path / "responses" / "participants.csv")
     assert not participants["excluded"].any(), participants["reason"].dropna().tolist()  # attentive: all kept
     study = read_study(tmp_path / "responses")
-    assert study["design"] == design and study["order"] == list(METHODS)
+    assert study.design == design and study.methods == tuple(METHODS)
+    from dataclasses import fields
+
+    from analysis import StudyRecord
+
+    written = json.loads((tmp_path / "responses" / "study.json").read_text())  # the same names on both sides
+    assert written["version"] == study.version and set(written) - set(study.extra) <= {f.name for f in fields(StudyRecord)}
+    assert (written["methods"], written["method_labels"], written["indexes"]) == \
+        (list(study.methods), study.method_labels, list(study.indexes))
     responses = read_responses(tmp_path / "responses" / "responses.parquet", design)
-    report = analyze(responses, tmp_path / "analysis", participants=participants, **study)
+    report = analyze(responses, tmp_path / "analysis", participants=participants, study=study)
     measure = {"parallel": ("summary", "mean"), "appropriateness": ("summary", "mas"),
                "pairwise": ("strengths", "log_strength")}[design]
     table = report.tables[measure[0]]
@@ -257,7 +265,7 @@ def test_simulated_participants_with_known_effects_are_recovered_in_order(design
     from analysis import AnalysisError, figure6
 
     with pytest.raises(AnalysisError, match=f"Figure 6 is the paper's design's figure; a {design} study's figures"):
-        figure6(responses, {}, **study)
+        figure6(responses, {}, **study.options())
 
 
 @pytest.mark.parametrize("design", DESIGNS)
