@@ -28,6 +28,7 @@ _WHERE = {
     "appropriateness_pairs": "appropriateness", "appropriateness_summary": "appropriateness",
     "bradley_terry": "preference", "preference_tests": "preference", "ranking_agreement": "preference",
     "analyze_design": "design_report", "judgements": "design_report",
+    "DesignAnalysis": "designs", "analysis_names": "designs", "get_analysis": "designs", "register_analysis": "designs",
     "page_wilcoxon": "parallel", "rating_summary": "parallel", "significance_matrix": "parallel",
     "paired_comparisons": "repeated", "participant_means": "repeated", "rm_anova": "repeated",
     "cronbach_alpha": "reliability", "Report": "reporting", "analyze": "report", "apa_p": "reporting",

@@ -20,11 +20,9 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.data import method_order, require_columns
+from analysis.designs import DesignAnalysis, get_analysis
 from analysis.errors import AnalysisError
 from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
-
-DESIGNS = ("parallel", "appropriateness", "pairwise")
-MEASURE = {"parallel": "score", "appropriateness": "response", "pairwise": "preferred"}
 
 
 def judgements(responses: pd.DataFrame) -> pd.DataFrame:
@@ -53,12 +51,14 @@ def analyze_design(responses: pd.DataFrame, design: str, out: str | Path | None 
     ingestion's table, to analyse the kept only (everyone with `keep_excluded`); `order`: the
     methods' order; `labels`: their names in the report; `reference`: the Bradley-Terry strengths'
     zero (default: the first method); `seed`: the bootstrap's. Other keys `read_study` gives are
-    accepted and unused."""
-    if design not in DESIGNS:
-        raise AnalysisError(f"unknown design {design!r}; the side-by-side designs are {', '.join(DESIGNS)}")
+    accepted and unused. The design's analysis comes from the registry (`analysis.designs`), so a
+    design another package registers is analysed here too."""
+    analysis = get_analysis(design)
+    if analysis.blocks is None:
+        raise AnalysisError(f"the {design} design is analysed by analyze(..., design={design!r}), not analyze_design")
     if out is not None:
         check_out(Path(out))
-    require_columns(responses, ("participant", "sentence_id", "method", MEASURE[design]), f"the {design} analysis")
+    require_columns(responses, ("participant", "sentence_id", "method", analysis.measure), f"the {design} analysis")
     if responses.empty:
         raise AnalysisError("no responses to analyse")
     if participants is not None:
@@ -66,9 +66,7 @@ def analyze_design(responses: pd.DataFrame, design: str, out: str | Path | None 
     labels = labels or {}
     report = Report()
     b = report.blocks
-    b.append(("h1", title or {"parallel": "Human-likeness study (parallel sliders)",
-                              "appropriateness": "Appropriateness study (matched against mismatched speech)",
-                              "pairwise": "Pairwise preference study"}[design]))
+    b.append(("h1", title or analysis.title))
     if note:
         b.append(("p", note))
     if participants is not None:
@@ -78,8 +76,7 @@ def analyze_design(responses: pd.DataFrame, design: str, out: str | Path | None 
         b.append(("p", f"{len(participants)} took part, {kept} were kept"
                        + (" (the excluded are analysed too)." if keep_excluded else ".")))
         b.append(("table", report.tables["exclusions"]))
-    figures = {"parallel": _parallel, "appropriateness": _appropriateness, "pairwise": _pairwise}[design](
-        responses, report, order, labels, colours or {}, reference, seed)
+    figures = analysis.blocks(responses, report, order, labels, colours or {}, reference, seed)
     if out is not None:
         write_report(report, Path(out), figures)
     return report
@@ -182,3 +179,9 @@ def _pairwise(responses, report, order, labels, colours, reference, seed):
     b.append(("img", ("strengths.png", "Bradley-Terry log-strengths with 95% intervals")))
     b.append(("table", r["strengths"]))
     return {"strengths": lambda: strength_figure(r["strengths"], labels=labels)}
+
+
+PARALLEL = DesignAnalysis("parallel", "score", "Human-likeness study (parallel sliders)", _parallel)
+APPROPRIATENESS = DesignAnalysis("appropriateness", "response",
+                                 "Appropriateness study (matched against mismatched speech)", _appropriateness)
+PAIRWISE = DesignAnalysis("pairwise", "preferred", "Pairwise preference study", _pairwise)

@@ -10,6 +10,7 @@ import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
 from analysis.data import AnalysisError, StudyRecord, check_responses, index_scores, method_order
+from analysis.designs import DesignAnalysis, get_analysis
 from analysis.figure import figure6, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
@@ -51,7 +52,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     scale, order, labels, colours = chosen["scale"], chosen["order"], chosen["labels"], chosen["colours"]
     indexes, index_names = chosen["indexes"], chosen["index_names"]
     reference, design = chosen["reference"] or "proposed", chosen["design"] or "likert"
-    if design != "likert":
+    if get_analysis(design).blocks is not None:  # a side-by-side design's, or one another package registered
         from analysis.design_report import analyze_design
 
         return analyze_design(responses, design, out, participants=participants, title=title, note=note,
@@ -282,3 +283,6 @@ def _primary_blocks(report, reference, names) -> None:
 
 def _write(report: Report, scores, lsd, reference, out: Path, names: dict):
     write_report(report, out, {"figure6": lambda: figure6(scores, lsd, reference=reference, **names)})
+
+
+LIKERT = DesignAnalysis("likert", "score", "Gesture rating study")  # the paper's: `analyze` itself

@@ -265,7 +265,9 @@ def _write(stage, out: Path, plan, design, responses, assignments: list[dict]) -
     pyarrow.parquet.write_table(responses, stage(out / "responses.parquet"))
     _write_table(stage(out / "assignments.csv"), ASSIGNMENT_COLUMNS, assignments)
     _write_table(stage(out / "participants.csv"), PARTICIPANT_COLUMNS, list(participants.values()))
-    study = {"version": 2, "study": plan.study, "design": plan.design,  # analysis.data.StudyRecord's names "scale": list(design.scale) if design.scale else None,
+    # analysis.data.StudyRecord's names and version
+    study = {"version": 2, "study": plan.study, "design": plan.design,
+             "scale": list(design.scale) if design.scale else None,
              "methods": list(plan.methods), "method_labels": {m: plan.labels.get(m) or label_of(m) for m in plan.methods},
              "method_colours": {m: c for m in plan.methods if (c := plan.colours.get(m) or colour_of(m))},
              "reference": plan.reference,

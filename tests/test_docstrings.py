@@ -10,7 +10,7 @@ MODULES = ["analysis.ordinal_mixed", "core.types", "core.paths", "study.counterb
            "analysis.figure", "analysis.reliability", "analysis.report", "analysis.reporting", "analysis.simulate", "robot_sim.nao", "robot_sim.lifting",
            "study.simulate_workers", "study.submissions", "study.questionnaire", "core.errors", "analysis.preference",
            "analysis.parallel", "analysis.appropriateness", "analysis.design_figures", "analysis.planning",
-           "analysis.design_report", "study.designs.appropriateness", "analysis.repeated", "analysis.correction"]
+           "analysis.design_report", "analysis.designs", "study.designs.appropriateness", "analysis.repeated", "analysis.correction"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -15,7 +15,7 @@ import pytest
 from analysis.simulate import SimulationConfig
 from core import UserError
 from study.batch import build_batch
-from study.designs import DESIGNS, register_design
+from study.designs import DESIGNS, get_design, register_design
 from study.ingest import ingest
 from study.plan import load_plan
 from study.platforms import PLATFORMS, register_platform
@@ -24,17 +24,21 @@ from study.simulate_workers import simulate_results
 from study.study_file import load_study
 from study.topup import top_up
 from tests_helpers import chromium_driver, chromium_missing
-from toy_seams.seams import JsonLines, YesNo
+from toy_seams.seams import YES_NO_ANALYSIS, JsonLines, YesNo
 
 HERE = Path(__file__).parent
 
 
 @pytest.fixture
 def toys():
+    from analysis.designs import register_analysis, unregister_analysis
+
     design, platform = register_design(YesNo), register_platform(JsonLines)
+    register_analysis(YES_NO_ANALYSIS)  # its analysis, under the same name, from this folder too
     yield design, platform
     DESIGNS.unregister("yes_no")
     PLATFORMS.unregister("jsonl")
+    unregister_analysis("yes_no")
 
 
 def fake_stimuli(tmp_path, study, texts):
@@ -57,7 +61,7 @@ def fake_stimuli(tmp_path, study, texts):
     return folder, manifest
 
 
-def test_a_toy_design_from_the_test_folder_runs_plan_simulate_and_ingest(toys, tmp_path):
+def test_a_toy_design_from_the_test_folder_runs_plan_simulate_ingest_and_its_analysis(toys, tmp_path):
     study_file = tmp_path / "toy.toml"
     study_file.write_text('[study]\ndesign = "yes_no"\nsentences_per_participant = 1\n[sentences]\n'
                           'texts = ["we hold the world", "never give up"]\n[methods]\nnames = ["proposed", "random"]\n'
@@ -84,6 +88,17 @@ def test_a_toy_design_from_the_test_folder_runs_plan_simulate_and_ingest(toys, t
     no_yes = {p for p, group in responses.groupby("participant") if group["answer"].sum() == 0}
     assert set(people.loc[people["excluded"], "participant"]) == no_yes  # the design's own rule
     assert json.loads((tmp_path / "responses" / "study.json").read_text())["scale"] == [0, 1]
+    # its analysis, found by the name the study recorded, and its report
+    from analysis import analyze, read_responses, read_study
+
+    study_record = read_study(tmp_path / "responses")
+    report = analyze(read_responses(tmp_path / "responses" / "responses.parquet", study_record.design),
+                     tmp_path / "analysis", participants=people, study=study_record, keep_excluded=True)
+    assert list(report.tables["yes"]["method"]) == ["proposed", "random"]  # the effect, in order
+    assert report.tables["yes"]["yes_share"].tolist() == [means["proposed"], means["random"]]
+    written = (tmp_path / "analysis" / "report.md").read_text()
+    assert written.startswith("# Yes/no study") and "Yes answers per method" in written
+    assert (tmp_path / "analysis" / "yes.csv").exists()
     broken = results.read_text().replace(",1,", ",7,", 1)
     (tmp_path / "broken.csv").write_text(broken)
     problems = ingest([tmp_path / "broken.csv"], tmp_path / "batch", tmp_path / "other").problems
@@ -280,3 +295,15 @@ def test_a_design_or_platform_lacking_a_method_cannot_be_registered():
         register_platform(type("NoPublish", (Platform,), {"name": "nopub", "read_results": lambda self, p: [],
                                                           "write_results": lambda self, *a, **k: None}))
     assert "half" not in DESIGNS.names() and "nopub" not in PLATFORMS.names()
+
+
+def test_every_shipped_design_has_its_analysis_and_its_demo_and_an_unknown_one_is_named():
+    from analysis import AnalysisError, analysis_names, analyze
+    from cli.main import build_parser
+
+    shipped = {n for n in DESIGNS.names() if get_design(n).study_file}
+    assert shipped == {"likert", "parallel", "appropriateness", "pairwise"} and shipped <= set(analysis_names())
+    demo = build_parser()._subparsers._group_actions[0].choices["demo"]
+    assert set(next(a for a in demo._actions if a.dest == "design").choices) == shipped
+    with pytest.raises(AnalysisError, match=r"no analysis of a 'wavy' design; designs with one: likert, parallel"):
+        analyze(pd.DataFrame({"participant": ["p"], "method": ["m"], "score": [1]}), design="wavy")

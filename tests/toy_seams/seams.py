@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.designs import DesignAnalysis
+
 from baselines import Method
 from core.errors import UserError
 from core.paths import atomic_output
@@ -132,3 +134,20 @@ class Waving(Method):
         lift = 0.6 * (0.5 - 0.5 * np.cos(2 * np.pi * t / 1.5))  # a wave each 1.5 s
         poses[:, [4, 7], 1] += lift[:, None]
         return Motion(poses, 12.0, {"method": self.name})
+
+
+def yes_no_blocks(responses, report, order, labels, colours, reference, seed):
+    """The toy design's analysis: each method's share of yes answers, most first, and a sentence."""
+    import pandas as pd
+
+    shares = responses.groupby("method")["answer"].agg(["mean", "count"]).reset_index()
+    shares = shares.rename(columns={"mean": "yes_share", "count": "answers"}).sort_values("yes_share", ascending=False)
+    report.tables["yes"] = shares.reset_index(drop=True)
+    best = report.tables["yes"].iloc[0]
+    report.headlines.append(f"{labels.get(best['method'], best['method'])}: yes on {best['yes_share']:.0%} of "
+                            f"{int(best['answers'])} answers")
+    report.blocks += [("h2", "Yes answers per method"), ("table", report.tables["yes"])]
+    return {}  # no figures
+
+
+YES_NO_ANALYSIS = DesignAnalysis("yes_no", "answer", "Yes/no study", yes_no_blocks)
