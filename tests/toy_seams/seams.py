@@ -138,7 +138,6 @@ class Waving(Method):
 
 def yes_no_blocks(responses, report, order, labels, colours, reference, seed):
     """The toy design's analysis: each method's share of yes answers, most first, and a sentence."""
-    import pandas as pd
 
     shares = responses.groupby("method")["answer"].agg(["mean", "count"]).reset_index()
     shares = shares.rename(columns={"mean": "yes_share", "count": "answers"}).sort_values("yes_share", ascending=False)
