@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cli.demo_stages import (BASE_URL, SIMULATED, Stages, batch_reusable, check_out, clear_downstream, demo_corpus,
-                             set_line, stimulus_files)
+                             exclusions_of, set_line, stimulus_files)
 from cli.options import positive_float
 from core.errors import UserError
 from core.paths import check_output_folder, write_text_atomically
@@ -184,13 +184,10 @@ def run_demo(out: Path, hours: float = 8.0, seed: int = 0, quick: bool = False) 
         record["reused"] = all(r["reused"] for r in rounds) if rounds else not added  # none needed: as the crowd
         participants = pd.read_csv(out / "responses" / "participants.csv")
         kept = int((~participants["excluded"]).sum())
-        from analysis.reporting import exclusion_counts
-
-        reasons = exclusion_counts(participants.loc[participants["excluded"], "reason"])  # by rule, with its figures
-        note(f"{len(participants)} simulated participants, {kept} kept; excluded for: "
-             + (", ".join(f"{r} ({n})" for r, n in reasons.items()) or "nothing"))
+        said, counts = exclusions_of(participants)
+        note(f"{len(participants)} simulated participants, {kept} kept; {said}")
         summary["responses"] = {"folder": str(out / "responses"), "participants": len(participants), "kept": kept,
-                                "exclusions": {str(r): int(n) for r, n in reasons.items()}, "top_ups": rounds}
+                                "exclusions": counts, "top_ups": rounds}
 
     with stage("analysis: reliability, ANOVA, Fisher's LSD and Figure 6 of the simulated ratings"):
         from analysis import analyze, read_responses, read_study

@@ -40,7 +40,7 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
 
     from analysis import analyze, read_responses, read_study
     from cli.demo_stages import (BASE_URL, SIMULATED, Stages, batch_reusable, check_out, clear_downstream, demo_corpus,
-                                 stimulus_files)
+                                 exclusions_of, stimulus_files)
     from cli.study import answer_model
     from model.corpus.ted import load_corpus
     from model.synthetic.corpus import SyntheticConfig
@@ -90,14 +90,11 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
         done = ingest([results], out / "batch", out / "responses")
         record["reused"] = not done.added
         kept = pd.read_csv(out / "responses" / "participants.csv")
-        from analysis.reporting import exclusion_counts
-
-        reasons = exclusion_counts(kept.loc[kept["excluded"], "reason"])
+        said, counts = exclusions_of(kept)
         note(f"{len(done.added)} added, {len(done.already)} already there; {int((~kept['excluded']).sum())} of "
-             f"{len(kept)} kept; excluded for: " + (", ".join(f"{r} ({n})" for r, n in reasons.items()) or "nothing"))
+             f"{len(kept)} kept; {said}")
         summary["effects"] = dict(model.effects)
-        summary["responses"] = {"participants": len(kept), "kept": int((~kept["excluded"]).sum()),
-                                "exclusions": {str(r): int(n) for r, n in reasons.items()}}
+        summary["responses"] = {"participants": len(kept), "kept": int((~kept["excluded"]).sum()), "exclusions": counts}
 
     with stage(f"analysis: the {design} design's report (of simulated answers)"):
         study_record = read_study(out / "responses")

@@ -106,3 +106,14 @@ def stimulus_files(folder: Path) -> list:
     from study.stimulus_set import read_manifest
 
     return [(e["video"], e["sha256"]) for e in read_manifest(folder)["stimuli"]] if folder.is_dir() else []
+
+
+def exclusions_of(participants) -> tuple[str, dict[str, int]]:
+    """The participants table's exclusions as the demos say them: "excluded for: RULE (N), ..."
+    (`analysis.reporting.exclusion_counts`: by rule, with the range of its figures), and the
+    counts for the summary."""
+    from analysis.reporting import exclusion_counts
+
+    counts = exclusion_counts(participants.loc[participants["excluded"], "reason"])
+    said = ", ".join(f"{rule} ({n})" for rule, n in counts.items()) or "nothing"
+    return f"excluded for: {said}", {str(rule): int(n) for rule, n in counts.items()}

@@ -116,7 +116,7 @@ def _build_locked(study, out: Path, pool, progress: bool, log, methods, sentence
     previous = read_manifest(out)
     # another study file, corpus, checkpoint or tool version: every video is made anew
     same = all(previous.get(k) == header[k] for k in ("study_sha256", "inputs_sha256"))
-    entries = {_key(e): e for e in previous.get("stimuli", []) if same and _intact(out, e)
+    entries = {_entry_key(e): e for e in previous.get("stimuli", []) if same and _intact(out, e)
                and e.get("inputs", {}) == methods.inputs(e["method"], e["sentence_id"])}
     wanted = [(s, m, None) for s in sentences for m in study.methods]
     _make(out, study, methods, header, entries, wanted, wanted, pool, progress, log)
@@ -145,7 +145,7 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
     from study.cluster import wait_for_room
     from study.stimuli import EncodeJob, make_mismatched, make_stimulus
 
-    todo = [w for w in asked if _key_of(w, study.renderer) not in entries]
+    todo = [w for w in asked if _wanted_key(w, study.renderer) not in entries]
     if asked:
         log(f"{len(asked)} {what} ({len({s.id for s, _, _ in asked})} sentences x {len(study.methods)} methods): "
             f"{len(asked) - len(todo)} already complete, {len(todo)} to make")
@@ -204,12 +204,14 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
         bar.close()
 
 
-def _key(entry: dict) -> tuple:
+def _entry_key(entry: dict) -> tuple:
     """A manifest entry's key: sentence, method, renderer and the sentence whose motion it plays ("": its own)."""
     return entry["sentence_id"], entry["method"], entry["renderer"], entry.get("motion_of", "")
 
 
-def _key_of(wanted: tuple, renderer: str) -> tuple:
+def _wanted_key(wanted: tuple, renderer: str) -> tuple:
+    """The manifest key (`_entry_key`) of a video asked for: (sentence, method, the sentence whose
+    motion it plays or None) drawn by `renderer`."""
     sentence, method, other = wanted
     return sentence.id, method, renderer, other.id if other is not None else ""
 
@@ -254,7 +256,7 @@ def unequal_distortion(entries: list[dict], margin: dict = DISTORTION_MARGIN) ->
 
 def _finish(out: Path, entry: dict, entries: dict, header: dict, wanted, renderer: str, bar, final: bool) -> None:
     entry["sha256"] = sha256(out / entry["video"])
-    entries[_key(entry)] = entry
+    entries[_entry_key(entry)] = entry
     _write_manifest(out, header, entries, wanted, renderer, final)
     bar.update(1)
 
@@ -262,7 +264,7 @@ def _finish(out: Path, entry: dict, entries: dict, header: dict, wanted, rendere
 def _write_manifest(out: Path, header: dict, entries: dict, wanted, renderer: str, final: bool) -> None:
     """The manifest in the study's order, written under a temporary name and renamed; complete
     when `final` (nothing more will be asked for) and every wanted stimulus is in it."""
-    keys = [_key_of(w, renderer) for w in wanted]
+    keys = [_wanted_key(w, renderer) for w in wanted]
     ordered = [entries[k] for k in keys if k in entries]
     data = dict(header, complete=final and len(ordered) == len(wanted), stimuli=ordered)
     write_text_atomically(out / MANIFEST, json.dumps(data, indent=1, ensure_ascii=False))

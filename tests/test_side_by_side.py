@@ -319,7 +319,7 @@ def test_each_design_runs_on_prolific_through_the_study_server(design, tmp_path)
             assert page.status_code == 200 and "watchVideo" in page.text
             data = page_data(page.text)
             slot = plan.slots[int(data["slot"])]
-            assert data["kind"] == get_design(design).kind and len(data["checks"]) == 1
+            assert data["answer_control"] == get_design(design).answer_control and len(data["checks"]) == 1
             assert "answer" not in data["checks"][0]  # what it asks is shown on the video, not a right answer
             check = slot.design["checks"][0]
 

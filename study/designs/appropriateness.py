@@ -49,7 +49,7 @@ class Appropriateness(SideBySide):
     name = "appropriateness"
     description = "one method's matched and mismatched motion for the same speech side by side, five options"
     study_file = ("study.designs", "appropriateness.toml")
-    kind = "five"
+    answer_control = "five_options"
     tables = {
         "appropriateness": {"attention_checks": (int, 1),
                             "question": (str, "Which character's gestures fit the speech better?")},

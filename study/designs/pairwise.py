@@ -32,7 +32,7 @@ class Pairwise(SideBySide):
     name = "pairwise"
     description = "two methods' videos of a sentence side by side: which is better (or no preference)"
     study_file = ("study.designs", "pairwise.toml")
-    kind = "pair"
+    answer_control = "pair"
     tables = {
         "pairwise": {"comparisons": (int, 0), "no_preference": (bool, True), "muted": (bool, False),
                      "attention_checks": (int, 1),

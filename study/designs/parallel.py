@@ -36,7 +36,7 @@ class Parallel(SideBySide):
     name = "parallel"
     description = "every method's video of a sentence side by side, each rated on a 0-100 slider (GENEA's human-likeness)"
     study_file = ("study.designs", "parallel.toml")
-    kind = "sliders"
+    answer_control = "sliders"
     tables = {
         "parallel": {"muted": (bool, True), "attention_checks": (int, 1),
                      "question": (str, "How human-like does the motion of each character look?")},

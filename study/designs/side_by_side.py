@@ -39,7 +39,7 @@ class SideBySide(Design):
     `simulate_check`, `passed`)."""
 
     template = ("study.designs", "side_by_side_page.html")
-    kind = ""  # what the page asks: "sliders" (one per video), "five" (five options), "pair" (which video)
+    answer_control = ""  # what the page asks with: "sliders" (one per video), "five_options", "pair" (which video)
 
     minimum_methods = 2  # a page compares at least this many methods
 
@@ -70,7 +70,7 @@ class SideBySide(Design):
     # the page ----------------------------------------------------------------------------------
     def page_data(self, plan, slot):
         trials = {t.position: t for t in slot.trials}
-        return {"slot": slot.number, "kind": self.kind, "sound": self.needs_sound(plan),
+        return {"slot": slot.number, "answer_control": self.answer_control, "sound": self.needs_sound(plan),
                 "question": plan.settings.get("question", ""), "options": self.options(plan),
                 "trials": [{"position": t.position, "urls": [s.url for s in t.shown]} for t in slot.trials],
                 "checks": [{"check": c["check"], "after": c["after"], "video": c["video"], "asks": c["answer"],
