@@ -184,6 +184,17 @@ class StudyRecord:
                 "indexes": list(self.indexes) if self.indexes else None, "index_names": dict(self.index_names)}
 
 
+def study_options(study: StudyRecord | None, **given) -> dict:
+    """`given` (the keyword arguments `analyze` or `figure6` was called with), each one left None
+    taken from the study's record (`StudyRecord.options`): a value given on its own wins.
+
+    >>> study_options(StudyRecord(methods=("a", "b")), order=None, reference="b")
+    {'order': ['a', 'b'], 'reference': 'b'}
+    """
+    known = study.options() if study is not None else {}
+    return {key: value if value is not None else known.get(key) for key, value in given.items()}
+
+
 def read_study(folder: str | Path) -> StudyRecord | None:
     """The study record ingestion wrote beside its responses (`study.json`; None when there is
     none), of this version or an earlier one; an `AnalysisError` when it cannot be read.

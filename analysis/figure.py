@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from analysis.data import AnalysisError, method_order
+from analysis.data import AnalysisError, method_order, study_options
 
 # Okabe & Ito (2008): told apart with the common colour-vision deficiencies; a hatching each as well
 PALETTE = ("#999999", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7", "#000000")
@@ -95,10 +95,11 @@ def letters(methods: list, differs: set) -> dict:
     return {m: "".join("abcdefghijklmnopqrstuvwxyz"[n] for n, c in enumerate(columns) if m in c) for m in methods}
 
 
-def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], reference: str = "proposed", title: str | None = None,
-            ax=None, order=None, labels: dict | None = None, colours: dict | None = None, indexes=None,
-            index_names: dict | None = None, scale: tuple[float, float] | None = None, design: str = "likert",
-            intervals: str = "within", paired: pd.DataFrame | None = None, simulated: bool = False):
+def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], study=None, *, reference: str | None = None,
+            title: str | None = None, ax=None, order=None, labels: dict | None = None, colours: dict | None = None,
+            indexes=None, index_names: dict | None = None, scale: tuple[float, float] | None = None,
+            design: str | None = None, intervals: str = "within", paired: pd.DataFrame | None = None,
+            simulated: bool = False):
     """Figure 6 on `ax`, or on a new `matplotlib.figure.Figure` (pyplot's state untouched, so a
     notebook shows the returned figure inline); returns the figure. `save_figure(fig, out)`
     writes it as PNG and PDF. `design`: the study's (as `read_study` gives it); Figure 6 is the
@@ -108,10 +109,11 @@ def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], reference: str =
     paper's marks); `paired`: the paired comparisons with an `index` column (`analyze`'s
     "paired" table), whose Holm-significant pairs become letters over the bars (see the module);
     `intervals`: "within" (Cousineau-Morey 95%) or "se" (the paper's per-rating standard errors);
-    `simulated`: say across the plot that the ratings are simulated. How the study names things
-    (`analysis.read_study` gives them for an ingested study): `order` of the methods, their
-    `labels` and `colours`, the `indexes` in order and their `index_names`, the `scale` (lowest,
-    highest answer; default: the scores' whole-number range).
+    `simulated`: say across the plot that the ratings are simulated. How the study names things:
+    `study`, the record ingestion wrote (`analysis.read_study`), gives them all, and each given on
+    its own wins: `order` of the methods, their `labels` and `colours`, the `indexes` in order and
+    their `index_names`, the `scale` (lowest, highest answer; default: the scores' whole-number
+    range), `reference` (default "proposed").
 
     >>> import analysis, tempfile
     >>> scores = analysis.index_scores(analysis.simulate_ratings(participants=20, seed=1))
@@ -119,6 +121,12 @@ def figure6(scores: pd.DataFrame, lsd: dict[str, pd.DataFrame], reference: str =
     >>> [path.suffix for path in save_figure(figure6(scores, lsd), tempfile.mkdtemp() + "/figure6")]
     ['.png', '.pdf']
     """
+    chosen = study_options(study, reference=reference, order=order, labels=labels, colours=colours, indexes=indexes,
+                           index_names=index_names, scale=scale, design=design)
+    reference, order, labels, colours = chosen["reference"] or "proposed", chosen["order"], chosen["labels"], \
+        chosen["colours"]
+    indexes, index_names, scale, design = chosen["indexes"], chosen["index_names"], chosen["scale"], \
+        chosen["design"] or "likert"
     if design != "likert":
         raise AnalysisError(f"Figure 6 is the paper's design's figure; a {design} study's figures come with its "
                             "analysis (analysis.analyze_design, or analyze with design=...)")

@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
-from analysis.data import AnalysisError, StudyRecord, check_responses, index_scores, method_order
+from analysis.data import AnalysisError, StudyRecord, check_responses, index_scores, method_order, study_options
 from analysis.designs import DesignAnalysis, get_analysis
 from analysis.figure import figure6, summary_table
 from analysis.mixed import mixed_model
@@ -45,10 +45,8 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     `analysis.design_report.analyze_design`); `bayes_factors`: each paired comparison also with
     its JZS Bayes factor (`paired_comparisons`).
     """
-    known = study.options() if study is not None else {}
-    given = {"scale": scale, "order": order, "labels": labels, "colours": colours, "indexes": indexes,
-             "index_names": index_names, "reference": reference, "design": design}
-    chosen = {k: v if v is not None else known.get(k) for k, v in given.items()}
+    chosen = study_options(study, scale=scale, order=order, labels=labels, colours=colours, indexes=indexes,
+                           index_names=index_names, reference=reference, design=design)
     scale, order, labels, colours = chosen["scale"], chosen["order"], chosen["labels"], chosen["colours"]
     indexes, index_names = chosen["indexes"], chosen["index_names"]
     reference, design = chosen["reference"] or "proposed", chosen["design"] or "likert"

@@ -265,7 +265,7 @@ def test_simulated_participants_with_known_effects_are_recovered_in_order(design
     from analysis import AnalysisError, figure6
 
     with pytest.raises(AnalysisError, match=f"Figure 6 is the paper's design's figure; a {design} study's figures"):
-        figure6(responses, {}, **study.options())
+        figure6(responses, {}, study)
 
 
 @pytest.mark.parametrize("design", DESIGNS)
