@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 from concurrent.futures import as_completed
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -119,15 +120,15 @@ def _build_locked(study, out: Path, pool, progress: bool, log, methods, sentence
     entries = {_entry_key(e): e for e in previous.get("stimuli", []) if same and _intact(out, e)
                and e.get("inputs", {}) == methods.inputs(e["method"], e["sentence_id"])}
     wanted = [(s, m, None) for s in sentences for m in study.methods]
-    _make(out, study, methods, header, entries, wanted, wanted, pool, progress, log)
+    build = _Build(out, study, methods, header, entries, pool, progress, log)
+    _make(build, wanted, wanted)
     # what the design asks for besides (the appropriateness design: each sentence's speech with another
     # sentence's motion), once every speech's length is known
     durations = {s.id: entries[s.id, study.methods[0], study.renderer, ""]["duration"] for s in sentences}
     partners = get_design(study.design).mismatches(study, durations)
     by_id = {s.id: s for s in sentences}
     more = [(s, m, by_id[partners[s.id]]) for s in sentences if s.id in partners for m in study.methods]
-    _make(out, study, methods, header, entries, wanted + more, more, pool, progress, log, final=True,
-          what="mismatched stimuli (a sentence's speech, another's motion)")
+    _make(build, wanted + more, more, final=True, what="mismatched stimuli (a sentence's speech, another's motion)")
     manifest = read_manifest(out)
     notice = unequal_distortion(manifest["stimuli"])
     if notice:
@@ -135,16 +136,33 @@ def _build_locked(study, out: Path, pool, progress: bool, log, methods, sentence
     return manifest
 
 
-def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, asked: list, pool,
-          progress: bool, log, final: bool = False, what: str = "stimuli") -> None:
-    """Make the stimuli of `asked` not already in `entries` (each (sentence, method, the sentence
-    whose motion it plays, or None)) on `pool` (`study.cluster.Encoders`); the manifest lists
-    `wanted` and is complete only when `final` and every one of them is made."""
+@dataclass
+class _Build:
+    """What one build's steps share: its folder, study, methods (`study.stimuli.Methods`), the
+    manifest's header and its entries so far (by `_entry_key`), where videos are encoded
+    (`study.cluster.Encoders`), whether a progress bar shows, and where lines are said."""
+
+    out: Path
+    study: object
+    methods: object
+    header: dict
+    entries: dict
+    pool: object
+    progress: bool
+    log: object
+
+
+def _make(build: _Build, wanted: list, asked: list, final: bool = False, what: str = "stimuli") -> None:
+    """Make the stimuli of `asked` not already in the build's entries (each (sentence, method, the
+    sentence whose motion it plays, or None)) on its pool; the manifest lists `wanted` and is
+    complete only when `final` and every one of them is made."""
     from tqdm import tqdm
 
     from study.cluster import wait_for_room
     from study.stimuli import EncodeJob, make_mismatched, make_stimulus
 
+    out, study, methods, header, entries, pool, log = (build.out, build.study, build.methods, build.header,
+                                                       build.entries, build.pool, build.log)
     todo = [w for w in asked if _wanted_key(w, study.renderer) not in entries]
     if asked:
         log(f"{len(asked)} {what} ({len({s.id for s, _, _ in asked})} sentences x {len(study.methods)} methods): "
@@ -152,7 +170,7 @@ def _make(out: Path, study, methods, header: dict, entries: dict, wanted: list, 
     _write_manifest(out, header, entries, wanted, study.renderer, final and not todo)
     if not todo:
         return
-    bar = tqdm(total=len(todo), desc="stimuli", unit="video", disable=not progress)
+    bar = tqdm(total=len(todo), desc="stimuli", unit="video", disable=not build.progress)
     pending = {}
 
     def finish(entry) -> None:
