@@ -225,7 +225,7 @@ def read_study(folder: str | Path) -> StudyRecord | None:
         for key in ("method_labels", "method_colours", "index_names"):
             if data.get(key) is not None and not isinstance(data[key], dict):
                 raise ValueError(f"{key} is not an object")
-        known = {f.name for f in fields(StudyRecord)} - {"extra", "version"}
+        known = {f.name for f in fields(StudyRecord)}
         return StudyRecord(study=str(data.get("study", "")), design=data.get("design") or "likert",
                            scale=tuple(scale) if scale else None,
                            methods=tuple(data["methods"]) if data.get("methods") else None,
@@ -234,7 +234,7 @@ def read_study(folder: str | Path) -> StudyRecord | None:
                            reference=data.get("reference") or "proposed",
                            indexes=tuple(data["indexes"]) if data.get("indexes") else None,
                            index_names=dict(data.get("index_names") or {}),
-                           extra={k: v for k, v in data.items() if k not in known | {"extra", "version"}},
+                           extra={k: v for k, v in data.items() if k not in known},
                            version=STUDY_RECORD_VERSION)
     except (OSError, ValueError, TypeError, AttributeError) as err:
         raise AnalysisError(f"{path}: not a readable study record ({err}); ingest the results again") from err

@@ -9,9 +9,9 @@ spreadsheet reading the file with another separator than it was written with (`;
 comma-decimal locales) starts a cell after each `;` or tab inside a cell, and a broken line after
 each line break: so each piece of a cell after a `,`, `;`, tab, CR or LF that starts with `=`, `+`,
 `-` or `@` gets the `'` too, a number as well (`fine;=1+1` is written `fine;'=1+1`, `1;-2` as
-`1;'-2`: read with `;`, the piece runs on past the cell's end to the next `;`). The rule is reversible: a cell,
-or a piece, that already starts with `'` and one of those characters gets one more, and the
-toolkit's readers take exactly one off, so every value comes back as it was.
+`1;'-2`: read with `;`, the piece runs on past the cell's end to the next `;`). The rule is
+reversible: a cell, or a piece, that already starts with `'` and one of those characters gets one
+more, and the toolkit's readers take exactly one off, so every value comes back as it was.
 
 The files are written by one writer (`csv_text`, `write_csv`): RFC 4180 line ends (CRLF), and a
 cell quoted when it holds a quote or a separator of any common locale (`,` `;` tab) or a line
@@ -34,10 +34,11 @@ from pathlib import Path
 RISKY = ("=", "+", "-", "@", "\t", "\r")  # a cell starting with one is a formula
 SEPARATORS = ",;\t\r\n"  # where a spreadsheet may start a cell (or a line) inside one of ours
 _NUMBER = re.compile(r"[+-]?\d+(\.\d+)?([eE][+-]?\d+)?")
+_SEPARATOR = f"[{re.escape(SEPARATORS)}]"
 # a piece after a separator that may need a mark (after any quotes: a reader may take them as its quoting)
-_PIECE = re.compile(r"(?<=[,;\t\r\n])(\"*)([=+@'-][^,;\t\r\n]*)")
-_MARKED_PIECE = re.compile(r"(?<=[,;\t\r\n])(\"*)'(?=[=+@'-])")
-_QUOTED = re.compile(r'[,;\t\r\n"]')
+_PIECE = re.compile(rf"(?<={_SEPARATOR})(\"*)([=+@'-][^{re.escape(SEPARATORS)}]*)")
+_MARKED_PIECE = re.compile(rf"(?<={_SEPARATOR})(\"*)'(?=[=+@'-])")
+_QUOTED = re.compile(f'[{re.escape(SEPARATORS)}"]')  # a cell holding one of these is quoted
 
 
 def _mark_piece(found) -> str:

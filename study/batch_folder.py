@@ -21,7 +21,11 @@ publishing record through `read_published` and `save_published`.
 from __future__ import annotations
 
 import json
+import secrets
 from pathlib import Path
+
+from core.errors import UserError
+from core.paths import write_text_atomically
 
 PLAN_FILE = "batch.json"
 VIDEOS = "videos"
@@ -33,6 +37,15 @@ KEEP_OUT_FILE = ".keep_out"
 PRIVATE = (DATABASE_FILE, KEY_FILE, PARTICIPANTS_FILE, KEEP_OUT_FILE)  # made readable by their owner only
 
 
+def batch_key(batch: str | Path) -> bytes:
+    """The batch folder's secret (`KEY_FILE`, made on first use, mode 0600; a top-up carries its
+    parent's): it keys the pseudonyms and the study server's export's row checks."""
+    path = Path(batch) / KEY_FILE
+    if not path.exists():
+        write_text_atomically(path, secrets.token_hex(32), private=True)
+    return bytes.fromhex(path.read_text().strip())
+
+
 def video_path(batch: str | Path, name: str) -> Path:
     """Where a batch keeps the video (or sound check clip) `name`."""
     return Path(batch) / VIDEOS / name
@@ -41,8 +54,6 @@ def video_path(batch: str | Path, name: str) -> Path:
 def read_published(batch: str | Path) -> dict:
     """The batch's publishing record (empty before it was published); a UserError when the file is
     there but cannot be read, since taking it for "not published" would publish the batch twice."""
-    from core.errors import UserError
-
     path = Path(batch) / PUBLISHED
     if not path.exists():
         return {}
@@ -59,6 +70,4 @@ def read_published(batch: str | Path) -> dict:
 def save_published(batch: str | Path, record: dict) -> Path:
     """The publishing record written whole, under a temporary name first (an interrupted publish
     leaves the last whole record)."""
-    from core.paths import write_text_atomically
-
     return write_text_atomically(Path(batch) / PUBLISHED, json.dumps(record, indent=1))

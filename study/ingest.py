@@ -36,7 +36,6 @@ import hmac
 import json
 import os
 import re
-import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,7 +44,7 @@ from core.file_sets import recover, replaced_together
 from core.paths import write_text_atomically
 from core.processes import folder_lock
 from core.spreadsheet import spreadsheet_safe_table, spreadsheet_unsafe_row, write_csv
-from study.batch_folder import DATABASE_FILE, KEY_FILE, PARTICIPANTS_FILE
+from study.batch_folder import DATABASE_FILE, PARTICIPANTS_FILE, batch_key
 from study.definitions import (ASSIGNMENT_COLUMNS, colour_of, label_of, PARTICIPANT_COLUMNS, PROBLEM_COLUMNS,
                                response_columns)
 from study.designs import get_design
@@ -66,15 +65,6 @@ class Ingested:
     already: list[str] = field(default_factory=list)
     problems: list[dict] = field(default_factory=list)
     recovered: str | None = None  # what an interrupted ingest before it left: "finished" or "discarded"
-
-
-def batch_key(batch: Path) -> bytes:
-    """The batch folder's secret (made on first use, mode 0600; a top-up carries its parent's):
-    it keys the pseudonyms and the study server's export's checks (`study.platforms.export`)."""
-    key_path = Path(batch) / KEY_FILE
-    if not key_path.exists():
-        write_text_atomically(key_path, secrets.token_hex(32), private=True)
-    return bytes.fromhex(key_path.read_text().strip())
 
 
 def pseudonymiser(batch: Path):
@@ -140,10 +130,9 @@ def ingest(results: list[str | Path], batch: str | Path, out: str | Path, db: st
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out, "ingest", "out"), folder_lock(batch, "ingest", "batch"):
         recovered = recover(out / JOURNAL)  # what an interrupted ingest left: finished, or undone
-        submissions = []
+        submissions, key = [], batch_key(batch)  # the key checks the server's exports' rows
         for path in map(Path, results):  # the platform's results, or the study server's export of any batch
-            submissions += read_export([path], platform.name, batch_key(batch)) if is_export(path) else \
-                platform.read_results([path])
+            submissions += read_export([path], platform.name, key) if is_export(path) else platform.read_results([path])
         if db is not None:
             submissions += _server_submissions(plan, batch, db)
         done = _ingest_locked(submissions, results, plan, design, batch, out)

@@ -6,7 +6,7 @@ a Prolific batch are written in it.
 
     participant, assignment, task, started, submitted, seconds, answer.slot, answer.batch, answer.q1, ..., check
 
-`check` is a keyed hash (HMAC-SHA256 with the batch folder's secret, `study.ingest.batch_key`) of
+`check` is a keyed hash (HMAC-SHA256 with the batch folder's secret, `study.batch_folder.batch_key`) of
 the row's values: `responses ingest` refuses a row whose cells were changed after the export (a
 slot number edited would score its answers with another slot's order), as a problem of that row.
 A file without the column (exported before it was added) is read unchecked.

@@ -31,7 +31,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 from core.errors import UserError
-from study.batch_folder import PUBLISHED, read_published, save_published
+from study.batch_folder import PUBLISHED, batch_key, read_published, save_published
 from study.platforms.base import Arrival, Platform, check_devices, plain_id
 from study.platforms.export import read_export, write_export
 
@@ -116,8 +116,6 @@ class Prolific(Platform):
         return read_export(paths, self.name)
 
     def write_results(self, plan, submissions, path, fields, append=False):
-        from study.ingest import batch_key
-
         key = batch_key(Path(plan.folder)) if plan.folder else None  # signs each row, as the server's export
         return write_export(submissions, path, fields, append, key=key)
 

@@ -46,7 +46,7 @@ from starlette.responses import (FileResponse, HTMLResponse, JSONResponse, Plain
                                  Response)
 from starlette.routing import Route
 
-from study.batch_folder import video_path
+from study.batch_folder import batch_key, video_path
 from study.designs import encode_page_data, page_html
 from study.exclusions import exclusion_rules, preview_exclusions
 from study.pages import Pages, local_videos
@@ -378,8 +378,6 @@ def make_app(plan, design, platform, store, admin_token: str, base_url: str = ""
             return locked(request)
         submitted = await asyncio.to_thread(store.submissions)
         fields = page_fields(plan, design, plan.published_slots()[0]) if plan.published_slots() else []
-        from study.ingest import batch_key
-
         key = await asyncio.to_thread(batch_key, batch)
         return Response(export_text(submitted, fields, key), media_type="text/csv; charset=utf-8", headers={
             "Content-Disposition": f'attachment; filename="{plan.batch_id}-results.csv"'})
