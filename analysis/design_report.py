@@ -15,13 +15,19 @@ design (`study.designs`: parallel, appropriateness, pairwise); `analyze(..., des
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
 
+from analysis.appropriateness import appropriateness_pairs, appropriateness_summary
 from analysis.data import method_order, require_columns
-from analysis.designs import DesignAnalysis, get_analysis
+from analysis.designs import AnswerModel, DesignAnalysis, get_analysis
 from analysis.errors import AnalysisError
+from analysis.parallel import page_wilcoxon, rating_summary, significance_matrix
+from analysis.planning import (DesignSimulation, appropriateness_answers, pairwise_answers, pairwise_table,
+                               parallel_answers, rating_table)
+from analysis.preference import bradley_terry, preference_tests
 from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
 
 
@@ -88,7 +94,6 @@ def _name(labels, method):
 
 def _parallel(responses, report, order, labels, colours, reference, seed):
     from analysis.design_figures import rating_boxplot, significance_figure
-    from analysis.parallel import page_wilcoxon, rating_summary, significance_matrix
 
     r, b = report.tables, report.blocks
     r["summary"] = rating_summary(responses, order=order, seed=seed)
@@ -121,7 +126,6 @@ def _parallel(responses, report, order, labels, colours, reference, seed):
 
 
 def _appropriateness(responses, report, order, labels, colours, reference, seed):
-    from analysis.appropriateness import appropriateness_pairs, appropriateness_summary
     from analysis.design_figures import response_bars
 
     r, b = report.tables, report.blocks
@@ -153,7 +157,6 @@ def _appropriateness(responses, report, order, labels, colours, reference, seed)
 
 def _pairwise(responses, report, order, labels, colours, reference, seed):
     from analysis.design_figures import strength_figure
-    from analysis.preference import bradley_terry, preference_tests
 
     r, b = report.tables, report.blocks
     pages = judgements(responses)
@@ -181,7 +184,23 @@ def _pairwise(responses, report, order, labels, colours, reference, seed):
     return {"strengths": lambda: strength_figure(r["strengths"], labels=labels)}
 
 
-PARALLEL = DesignAnalysis("parallel", "score", "Human-likeness study (parallel sliders)", _parallel)
+def _answers(name: str, unit: str, limits, unnamed: float, defaults: dict, answer, table, test) -> AnswerModel:
+    return AnswerModel(unit, limits, unnamed, partial(DesignSimulation, name), defaults=defaults, answer=answer,
+                       table=table, test=test)
+
+
+# the models' defaults: effects in each design's unit (slider points, latent answer points,
+# log-strengths), the participants' and the answers' spreads
+PARALLEL = DesignAnalysis("parallel", "score", "Human-likeness study (parallel sliders)", _parallel, _answers(
+    "parallel", "the method's mean rating", (0.0, 100.0), 50.0,
+    {"effects": {"ground_truth": 70.0, "proposed": 55.0, "nearest_neighbour": 50.0, "random": 35.0},
+     "participant_sd": 8.0, "noise_sd": 15.0}, parallel_answers, rating_table, page_wilcoxon))
 APPROPRIATENESS = DesignAnalysis("appropriateness", "response",
-                                 "Appropriateness study (matched against mismatched speech)", _appropriateness)
-PAIRWISE = DesignAnalysis("pairwise", "preferred", "Pairwise preference study", _pairwise)
+                                 "Appropriateness study (matched against mismatched speech)", _appropriateness, _answers(
+    "appropriateness", "the method's latent answer for its matched video", (-2.0, 2.0), 0.0,
+    {"effects": {"ground_truth": 0.8, "proposed": 0.4, "nearest_neighbour": 0.1, "random": 0.0},
+     "participant_sd": 0.3, "noise_sd": 1.1}, appropriateness_answers, rating_table, appropriateness_pairs))
+PAIRWISE = DesignAnalysis("pairwise", "preferred", "Pairwise preference study", _pairwise, _answers(
+    "pairwise", "the method's log-strength (Bradley-Terry)", (-4.0, 4.0), 0.0,
+    {"effects": {"ground_truth": 1.2, "proposed": 0.8, "nearest_neighbour": 0.3, "random": 0.0},
+     "participant_sd": 0.0, "noise_sd": 0.0}, pairwise_answers, pairwise_table, preference_tests))

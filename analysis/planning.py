@@ -1,7 +1,8 @@
 """Simulated studies of the field's other designs, and their power by simulation: how many
 participants a parallel-slider, matched/mismatched or pairwise study needs to separate two methods.
 
-Each design's answers come from a plain model with the spreads stated in `DesignSimulation`:
+Each design's answers come from one plain model (its `answer` function below, which the study's
+simulated participants use too, page by page), with the spreads stated in `DesignSimulation`:
 - parallel: a 0-100 rating = the method's mean + the participant's offset + the page's offset +
   noise, rounded to whole points and clipped to 0-100 (as a slider gives them);
 - appropriateness: an answer -2..2 for the matched video = the method's latent mean + the
@@ -9,6 +10,7 @@ Each design's answers come from a plain model with the spreads stated in `Design
   its latent mean: `true_effects` computes the MAS it implies);
 - pairwise: each judgement by the Bradley-Terry model on the methods' log-strengths, with a share
   of "none" answers.
+A design's model is its analysis's `answers` (`analysis.designs.AnswerModel`), found by name.
 
 >>> config = DesignSimulation("parallel", effects={"proposed": 60.0, "random": 50.0}, participants=6, pages=4)
 >>> table = simulate_design(config)
@@ -18,25 +20,83 @@ Each design's answers come from a plain model with the spreads stated in `Design
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 import pandas as pd
 
+from analysis.designs import AnswerModel, analysis_names, get_analysis
 from analysis.errors import AnalysisError
 
-DESIGNS = ("parallel", "appropriateness", "pairwise")
-DEFAULT_EFFECTS = {  # the units of each design: slider points, latent answer points, log-strengths
-    "parallel": {"ground_truth": 70.0, "proposed": 55.0, "nearest_neighbour": 50.0, "random": 35.0},
-    "appropriateness": {"ground_truth": 0.8, "proposed": 0.4, "nearest_neighbour": 0.1, "random": 0.0},
-    "pairwise": {"ground_truth": 1.2, "proposed": 0.8, "nearest_neighbour": 0.3, "random": 0.0},
-}
+
+def parallel_answers(config: DesignSimulation, means, person, page, rng) -> np.ndarray:
+    """0-100 ratings, whole points: the method's mean + the participant's and the page's offsets + noise."""
+    offsets = config.participant_sd * np.asarray(person) + config.page_sd * np.asarray(page)
+    noise = rng.normal(0, config.noise_sd, np.broadcast_shapes(np.shape(means), offsets.shape))
+    return np.clip(np.rint(means + offsets + noise), 0, 100).astype(int)
+
+
+def appropriateness_answers(config: DesignSimulation, means, person, page, rng) -> np.ndarray:
+    """An answer -2..2 for the matched video: the method's latent mean + the participant's offset + noise."""
+    offset = config.participant_sd * np.asarray(person)  # the page's offset is not used: it only broadcasts
+    noise = rng.normal(0, config.noise_sd, np.broadcast_shapes(np.shape(means), offset.shape, np.shape(page)))
+    return np.clip(np.rint(means + offset + noise), -2, 2).astype(int)
+
+
+def pairwise_answers(config: DesignSimulation, means, person, page, rng) -> np.ndarray:
+    """Which of a page's two videos is preferred (`means`' last axis: their log-strengths): 0 the
+    first, 1 the second (Bradley-Terry), -1 neither (on `config.no_preference` of the pages)."""
+    means = np.asarray(means, dtype=float)
+    first = 1 / (1 + np.exp(means[..., 1] - means[..., 0]))
+    none = rng.random(first.shape) < config.no_preference
+    return np.where(none, -1, np.where(rng.random(first.shape) < first, 0, 1))
+
+
+def rating_table(config: DesignSimulation) -> pd.DataFrame:
+    """A study where every participant answers `pages` pages of every method (parallel: the methods
+    of a page on one screen): participant, sentence_id, method and the design's measure."""
+    rng = _rng(config)
+    methods, means = list(config.effects), np.array(list(config.effects.values()), dtype=float)
+    people = [f"SIM{p:04d}" for p in range(config.participants)]
+    person = rng.standard_normal((config.participants, 1, 1))
+    page = rng.standard_normal((1, config.pages, 1))
+    values = config.model.answer(config, means, person, page, rng)
+    return pd.DataFrame({"participant": np.repeat(people, config.pages * len(methods)),
+                         "sentence_id": np.tile(np.repeat([f"s{k}" for k in range(config.pages)], len(methods)),
+                                                config.participants),
+                         "method": np.tile(methods, config.participants * config.pages),
+                         get_analysis(config.design).measure: values.ravel()})
+
+
+def pairwise_table(config: DesignSimulation) -> pd.DataFrame:
+    """A study where every participant judges every pair of methods `pages` times, each side at
+    random: participant, method_a (left), method_b (right), preferred (a method or "none")."""
+    rng = _rng(config)
+    methods = list(config.effects)
+    pairs = np.array([(i, j) for i in range(len(methods)) for j in range(i + 1, len(methods))])
+    shape = (config.participants, config.pages, len(pairs))
+    swap = rng.random(shape) < 0.5
+    left = np.where(swap, pairs[:, 1], pairs[:, 0])
+    right = np.where(swap, pairs[:, 0], pairs[:, 1])
+    strengths = np.array(list(config.effects.values()), dtype=float)
+    chosen = config.model.answer(config, np.stack([strengths[left], strengths[right]], axis=-1), 0.0, 0.0, rng)
+    names = np.array(methods + ["none"])
+    preferred = np.where(chosen == 0, left, np.where(chosen == 1, right, len(methods)))
+    return pd.DataFrame({"participant": np.repeat([f"SIM{p:04d}" for p in range(config.participants)],
+                                                  config.pages * len(pairs)),
+                         "method_a": names[left.ravel()], "method_b": names[right.ravel()],
+                         "preferred": names[preferred.ravel()]})
+
+
+def _rng(config: DesignSimulation) -> np.random.Generator:
+    return np.random.default_rng([config.seed, zlib.crc32(config.design.encode())])
 
 
 @dataclass
 class DesignSimulation:
-    design: str  # "parallel", "appropriateness" or "pairwise"
-    effects: dict = field(default_factory=dict)  # method -> its mean (see the module); empty: DEFAULT_EFFECTS
+    design: str  # a design whose analysis simulates its pages: "parallel", "appropriateness", "pairwise"
+    effects: dict = field(default_factory=dict)  # method -> its mean (see the module); empty: the design's defaults
     participants: int = 30
     pages: int = 8  # per participant: parallel, pages of every method; appropriateness, pages per method;
     #                 pairwise, rounds of every pair
@@ -47,63 +107,51 @@ class DesignSimulation:
     seed: int = 0
 
     def __post_init__(self):
-        if self.design not in DESIGNS:
-            raise AnalysisError(f"unknown design {self.design!r}; choose {', '.join(DESIGNS)}")
-        self.effects = dict(self.effects or DEFAULT_EFFECTS[self.design])
-        defaults = {"parallel": (8.0, 15.0), "appropriateness": (0.3, 1.1), "pairwise": (0.0, 0.0)}[self.design]
-        self.participant_sd = defaults[0] if self.participant_sd is None else self.participant_sd
-        self.noise_sd = defaults[1] if self.noise_sd is None else self.noise_sd
+        simulated = simulated_designs()
+        if self.design not in simulated:
+            raise AnalysisError(f"unknown design {self.design!r}; choose {', '.join(simulated)}")
+        defaults = self.model.defaults
+        self.effects = dict(self.effects or defaults["effects"])
+        self.participant_sd = defaults["participant_sd"] if self.participant_sd is None else self.participant_sd
+        self.noise_sd = defaults["noise_sd"] if self.noise_sd is None else self.noise_sd
         if self.participants < 1 or self.pages < 1 or len(self.effects) < 2:
             raise AnalysisError("a simulated study needs a participant, a page and two methods")
         if min(self.participant_sd, self.page_sd, self.noise_sd) < 0 or not 0 <= self.no_preference < 1:
             raise AnalysisError("standard deviations cannot be negative, and no_preference is a share below 1")
 
+    @property
+    def model(self) -> AnswerModel:
+        """The design's answer model (its analysis's `answers`)."""
+        return get_analysis(self.design).answers
+
+    def answers(self, methods: list[str], person, page, rng) -> np.ndarray:
+        """The answers to one page showing `methods` (a method without an effect: the design's
+        unnamed one), for a participant and a page with standard-normal offsets `person`, `page`."""
+        means = np.array([self.effects.get(m, self.model.unnamed) for m in methods], dtype=float)
+        return self.model.answer(self, means, person, page, rng)
+
+
+def simulated_designs() -> list[str]:
+    """The designs `DesignSimulation` simulates: those whose answer model answers pages."""
+    models = ((name, get_analysis(name).answers) for name in analysis_names())
+    return [name for name, model in models if model is not None and model.answer is not None]
+
 
 def simulate_design(config: DesignSimulation) -> pd.DataFrame:
     """One simulated study's tidy table, as the design's analysis reads it (`analysis.parallel`,
     `analysis.appropriateness`, `analysis.preference`)."""
-    rng = np.random.default_rng([config.seed, DESIGNS.index(config.design)])
-    methods, means = list(config.effects), np.array(list(config.effects.values()), dtype=float)
-    people = [f"SIM{p:04d}" for p in range(config.participants)]
-    if config.design == "pairwise":
-        pairs = [(a, b) for i, a in enumerate(methods) for b in methods[i + 1:]]
-        strength = dict(config.effects)
-        rows = []
-        for person in people:
-            for _ in range(config.pages):
-                for a, b in pairs:
-                    left, right = (a, b) if rng.random() < 0.5 else (b, a)
-                    won = left if rng.random() < 1 / (1 + np.exp(strength[right] - strength[left])) else right
-                    rows.append((person, left, right, "none" if rng.random() < config.no_preference else won))
-        return pd.DataFrame(rows, columns=["participant", "method_a", "method_b", "preferred"])
-    n_people, n_pages, n_methods = config.participants, config.pages, len(methods)
-    person = rng.normal(0, config.participant_sd, (n_people, 1, 1))
-    noise = rng.normal(0, config.noise_sd, (n_people, n_pages, n_methods))
-    if config.design == "parallel":
-        page = rng.normal(0, config.page_sd, (1, n_pages, 1))
-        values = np.clip(np.rint(means + person + page + noise), 0, 100)
-        column = "score"
-    else:
-        values = np.clip(np.rint(means + person + noise), -2, 2).astype(int)
-        column = "response"
-    return pd.DataFrame({"participant": np.repeat(people, n_pages * n_methods),
-                         "sentence_id": np.tile(np.repeat([f"s{k}" for k in range(n_pages)], n_methods), n_people),
-                         "method": np.tile(methods, n_people * n_pages), column: values.ravel()})
+    return config.model.table(config)
 
 
 def true_effects(config: DesignSimulation, draws: int = 400_000) -> dict:
     """What each method's effect is in the design's own measure: the mean rating (parallel), the
     MAS (appropriateness) or the log-strength (pairwise) the model implies, by a large draw."""
-    if config.design == "pairwise":
+    if config.model.answer is pairwise_answers:  # its effects are already in its measure
         return dict(config.effects)
     rng = np.random.default_rng(12345)
-    person = rng.normal(0, config.participant_sd, draws)
-    noise = rng.normal(0, config.noise_sd, draws)
-    if config.design == "parallel":
-        page = rng.normal(0, config.page_sd, draws)
-        return {m: float(np.clip(np.rint(mean + person + page + noise), 0, 100).mean())
-                for m, mean in config.effects.items()}
-    return {m: float(np.clip(np.rint(mean + person + noise), -2, 2).mean()) for m, mean in config.effects.items()}
+    person, page = rng.standard_normal(draws), rng.standard_normal(draws)
+    return {m: float(config.model.answer(config, np.array(mean), person, page, rng).mean())
+            for m, mean in config.effects.items()}
 
 
 def design_power(config: DesignSimulation, pair: tuple[str, str], n_simulations: int = 200, alpha: float = 0.05,
@@ -116,19 +164,14 @@ def design_power(config: DesignSimulation, pair: tuple[str, str], n_simulations:
     from statsmodels.stats.proportion import proportion_confint
     from tqdm import tqdm
 
-    from analysis.appropriateness import appropriateness_pairs
-    from analysis.parallel import page_wilcoxon
-    from analysis.preference import preference_tests
-
     if any(m not in config.effects for m in pair) or pair[0] == pair[1]:
         raise AnalysisError(f"pair {pair}: two of the simulated methods ({', '.join(config.effects)})")
     if n_simulations < 1:
         raise AnalysisError("n_simulations must be at least 1")
-    test = {"parallel": page_wilcoxon, "appropriateness": appropriateness_pairs, "pairwise": preference_tests}
     hits = 0
     for k in tqdm(range(n_simulations), desc=f"power ({config.design}, {config.participants} participants)",
                   disable=not progress, leave=False):
-        table = test[config.design](simulate_design(replace(config, seed=config.seed + k)))
+        table = config.model.test(simulate_design(replace(config, seed=config.seed + k)))
         row = table[((table["A"] == pair[0]) & (table["B"] == pair[1])) | ((table["A"] == pair[1]) & (table["B"] == pair[0]))]
         hits += bool(row["p_holm"].iloc[0] < alpha)
     low, high = proportion_confint(hits, n_simulations, alpha=0.05, method="beta")

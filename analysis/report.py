@@ -10,7 +10,7 @@ import pandas as pd
 
 from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
 from analysis.data import AnalysisError, StudyRecord, check_responses, index_scores, method_order, study_options
-from analysis.designs import DesignAnalysis, get_analysis
+from analysis.designs import AnswerModel, DesignAnalysis, get_analysis
 from analysis.figure import figure6, summary_table
 from analysis.mixed import mixed_model
 from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
@@ -18,6 +18,7 @@ from analysis.ordinal_mixed import ordinal_mixed_model
 from analysis.reliability import cronbach_alpha
 from analysis.repeated import paired_comparisons, rm_anova
 from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
+from analysis.simulate import SimulationConfig
 
 
 
@@ -283,4 +284,7 @@ def _write(report: Report, scores, lsd, reference, out: Path, names: dict):
     write_report(report, out, {"figure6": lambda: figure6(scores, lsd, reference=reference, **names)})
 
 
-LIKERT = DesignAnalysis("likert", "score", "Gesture rating study")  # the paper's: `analyze` itself
+# the paper's: `analyze` itself; its simulated participants answer by `SimulationConfig.answer`
+# (effects per index, in scale points added to the answers)
+LIKERT = DesignAnalysis("likert", "score", "Gesture rating study",
+                        answers=AnswerModel("scale points", (-4.0, 4.0), 0.0, SimulationConfig, per_index=True))

@@ -59,6 +59,13 @@ class SimulationConfig:
         if min(self.participant_sd, self.sentence_sd, self.rating_sd, self.item_sd, self.noise_sd) < 0:
             raise AnalysisError("standard deviations cannot be negative")
 
+    def answer(self, effect, offsets, rng, size=None, scale=None) -> np.ndarray:
+        """Answers on the scale (`scale`, default this model's): base + the method's effect + the
+        other `offsets` + noise, rounded and clipped; the one rule the study's simulated
+        participants (page by page) and `simulate_ratings` (a whole study at once) answer by."""
+        low, high = scale or self.scale
+        return np.clip(np.rint(self.base + effect + offsets + rng.normal(0, self.noise_sd, size)), low, high).astype(int)
+
 
 def simulate_ratings(config: SimulationConfig | None = None, **overrides) -> pd.DataFrame:
     """A simulated study in the tidy responses format; `.attrs["settings"]` holds the config.
@@ -91,16 +98,14 @@ def simulate_ratings(config: SimulationConfig | None = None, **overrides) -> pd.
     position = np.tile(np.arange(1, per * len(methods) + 1), n_p)
 
     frames = []
-    low, high = config.scale
     for index, n_items in config.items.items():
         items = range(n_items)
         effect = config.effects.get(index, {})
         shift = np.array([effect.get(m, 0.0) for m in methods])
         item_offset = rng.normal(0, config.item_sd, len(items))
         impression = rng.normal(0, config.rating_sd, len(method))
-        latent = (config.base + shift[method] + participant_offset[participant] + sentence_offset[sentence] + impression)[:, None]
-        latent = latent + item_offset[None, :] + rng.normal(0, config.noise_sd, (len(method), len(items)))
-        score = np.clip(np.rint(latent), low, high).astype(int)
+        offsets = (participant_offset[participant] + sentence_offset[sentence] + impression)[:, None] + item_offset[None, :]
+        score = config.answer(shift[method][:, None], offsets, rng, size=(len(method), len(items)))
         n = len(method)
         frames.append(pd.DataFrame({
             "participant": np.repeat([f"P{p + 1:05d}" for p in range(n_p)], per * len(methods) * len(items)),

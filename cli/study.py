@@ -142,34 +142,38 @@ def _run_responses_ingest(args) -> int:
 
 
 def answer_model(plan, effects: list[str] | None = None, noise: float | None = None):
-    """The simulated participants' answer model for `plan`'s design: the Likert design's
-    (`analysis.SimulationConfig`, effects per index in scale points, shaped like the paper's Fig. 6
-    by default) or a side-by-side design's (`analysis.DesignSimulation`, effects per method in the
-    design's unit, `Design.effect_unit`)."""
-    from analysis.planning import DESIGNS as SIDE_BY_SIDE
-    from analysis.planning import DesignSimulation
-    from analysis.simulate import SimulationConfig
+    """The simulated participants' answer model for `plan`'s design, its analysis's (`answers`,
+    found by the design's name, `analysis.designs.AnswerModel`), with `--effects` and `--noise`
+    applied: for the Likert design `analysis.SimulationConfig` (effects per index in scale points,
+    shaped like the paper's Fig. 6 by default), for a side-by-side design `analysis.DesignSimulation`
+    (effects per method in the design's unit, every method's said)."""
+    from analysis.designs import get_analysis
+    from analysis.errors import AnalysisError
     from study.designs import get_design
     from study.simulate_workers import parse_effects
 
     design = get_design(plan.design)
-    words, low, high, unnamed = design.effect_unit
-    if plan.design in SIDE_BY_SIDE:
-        config = DesignSimulation(plan.design)
+    try:
+        model = get_analysis(plan.design).answers
+    except AnalysisError as err:
+        raise UserError(str(err)) from None
+    if model is None:
+        raise UserError(f"the {plan.design} design's analysis has no answer model, so its participants cannot be "
+                        "simulated: give its DesignAnalysis an AnswerModel (analysis.designs)")
+    config, (low, high) = model.settings(), model.limits
+    indexes = design.analysis().get("indexes") or list(config.effects if model.per_index else ["effect"])
+    if model.per_index:
+        if effects is not None:  # the indexes the design asks about (the Likert design: Table II's)
+            config.effects = parse_effects(effects, list(plan.methods), indexes, (low, high))
+    else:
         given = config.effects  # the model's defaults (for some of the methods)
         if effects is not None:
-            index = design.analysis()["indexes"][0]
-            given = parse_effects(effects, list(plan.methods), [index], (low, high))[index]
-        config.effects = {m: given.get(m, unnamed) for m in plan.methods}  # every method's, said
-    else:
-        config = SimulationConfig()
-        if effects is not None:  # the indexes the design asks about (the Likert design: Table II's)
-            indexes = design.analysis().get("indexes") or list(config.effects)
-            config.effects = parse_effects(effects, list(plan.methods), indexes, (low, high))
+            given = parse_effects(effects, list(plan.methods), indexes[:1], (low, high))[indexes[0]]
+        config.effects = {m: given.get(m, model.unnamed) for m in plan.methods}  # every method's, said
     if noise is not None:
         limit = max(10.0, high - low)
         if not 0 <= noise <= limit:
-            unit = words if words == "scale points" else f"the units of {words}"
+            unit = model.unit if model.unit == "scale points" else f"the units of {model.unit}"
             raise UserError(f"--noise is a standard deviation in {unit}, 0 to {limit:g}, not {noise}")
         config.noise_sd = noise
     return config

@@ -192,7 +192,7 @@ def design_power_table() -> str:
 
 def design_rankings() -> str:
     """One simulated study of each side-by-side design, the same four methods in the same true
-    order (`analysis.planning.DEFAULT_EFFECTS`, 20 participants, 8 pages each, seed 0): each
+    order (the designs' default effects, `DesignSimulation`, 20 participants, 8 pages each, seed 0): each
     design's ranking, and how it agrees with the parallel design's (Kendall's tau)."""
     from analysis import (DesignSimulation, appropriateness_summary, bradley_terry, ranking_agreement, rating_summary,
                           simulate_design)

@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from analysis.simulate import SimulationConfig
+from cli.study import answer_model
 from core import UserError
 from study.batch import build_batch
 from study.designs import DESIGNS, get_design, register_design
@@ -24,7 +25,7 @@ from study.simulate_workers import simulate_results
 from study.study_file import load_study
 from study.topup import top_up
 from tests_helpers import chromium_driver, chromium_missing
-from toy_seams.seams import YES_NO_ANALYSIS, JsonLines, YesNo
+from toy_seams.seams import YES_NO_ANALYSIS, JsonLines, YesNo, YesNoAnswers
 
 HERE = Path(__file__).parent
 
@@ -75,7 +76,8 @@ def test_a_toy_design_from_the_test_folder_runs_plan_simulate_ingest_and_its_ana
     layout = (tmp_path / "batch" / "layout.html").read_text()
     assert "Did the gestures fit the words?" in layout and "setUpSubmission" in layout and "{{" not in layout
     # simulated participants, written as MTurk's results, ingested into the design's own columns
-    model = SimulationConfig(effects={"fit": {"proposed": 4.0, "random": -4.0}})
+    model = answer_model(plan, ["proposed=4", "random=-4"])  # the design's own answer model, by its name
+    assert model == YesNoAnswers(effects={"proposed": 4.0, "random": -4.0})
     results = simulate_results(plan, 4, tmp_path / "results.csv", model, seed=2)
     done = ingest([results], tmp_path / "batch", tmp_path / "responses")
     assert len(done.added) == 4 and not done.problems
@@ -103,6 +105,14 @@ def test_a_toy_design_from_the_test_folder_runs_plan_simulate_ingest_and_its_ana
     (tmp_path / "broken.csv").write_text(broken)
     problems = ingest([tmp_path / "broken.csv"], tmp_path / "batch", tmp_path / "other").problems
     assert problems and "is neither yes (1) nor no (0)" in problems[0]["reason"]
+    from dataclasses import replace
+
+    from analysis.designs import register_analysis
+
+    register_analysis(replace(YES_NO_ANALYSIS, answers=None))  # an analysis without an answer model
+    with pytest.raises(UserError, match="^the yes_no design's analysis has no answer model, so its participants "
+                                        "cannot be simulated: give its DesignAnalysis an AnswerModel"):
+        answer_model(plan)
 
 
 @pytest.mark.skipif(chromium_missing() is not None, reason=str(chromium_missing()))

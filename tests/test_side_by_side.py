@@ -9,6 +9,7 @@ import json
 import re
 from collections import Counter
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -266,6 +267,40 @@ def test_simulated_participants_with_known_effects_are_recovered_in_order(design
 
     with pytest.raises(AnalysisError, match=f"Figure 6 is the paper's design's figure; a {design} study's figures"):
         figure6(responses, {}, study)
+
+
+FIXED_ANSWERS = {"parallel": lambda config, means, *_: np.full(np.shape(means), 42),
+                 "appropriateness": lambda config, means, *_: np.full(np.shape(means), -1),
+                 "pairwise": lambda config, means, *_: np.zeros(np.shape(means)[:-1], dtype=int)}  # the left
+
+
+@pytest.mark.parametrize("design", DESIGNS)
+def test_the_pages_are_answered_by_the_answer_model_the_analysis_registers(design, tmp_path):
+    """The study side has no answer model of its own: with the analysis's model replaced by one
+    giving fixed answers, every simulated page says them, and so does the ingested table."""
+    from dataclasses import replace
+
+    from analysis.designs import get_analysis, register_analysis, unregister_analysis
+
+    plan = batch_of(tmp_path, design, 6, per=2)
+    shipped = get_analysis(design)
+    register_analysis(replace(shipped, answers=replace(shipped.answers, answer=FIXED_ANSWERS[design])))
+    try:
+        results = simulate_results(plan, 6, tmp_path / "results.csv", answer_model(plan), seed=3)
+    finally:
+        unregister_analysis(design)
+    assert get_analysis(design) is shipped
+    ingest([results], tmp_path / "batch", tmp_path / "responses")
+    rows = pd.read_csv(tmp_path / "responses" / "responses.csv")
+    per_page = 1 if design == "appropriateness" else len(plan.slots[0].trials[0].shown)  # a row per answer
+    assert len(rows) == 6 * len(plan.slots[0].trials) * per_page
+    if design == "parallel":
+        assert set(rows["score"]) == {42}
+    elif design == "appropriateness":
+        assert set(rows["response"]) == {-1}  # the matched video's answer, whichever side it is on
+        assert set(rows["matched_side"]) == {"left", "right"}
+    else:
+        assert (rows["preferred"] == rows["method"].where(rows["side"] == "left", rows["opponent"])).all()
 
 
 @pytest.mark.parametrize("design", DESIGNS)

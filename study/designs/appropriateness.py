@@ -57,7 +57,6 @@ class Appropriateness(SideBySide):
     }
     columns = {"response": "int64", "matched_side": "string", "mismatched_with": "string"}
     scale = (-2, 2)
-    effect_unit = ("the method's latent answer for its matched video", -2.0, 2.0, 0.0)
 
     def analysis(self):
         return {"indexes": ["appropriateness"], "index_names": {"appropriateness": "appropriateness"},
@@ -115,8 +114,7 @@ class Appropriateness(SideBySide):
     def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person):
         if careless:
             return {prefix + "answer": str(int(rng.integers(len(OPTIONS))))}
-        effect = model.effects.get(trial.shown[0].method, self.effect_unit[3])
-        response = int(np.clip(np.rint(effect + person * model.participant_sd + rng.normal(0, model.noise_sd)), -2, 2))
+        response = int(model.answers([trial.shown[0].method], person, 0.0, rng)[0])  # -2..2, the matched video's
         return {prefix + "answer": str(2 - response if matched_left(trial) else response + 2)}
 
     def simulate_check(self, plan, prefix, trial, check, rng, miss):

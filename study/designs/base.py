@@ -46,9 +46,6 @@ class Design(ABC):
     columns: dict[str, str] = {}
     scale: tuple[float, float] | None = None  # the lowest and highest score, for the analysis
     careless_kinds: tuple[str, ...] = ("caricature",)  # the careless participants `simulate` can be (see it)
-    # what `gesture-study simulate --effects METHOD=X` means for this design: (words, lowest X, highest X,
-    # a method not named); the Likert design's are points added to the scale's answers
-    effect_unit: tuple[str, float, float, float] = ("scale points", -4.0, 4.0, 0.0)
 
     def needs_sound(self, plan) -> bool:
         """Whether the participant must hear the videos (default: yes): then the page counts no time

@@ -203,10 +203,11 @@ class Likert(Design):
                 elif here == "pattern":
                     clicked = low + (n * len(slot.design["items"]) + k) % (high - low + 1)
                 else:  # attentive (also "fast" and the first half of "partial")
-                    latent = (model.base + model.effects.get(index, {}).get(trial.method, 0.0) + person
-                              + shared["sentence"][trial.sentence_id] + impressions[index] + shared["item"][field_name]
-                              + rng.normal(0, model.noise_sd))
-                    clicked = unflip(int(np.clip(np.rint(latent), low, high)), flipped)  # as the page shows it
+                    offsets = (person + shared["sentence"][trial.sentence_id] + impressions[index]
+                               + shared["item"][field_name])
+                    latent = model.answer(model.effects.get(index, {}).get(trial.method, 0.0), offsets, rng,
+                                          scale=(low, high))
+                    clicked = unflip(int(latent), flipped)  # as the page shows it
                 answers[f"v{trial.position}_{field_name}"] = str(clicked)
             rushed = {"caricature": (0.2, 0.6), "fast": (0.4, 0.8)}.get(kind)  # the share of each video played
             on_page = trial.duration * rng.uniform(*(rushed or (1.05, 1.6)))

@@ -16,7 +16,7 @@ Exclusion rules: a failed attention check (the answer the message asked for not 
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import replace
 
 from core.errors import UserError
 from study.counterbalance import pair_schedule
@@ -41,7 +41,6 @@ class Pairwise(SideBySide):
     }
     columns = {"side": "string", "opponent": "string", "preferred": "string", "outcome": "float64"}
     scale = (0, 1)
-    effect_unit = ("the method's log-strength (Bradley-Terry)", -4.0, 4.0, 0.0)
 
     def analysis(self):
         return {"indexes": ["preference"], "index_names": {"preference": "preference"}}
@@ -89,17 +88,17 @@ class Pairwise(SideBySide):
         self.check_timings(slot, answers)
         return rows
 
-    # simulated participants (`model`: `analysis.DesignSimulation` or anything with its fields): the
-    # Bradley-Terry model on the methods' log-strengths (their effects; 0 when unnamed), "no
-    # preference" on `model.no_preference` of the pages
+    # simulated participants: `model.answers` (`analysis.DesignSimulation`'s, the one answer model
+    # of the design: Bradley-Terry on the methods' log-strengths, "no preference" on
+    # `model.no_preference` of the pages) picks a side; never "none" where the page offers none
+    def simulation(self, plan, model, rng):
+        return {"model": model if plan.settings["no_preference"] else replace(model, no_preference=0.0)}
+
     def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person):
-        allowed = list(self._allowed(plan))
         if careless:
-            return {prefix + "answer": str(int(rng.choice(allowed)))}
-        left, right = (model.effects.get(s.method, self.effect_unit[3]) for s in trial.shown)
-        if NONE in allowed and rng.random() < model.no_preference:
-            return {prefix + "answer": str(NONE)}
-        return {prefix + "answer": str(LEFT if rng.random() < 1 / (1 + np.exp(right - left)) else RIGHT)}
+            return {prefix + "answer": str(int(rng.choice(list(self._allowed(plan)))))}
+        chosen = int(shared["model"].answers([s.method for s in trial.shown], person, 0.0, rng))
+        return {prefix + "answer": str({0: LEFT, 1: RIGHT, -1: NONE}[chosen])}
 
     def simulate_check(self, plan, prefix, trial, check, rng, miss):
         return {prefix + "answer": str(int(rng.choice(list(self._allowed(plan)))) if miss else check["answer"])}

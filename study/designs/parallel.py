@@ -45,7 +45,6 @@ class Parallel(SideBySide):
     }
     columns = {"screen": "int64", "score": "int64"}
     scale = (0, 100)
-    effect_unit = ("the method's mean rating", 0.0, 100.0, 50.0)
 
     def analysis(self):
         return {"indexes": ["human_likeness"], "index_names": {"human_likeness": "human-likeness"}, "bands": list(BANDS)}
@@ -72,11 +71,10 @@ class Parallel(SideBySide):
         self.check_timings(slot, answers)
         return rows
 
-    # simulated participants (`model`: `analysis.DesignSimulation` or anything with its fields): a
-    # rating = the method's mean (its effect; 50 when unnamed) + the participant's and the sentence's
-    # offsets + noise, whole points clipped to 0-100
+    # simulated participants: `model.answers` (`analysis.DesignSimulation`'s, the one answer model
+    # of the design) rates a page's videos; the sentences' offsets are drawn once per batch
     def simulation(self, plan, model, rng):
-        return {"sentence": {s.id: rng.normal(0, model.page_sd) for s in plan.sentences}}
+        return {"sentence": {s.id: rng.standard_normal() for s in plan.sentences}}
 
     def simulate_page(self, plan, prefix, trial, model, rng, careless, shared, person):
         if careless:  # at random, or all alike (a slider dragged once and left)
@@ -85,10 +83,8 @@ class Parallel(SideBySide):
             values = [int(np.clip(base + rng.integers(-2, 3), 0, 100)) if flat else int(rng.integers(0, 101))
                       for _ in trial.shown]
         else:
-            offset = person * model.participant_sd + shared["sentence"][trial.sentence_id]
-            values = [int(np.clip(np.rint(model.effects.get(s.method, self.effect_unit[3]) + offset
-                                          + rng.normal(0, model.noise_sd)), 0, 100)) for s in trial.shown]
-        return {f"{prefix}v{j}_rating": str(v) for j, v in enumerate(values, 1)}
+            values = model.answers([s.method for s in trial.shown], person, shared["sentence"][trial.sentence_id], rng)
+        return {f"{prefix}v{j}_rating": str(int(v)) for j, v in enumerate(values, 1)}
 
     def simulate_check(self, plan, prefix, trial, check, rng, miss):
         values = {f"{prefix}v{j}_rating": str(int(rng.integers(0, 101))) for j in range(1, len(trial.shown) + 1)}

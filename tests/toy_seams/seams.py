@@ -3,11 +3,12 @@ alone: each is one class (and the design its page), registered at run time or de
 entry point, with no file of the toolkit edited."""
 
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from analysis.designs import DesignAnalysis
+from analysis.designs import AnswerModel, DesignAnalysis
 
 from baselines import Method
 from core.errors import UserError
@@ -59,8 +60,8 @@ class YesNo(Design):
     def simulate(self, plan, slot, model, rng, careless, shared):
         answers = {"slot": str(slot.number)}
         for trial in slot.trials:
-            chance = 0.5 if careless else 1 / (1 + np.exp(-model.effects.get("fit", {}).get(trial.method, 0.0)))
-            answers[f"v{trial.position}_fit"] = str(int(rng.random() < chance))
+            yes = rng.random() < 0.5 if careless else model.answer(trial.method, rng)
+            answers[f"v{trial.position}_fit"] = str(int(yes))
         return answers, 60.0
 
     def exclusion_reasons(self, plan, records, responses, rules):
@@ -149,4 +150,17 @@ def yes_no_blocks(responses, report, order, labels, colours, reference, seed):
     return {}  # no figures
 
 
-YES_NO_ANALYSIS = DesignAnalysis("yes_no", "answer", "Yes/no study", yes_no_blocks)
+@dataclass
+class YesNoAnswers:
+    """The toy design's answer model: a yes with the logistic of the method's effect."""
+
+    effects: dict = field(default_factory=dict)  # method -> log-odds of a yes
+    noise_sd: float = 0.0  # a spread of each answer's log-odds
+
+    def answer(self, method, rng):
+        log_odds = self.effects.get(method, 0.0) + rng.normal(0, self.noise_sd)
+        return rng.random() < 1 / (1 + np.exp(-log_odds))
+
+
+YES_NO_ANALYSIS = DesignAnalysis("yes_no", "answer", "Yes/no study", yes_no_blocks,
+                                 AnswerModel("log-odds of a yes", (-6.0, 6.0), 0.0, YesNoAnswers))
