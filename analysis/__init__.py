@@ -12,40 +12,40 @@ pandas out; every result carries the settings that produced it in `.attrs["setti
 195
 """
 
+import ast
 import importlib
+from functools import cache
+from pathlib import Path
 
 # Names load their module on first use (PEP 562), so `import analysis` and its error type stay
-# light for the command line; pingouin alone takes about 2 s to import.
-_WHERE = {
-    "anova_oneway": "anova", "eta_squared_ci": "anova", "fisher_lsd": "anova", "pairwise_effect_sizes": "anova",
-    "AnalysisError": "errors", "check_responses": "data", "index_scores": "data", "method_order": "data",
-    "read_responses": "data", "read_study": "data", "StudyRecord": "data",
-    "figure6": "figure", "save_figure": "figure", "summary_table": "figure", "mixed_model": "mixed",
-    "friedman_test": "ordinal", "ordinal_model": "ordinal", "wilcoxon_holm": "ordinal",
-    "ordinal_mixed_model": "ordinal_mixed",
-    "DesignSimulation": "planning", "design_power": "planning", "participants_needed": "planning",
-    "simulate_design": "planning", "true_effects": "planning",
-    "appropriateness_pairs": "appropriateness", "appropriateness_summary": "appropriateness",
-    "bradley_terry": "preference", "preference_tests": "preference", "ranking_agreement": "preference",
-    "analyze_design": "design_report", "judgements": "design_report",
-    "DesignAnalysis": "designs", "analysis_names": "designs", "get_analysis": "designs", "register_analysis": "designs",
-    "page_wilcoxon": "parallel", "rating_summary": "parallel", "significance_matrix": "parallel",
-    "paired_comparisons": "repeated", "participant_means": "repeated", "rm_anova": "repeated",
-    "cronbach_alpha": "reliability", "Report": "reporting", "analyze": "report", "apa_p": "reporting",
-    "PAPER_LIKE_EFFECTS": "simulate", "PAPER_LIKE_ITEMS": "simulate", "PAPER_LIKE_METHODS": "simulate",
-    "SimulationConfig": "simulate", "power_analysis": "simulate",
-    "simulate_ratings": "simulate",
-}
-__all__ = sorted(_WHERE)
+# light for the command line (pingouin alone takes about 2 s to import). Which module offers a
+# name is each module's own `__all__`, read from its source, so a new procedure joins by being
+# listed there.
+
+
+@cache
+def _where() -> dict[str, str]:
+    """name -> the module of this package whose `__all__` lists it (read without importing it)."""
+    where: dict[str, str] = {}
+    for path in sorted(Path(__file__).parent.glob("[!_]*.py")):
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
+            if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "__all__" for t in node.targets):
+                for name in ast.literal_eval(node.value):
+                    if name in where:
+                        raise ImportError(f"analysis.{path.stem} and analysis.{where[name]} both offer {name!r}")
+                    where[name] = path.stem
+    return where
 
 
 def __getattr__(name):
-    if name not in _WHERE:
+    if name == "__all__":
+        return sorted(_where())
+    if name not in _where():
         raise AttributeError(f"module 'analysis' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"analysis.{_WHERE[name]}"), name)
+    value = getattr(importlib.import_module(f"analysis.{_where()[name]}"), name)
     globals()[name] = value
     return value
 
 
 def __dir__():
-    return __all__
+    return sorted(_where())

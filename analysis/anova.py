@@ -12,6 +12,9 @@ from scipy import optimize, stats
 
 from analysis.data import AnalysisError, method_order, require_columns
 
+__all__ = [  # what `analysis` offers of this module
+    "anova_oneway", "eta_squared_ci", "fisher_lsd", "pairwise_effect_sizes"]
+
 
 def _groups(data: pd.DataFrame, dv: str, between: str, order=None):
     require_columns(data, (dv, between), "the comparison of groups")

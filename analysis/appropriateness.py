@@ -26,6 +26,8 @@ from scipy import stats
 from analysis.data import method_order, require_columns
 from analysis.errors import AnalysisError
 
+__all__ = ["appropriateness_pairs", "appropriateness_summary"]  # what `analysis` offers of this module
+
 RESPONSES = (-2, -1, 0, 1, 2)
 COLUMNS = ("participant", "method", "response")
 

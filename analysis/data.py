@@ -17,6 +17,9 @@ import pandas as pd
 
 from analysis.errors import AnalysisError  # noqa: F401 - re-exported
 
+__all__ = [  # what `analysis` offers of this module
+    "StudyRecord", "check_responses", "index_scores", "method_order", "read_responses", "read_study"]
+
 REQUIRED_COLUMNS = ("participant", "sentence_id", "method", "index", "item", "score")
 RATING = ["participant", "sentence_id", "method"]  # the columns that identify one rating
 

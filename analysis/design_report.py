@@ -30,6 +30,8 @@ from analysis.planning import (DesignSimulation, appropriateness_answers, pairwi
 from analysis.preference import bradley_terry, preference_tests
 from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
 
+__all__ = ["analyze_design", "judgements"]  # what `analysis` offers of this module
+
 
 def judgements(responses: pd.DataFrame) -> pd.DataFrame:
     """A pairwise study's tidy rows (two per page, `side` left and right) as one judgement per

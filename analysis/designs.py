@@ -21,6 +21,10 @@ from typing import Any, Callable
 
 from analysis.errors import AnalysisError
 
+__all__ = [  # what `analysis` offers of this module
+    "AnswerModel", "DesignAnalysis", "analysis_names", "get_analysis", "register_analysis",
+    "unregister_analysis"]
+
 GROUP = "gesture_study.analyses"
 BUILTIN = {"likert": "analysis.report:LIKERT", "parallel": "analysis.design_report:PARALLEL",
            "appropriateness": "analysis.design_report:APPROPRIATENESS", "pairwise": "analysis.design_report:PAIRWISE"}

@@ -25,6 +25,8 @@ import pandas as pd
 
 from analysis.data import AnalysisError, method_order, study_options
 
+__all__ = ["figure6", "save_figure", "summary_table"]  # what `analysis` offers of this module
+
 # Okabe & Ito (2008): told apart with the common colour-vision deficiencies; a hatching each as well
 PALETTE = ("#999999", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7", "#000000")
 HATCHES = ("", "//", "..", "\\\\", "xx", "--", "oo", "++", "**")

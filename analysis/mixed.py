@@ -22,6 +22,8 @@ from scipy import optimize, stats
 
 from analysis.data import AnalysisError, method_order, require_columns
 
+__all__ = ["mixed_model"]  # what `analysis` offers of this module
+
 BOUNDARY = 1e-3  # relative standard deviations below this are tried at zero (lme4's singular fits)
 
 

@@ -16,6 +16,8 @@ from scipy import stats
 
 from analysis.data import AnalysisError, method_order, require_columns
 
+__all__ = ["friedman_test", "ordinal_model", "wilcoxon_holm"]  # what `analysis` offers of this module
+
 GRADIENT_TOLERANCE = 1e-6  # of the mean log-likelihood, for the ordinal fit's convergence
 TIE_DECIMALS = 9  # per-participant means are compared rounded to this many decimals (1.2999999999999998 is 1.3)
 

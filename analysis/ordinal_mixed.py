@@ -32,6 +32,8 @@ from scipy import optimize, stats
 from analysis.data import AnalysisError
 from analysis.ordinal import answers_design, link_functions
 
+__all__ = ["ordinal_mixed_model"]  # what `analysis` offers of this module
+
 BOUNDARY = 1e-3  # a standard deviation below this is at the boundary: left out of the Hessian, as clmm
 # The random effects' mode: Newton until max |gradient| < INNER_TOLERANCE (clmm stops at 1e-4; the
 # envelope argument of the analytic gradient and the Hessian's differences need far less), taking full steps

@@ -23,6 +23,8 @@ import pandas as pd
 from analysis.data import method_order, require_columns
 from analysis.errors import AnalysisError
 
+__all__ = ["page_wilcoxon", "rating_summary", "significance_matrix"]  # what `analysis` offers of this module
+
 PAGE = ("participant", "sentence_id")  # what one page is: a participant's ratings of one segment
 
 

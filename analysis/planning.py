@@ -29,6 +29,9 @@ import pandas as pd
 from analysis.designs import AnswerModel, analysis_names, get_analysis
 from analysis.errors import AnalysisError
 
+__all__ = [  # what `analysis` offers of this module
+    "DesignSimulation", "design_power", "participants_needed", "simulate_design", "true_effects"]
+
 
 def parallel_answers(config: DesignSimulation, means, person, page, rng) -> np.ndarray:
     """0-100 ratings, whole points: the method's mean + the participant's and the page's offsets + noise."""

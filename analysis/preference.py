@@ -24,6 +24,8 @@ from scipy import stats
 from analysis.data import method_order, require_columns
 from analysis.errors import AnalysisError
 
+__all__ = ["bradley_terry", "preference_tests", "ranking_agreement"]  # what `analysis` offers of this module
+
 NO_PREFERENCE = "none"
 COLUMNS = ("participant", "method_a", "method_b", "preferred")
 

@@ -6,6 +6,8 @@ import pandas as pd
 
 from analysis.data import RATING, AnalysisError, check_responses, require_columns
 
+__all__ = ["cronbach_alpha"]  # what `analysis` offers of this module
+
 
 def cronbach_alpha(data: pd.DataFrame, items: str = "item", scores: str = "score", subject=RATING,
                    index: str | None = "index", ci: float = 0.95, nan_policy: str = "pairwise") -> pd.DataFrame:

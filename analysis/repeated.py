@@ -29,6 +29,8 @@ from scipy import stats
 
 from analysis.data import AnalysisError, method_order, require_columns
 
+__all__ = ["paired_comparisons", "participant_means", "rm_anova"]  # what `analysis` offers of this module
+
 
 def participant_means(scores: pd.DataFrame, dv: str = "score", within: str = "method", subject: str = "participant",
                       order=None) -> tuple[pd.DataFrame, int]:

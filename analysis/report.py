@@ -20,6 +20,8 @@ from analysis.repeated import paired_comparisons, rm_anova
 from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
 from analysis.simulate import SimulationConfig
 
+__all__ = ["analyze"]  # what `analysis` offers of this module
+
 
 
 

@@ -20,6 +20,8 @@ import pandas as pd
 from analysis.data import AnalysisError, spreadsheet_csv
 from analysis.figure import save_figure
 
+__all__ = ["Report", "apa_p"]  # what `analysis` offers of this module
+
 
 def apa_p(p: float) -> str:
     """'p = .030', 'p < .001': three decimals without the leading zero.

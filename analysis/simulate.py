@@ -20,6 +20,10 @@ import pandas as pd
 
 from analysis.data import AnalysisError
 
+__all__ = [  # what `analysis` offers of this module
+    "PAPER_LIKE_EFFECTS", "PAPER_LIKE_ITEMS", "PAPER_LIKE_METHODS", "SimulationConfig", "power_analysis",
+    "simulate_ratings"]
+
 PAPER_LIKE_METHODS = ("ground_truth", "proposed", "nearest_neighbour", "random", "manual")
 PAPER_LIKE_ITEMS = {"anthropomorphism": 5, "likeability": 5, "correlation": 3}  # items per index, as Table II
 # Shaped like the paper's Fig. 6 (GT best, then proposed, NN, manual, random), in scale points.

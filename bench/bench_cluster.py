@@ -14,14 +14,14 @@ import time
 from pathlib import Path
 
 from model.corpus.source import CorpusSource
-from study.stimuli import Methods, make_stimulus
+from study.stimuli import MethodCache, make_stimulus
 from study.stimulus_set import build_stimuli, study_sentences
 from study.study_file import default_study_text, load_study
 
 
 def client_seconds(study, corpus) -> float:
     """Making every motion and speech of the set, as the client does, without encoding any."""
-    methods = Methods(corpus, checkpoint=study.checkpoint)
+    methods = MethodCache(corpus, checkpoint=study.checkpoint)
     started = time.perf_counter()
     for sentence in study_sentences(study, corpus):
         for method in study.methods:

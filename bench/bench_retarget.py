@@ -31,12 +31,12 @@ def measure(how: str, n_sentences: int) -> None:
     from model.corpus.source import CorpusSource
     from robot_sim.lifting import lift
     from robot_sim import ik, nao
-    from study.stimuli import METHODS, Methods, sentence_rng
+    from study.stimuli import METHODS, MethodCache, sentence_rng
 
     source = CorpusSource()
     corpus = source.load()
     clips = corpus.split("test")[:n_sentences]
-    methods = Methods(corpus, source=source)
+    methods = MethodCache(corpus, source=source)
     rows = {}
     for clip in clips:
         text = clip.transcript.text

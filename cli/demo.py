@@ -45,9 +45,10 @@ def add_commands(commands, common) -> None:
     demo = commands.add_parser("demo", parents=[common], help="the main job on the embedded defaults, end to end")
     demo.add_argument("--out", type=Path, default=None,
                       help="output folder (default ./gesture-study-demo, or ./gesture-study-demo-DESIGN)")
-    demo.add_argument("--design", choices=("likert", "parallel", "appropriateness", "pairwise"), default="likert",
-                      help="the study's design: the paper's (likert, default), or a study of GENEA's human-likeness "
-                           "sliders (parallel), matched/mismatched appropriateness, or pairwise preference")
+    demo.add_argument("--design", default="likert", metavar="NAME",
+                      help="the study's design, any with a shipped study file and an analysis: the paper's (likert, "
+                           "default), GENEA's human-likeness sliders (parallel), matched/mismatched appropriateness, "
+                           "pairwise preference, or one a package adds")
     demo.add_argument("--hours", type=positive_float, default=8.0, help="size of the synthetic corpus in hours (default 8)")
     demo.add_argument("--seed", type=int, default=0, help="seed of the synthetic corpus and the simulated study (default 0)")
     demo.add_argument("--quick", action="store_true",
@@ -55,7 +56,19 @@ def add_commands(commands, common) -> None:
     demo.set_defaults(run=_run_demo)
 
 
+def demo_designs() -> list[str]:
+    """The designs a demo can run: those with a study file to start from and an analysis (found
+    in the registries, so a design a package adds can be demoed too)."""
+    from analysis.designs import analysis_names
+    from study.designs import DESIGNS, get_design
+
+    analysed = set(analysis_names())
+    return [n for n in DESIGNS.names() if get_design(n).study_file and n in analysed]
+
+
 def _run_demo(args) -> None:
+    if args.design not in demo_designs():  # looked up here, not when every command's parser is made
+        raise UserError(f"--design {args.design}: no such design to demo; choose {', '.join(demo_designs())}")
     out = args.out or Path("gesture-study-demo" + ("" if args.design == "likert" else f"-{args.design}"))
     check_output_folder(out, "--out")
     if args.design == "likert":

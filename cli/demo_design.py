@@ -18,7 +18,6 @@ the stimuli are unchanged (the ingest of the same results adds nothing).
 
 from __future__ import annotations
 
-import html
 import json
 import re
 import time
@@ -28,9 +27,6 @@ from core.paths import write_text_atomically
 
 CARELESS = 0.2  # share of careless simulated participants
 PARTICIPANTS = {False: 40, True: 20}  # full, --quick: multiples of each design's cycle for five methods
-DEMO_TITLE = {"parallel": "human-likeness on parallel sliders (GENEA)",
-              "appropriateness": "appropriateness, matched against mismatched speech (GENEA)",
-              "pairwise": "pairwise preference (Wolfert et al. 2021)"}
 
 
 def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, quick: bool = False) -> dict:
@@ -107,11 +103,11 @@ def run_design_demo(out: Path, design: str, hours: float = 8.0, seed: int = 0, q
         summary["analysis"] = {"report": str(out / "analysis" / "report.html"), "headlines": report.headlines}
 
     with stage("index.html: the participant's page, the figures and the report"):
-        from cli.demo_page import write_preview
+        from analysis.designs import get_analysis
+        from cli.demo_page import write_design_index
 
-        write_preview(out, plan)
         summary["stages"] = stage.done
-        _write_index(out, summary, report, plan)
+        write_design_index(out, summary, report, plan, get_analysis(design).title, _effects_text(summary["effects"]))
     summary["seconds"] = round(time.perf_counter() - started, 1)
     write_text_atomically(out / "summary.json", json.dumps(summary, indent=1, ensure_ascii=False))
     print(f"\ndone in {summary['seconds']:.0f} s ({SIMULATED}); open {out / 'index.html'} (the page, the figures, the "
@@ -143,34 +139,3 @@ def _write_study(out: Path, design: str, corpus, config, quick: bool) -> Path:
 
 def _effects_text(effects: dict) -> str:
     return ", ".join(f"{m} {v:g}" for m, v in effects.items())
-
-
-def _write_index(out: Path, summary: dict, report, plan) -> Path:
-    from cli.demo_page import PAGE_SECTION, STYLE, VIEWPORT
-    from study.batch import balance_table
-
-    e = html.escape
-    design = summary["design"]
-    figures = sorted(p.name for p in report.files if p.suffix == ".png")
-    rows = "".join(f"<tr><td>{e(s['stage'])}</td><td>{s['seconds']:.1f} s</td>"
-                   f"<td>{'reused' if s['reused'] else 'made'}</td></tr>" for s in summary["stages"])
-    exclusions = "".join(f"<li>{e(r)}: {n}</li>" for r, n in summary["responses"]["exclusions"].items()) or "<li>none</li>"
-    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>{VIEWPORT}<title>gesture-study demo: {e(design)}"
-             f"</title><style>{STYLE}</style></head><body>",
-             f"<h1>gesture-study demo: {e(DEMO_TITLE[design])}</h1>",
-             f"<p class='simulated'><strong>{e(summary['simulated'])}.</strong> Simulated participants with known "
-             f"effects ({e(_effects_text(summary['effects']))}), a fifth of them careless, answered the batch; the "
-             "numbers show the analysis, not a finding.</p>",
-             f"<p>The steps, each a command of the toolkit:</p><table>{rows}</table>",
-             PAGE_SECTION,
-             f"<h2 id='batch'>The batch</h2><p>{len(plan.slots)} slots (the design's cycle: {plan.cycle}); the "
-             f"study file: <a href='{e(Path(summary['stimuli']['study']).name)}'>"
-             f"{e(Path(summary['stimuli']['study']).name)}</a>; the plan: <a href='batch/batch.json'>batch.json"
-             f"</a>.</p><pre tabindex='0'>{e(balance_table(plan))}</pre>",
-             f"<h2 id='responses'>Responses</h2><p>{summary['responses']['participants']} simulated participants, "
-             f"{summary['responses']['kept']} kept. Excluded for:</p><ul>{exclusions}</ul>",
-             "<h2 id='figures'>Figures</h2>" + "".join(f"<p><img src='analysis/{e(f)}' alt='{e(f)}'></p>" for f in figures),
-             "<h2 id='analysis'>The report</h2><p><a href='analysis/report.html'>analysis/report.html</a></p>"
-             "<iframe src='analysis/report.html' title='analysis report'></iframe>", "</body></html>\n"]
-    write_text_atomically(out / "index.html", "\n".join(parts))
-    return out / "index.html"

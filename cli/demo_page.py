@@ -1,6 +1,8 @@
-"""The demo's `index.html`: every stimulus video next to the figures, the evaluation, the batch,
-the exclusions and the analysis report, on one page that opens from the folder itself (every link
-relative, nothing fetched from elsewhere), so the folder can be moved, zipped or served as is.
+"""The demos' `index.html`: the paper's demo shows every stimulus video next to the figures, the
+evaluation, the batch, the exclusions and the analysis report (`write_index`); a side-by-side
+design's demo its page, batch, exclusions, figures and report (`write_design_index`). Each is one
+page that opens from the folder itself (every link relative, nothing fetched from elsewhere), so
+the folder can be moved, zipped or served as is; both are written by `_write_page`.
 
 Everything shown that came from simulated workers says so; texts from the corpus are escaped.
 """
@@ -28,41 +30,70 @@ img{max-width:100%}iframe{width:100%;height:60em;border:1px solid #ccc}
 
 
 def write_index(out: Path, summary: dict, manifests: dict[str, dict], plan: dict) -> Path:
-    """Write OUT/index.html (a temporary name, then renamed); returns its path."""
+    """Write the paper's demo's OUT/index.html (a temporary name, then renamed); returns its path."""
     out = Path(out)
     e = html.escape
-    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>{VIEWPORT}<title>gesture-study demo</title>"
-             f"<style>{STYLE}</style></head><body>",
-             "<h1>gesture-study demo: the study of Yoon et al. (ICRA 2019), end to end</h1>",
-             f"<p class='simulated'><strong>{e(summary['simulated'])}.</strong> The batch was answered by "
-             "simulated workers (a share of them careless, as crowds are), to show the study's steps and the "
-             "analysis; the numbers below are not a finding.</p>",
-             _stages(summary)]
-    parts.append("<h2 id='stimuli'>Stimuli: each sentence spoken and gestured by each method</h2>"
-                 "<p>Top of each cell: the stick figure (the paper's stimuli, the ones in the batch); below it: "
-                 "the simulated NAO. The files and their hashes are in <a href='stimuli_stick/manifest.json'>"
-                 "stimuli_stick/manifest.json</a> and <a href='stimuli_nao/manifest.json'>stimuli_nao/"
-                 "manifest.json</a>.</p>")
-    parts.append(_stimulus_table(manifests))
     write_preview(out, plan)
-    parts.append(PAGE_SECTION)
-    parts.append("<h2 id='figures'>Figures</h2>"
-                 "<h3>Fig. 3: the pose space, poses along each principal component</h3>"
-                 "<p><img src='fig3_pca.png' alt='Fig. 3: poses along the principal components'></p>"
-                 "<h3>Fig. 5: the proposed model's poses and attention for a sentence</h3>"
-                 "<p><img src='fig5_attention.png' alt='Fig. 5: poses and attention'></p>"
-                 "<h3>Figure 6: mean ratings per method (simulated ratings)</h3>"
-                 "<p><img src='analysis/figure6.png' alt='Figure 6: mean ratings per method'></p>")
-    parts.append(f"<h2 id='corpus'>The corpus (Table I)</h2><p>{e(summary['corpus'])}</p>"
-                 f"<pre tabindex='0'>{e(summary['table_1_text'])}</pre>")
-    parts.append(f"<h2 id='evaluation'>Objective evaluation on the test split</h2><pre tabindex='0'>{e(_evaluation_text(out))}</pre>")
-    parts.append(_batch(plan))
-    parts.append(_responses(summary["responses"]))
-    parts.append("<h2 id='analysis'>The analysis report (simulated ratings)</h2>"
-                 "<p><a href='analysis/report.html'>analysis/report.html</a> (also report.md and the tables as CSV "
-                 "in <a href='analysis/'>analysis/</a>)</p><iframe src='analysis/report.html' "
-                 "title='analysis report'></iframe>")
-    parts.append("</body></html>\n")
+    return _write_page(out, "gesture-study demo", "the study of Yoon et al. (ICRA 2019), end to end", [
+        f"<p class='simulated'><strong>{e(summary['simulated'])}.</strong> The batch was answered by "
+        "simulated workers (a share of them careless, as crowds are), to show the study's steps and the "
+        "analysis; the numbers below are not a finding.</p>",
+        _stages(summary),
+        "<h2 id='stimuli'>Stimuli: each sentence spoken and gestured by each method</h2>"
+        "<p>Top of each cell: the stick figure (the paper's stimuli, the ones in the batch); below it: "
+        "the simulated NAO. The files and their hashes are in <a href='stimuli_stick/manifest.json'>"
+        "stimuli_stick/manifest.json</a> and <a href='stimuli_nao/manifest.json'>stimuli_nao/"
+        "manifest.json</a>.</p>",
+        _stimulus_table(manifests),
+        PAGE_SECTION,
+        "<h2 id='figures'>Figures</h2>"
+        "<h3>Fig. 3: the pose space, poses along each principal component</h3>"
+        "<p><img src='fig3_pca.png' alt='Fig. 3: poses along the principal components'></p>"
+        "<h3>Fig. 5: the proposed model's poses and attention for a sentence</h3>"
+        "<p><img src='fig5_attention.png' alt='Fig. 5: poses and attention'></p>"
+        "<h3>Figure 6: mean ratings per method (simulated ratings)</h3>"
+        "<p><img src='analysis/figure6.png' alt='Figure 6: mean ratings per method'></p>",
+        f"<h2 id='corpus'>The corpus (Table I)</h2><p>{e(summary['corpus'])}</p>"
+        f"<pre tabindex='0'>{e(summary['table_1_text'])}</pre>",
+        f"<h2 id='evaluation'>Objective evaluation on the test split</h2><pre tabindex='0'>{e(_evaluation_text(out))}</pre>",
+        _batch(plan),
+        _responses(summary["responses"]),
+        "<h2 id='analysis'>The analysis report (simulated ratings)</h2>"
+        "<p><a href='analysis/report.html'>analysis/report.html</a> (also report.md and the tables as CSV "
+        "in <a href='analysis/'>analysis/</a>)</p><iframe src='analysis/report.html' "
+        "title='analysis report'></iframe>"])
+
+
+def write_design_index(out: Path, summary: dict, report, plan, heading: str, effects: str) -> Path:
+    """Write a side-by-side design's demo's OUT/index.html (`heading`: the study's title; `effects`:
+    the simulated effects, in words); returns its path."""
+    e = html.escape
+    design, study_file = summary["design"], Path(summary["stimuli"]["study"]).name
+    figures = sorted(p.name for p in report.files if p.suffix == ".png")
+    exclusions = "".join(f"<li>{e(r)}: {n}</li>" for r, n in summary["responses"]["exclusions"].items()) or "<li>none</li>"
+    write_preview(out, plan)
+    return _write_page(Path(out), f"gesture-study demo: {design}", heading, [
+        f"<p class='simulated'><strong>{e(summary['simulated'])}.</strong> Simulated participants with known "
+        f"effects ({e(effects)}), a fifth of them careless, answered the batch; the numbers show the analysis, "
+        "not a finding.</p>",
+        f"<p>The steps, each a command of the toolkit:</p><table>{_stage_rows(summary)}</table>",
+        PAGE_SECTION,
+        f"<h2 id='batch'>The batch</h2><p>{len(plan.slots)} slots (the design's cycle: {plan.cycle}); the "
+        f"study file: <a href='{e(study_file)}'>{e(study_file)}</a>; the plan: <a href='batch/batch.json'>batch.json"
+        f"</a>.</p><pre tabindex='0'>{e(balance_table(plan))}</pre>",
+        f"<h2 id='responses'>Responses</h2><p>{summary['responses']['participants']} simulated participants, "
+        f"{summary['responses']['kept']} kept. Excluded for:</p><ul>{exclusions}</ul>",
+        "<h2 id='figures'>Figures</h2>" + "".join(f"<p><img src='analysis/{e(f)}' alt='{e(f)}'></p>" for f in figures),
+        "<h2 id='analysis'>The report</h2><p><a href='analysis/report.html'>analysis/report.html</a></p>"
+        "<iframe src='analysis/report.html' title='analysis report'></iframe>"])
+
+
+def _write_page(out: Path, title: str, heading: str, sections: list[str]) -> Path:
+    """OUT/index.html: the head, the style, `heading` and the sections (a temporary name, then renamed)."""
+    e = html.escape
+    parts = [f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>{VIEWPORT}<title>{e(title)}</title>"
+             f"<style>{STYLE}</style></head><body>", f"<h1>gesture-study demo: {e(heading)}</h1>", *sections,
+             "</body></html>\n"]
     write_text_atomically(out / "index.html", "\n".join(parts))
     return out / "index.html"
 
@@ -90,9 +121,13 @@ PAGE_SECTION = ("<h2 id='page'>The participant's page</h2><p>Slot 0's page (a pr
                 "<iframe src='page.html' title='the participant page'></iframe>")
 
 
-def _stages(summary: dict) -> str:
-    rows = "".join(f"<tr><td>{html.escape(s['stage'])}</td><td>{s['seconds']:.1f} s</td>"
+def _stage_rows(summary: dict) -> str:
+    return "".join(f"<tr><td>{html.escape(s['stage'])}</td><td>{s['seconds']:.1f} s</td>"
                    f"<td>{'reused' if s['reused'] else 'made'}</td></tr>" for s in summary["stages"])
+
+
+def _stages(summary: dict) -> str:
+    rows = _stage_rows(summary)
     size = "--quick: the 2 shortest test sentences" if summary["quick"] else "the paper's 5 test sentences"
     return (f"<p>Run on the embedded defaults ({size}; corpus {summary['hours']:g} h, seed {summary['seed']}). "
             f"Its steps, each a command of the toolkit:</p><table>{rows}</table>")

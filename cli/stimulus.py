@@ -47,7 +47,7 @@ def add_commands(commands, common) -> None:
 
 def _run_generate(args) -> None:
     from core.motion_io import write_motion
-    from study.stimuli import Methods, make_stimulus, write_stimulus_video
+    from study.stimuli import MethodCache, make_stimulus, write_stimulus_video
 
     if args.out is None and args.video is None:
         raise UserError("say where to write: --out FILE.{npz,json,bvh} and/or --video FILE.mp4")
@@ -63,7 +63,7 @@ def _run_generate(args) -> None:
         check_output_file(args.out, "--out", MOTION_SUFFIXES)
     if args.video is not None:
         check_output_file(args.video, "--video", (".mp4",))
-    methods = Methods(source=corpus_source(args), checkpoint=args.checkpoint, sentence=args.sentence)
+    methods = MethodCache(source=corpus_source(args), checkpoint=args.checkpoint, sentence=args.sentence)
     stimulus = make_stimulus(args.text, args.method, methods, seed=args.seed, tts=args.tts, voice=args.voice,
                              duration=args.duration, with_speech=args.video is not None)
     motion = stimulus.motion
@@ -84,10 +84,10 @@ def _run_generate(args) -> None:
 
 
 def _run_compare(args) -> None:
-    from study.stimuli import Methods, make_comparison
+    from study.stimuli import MethodCache, make_comparison
 
     check_output_file(args.video, "--video", (".mp4",))
-    methods = Methods(source=corpus_source(args), checkpoint=args.checkpoint, sentence=args.sentence)
+    methods = MethodCache(source=corpus_source(args), checkpoint=args.checkpoint, sentence=args.sentence)
     path, names = make_comparison(args.text, args.video, methods, seed=args.seed, tts=args.tts, voice=args.voice)
     left_out = "" if args.sentence else " (ground truth needs --sentence)"
     print(f"wrote {path}: {', '.join(names)}{left_out}")

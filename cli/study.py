@@ -234,11 +234,11 @@ def _run_study_check(args) -> None:
             not study.sentence_ids:  # the lab's own files, checked now (test sentences need the corpus loaded)
         from model.corpus.source import CorpusSource
         from study.sentences import study_sentences
-        from study.stimuli import Methods
+        from study.stimuli import MethodCache
         from study.stimulus_set import check_lab_files
 
         found = study_sentences(study)
-        methods = Methods(source=CorpusSource(study.corpus, study.source_fps, study.word_times),
+        methods = MethodCache(source=CorpusSource(study.corpus, study.source_fps, study.word_times),
                           checkpoint=study.checkpoint, systems=study.systems, sentences=found)
         check_lab_files(study, methods, found)  # each recording with its words, each system's motion read
         print(f"files: every sentence's recording and words, and every system's motion, read and fitted to its "

@@ -47,10 +47,10 @@ def evaluate_study(study, seed: int = 0, bootstrap: int = 2000, features="defaul
     from model.corpus.source import CorpusSource
     from model.corpus.ted import Corpus
     from model.evaluation.harness import evaluate_generators
-    from study.stimuli import Methods
+    from study.stimuli import MethodCache
 
     source = CorpusSource(study.corpus, study.source_fps, study.word_times)
-    methods = Methods(source=source, checkpoint=study.checkpoint, systems=study.systems)
+    methods = MethodCache(source=source, checkpoint=study.checkpoint, systems=study.systems)
     clips = study_clips(study, methods)
     names = [m for m in study.methods if m != "ground_truth"]
     if not names:

@@ -40,7 +40,7 @@ class Stimulus:
     speech: Speech | None
 
 
-class Methods:
+class MethodCache:
     """The registry's methods and the study's own systems, built once each (once per sentence for
     those that need it), with the corpus loaded on first need (a stimulus set of many sentences
     builds each method once). `sentences`: the study's (`study.sentences.Sentence`), whose
@@ -146,7 +146,7 @@ class Methods:
         return self._hashes[path]
 
 
-def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: int = 0, tts: str = "espeak",
+def make_stimulus(text: str, method: str, methods: MethodCache | None = None, seed: int = 0, tts: str = "espeak",
                   duration: float | None = None, with_speech: bool = True, voice: str = "en-us",
                   sentence: str | None = None, pace: str = "engine") -> Stimulus:
     """`method`'s motion for `text`, timed to its synthesised speech (or to `duration`); ground
@@ -163,7 +163,7 @@ def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: 
         raise UserError("nothing to gesture to: the text has no words")
     if pace not in PACES:
         raise UserError(f"pace = {pace!r}; choose one of: {', '.join(PACES)}")
-    methods = methods or Methods()
+    methods = methods or MethodCache()
     generator = methods.get(method, sentence)
     speech = methods.speech(sentence, text) if duration is None else None  # the sentence's own recording
     if speech is None and (with_speech or duration is None):
@@ -179,13 +179,13 @@ def make_stimulus(text: str, method: str, methods: Methods | None = None, seed: 
     return Stimulus(text, method, motion, speech)
 
 
-def make_mismatched(text: str, method: str, other_text: str, methods: Methods | None = None, seed: int = 0,
+def make_mismatched(text: str, method: str, other_text: str, methods: MethodCache | None = None, seed: int = 0,
                     tts: str = "espeak", voice: str = "en-us", sentence: str | None = None, other: str | None = None,
                     pace: str = "engine") -> tuple[Stimulus, float]:
     """`text`'s speech with the motion `method` made for `other_text` (test sentence `other`): a
     mismatched stimulus of the appropriateness design. The motion is cut to the speech's length,
     or, when it is shorter, its last pose held to the end; returns the stimulus and the seconds held."""
-    methods = methods or Methods()
+    methods = methods or MethodCache()
     own = make_stimulus(text, method, methods, seed, tts, voice=voice, sentence=sentence, pace=pace)
     theirs = make_stimulus(other_text, method, methods, seed, tts, voice=voice, sentence=other, pace=pace).motion
     frames = max(1, round(own.speech.duration * theirs.fps))
@@ -249,14 +249,14 @@ def comparison_methods(sentence: str | None) -> tuple[str, ...]:
     return METHODS if sentence is not None else GENERATIVE_METHODS
 
 
-def make_comparison(text: str, path: str | Path, methods: Methods | None = None, seed: int = 0,
+def make_comparison(text: str, path: str | Path, methods: MethodCache | None = None, seed: int = 0,
                     tts: str = "espeak", voice: str = "en-us") -> tuple[Path, list[str]]:
     """Every method side by side over one audio track; ground truth too when `methods` names a
     test sentence. Returns the video's path and the methods shown."""
     from render.speech import synthesize
     from render.video import write_comparison
 
-    methods = methods or Methods()
+    methods = methods or MethodCache()
     speech = synthesize(text, engine=tts, voice=voice)
     names = list(comparison_methods(methods.sentence))
     motions = {name: methods[name].generate(speech.transcript, speech.duration, sentence_rng(seed, text))

@@ -76,11 +76,11 @@ def build_stimuli(study, out: str | Path, workers: int = 1, progress: bool = Tru
 def _prepare(study, corpus, progress: bool = True):
     """What a build makes its stimuli from: the methods, the study's sentences and the manifest's header."""
     from model.corpus.source import CorpusSource
-    from study.stimuli import Methods
+    from study.stimuli import MethodCache
 
     source = CorpusSource(study.corpus, study.source_fps, study.word_times)
     # the corpus is loaded when first needed: for test sentences, or a method that draws on it
-    methods = Methods(corpus, source=source, checkpoint=study.checkpoint, systems=study.systems)
+    methods = MethodCache(corpus, source=source, checkpoint=study.checkpoint, systems=study.systems)
     sentences = study_sentences(study, methods.corpus if study.draw or study.sentence_ids else None)
     methods.sentences = {s.id: s for s in sentences}
     check_lab_files(study, methods, sentences, progress)
@@ -138,7 +138,7 @@ def _build_locked(study, out: Path, pool, progress: bool, log, methods, sentence
 
 @dataclass
 class _Build:
-    """What one build's steps share: its folder, study, methods (`study.stimuli.Methods`), the
+    """What one build's steps share: its folder, study, methods (`study.stimuli.MethodCache`), the
     manifest's header and its entries so far (by `_entry_key`), where videos are encoded
     (`study.cluster.Encoders`), whether a progress bar shows, and where lines are said."""
 

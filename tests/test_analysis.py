@@ -264,15 +264,19 @@ def test_analysis_needs_no_torch():
     import subprocess
     import sys
 
-    # every public name resolves to its module's object (the lazy table points at the right module)
+    # every public name resolves to the object of the module whose __all__ lists it, and every
+    # module's __all__ names what it has (the lazy lookup reads the lists without importing)
     code = ("import sys, importlib, analysis\n"
             "for name in analysis.__all__:\n"
             "    value = getattr(analysis, name)\n"
-            "    assert getattr(importlib.import_module(f'analysis.{analysis._WHERE[name]}'), name) is value, name\n"
+            "    assert getattr(importlib.import_module(f'analysis.{analysis._where()[name]}'), name) is value, name\n"
             "assert 'torch' not in sys.modules, 'torch imported'\n"
             "print(len(analysis.__all__))")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
-    assert int(out) == len(analysis.__all__) >= 25
+    assert int(out) == len(analysis.__all__) >= 50
+    assert {"AnswerModel", "DesignAnalysis", "simulate_ratings", "analyze"} <= set(dir(analysis))
+    with pytest.raises(AttributeError, match="module 'analysis' has no attribute 'anova_twoway'"):
+        analysis.anova_twoway
 
 
 def test_awkward_inputs_a_review_found():

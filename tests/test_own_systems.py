@@ -211,7 +211,7 @@ def test_genea_takes_as_segments_with_ground_truth_and_a_submission_cut_to_the_s
     from core.bvh import read_bvh
     from core.types import Transcript
     from study.sentences import study_sentences
-    from study.stimuli import Methods, make_stimulus
+    from study.stimuli import MethodCache, make_stimulus
     from study.study_file import load_study
 
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
@@ -236,7 +236,7 @@ motion = "submissions/SA/{{take}}.bvh"
     sentences = study_sentences(study)
     assert [s.id for s in sentences] == [f"{take}@2.5-8.5", f"{take}@4-11"]
     assert sentences[0].text == "word3 word4 word5 word6 word7 word8 word9 word10"  # spoken (at least partly) in 2.5-8.5 s
-    methods = Methods(systems=study.systems, sentences=sentences)
+    methods = MethodCache(systems=study.systems, sentences=sentences)
     for sentence, folder in ((sentences[0], data / "bvh"), (sentences[1], tmp_path / "submissions" / "SA")):
         for method in ("ground_truth", "SA"):
             stimulus = make_stimulus(sentence.text, method, methods, sentence=sentence.id)

@@ -307,13 +307,18 @@ def test_a_design_or_platform_lacking_a_method_cannot_be_registered():
     assert "half" not in DESIGNS.names() and "nopub" not in PLATFORMS.names()
 
 
-def test_every_shipped_design_has_its_analysis_and_its_demo_and_an_unknown_one_is_named():
+def test_every_shipped_design_has_its_analysis_and_its_demo_and_an_unknown_one_is_named(tmp_path, capsys):
     from analysis import AnalysisError, analysis_names, analyze
-    from cli.main import build_parser
 
     shipped = {n for n in DESIGNS.names() if get_design(n).study_file}
     assert shipped == {"likert", "parallel", "appropriateness", "pairwise"} and shipped <= set(analysis_names())
-    demo = build_parser()._subparsers._group_actions[0].choices["demo"]
-    assert set(next(a for a in demo._actions if a.dest == "design").choices) == shipped
+    from cli.demo import demo_designs
+    from cli.main import main
+
+    assert set(demo_designs()) == shipped  # found in the registries, not listed
+    assert main(["demo", "--design", "wavy", "--out", str(tmp_path / "d")]) == 2
+    assert capsys.readouterr().err.strip().endswith(
+        "--design wavy: no such design to demo; choose likert, parallel, appropriateness, pairwise")
+    assert not (tmp_path / "d").exists()
     with pytest.raises(AnalysisError, match=r"no analysis of a 'wavy' design; designs with one: likert, parallel"):
         analyze(pd.DataFrame({"participant": ["p"], "method": ["m"], "score": [1]}), design="wavy")

@@ -6,11 +6,11 @@ import pytest
 from baselines import GENERATIVE_METHODS, METHODS
 from core import UserError
 from model.corpus.source import CorpusSource
-from study.stimuli import Methods, comparison_methods, make_stimulus
+from study.stimuli import MethodCache, comparison_methods, make_stimulus
 
 
 def test_methods_are_built_once_and_the_corpus_only_on_need(small_corpus):
-    methods = Methods(source=CorpusSource(small_corpus))
+    methods = MethodCache(source=CorpusSource(small_corpus))
     manual = methods["manual"]
     assert methods._corpus is None  # the manual method needs no corpus
     assert methods["manual"] is manual
@@ -22,7 +22,7 @@ def test_methods_are_built_once_and_the_corpus_only_on_need(small_corpus):
 
 def test_every_method_takes_the_speechs_length_and_timings(small_corpus, tmp_path, monkeypatch):
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path))
-    methods = Methods(source=CorpusSource(small_corpus))
+    methods = MethodCache(source=CorpusSource(small_corpus))
     text = "we can hold the whole world in our hands"
     stimuli = [make_stimulus(text, name, methods, seed=3) for name in GENERATIVE_METHODS]
     speech = stimuli[0].speech

@@ -227,7 +227,7 @@ def test_the_study_default_speaks_with_piper_at_the_corpus_speakers_pace(small_c
     import warnings
 
     from render.speech import PACE_TOLERANCE
-    from study.stimuli import Methods, corpus_pace, make_stimulus
+    from study.stimuli import MethodCache, corpus_pace, make_stimulus
 
     monkeypatch.setenv("GESTURE_STUDY_CACHE", str(tmp_path / "cache"))
     study = make_study(small_corpus, "set_voice", methods=("ground_truth", "manual"), sentences="draw = 1", per=1,
@@ -237,7 +237,7 @@ def test_the_study_default_speaks_with_piper_at_the_corpus_speakers_pace(small_c
         warnings.simplefilter("error")  # "ground truth ... is played 1.5x faster" would fail here
         manifest = build_stimuli(study, tmp_path / "set", progress=False, log=lambda *a: None)
     truth, manual = manifest["stimuli"]
-    methods = Methods(source=CorpusSource(small_corpus))
+    methods = MethodCache(source=CorpusSource(small_corpus))
     clip = methods.clip(truth["sentence_id"])
     assert abs(truth["duration"] - clip.motion.duration) <= PACE_TOLERANCE * clip.motion.duration
     assert manual["duration"] == truth["duration"] and truth["tts"] == "piper"
