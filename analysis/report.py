@@ -23,8 +23,6 @@ from analysis.simulate import SimulationConfig
 __all__ = ["analyze"]  # what `analysis` offers of this module
 
 
-
-
 def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants: pd.DataFrame | None = None,
             study: StudyRecord | None = None, *, title: str | None = None, note: str | None = None,
             keep_excluded: bool = False, bayes_factors: bool = False, reference: str | None = None,
@@ -146,9 +144,6 @@ def simulated_ratings(responses: pd.DataFrame) -> bool:
     assignment = responses["assignment"].astype(str) if "assignment" in responses.columns else None
     return bool((batch is not None and (batch == "simulated").all())
                 or (assignment is not None and assignment.str.startswith("SIM").all()))
-
-
-
 
 
 def _write_blocks(report, responses, scores, lsd, reference, title, note, settings, names):
@@ -277,9 +272,6 @@ def _primary_blocks(report, reference, names) -> None:
                        "evidence of a difference; below 1/3 moderate evidence of none."))
         columns.append("bf10")
     b.append(("table", r["paired"][columns]))
-
-
-
 
 
 def _write(report: Report, scores, lsd, reference, out: Path, names: dict):
