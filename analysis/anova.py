@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-from analysis.data import AnalysisError, method_order, require_columns
+from analysis.data import AnalysisError, method_order, numeric_scores, require_columns
 
 __all__ = [  # what `analysis` offers of this module
     "anova_oneway", "eta_squared_ci", "fisher_lsd", "pairwise_effect_sizes"]
@@ -18,7 +18,7 @@ __all__ = [  # what `analysis` offers of this module
 
 def _groups(data: pd.DataFrame, dv: str, between: str, order=None):
     require_columns(data, (dv, between), "the comparison of groups")
-    clean = data[[dv, between]].dropna()
+    clean = data[[dv, between]].assign(**{dv: numeric_scores(data[dv], dv)}).dropna()
     order = method_order(clean[between], order)
     if len(order) < 2:
         raise AnalysisError(f"{between!r} has {len(order)} level(s); comparing needs at least 2")
@@ -70,7 +70,7 @@ def eta_squared_ci(F: float, df1: int, df2: int, ci: float = 0.90) -> tuple[floa
     """Confidence interval for eta squared from F by inverting the noncentral F's noncentrality."""
     if not math.isfinite(F):
         return (math.nan, math.nan) if math.isnan(F) else (1.0, 1.0)
-    if not math.isfinite(stats.ncf.cdf(F, df1, df2, 2 * F * df1)):  # beyond the distribution's numerics
+    if not math.isfinite(_ncf_cdf(F, df1, df2, 2 * F * df1)):  # beyond the distribution's numerics
         return (1.0, 1.0)
     tail = (1 - ci) / 2
 
@@ -78,12 +78,27 @@ def eta_squared_ci(F: float, df1: int, df2: int, ci: float = 0.90) -> tuple[floa
         if stats.f.cdf(F, df1, df2) < prob:
             return 0.0
         upper = max(10.0, 2 * F * df1)
-        while stats.ncf.cdf(F, df1, df2, upper) > prob:
+        while _ncf_cdf(F, df1, df2, upper) > prob:
             upper *= 2
-        return optimize.brentq(lambda lam: stats.ncf.cdf(F, df1, df2, lam) - prob, 0.0, upper)
+        return optimize.brentq(lambda lam: _ncf_cdf(F, df1, df2, lam) - prob, 0.0, upper)
 
     n = df1 + df2 + 1
     return tuple(lam / (lam + n) for lam in (noncentrality(1 - tail), noncentrality(tail)))
+
+
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(96)
+
+
+def _ncf_cdf(F: float, df1: float, df2: float, lam: float) -> float:
+    """P(F' <= F) for the noncentral F. scipy's series returns NaN at a few points of large F and
+    df (F = 1170 on 4 and 99,995 df, a study of 10,000 participants): there, the same probability
+    as the noncentral chi-square's averaged over the denominator's chi-square (Gauss-Legendre over
+    its quantiles, which agrees with the series to 1e-6 where both are defined)."""
+    value = float(stats.ncf.cdf(F, df1, df2, lam))
+    if math.isfinite(value):
+        return value
+    quantiles = stats.chi2.ppf((_NODES + 1) / 2, df2)
+    return float(np.sum(_WEIGHTS * stats.ncx2.cdf(F * df1 * quantiles / df2, df1, lam)) / 2)
 
 
 def fisher_lsd(data: pd.DataFrame, dv: str = "score", between: str = "method", alpha: float = 0.05,

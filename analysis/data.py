@@ -94,18 +94,17 @@ def spreadsheet_csv(table: pd.DataFrame) -> str:
 
 
 def check_responses(data: pd.DataFrame, source: str = "responses", scale: tuple[float, float] | None = None) -> pd.DataFrame:
-    """The table with its required columns present, scores numeric (and inside `scale`, the
-    lowest and highest answer, when given) and no empty keys."""
+    """The table with its required columns present, no empty keys, each item of a rating answered
+    once, and every score a finite number (or empty: an item not answered), inside `scale` (the
+    lowest and highest answer) when it is given. Anything else is refused in one line naming the
+    first row at fault."""
     missing = [c for c in REQUIRED_COLUMNS if c not in data.columns]
     if missing:
         raise AnalysisError(f"{source}: missing column(s) {', '.join(missing)}; the tidy responses table needs "
                             f"{', '.join(REQUIRED_COLUMNS)}")
     if len(data) == 0:
         raise AnalysisError(f"{source}: no responses in it")
-    scores = pd.to_numeric(data["score"], errors="coerce")
-    bad = scores.isna() & data["score"].notna()
-    if bad.any():
-        raise AnalysisError(f"{source}: score {data['score'][bad].iloc[0]!r} (row {bad.idxmax()}) is not a number")
+    scores = numeric_scores(data["score"], f"{source}: score")
     if scale is not None:
         low, high = scale
         outside = (scores < low) | (scores > high)
@@ -115,15 +114,58 @@ def check_responses(data: pd.DataFrame, source: str = "responses", scale: tuple[
             raise AnalysisError(f"{source}: {len(rows)} score(s) outside the scale {low:g}-{high:g}: {shown}; "
                                 "fix them, or give the study's scale (scale=(LOW, HIGH); --scale LOW HIGH on the "
                                 "command line)")
-    empty = data[list(RATING) + ["index", "item"]].isna().any(axis=1)
+    keys = list(RATING) + ["index", "item"]
+    empty = data[keys].isna().any(axis=1)
     if empty.any():
         raise AnalysisError(f"{source}: row {empty.idxmax()} has an empty participant, sentence_id, method, "
                             "index or item; fill or drop it")
+    repeated = data.duplicated(keys)
+    if repeated.any():
+        at = int(repeated.to_numpy().argmax())
+        key = data[keys].iloc[at]
+        first = int((data[keys].to_numpy() == key.to_numpy()).all(axis=1).argmax())
+        raise AnalysisError(f"{source}: row {data.index[at]} repeats an answer: participant {_shown(key['participant'])}, "
+                            f"sentence {_shown(key['sentence_id'])}, method {_shown(key['method'])}, item "
+                            f"{_shown(key['item'])} (first at row {data.index[first]}); each item of a rating is "
+                            "answered once: drop the duplicates (drop_duplicates on those columns) or find why "
+                            "the rows repeat")
     if data["score"].dtype.kind in "iuf":  # already numbers: no copy (the analysis checks a table several times)
         return data
     data = data.copy()
     data["score"] = scores
     return data
+
+
+def _shown(value) -> str:
+    """A cell as a person reads it: `True`, `inf`, `'x'` (not numpy's `np.True_`)."""
+    return repr(value.item() if hasattr(value, "item") else value)
+
+
+def numeric_scores(values: pd.Series, what: str = "score") -> pd.Series:
+    """`values` as finite numbers (floats; empty stays NaN), else a one-line AnalysisError naming
+    the first row: text, a yes/no (boolean) value and an infinite number are not answers.
+
+    >>> numeric_scores(pd.Series(["3", 4, None])).tolist()
+    [3.0, 4.0, nan]
+    """
+    import numpy as np
+
+    kinds = values.map(type) if values.dtype == object else None
+    if values.dtype == bool or (kinds is not None and kinds.isin([bool, np.bool_]).any()):
+        row = values.index[0] if values.dtype == bool else kinds.index[kinds.isin([bool, np.bool_]).to_numpy().argmax()]
+        raise AnalysisError(f"{what} {_shown(values[row])} (row {row}) is a yes/no value, not an answer on the scale; "
+                            "give the answers as numbers")
+    numbers = pd.to_numeric(values, errors="coerce").astype(float)
+    text = numbers.isna() & values.notna()
+    if text.any():
+        row = values.index[text.to_numpy().argmax()]
+        raise AnalysisError(f"{what} {_shown(values[row])} (row {row}) is not a number")
+    infinite = np.isinf(numbers.to_numpy())
+    if infinite.any():
+        row = values.index[infinite.argmax()]
+        raise AnalysisError(f"{what} {_shown(values[row])} (row {row}) is not a finite number; an answer is a point "
+                            "of the scale, or empty when not given")
+    return numbers
 
 
 def index_scores(responses: pd.DataFrame) -> pd.DataFrame:

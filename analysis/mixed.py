@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
-from analysis.data import AnalysisError, method_order, require_columns
+from analysis.data import AnalysisError, method_order, numeric_scores, require_columns
 
 __all__ = ["mixed_model"]  # what `analysis` offers of this module
 
@@ -29,7 +29,7 @@ BOUNDARY = 1e-3  # relative standard deviations below this are tried at zero (lm
 
 def _design(data, dv, between, participant, item, reference, order=None):
     require_columns(data, (dv, between, participant, item), "the mixed model")
-    clean = data[[dv, between, participant, item]].dropna()
+    clean = data[[dv, between, participant, item]].assign(**{dv: numeric_scores(data[dv], dv)}).dropna()
     levels = method_order(clean[between], order)
     if reference is None:
         reference = levels[0]

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from analysis.data import AnalysisError, method_order, require_columns
+from analysis.data import AnalysisError, method_order, numeric_scores, require_columns
 
 __all__ = ["friedman_test", "ordinal_model", "wilcoxon_holm"]  # what `analysis` offers of this module
 
@@ -81,7 +81,7 @@ def answers_design(data: pd.DataFrame, dv: str, between: str, grouping: list[str
     methods and the answer categories; a one-line AnalysisError where there is nothing to fit."""
     columns = [dv, between, *grouping]
     require_columns(data, columns, purpose)
-    clean = data[columns].dropna()
+    clean = data[columns].assign(**{dv: numeric_scores(data[dv], dv)}).dropna()
     levels = method_order(clean[between], order)
     reference = levels[0] if reference is None else reference
     if reference not in levels:

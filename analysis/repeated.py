@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from analysis.data import AnalysisError, method_order, require_columns
+from analysis.data import AnalysisError, method_order, numeric_scores, require_columns
 
 __all__ = ["paired_comparisons", "participant_means", "rm_anova"]  # what `analysis` offers of this module
 
@@ -38,6 +38,7 @@ def participant_means(scores: pd.DataFrame, dv: str = "score", within: str = "me
     participants who rated every method; columns: the methods in order), and how many
     participants were left out for missing a method."""
     require_columns(scores, (dv, within, subject), "the within-participant analysis")
+    scores = scores.assign(**{dv: numeric_scores(scores[dv], dv)})
     levels = method_order(scores[within], order)
     if len(levels) < 2:
         raise AnalysisError(f"{within!r} has {len(levels)} level(s); comparing needs at least 2")
@@ -98,7 +99,12 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
     measures ANOVA's error term (the participant x method interaction; R's `TukeyHSD` of
     `aov(score ~ method + participant)` on the means), which assumes sphericity as the ANOVA does.
 
-    Columns: A, B, diff, se, ci_low, ci_high, t, df, p_unc, p_holm, p_tukey, d_z, significant (and bf10).
+    Effect sizes within participants: d_z with its exact interval (`d_z_interval`), and g_av
+    (the mean difference over the mean of the two methods' standard deviations, Hedges-corrected;
+    Lakens 2013), which is comparable with a between-participants study's g.
+
+    Columns: A, B, diff, se, ci_low, ci_high, t, df, p_unc, p_holm, p_tukey, d_z, d_z_ci_low,
+    d_z_ci_high, g_av, significant (and bf10).
     """
     from analysis.correction import holm
 
@@ -114,8 +120,13 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
             t = mean / se if se > 0 else (math.copysign(math.inf, mean) if mean else math.nan)
             p = float(2 * stats.t.sf(abs(t), n - 1)) if not math.isnan(t) else math.nan
             half = float(stats.t.ppf(0.5 + ci / 2, n - 1)) * se
+            d_z = mean / sd if sd > 0 else math.nan
+            low_z, high_z = d_z_interval(d_z, n, ci)
+            spread = (float(wide[a].std(ddof=1)) + float(wide[b].std(ddof=1))) / 2
+            correction = 1 - 3 / (4 * (n - 1) - 1) if n > 2 else math.nan  # Hedges' small-sample factor
             rows.append({"A": a, "B": b, "diff": mean, "se": se, "ci_low": mean - half, "ci_high": mean + half, "t": t,
-                         "df": n - 1, "p_unc": p, "d_z": mean / sd if sd > 0 else math.nan})
+                         "df": n - 1, "p_unc": p, "d_z": d_z, "d_z_ci_low": low_z, "d_z_ci_high": high_z,
+                         "g_av": correction * mean / spread if spread > 0 else math.nan})
     out = pd.DataFrame(rows)
     valid = out["p_unc"].notna()
     out["p_holm"] = np.nan
@@ -134,11 +145,41 @@ def paired_comparisons(scores: pd.DataFrame, dv: str = "score", within: str = "m
         out["bf10"] = [float(pingouin.bayesfactor_ttest(t, n, paired=True, r=0.707)) if np.isfinite(t) else np.nan
                        for t in out["t"]]
     out.attrs["settings"] = {"procedure": "paired t tests on participant x method means, Holm", "dv": dv, "ci": ci,
-                             "effect_size": "d_z (mean difference / SD of the differences)",
+                             "effect_size": "d_z (mean difference / SD of the participants' differences, its interval "
+                                            "by the noncentral t); g_av (mean difference / the mean of the two "
+                                            "methods' SDs of participant means, Hedges-corrected: Lakens 2013)",
+                             "correction": "Holm over every pair of methods of this table (one index: one family)",
                              "participants_left_out": left_out,
                              **({"bayes_factor": "JZS, Cauchy prior r = 0.707 (pingouin.bayesfactor_ttest)"}
                                 if bayes_factors else {})}
     return out
+
+
+def d_z_interval(d_z: float, n: int, ci: float = 0.95) -> tuple[float, float]:
+    """The exact interval of d_z from n paired differences: the noncentralities delta with
+    P(T <= t | delta) = 1 - alpha/2 and alpha/2, t = d_z sqrt(n) on n - 1 df, over sqrt(n)
+    (Cumming & Finch 2001; R: uniroot on pt(t, n - 1, ncp)).
+
+    >>> [round(x, 4) for x in d_z_interval(0.5, 20)]
+    [0.0284, 0.96]
+    """
+    from scipy import optimize
+
+    if not math.isfinite(d_z) or n < 3:
+        return math.nan, math.nan
+    t, df, tail = d_z * math.sqrt(n), n - 1, (1 - ci) / 2
+    step = 1 + math.sqrt(1 + t * t / (2 * df))  # about the noncentral t's spread: brackets stay where it is computable
+
+    def bound(prob):
+        def gap(ncp):
+            return float(stats.nct.cdf(t, df, ncp)) - prob  # falls as ncp grows
+        low, high = t - step, t + step
+        while gap(low) < 0:
+            low -= step
+        while gap(high) > 0:
+            high += step
+        return optimize.brentq(gap, low, high, xtol=1e-12)
+    return bound(1 - tail) / math.sqrt(n), bound(tail) / math.sqrt(n)
 
 
 def _f_sf(F: float, df1: float, df2: float) -> float:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from analysis.anova import anova_oneway, fisher_lsd, pairwise_effect_sizes
+from analysis.anova import anova_oneway, fisher_lsd
 from analysis.data import AnalysisError, StudyRecord, check_responses, index_scores, method_order, study_options
 from analysis.designs import AnswerModel, DesignAnalysis, get_analysis
 from analysis.figure import figure6, summary_table
@@ -17,7 +17,8 @@ from analysis.ordinal import friedman_test, ordinal_model, wilcoxon_holm
 from analysis.ordinal_mixed import ordinal_mixed_model
 from analysis.reliability import cronbach_alpha
 from analysis.repeated import paired_comparisons, rm_anova
-from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
+from analysis.report_text import write_blocks
+from analysis.reporting import Report, check_out, exclusion_table, kept_responses, write_report
 from analysis.simulate import SimulationConfig
 
 __all__ = ["analyze"]  # what `analysis` offers of this module
@@ -60,13 +61,21 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     title = title or "Gesture rating study"
     if out is not None:
         check_out(Path(out))  # before the work
+    scale_source = "given" if scale is not None and (study is None or study.scale is None or tuple(scale) != tuple(
+        study.scale)) else "the study's record (study.json)"
     responses = check_responses(responses, scale=scale)
+    if scale is None:  # said in the report's first lines, so a 0-4 coding or a stray 7 is seen
+        answered = responses["score"].dropna()
+        if answered.empty:
+            raise AnalysisError("no usable answers: every score is empty")
+        scale, scale_source = (float(answered.min()), float(answered.max())), "inferred from the answers"
     names = {"order": order, "labels": labels or {}, "colours": colours or {}, "indexes": indexes,
              "index_names": index_names or {}, "scale": scale}
     if participants is not None:
         responses = kept_responses(responses, participants, keep_excluded)
         note = " ".join(filter(None, [note, "Excluded participants are analysed too (keep_excluded)."
                                       if keep_excluded else "Only the kept participants are analysed."]))
+    responses, unusable = usable_answers(responses)
     scores = index_scores(responses)
     methods = method_order(scores["method"], order)
     if reference not in methods:
@@ -75,7 +84,7 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     report = Report()
     r = report.tables
     r["descriptives"] = summary_table(scores, order=order)
-    tables = {name: [] for name in ("alpha", "rm_anova", "paired", "anova", "lsd", "effect_sizes", "mixed", "ordinal",
+    tables = {name: [] for name in ("alpha", "rm_anova", "paired", "anova", "lsd", "mixed", "ordinal",
                                     "ordinal_mixed", "friedman", "wilcoxon")}
     settings = {"mixed": {}, "ordinal": {}, "ordinal_mixed": {}}
     skipped = []
@@ -83,16 +92,16 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     index_order = [i for i in (indexes or []) if i in present] + sorted(present - set(indexes or []))
     r["descriptives"] = r["descriptives"].sort_values(
         "index", key=lambda column: column.map(index_order.index), kind="stable").reset_index(drop=True)
+    too_few = scores["participant"].nunique() < MIN_PARTICIPANTS
     for index in index_order:
         part = scores[scores["index"] == index]
         items = responses[responses["index"] == index]
         runs = {
-            "alpha": lambda: cronbach_alpha(items).drop(columns="index"),
+            "alpha": lambda: cronbach_alpha(items, cluster="participant").drop(columns="index"),
             "rm_anova": lambda: rm_anova(part, order=order),
             "paired": lambda: paired_comparisons(part, order=order, bayes_factors=bayes_factors),
             "anova": lambda: anova_oneway(part, order=order),
             "lsd": lambda: fisher_lsd(part, order=order),
-            "effect_sizes": lambda: pairwise_effect_sizes(part, reference=reference, order=order),
             "mixed": lambda: mixed_model(part, reference=reference, order=order),
             "ordinal": lambda: ordinal_model(items, reference=reference, order=order),
             "ordinal_mixed": lambda: ordinal_mixed_model(items, reference=reference, order=order),
@@ -100,6 +109,10 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
             "wilcoxon": lambda: wilcoxon_holm(part, reference=reference, order=order),
         }
         for name, run in runs.items():
+            if too_few and name != "alpha":
+                skipped.append({"index": index, "analysis": name, "reason": f"needs at least {MIN_PARTICIPANTS} "
+                                f"participants; the data have {scores['participant'].nunique()}"})
+                continue
             try:
                 table = run()
             except AnalysisError as err:
@@ -113,6 +126,10 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     for name, parts in tables.items():
         r[name] = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=["index"])
     lsd = {t["index"].iloc[0]: t for t in tables["lsd"]}
+    paired = r["paired"]  # the within-participant effect sizes of each method against the reference
+    r["effect_sizes"] = (paired[(paired["A"] == reference) | (paired["B"] == reference)].reindex(
+        columns=["index", "A", "B", "d_z", "d_z_ci_low", "d_z_ci_high", "g_av"]).reset_index(drop=True)
+        if len(paired) else pd.DataFrame(columns=["index", "A", "B", "d_z", "d_z_ci_low", "d_z_ci_high", "g_av"]))
     r["mixed_variance"] = pd.DataFrame([{"index": index, **{k: s[k] for k in (
         "var_participant", "var_item", "var_residual", "wald_chi2", "wald_df", "wald_p", "converged")}}
         for index, s in settings["mixed"].items()])
@@ -124,11 +141,32 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
                         .pivot_table(index="method", columns="position", values="participant", aggfunc="count",
                                      fill_value=0).reindex(methods).reset_index())
         r["balance"].columns = [str(c) for c in r["balance"].columns]
-    _write_blocks(report, responses, scores, lsd, reference, title, note, settings, names)
+    report.settings = {"scale": list(scale), "scale_source": scale_source, "unusable": unusable}
+    write_blocks(report, responses, scores, lsd, reference, title, note, settings, names)
     if out is not None:
         _write(report, scores, lsd, reference, Path(out), {**names, "paired": r["paired"] if len(r["paired"]) else None,
                                                            "simulated": simulated_ratings(responses)})
     return report
+
+
+MIN_PARTICIPANTS = 2  # below it no test is run: with one participant ratings are one person's, not a sample
+
+
+def usable_answers(responses: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    """The answered items (a score), and who and what was left out for having none: participants
+    and methods whose every score is empty (counted in the report, never in its totals).
+
+    >>> r = pd.DataFrame({"participant": ["a", "a", "b"], "method": ["m", "n", "m"], "score": [3, None, None]})
+    >>> usable_answers(r)[1]
+    {'participants': ['b'], 'methods': ['n'], 'items': 2}
+    """
+    answered = responses["score"].notna()
+    left = {"participants": sorted(set(responses["participant"]) - set(responses.loc[answered, "participant"]), key=str),
+            "methods": [m for m in pd.unique(responses["method"]) if m not in set(responses.loc[answered, "method"])],
+            "items": int((~answered).sum())}
+    if not answered.any():
+        raise AnalysisError("no usable answers: every score is empty")
+    return (responses if answered.all() else responses[answered].reset_index(drop=True)), left
 
 
 def simulated_ratings(responses: pd.DataFrame) -> bool:
@@ -144,134 +182,6 @@ def simulated_ratings(responses: pd.DataFrame) -> bool:
     assignment = responses["assignment"].astype(str) if "assignment" in responses.columns else None
     return bool((batch is not None and (batch == "simulated").all())
                 or (assignment is not None and assignment.str.startswith("SIM").all()))
-
-
-def _write_blocks(report, responses, scores, lsd, reference, title, note, settings, names):
-    r, b = report.tables, report.blocks
-    labels, index_names = names["labels"], names["index_names"]
-    n_participants = responses["participant"].nunique()
-    methods = method_order(scores["method"], names["order"])
-    b.append(("h1", title))
-    if note:
-        b.append(("p", note))
-    b.append(("p", f"{n_participants} participants, {scores.drop_duplicates(['participant', 'sentence_id', 'method']).shape[0]} "
-                   f"ratings of {responses['sentence_id'].nunique()} sentences by {len(methods)} methods "
-                   f"({', '.join(str(labels.get(m, m)) for m in methods)}); {len(responses)} answered items."))
-    if "exclusions" in r:
-        counts = r["exclusions"].set_index("reason")["participants"]
-        b.append(("h2", "Participants"))
-        b.append(("p", f"{int(counts['kept'] + counts['excluded (by any rule)'])} took part, {int(counts['kept'])} were "
-                       "kept; excluded participants per rule (one may be excluded by several):"))
-        b.append(("table", r["exclusions"]))
-    if "balance" in r:
-        b.append(("h2", "Design balance"))
-        b.append(("p", "Ratings per method at each position in a participant's session (a balanced design has equal counts)."))
-        b.append(("table", r["balance"]))
-    b.append(("h2", "Reliability"))
-    sentences = [f"{index_names.get(row['index'], row['index'])} {apa_number(row['alpha'])} "
-                 f"[{apa_number(row['ci_low'])}, {apa_number(row['ci_high'])}]" for _, row in r["alpha"].iterrows()]
-    b.append(("p", "Cronbach's alpha (95% CI): " + "; ".join(sentences) + "."))
-    b.append(("h2", "Ratings"))
-    b.append(("img", ("figure6.png", "Figure 6: each index's mean per method with within-participant 95% intervals "
-                                     "(Cousineau-Morey); methods sharing no letter differ (paired t tests, Holm)")))
-    b.append(("table", r["descriptives"]))
-    if len(r["rm_anova"]):
-        _primary_blocks(report, reference, names)
-    b.append(("h2", "One-way ANOVA and Fisher's LSD (the paper's tests)"))
-    b.append(("p", "As the paper reported them, for comparison: these treat every rating as independent, though each "
-                   "participant rated every method (the primary analysis above does not)."))
-    for _, row in r["anova"].iterrows():
-        name = index_names.get(row["index"], row["index"])
-        effect = "a significant" if row["p"] < 0.05 else "no significant"
-        text = (f"{name.capitalize()}: {effect} effect of method, F({int(row['df1'])}, {int(row['df2'])}) = "
-                f"{apa_number(row['F'])}, {apa_p(row['p'])}, eta squared = {apa_number(row['eta2'])} "
-                f"(90% CI [{apa_number(row['eta2_ci_low'])}, {apa_number(row['eta2_ci_high'])}]).")
-        pairs = lsd[row["index"]]
-        versus = pairs[(pairs["A"] == reference) | (pairs["B"] == reference)]
-        parts = []
-        for _, pair in versus.iterrows():
-            other = pair["B"] if pair["A"] == reference else pair["A"]
-            parts.append(f"{labels.get(other, other)} {apa_p(pair['p'])}")
-        if parts:
-            text += f" Fisher's LSD, {labels.get(reference, reference)} against " + ", ".join(parts) + "."
-        b.append(("p", text))
-    b.append(("table", r["anova"][["index", "F", "df1", "df2", "p", "eta2", "eta2_ci_low", "eta2_ci_high", "mse"]]))
-    b.append(("table", r["lsd"][["index", "A", "B", "diff", "se", "t", "df", "p", "lsd", "significant"]]))
-    b.append(("h2", "Beyond the paper"))
-    b.append(("p", "Linear mixed model with random intercepts for participants and sentences (REML); contrasts against "
-                   f"{labels.get(reference, reference)}; t tests with Satterthwaite's degrees of freedom (as lmerTest), "
-                   "a Wald test of the method effect."))
-    for _, row in r["mixed_variance"].iterrows():
-        b.append(("p", f"{index_names.get(row['index'], row['index']).capitalize()}: method effect chi2({int(row['wald_df'])}) = "
-                       f"{apa_number(row['wald_chi2'])}, {apa_p(row['wald_p'])}; variance participant "
-                       f"{apa_number(row['var_participant'])}, sentence {apa_number(row['var_item'])}, residual "
-                       f"{apa_number(row['var_residual'])}."))
-    b.append(("table", r["mixed"]))
-    b.append(("p", "Cumulative-link (ordinal, logit) model of the item answers, standard errors clustered by participant; "
-                   "estimates are log odds of a higher answer than under the reference."))
-    for index, fit in settings["ordinal"].items():
-        b.append(("p", f"{index_names.get(index, index).capitalize()}: likelihood ratio chi2({fit['lr_df']}) = "
-                       f"{apa_number(fit['lr_chi2'])}, {apa_p(fit['lr_p'])}."))
-    columns = ["index", "term", "estimate", "se", "z", "p", "odds_ratio"]
-    b.append(("table", r["ordinal"].reindex(columns=columns)))
-    b.append(("p", "Cumulative-link mixed model of the item answers (as R's ordinal::clmm, the Laplace approximation): "
-                   "random intercepts for participants and for sentences, so estimates are log odds of a higher answer "
-                   "for one participant and sentence."))
-    for index, fit in settings["ordinal_mixed"].items():
-        b.append(("p", f"{index_names.get(index, index).capitalize()}: likelihood ratio chi2({fit['lr_df']}) = "
-                       f"{apa_number(fit['lr_chi2'])}, {apa_p(fit['lr_p'])}; variance participant "
-                       f"{apa_number(fit['var_participant'])}, sentence {apa_number(fit['var_item'])}"
-                       + ("" if fit["converged"] else "; the optimizer did not converge") + "."))
-    b.append(("table", r["ordinal_mixed"].reindex(columns=columns)))
-    b.append(("p", "Nonparametric: Friedman's test on each participant's mean per method, then Wilcoxon signed-rank tests "
-                   "against the reference with Holm's correction."))
-    b.append(("table", r["friedman"]))
-    b.append(("table", r["wilcoxon"]))
-    b.append(("p", "Effect sizes: Hedges' g against the reference with 95% confidence intervals."))
-    b.append(("table", r["effect_sizes"]))
-    if len(r["skipped"]):
-        b.append(("h2", "Not run"))
-        b.append(("p", "These analyses could not run on these data; the reasons:"))
-        b.append(("table", r["skipped"]))
-
-
-def _primary_blocks(report, reference, names) -> None:
-    """The primary analysis: within participants, as the design calls for."""
-    r, b = report.tables, report.blocks
-    index_names = names["index_names"]
-    complete, missing = int(r["rm_anova"]["n"].min()), int(r["rm_anova"]["left_out"].max())
-    b.append(("h2", "Primary analysis: within participants"))
-    b.append(("p", "Every participant rated every method, so the ratings are within participants: each participant "
-                   "counts once per method (the mean of their ratings of it), the method effect is tested against "
-                   "the participant x method interaction (repeated-measures ANOVA; Mauchly's test of sphericity, "
-                   "with the Greenhouse-Geisser and Huynh-Feldt corrections), and pairs of methods are compared on "
-                   "each participant's difference (paired t tests, Holm; p_tukey: the Tukey-style alternative on "
-                   "the ANOVA's error term), each with its 95% confidence interval and d_z. "
-                   f"{complete} participants rated every method"
-                   + (f"; {missing} who did not are left out." if missing else ".")))
-    for _, row in r["rm_anova"].iterrows():
-        name = index_names.get(row["index"], row["index"])
-        effect = "a significant" if row["p_gg"] < 0.05 else "no significant"
-        text = (f"{name.capitalize()}: {effect} effect of method, F({int(row['df1'])}, {int(row['df2'])}) = "
-                f"{apa_number(row['F'])}, {apa_p(row['p'])}; Greenhouse-Geisser epsilon = {apa_number(row['eps_gg'])}, "
-                f"{apa_p(row['p_gg'])}; partial eta squared = {apa_number(row['np2'])}, generalised "
-                f"{apa_number(row['ng2'])}; Mauchly's W = {apa_number(row['mauchly_w'])}, {apa_p(row['mauchly_p'])}.")
-        pairs = r["paired"][(r["paired"]["index"] == row["index"]) & r["paired"]["significant"]]
-        if len(pairs):
-            text += " Pairs differing (Holm): " + ", ".join(
-                f"{names['labels'].get(p['A'], p['A'])} - {names['labels'].get(p['B'], p['B'])} "
-                f"{apa_number(p['diff'])} [{apa_number(p['ci_low'])}, {apa_number(p['ci_high'])}]"
-                for _, p in pairs.iterrows()) + "."
-        b.append(("p", text))
-    b.append(("table", r["rm_anova"][["index", "F", "df1", "df2", "p", "eps_gg", "p_gg", "eps_hf", "p_hf", "mauchly_w",
-                                      "mauchly_p", "np2", "ng2", "n"]]))
-    columns = ["index", "A", "B", "diff", "ci_low", "ci_high", "t", "df", "p_unc", "p_holm", "p_tukey", "d_z"]
-    if "bf10" in r["paired"].columns:
-        b.append(("p", "BF10: each pair's JZS Bayes factor for a difference against none (Cauchy prior, scale 0.707; "
-                       "pingouin's bayesfactor_ttest, which agrees with JASP): above 3 moderate, above 10 strong "
-                       "evidence of a difference; below 1/3 moderate evidence of none."))
-        columns.append("bf10")
-    b.append(("table", r["paired"][columns]))
 
 
 def _write(report: Report, scores, lsd, reference, out: Path, names: dict):

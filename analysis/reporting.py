@@ -46,6 +46,7 @@ class Report:
     files: list[Path] = field(default_factory=list)
     blocks: list[tuple[str, object]] = field(default_factory=list)
     headlines: list[str] = field(default_factory=list)  # a side-by-side design's findings, a line each
+    settings: dict = field(default_factory=dict)  # what shaped it: the scale and where it came from, what was left out
 
     def anova_lines(self) -> list[str]:
         """One line per index: `anthropomorphism: F(4, 455) = 2.74, p = .03` (APA style); a
