@@ -29,9 +29,12 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     Treatment contrasts against `reference` (default: the first method of `order`, else the first to appear).
     Standard errors, from the analytic Hessian, are clustered by `cluster` (answers of one
     participant are not independent); `cluster=None` gives the model-based ones (what R's
-    `ordinal::clm` reports). Returns the
-    contrasts (estimate in log odds, se, z, p, ci, odds_ratio); the thresholds, the likelihood
-    ratio test of the method effect and the settings are in `.attrs["settings"]`.
+    `ordinal::clm` reports). Returns the contrasts (estimate in log odds, se, the statistic and p:
+    t on clusters - 1 df when clustered, z when model-based; ci, odds_ratio); in `.attrs["settings"]`
+    the thresholds, the test of the method effect (`method_test`: a small-sample Wald F on the
+    clustered covariance, which holds its level where the likelihood ratio does not: answers of one
+    rating share its impression), any separated method (`separation`: no finite estimate) and the
+    settings.
     """
     from statsmodels.miscmodels.ordinal_model import OrderedModel
 
@@ -53,14 +56,14 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     thresholds = np.cumsum(np.r_[raw[0], np.exp(raw[1:])])
     codes_y = pd.Categorical(clean[dv], categories=categories).codes
     groups = pd.factorize(clean[cluster])[0] if cluster else None
-    se = np.sqrt(np.diag(_covariance(X.to_numpy(float), codes_y, beta, thresholds, link, groups))[:k])
-    z = beta / se
-    crit = stats.norm.ppf(0.975)
-    out = pd.DataFrame({"term": list(X.columns), "estimate": beta, "se": se, "z": z, "p": 2 * stats.norm.sf(np.abs(z)),
-                        "ci_low": beta - crit * se, "ci_high": beta + crit * se, "odds_ratio": np.exp(beta)})
-    counts = np.bincount(pd.Categorical(clean[dv], categories=categories).codes, minlength=len(categories))
+    covariance = _covariance(X.to_numpy(float), codes_y, beta, thresholds, link, groups)[:k, :k]
+    separated = separation(clean, dv, between, reference, categories)
+    counts = np.bincount(codes_y, minlength=len(categories))
     null_llf = float(np.sum(counts[counts > 0] * np.log(counts[counts > 0] / counts.sum())))  # thresholds only
     lr = 2 * (float(result.llf) - null_llf)
+    clusters = None if cluster is None else int(groups.max()) + 1
+    out = coefficient_table(list(X.columns), others, beta, covariance, clusters, separated)
+    test = method_test(beta, covariance, clusters, separated)
     # BFGS stops with "precision loss" once the mean log-likelihood cannot improve in floating
     # point, which at gtol 1e-10 is where R's clm stops too (equal to 1e-8): judged by the gradient
     gradient = float(np.max(np.abs(result.mle_retvals.get("gopt", [np.nan]))))
@@ -69,10 +72,85 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
         "procedure": "cumulative-link model (OrderedModel)", "link": link, "reference": reference,
         "categories": [float(c) for c in categories], "thresholds": [float(t) for t in thresholds],
         "se": (f"clustered by {cluster} (sandwich, small-sample corrected as statsmodels)" if cluster else
-               "model-based") + ", from the analytic Hessian", "llf": float(result.llf),
-        "lr_chi2": lr, "lr_df": k, "lr_p": float(stats.chi2.sf(lr, k)), "n_obs": len(clean),
+               "model-based") + ", from the analytic Hessian", "llf": float(result.llf), **test,
+        "lr_chi2": lr, "lr_df": k, "lr_p": float(stats.chi2.sf(lr, k)),
+        "lr_note": "the likelihood ratio takes every answer as independent"
+                   + ("; with answers clustered it is not a valid test (use the Wald test)" if cluster else ""),
+        "separation": [f"{between} {m!r}: {why}" for m, why in separated.items()], "n_obs": len(clean),
+        "n_clusters": clusters,
         "converged": converged, "gradient_max": gradient, "gradient_tolerance": GRADIENT_TOLERANCE}
     return out
+
+
+def separation(clean: pd.DataFrame, dv: str, between: str, reference, categories) -> dict:
+    """method -> why its contrast with the reference has no finite estimate: its answers and the
+    reference's can be split by one threshold (every answer of one at or above every answer of the
+    other, as when a method has only the top answer), so the likelihood keeps rising as the
+    contrast grows (R's clm warns and gives NaN standard errors). The reference separated from
+    every other method makes every contrast infinite."""
+    answers = {m: g.to_numpy(float) for m, g in clean.groupby(between, sort=False)[dv]}
+    ref = answers[reference]
+    out = {}
+    for method, values in answers.items():
+        if method == reference:
+            continue
+        if values.min() >= ref.max():
+            out[method] = (f"every answer ({_range(values)}) at or above every answer of {reference!r} "
+                           f"({_range(ref)}): its log odds against it is infinite")
+        elif values.max() <= ref.min():
+            out[method] = (f"every answer ({_range(values)}) at or below every answer of {reference!r} "
+                           f"({_range(ref)}): its log odds against it is minus infinite")
+    return out
+
+
+def _range(values) -> str:
+    low, high = float(np.min(values)), float(np.max(values))
+    return f"{low:g}" if low == high else f"{low:g}-{high:g}"
+
+
+def coefficient_table(terms, others, beta, covariance, clusters, separated) -> pd.DataFrame:
+    """The contrasts' table: estimate, se, the test statistic and p (model-based: z, normal;
+    clustered by `clusters` groups: t on clusters - 1 df), the 95% interval, the odds ratio. A
+    separated method's estimate is its sign times infinity, with no se, test or finite interval."""
+    se = np.sqrt(np.diag(covariance))
+    statistic = beta / se
+    if clusters is None:
+        name, p, crit = "z", 2 * stats.norm.sf(np.abs(statistic)), stats.norm.ppf(0.975)
+    else:
+        name, p, crit = "t", 2 * stats.t.sf(np.abs(statistic), clusters - 1), stats.t.ppf(0.975, clusters - 1)
+    out = pd.DataFrame({"term": terms, "estimate": beta, "se": se, name: statistic,
+                        **({"df": float(clusters - 1)} if clusters is not None else {}), "p": p,
+                        "ci_low": beta - crit * se, "ci_high": beta + crit * se, "odds_ratio": np.exp(beta)})
+    for i, method in enumerate(others):
+        if method in separated:
+            sign = 1.0 if "minus" not in separated[method] else -1.0
+            out.loc[i, ["estimate", "ci_low", "ci_high"]] = [sign * np.inf, sign * np.inf if sign < 0 else np.nan,
+                                                            sign * np.inf if sign > 0 else np.nan]
+            out.loc[i, ["se", name, "p"]] = np.nan
+            out.loc[i, "odds_ratio"] = np.inf if sign > 0 else 0.0
+    return out
+
+
+def method_test(beta, covariance, clusters, separated) -> dict:
+    """The test that every contrast is zero: with clustered standard errors, the Wald statistic W on
+    the clustered covariance as F = W (G - k) / (k (G - 1)) on k and G - k df (G clusters; the
+    small-sample form that holds its level with 8-20 participants, where W's chi-square exceeds
+    it: see docs/measured/validity.md); model-based, W as chi-square on k df. None where a method
+    is separated (the effect is plain but has no finite test) or there are no more clusters than
+    contrasts."""
+    k = len(beta)
+    if separated:
+        return {"wald_test": None, "wald_note": "no finite test: " + ", ".join(map(repr, separated)) + " separated from "
+                                                "the reference (see separation)"}
+    W = float(beta @ np.linalg.solve(covariance, beta))
+    if clusters is None:
+        return {"wald_test": "chi2", "wald_chi2": W, "wald_df": k, "wald_p": float(stats.chi2.sf(W, k))}
+    if clusters <= k:
+        return {"wald_test": None, "wald_note": f"{clusters} clusters for {k} contrasts: the clustered covariance "
+                                                "cannot test them all"}
+    F = W * (clusters - k) / (k * (clusters - 1))
+    return {"wald_test": "F", "wald_F": F, "wald_df1": k, "wald_df2": clusters - k,
+            "wald_p": float(stats.f.sf(F, k, clusters - k))}
 
 
 def answers_design(data: pd.DataFrame, dv: str, between: str, grouping: list[str], reference, order, purpose: str):

@@ -183,24 +183,46 @@ def _mixed(report, reference, names) -> None:
 
 def _ordinal(report, settings, names) -> None:
     r, b = report.tables, report.blocks
-    columns = ["index", "term", "estimate", "se", "z", "p", "odds_ratio"]
     if len(r["ordinal"]):
         b.append(("p", "Cumulative-link (ordinal, logit) model of the item answers, standard errors clustered by "
-                       "participant; estimates are log odds of a higher answer than under the reference."))
+                       "participant (the sandwich); estimates are log odds of a higher answer than under the "
+                       "reference, each tested by t on the participants less one; the method effect by the "
+                       "small-sample Wald F on the clustered covariance (a likelihood ratio test would take every "
+                       "answer as independent, which they are not)."))
         for index, fit in settings["ordinal"].items():
-            b.append(("p", f"{_name(names, index).capitalize()}: likelihood ratio chi2({fit['lr_df']}) = "
-                           f"{apa_number(fit['lr_chi2'])}, {apa_p(fit['lr_p'])}."))
-        b.append(("table", r["ordinal"].reindex(columns=columns)))
+            b.append(("p", f"{_name(names, index).capitalize()}: " + _wald(fit) + _separation(fit)))
+        b.append(("table", r["ordinal"].reindex(columns=["index", "term", "estimate", "se", "t", "df", "p",
+                                                         "odds_ratio"])))
     if len(r["ordinal_mixed"]):
         b.append(("p", "Cumulative-link mixed model of the item answers (as R's ordinal::clmm, the Laplace "
-                       "approximation): random intercepts for participants and for sentences, so estimates are log "
-                       "odds of a higher answer for one participant and sentence."))
+                       "approximation): random intercepts for participants, for sentences and for each rating (the "
+                       "items of one rating share its impression), so estimates are log odds of a higher answer "
+                       "for one participant, sentence and rating; the method effect by the likelihood ratio."))
         for index, fit in settings["ordinal_mixed"].items():
-            b.append(("p", f"{_name(names, index).capitalize()}: likelihood ratio chi2({fit['lr_df']}) = "
-                           f"{apa_number(fit['lr_chi2'])}, {apa_p(fit['lr_p'])}; variance participant "
-                           f"{apa_number(fit['var_participant'])}, sentence {apa_number(fit['var_item'])}"
-                           + ("" if fit["converged"] else "; the optimizer did not converge") + "."))
-        b.append(("table", r["ordinal_mixed"].reindex(columns=columns)))
+            test = ("no test: " + fit["lr_note"] if fit.get("lr_p") is None else
+                    f"likelihood ratio chi2({fit['lr_df']}) = {apa_number(fit['lr_chi2'])}, {apa_p(fit['lr_p'])}")
+            variances = ", ".join(f"{what} {apa_number(fit[key])}" for what, key in (
+                ("participant", "var_participant"), ("sentence", "var_item"), ("rating", "var_rating")) if key in fit)
+            b.append(("p", f"{_name(names, index).capitalize()}: {test}; variance {variances}"
+                           + ("" if fit["converged"] else "; the optimizer did not converge") + "." + _separation(fit)))
+        b.append(("table", r["ordinal_mixed"].reindex(columns=["index", "term", "estimate", "se", "z", "p",
+                                                               "odds_ratio"])))
+
+
+def _wald(fit) -> str:
+    if fit.get("wald_test") == "F":
+        return (f"method effect F({fit['wald_df1']}, {fit['wald_df2']}) = {apa_number(fit['wald_F'])}, "
+                f"{apa_p(fit['wald_p'])}.")
+    if fit.get("wald_test") == "chi2":
+        return f"method effect chi2({fit['wald_df']}) = {apa_number(fit['wald_chi2'])}, {apa_p(fit['wald_p'])}."
+    return f"no test of the method effect: {fit.get('wald_note', 'not computed')}."
+
+
+def _separation(fit) -> str:
+    if not fit.get("separation"):
+        return ""
+    return (" Separation: " + "; ".join(fit["separation"]) + "; such a method's estimate is infinite and has no "
+            "standard error (the nonparametric tests below still compare it).")
 
 
 def _nonparametric(report) -> None:

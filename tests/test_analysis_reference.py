@@ -119,10 +119,11 @@ def test_ordinal_model_equals_clm():
 
 @pytest.mark.parametrize("name", datasets("clmm"))
 def test_ordinal_mixed_model_equals_clmm(name):
-    """clmm(score ~ method + (1 | participant) + (1 | sentence_id)) by the Laplace approximation;
+    """clmm(score ~ method + (1 | participant) + (1 | sentence_id)) by the Laplace approximation
+    (the model without each rating's intercept, `rating=False`; with it: test_ordinal_tests.py);
     clmm_2's sentence variance is at the boundary (clmm: 1e-10)."""
     data = pd.read_csv(HERE / f"{name}.csv")
-    result = ordinal_mixed_model(data, reference="proposed")
+    result = ordinal_mixed_model(data, reference="proposed", rating=False)
     settings = result.attrs["settings"]
     # clmm's nlminb stops up to 1e-6 short of the optimum (max gradient 2e-3); ours is as high or higher
     assert settings["llf"] == pytest.approx(r_value(name, "logLik"), abs=1e-6)

@@ -61,6 +61,23 @@ for (f in sort(list.files(folder, pattern = "^clmm_.*\\.csv$"))) {
   put(name, "logLik", as.numeric(logLik(m)))
   m0 <- clmm(score ~ (1 | participant) + (1 | sentence_id), data = d, link = "logit")
   put(name, "lr_chi2", anova(m0, m)$LR.stat[2])
+  # with each rating's own intercept (one participant's answers about one video share its impression)
+  d$rating <- factor(paste(d$participant, d$sentence_id, d$method))
+  m <- clmm(score ~ method + (1 | participant) + (1 | sentence_id) + (1 | rating), data = d, link = "logit")
+  cf <- summary(m)$coefficients
+  for (term in rownames(cf)) { put(name, paste0("rating_estimate:", term), cf[term, 1]); put(name, paste0("rating_se:", term), cf[term, 2]) }
+  vc <- VarCorr(m)
+  for (g in names(vc)) put(name, paste0("rating_var:", g), vc[[g]][1, 1])
+  put(name, "rating_logLik", as.numeric(logLik(m)))
+  m0 <- clmm(score ~ (1 | participant) + (1 | sentence_id) + (1 | rating), data = d, link = "logit")
+  put(name, "rating_lr_chi2", anova(m0, m)$LR.stat[2])
+}
+# d_z's exact interval: the noncentralities of the t statistic, as pt inverted by uniroot
+for (case in list(c(0.5, 20), c(-1.2, 8), c(0.05, 200), c(2.5, 5))) {
+  t <- case[1] * sqrt(case[2]); df <- case[2] - 1
+  bound <- function(prob) uniroot(function(x) pt(t, df, x) - prob, c(t - 20, t + 20), tol = 1e-12)$root / sqrt(case[2])
+  key <- paste0(case[1], ",", case[2])
+  suppressWarnings({put("d_z_interval", paste0("low:", key), bound(0.975)); put("d_z_interval", paste0("high:", key), bound(0.025))})
 }
 for (f in sort(list.files(folder, pattern = "^preference_.*\\.csv$"))) {
   name <- sub("\\.csv$", "", f)
