@@ -48,14 +48,16 @@ def appropriateness_summary(data: pd.DataFrame, ci: float = 0.95, n_boot: int = 
                             order=None) -> pd.DataFrame:
     """Per method: pages, MAS (the mean response) with a percentile bootstrap interval over
     participants (seeded), the share preferring the matched video (equal split half and half),
-    the count of each response, and a two-sided Wilcoxon signed-rank test of the responses
-    against 0 (as R's wilcox.test(x, correct = FALSE)), Holm-corrected over the methods.
+    the count of each response, and a two-sided Wilcoxon signed-rank test of MAS against 0 on
+    each participant's mean response (one value per participant: their pages are not independent;
+    on the pages themselves the test found an effect in 11% of studies with none; as R's
+    wilcox.test(x, correct = FALSE)), Holm-corrected over the methods.
 
     Columns: method, n, mas, mas_ci_low, mas_ci_high, share_matched, n_-2 ... n_2, p_unc, p_holm.
     """
     from analysis.correction import holm
 
-    from analysis.ordinal import signed_rank
+    from analysis.ordinal import TIE_DECIMALS, signed_rank
 
     data, levels = _pages(data, order)
     values = data["response"].to_numpy(dtype=float)
@@ -74,14 +76,16 @@ def appropriateness_summary(data: pd.DataFrame, ci: float = 0.95, n_boot: int = 
         mine = values[codes == k]
         drawn = draws[:, k][~np.isnan(draws[:, k])]
         low, high = np.percentile(drawn, [50 * (1 - ci), 50 * (1 + ci)])
-        _, p, _, how, _ = signed_rank(mine)
+        per_person = data.loc[codes == k].groupby("participant", sort=False)["response"].mean()
+        _, p, _, how, _ = signed_rank(per_person.to_numpy(float).round(TIE_DECIMALS))
         rows.append({"method": method, "n": len(mine), "mas": float(mine.mean()), "mas_ci_low": float(low),
                      "mas_ci_high": float(high), "share_matched": float(((mine > 0).sum() + (mine == 0).sum() / 2)
                                                                       / len(mine)),
                      **{f"n_{r}": int((mine == r).sum()) for r in RESPONSES}, "p_unc": p, "p_method": how})
     out = pd.DataFrame(rows)
     out["p_holm"] = holm(out["p_unc"])
-    out.attrs["settings"] = {"procedure": "mean appropriateness score (MAS); Wilcoxon signed-rank against 0, Holm",
+    out.attrs["settings"] = {"procedure": "mean appropriateness score (MAS); Wilcoxon signed-rank of the participants' "
+                                          "mean responses against 0, Holm",
                              "interval": "percentile bootstrap over participants", "n_boot": n_boot, "seed": seed,
                              "ci": ci, "share_matched": "responses above 0, plus half of those at 0"}
     return out

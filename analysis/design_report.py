@@ -28,6 +28,7 @@ from analysis.parallel import page_wilcoxon, rating_summary, significance_matrix
 from analysis.planning import (DesignSimulation, appropriateness_answers, pairwise_answers, pairwise_table,
                                parallel_answers, rating_table)
 from analysis.preference import bradley_terry, preference_tests
+from analysis.report_text import caveat, measured_rates
 from analysis.reporting import Report, apa_number, apa_p, check_out, exclusion_table, kept_responses, write_report
 
 __all__ = ["analyze_design", "judgements"]  # what `analysis` offers of this module
@@ -121,6 +122,7 @@ def _parallel(responses, report, order, labels, colours, reference, seed):
     b.append(("img", ("significance.png", "Significance matrix: the row method rated above (+1) or below (-1) "
                                           "the column method")))
     b.append(("table", r["wilcoxon"]))
+    b.extend(caveat("parallel", ["per-page Wilcoxon tests, Holm (any pair)"]))
     matrix = r["significance"].reset_index().rename(columns={"index": "method"})
     r["significance"] = matrix
     return {"ratings": lambda: rating_boxplot(responses, order=order, labels=labels, colours=colours),
@@ -140,7 +142,7 @@ def _appropriateness(responses, report, order, labels, colours, reference, seed)
     b.append(("h2", "Mean appropriateness score (MAS)"))
     b.append(("p", "MAS per method with a 95% bootstrap interval over participants, the share preferring the "
                    "matched video (equal answers split half and half), and a Wilcoxon signed-rank test of MAS "
-                   "against 0 (Holm over the methods): "
+                   "against 0 on each participant's mean answer (Holm over the methods): "
                    + "; ".join(f"{_name(labels, row['method'])} {apa_number(row['mas'])} "
                                f"[{apa_number(row['mas_ci_low'])}, {apa_number(row['mas_ci_high'])}], "
                                f"{row['share_matched']:.0%} matched, {apa_p(row['p_holm'])}"
@@ -150,10 +152,12 @@ def _appropriateness(responses, report, order, labels, colours, reference, seed)
                          for _, row in r["summary"].iterrows()]
     b.append(("img", ("responses.png", "The five answers per method (stacked bars)")))
     b.append(("table", r["summary"]))
+    b.extend(caveat("appropriateness", ["MAS against 0, Holm (any method)"]))
     if several:
         b.append(("h2", "Methods compared"))
         b.append(("p", "Two-sided Mann-Whitney U tests of every pair of methods' answers, Holm-corrected."))
         b.append(("table", r["pairs"]))
+        b.extend(caveat("appropriateness", ["Mann-Whitney between methods, Holm (any pair)"]))
     return {"responses": lambda: response_bars(r["summary"], labels=labels)}
 
 
@@ -170,9 +174,12 @@ def _pairwise(responses, report, order, labels, colours, reference, seed):
                    f"({ties} without preference) of {len(levels)} methods on {pages['sentence_id'].nunique()} sentences."))
     b.append(("h2", "Preferences per pair"))
     significant = r["preferences"][r["preferences"]["p_holm"] < 0.05]
+    caveat = measured_rates("pairwise", ["binomial tests of each pair, Holm (any pair)"])
     b.append(("p", "The share preferring A (no preference split half and half) and a two-sided exact binomial test "
                    f"of A's wins against B's, Holm-corrected: {len(significant)} of {len(r['preferences'])} pairs "
-                   "differ at .05."))
+                   "differ at .05. The binomial test counts every judgement as independent, which holds when "
+                   "participants share their preferences" + ("; where they disagree it does not: " + caveat
+                                                             if caveat else "") + "."))
     b.append(("table", r["preferences"]))
     b.append(("h2", "Bradley-Terry strengths"))
     ranking = r["strengths"].sort_values("rank")

@@ -109,14 +109,18 @@ class _Profile:
 
 
 def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", participant: str = "participant",
-                item: str = "sentence_id", reference: str | None = None, order=None) -> pd.DataFrame:
-    """REML fit of `dv ~ between + (1 | participant) + (1 | item)`.
+                item: str = "sentence_id", reference: str | None = None, order=None, slopes: bool = True) -> pd.DataFrame:
+    """REML fit of `dv ~ between + (1 | participant) + (1 | item)`, with random slopes for
+    `between` by participant where `slopes` (each method's own participant variance,
+    `analysis.mixed_slopes`; left out, and said, where no participant rated a method twice, as a
+    method's participant variance cannot then be told from the residual).
 
     Returns the fixed effects (treatment contrasts against `reference`, by default the first
-    method of `order`, else the first to appear): estimate, se, z, p, ci_low, ci_high. `.attrs["settings"]` holds
-    the variance components (participant, item, residual; exactly 0 at the boundary, with
-    `singular` True, as lme4's isSingular), the REML criterion, and the Wald chi-square test that
-    every method contrast is zero (chi2, df, p).
+    method of `order`, else the first to appear): estimate, se, t, df (Satterthwaite's), p,
+    ci_low, ci_high. `.attrs["settings"]` holds the variance components (participant, item, each
+    method's, residual; exactly 0 at the boundary, with `singular` True, as lme4's isSingular),
+    the REML criterion, and the F test of the method effect with Satterthwaite's denominator df
+    (lmerTest's `anova`); the Wald chi-square beside it is the large-sample test.
     """
     y, X, p_codes, n_p, s_codes, n_s, names, reference = _design(data, dv, between, participant, item, reference, order)
     profile = _Profile(y, X, p_codes, n_p, s_codes, n_s)
@@ -128,6 +132,7 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
     fits = [optimize.minimize(profile.reml, x0, method="Nelder-Mead", options=options) for x0 in starts]
     best = min(fits, key=lambda f: f.fun)
     theta, criterion = np.abs(best.x), float(best.fun)
+    converged = bool(best.success)
     # At a boundary the search stops a hair above zero (the slope there is zero): a variance
     # whose zero is as good is zero, and the fit singular, as lme4 reports it (isSingular)
     for i in np.argsort(theta):
@@ -136,27 +141,56 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
             zeroed[i] = 0.0
             if profile.reml(zeroed) <= criterion + 1e-9:
                 theta, criterion = zeroed, min(criterion, profile.reml(zeroed))
-    b, _, C, r2, _ = profile.solve(theta)
-    sigma2 = r2 / (profile.n - profile.k)
+    levels = [reference] + [n[len(between) + 1:-1] for n in names[1:]]
+    m_codes = np.zeros(len(y), int)
+    for j in range(1, X.shape[1]):
+        m_codes[X[:, j] == 1] = j
+    repeated = np.bincount(p_codes * len(levels) + m_codes, minlength=n_p * len(levels)).max() > 1
+    slopes_note = ""
+    if slopes and not repeated:
+        slopes, slopes_note = False, (f"no {participant} rated a {between} twice, so a {between}'s {participant} "
+                                      "variance cannot be told from the residual: intercepts only")
+    if slopes:
+        from analysis.mixed_slopes import SlopesProfile, fit_slopes
+
+        model = SlopesProfile(y, X, p_codes, n_p, s_codes, n_s, m_codes, len(levels))
+        start = np.r_[max(theta[0], 0.1), np.full(len(levels), 0.3), max(theta[1], 0.1)]
+        theta, criterion, converged = fit_slopes(model, start)
+        b, _, C, r2, _ = model.solve(theta)
+        sigma2 = r2 / (model.n - model.k)
+        point = sigma2 * np.r_[1.0, theta ** 2]
+        inference = Satterthwaite(model.deviance_theta, model.covariance_theta, np.r_[theta, math.sqrt(sigma2)],
+                                  across_zero=True)
+        variances = {"var_participant": float(point[1]), "var_item": float(point[-1]),
+                     "var_methods": {m: float(v) for m, v in zip(levels, point[2:-1])}}
+        random = (f"(1 | {participant}) + (0 + {between} || {participant}) + (1 | {item})")
+    else:
+        b, _, C, r2, _ = profile.solve(theta)
+        sigma2 = r2 / (profile.n - profile.k)
+        inference = _satterthwaite(profile, theta, sigma2)
+        variances = {"var_participant": float(theta[0] ** 2 * sigma2), "var_item": float(theta[1] ** 2 * sigma2)}
+        random = f"(1 | {participant}) + (1 | {item})"
     beta = b[n_s:]
     cov = sigma2 * np.linalg.inv(C)[n_s:, n_s:]  # the fixed effects' block of the inverse
     se = np.sqrt(np.diag(cov))
     t = beta / se
-    df = satterthwaite_df(profile, theta, sigma2)
+    df = np.array([inference.df(row) for row in np.eye(len(beta))])
     crit = stats.t.ppf(0.975, df)
     out = pd.DataFrame({"term": names, "estimate": beta, "se": se, "t": t, "df": df, "p": 2 * stats.t.sf(np.abs(t), df),
                         "ci_low": beta - crit * se, "ci_high": beta + crit * se})
     contrasts = beta[1:]
     chi2 = float(contrasts @ np.linalg.solve(cov[1:, 1:], contrasts)) if len(contrasts) else math.nan
+    test = inference.f_test(np.c_[np.zeros(len(contrasts)), type3_contrasts(X)], beta) if len(contrasts) else {}
     out.attrs["settings"] = {
-        "procedure": "linear mixed model, REML", "formula": f"{dv} ~ {between} + (1 | {participant}) + (1 | {item})",
-        "reference": reference, "var_participant": float(theta[0] ** 2 * sigma2), "var_item": float(theta[1] ** 2 * sigma2),
-        "var_residual": float(sigma2), "reml_criterion": criterion, "converged": bool(best.success),
+        "procedure": "linear mixed model, REML", "formula": f"{dv} ~ {between} + {random}", "slopes": bool(slopes),
+        "slopes_note": slopes_note, "reference": reference, **variances,
+        "var_residual": float(sigma2), "reml_criterion": criterion, "converged": converged,
         "singular": bool((theta == 0).any()),
-        "n_obs": profile.n, "n_participants": n_p, "n_items": n_s,
+        "n_obs": len(y), "n_participants": n_p, "n_items": n_s,
+        **{f"f_{key}": value for key, value in test.items()},
         "wald_chi2": chi2, "wald_df": len(contrasts), "wald_p": float(stats.chi2.sf(chi2, len(contrasts))),
-        "inference": "t for each coefficient with Satterthwaite's degrees of freedom (as lmerTest), Wald "
-                     "chi-square for the method effect"}
+        "inference": "t for each coefficient and F for the method effect with Satterthwaite's degrees of freedom "
+                     "(as lmerTest's summary and anova); the Wald chi-square is the large-sample test"}
     return out
 
 
@@ -171,46 +205,114 @@ def _variances_deviance(profile: _Profile, variances) -> float:
     return logdet + (profile.n - profile.k) * math.log(2 * math.pi * residual) + r2 / residual
 
 
-def _coefficient_variances(profile: _Profile, variances) -> np.ndarray:
-    """The fixed effects' variances (the diagonal of their covariance) at the given variances."""
+def _coefficient_covariance(profile: _Profile, variances) -> np.ndarray:
+    """The fixed effects' covariance at the given variances."""
     residual, participant, sentence = variances
     _, _, C, _, _ = profile.solve((math.sqrt(participant / residual), math.sqrt(sentence / residual)))
-    return residual * np.diag(np.linalg.inv(C))[profile.n_s:]
+    return residual * np.linalg.inv(C)[profile.n_s:, profile.n_s:]
+
+
+def type3_contrasts(X: np.ndarray) -> np.ndarray:
+    """The hypothesis matrix lmerTest's type III `anova` tests a factor's treatment contrasts by
+    (`show_tests`): the unit upper-triangular (Doolittle) factor of X'X's block of the contrasts,
+    the intercept eliminated, so its rows weigh the methods by their ratings (with equal counts, row
+    j has 1 at j and -1 / (k - j) after it). Satterthwaite's multi-df denominator df depends on the
+    basis of the hypothesis (its eigen-contrasts differ), and so on the methods' order, as in
+    lmerTest; F itself is the same in any basis.
+
+    >>> X = np.column_stack([np.ones(8), np.repeat(np.eye(4), 2, axis=0)[:, 1:]])
+    >>> type3_contrasts(X).round(3).tolist()
+    [[1.0, -0.333, -0.333], [0.0, 1.0, -0.5], [0.0, 0.0, 1.0]]
+    """
+    XtX = X.T @ X
+    M = XtX[1:, 1:] - np.outer(XtX[1:, 0], XtX[0, 1:]) / XtX[0, 0]
+    k = len(M)
+    L = np.zeros((k, k))
+    for j in range(k):
+        L[j, j:] = M[j, j:] / M[j, j]
+        M = M - np.outer(M[:, j], M[j, :]) / M[j, j]
+    return L
+
+
+class Satterthwaite:
+    """Satterthwaite's degrees of freedom as lmerTest computes them (Kuznetsova et al. 2017), for
+    a model given by its REML deviance and its fixed effects' covariance as functions of the
+    variance parameters (`point`: their estimates): A, the parameters' asymptotic covariance, is
+    twice the inverse Hessian of the deviance; the covariance's Jacobian in them; both by central
+    differences. In variances, one at zero (a singular fit) is held there; `across_zero`: the
+    parameters are lmerTest's (theta, sigma), and a theta at zero is differentiated across it."""
+
+    def __init__(self, deviance, covariance, point, across_zero: bool = False):
+        self.point = np.asarray(point, float)
+        if across_zero:  # parameters a zero is no boundary of (lmerTest's theta): all of them, numDeriv's steps
+            free = list(range(len(self.point)))
+            steps = {i: 1e-4 * abs(x) if abs(x) > 1e-5 else 1e-4 for i, x in enumerate(self.point)}
+        else:  # variances: one at zero is held there
+            free = [i for i in range(len(self.point)) if self.point[i] > 0]
+            steps = {i: 1e-4 * self.point[i] for i in free}
+
+        def at(shift: dict) -> np.ndarray:
+            moved = self.point.copy()
+            for i, h in shift.items():
+                moved[i] += h
+            return moved
+
+        hessian = np.empty((len(free), len(free)))
+        f0 = deviance(self.point)
+        for a, i in enumerate(free):
+            for b, j in enumerate(free):
+                if b < a:
+                    hessian[a, b] = hessian[b, a]
+                    continue
+                hi, hj = steps[i], steps[j]
+                if i == j:
+                    hessian[a, a] = (deviance(at({i: hi})) - 2 * f0 + deviance(at({i: -hi}))) / hi ** 2
+                else:
+                    hessian[a, b] = (deviance(at({i: hi, j: hj})) - deviance(at({i: hi, j: -hj}))
+                                     - deviance(at({i: -hi, j: hj})) + deviance(at({i: -hi, j: -hj}))) / (4 * hi * hj)
+        self.A = 2 * np.linalg.inv(hessian)
+        self.V = covariance(self.point)
+        self.jacobian = np.array([(covariance(at({i: steps[i]})) - covariance(at({i: -steps[i]}))) / (2 * steps[i])
+                                  for i in free])
+
+    def df(self, contrast) -> float:
+        """The df of the 1-df contrast l' beta: 2 (l'Vl)^2 / (g'Ag), g_j = l' dV/d(par_j) l."""
+        l = np.asarray(contrast, float)
+        g = np.einsum("a,jab,b->j", l, self.jacobian, l)
+        return float(2 * (l @ self.V @ l) ** 2 / (g @ self.A @ g))
+
+    def f_test(self, L, beta) -> dict:
+        """The F test that L beta = 0 (lmerTest's `contestMD`): F = (L b)'(L V L')^-1 (L b) / q, its
+        denominator df from the q df of the eigen-contrasts of L V L' (`get_Fstat_ddf`: 2E / (E - q)
+        with E = sum nu / (nu - 2), or 2 where any nu is 2 or below)."""
+        from scipy import stats
+
+        L = np.atleast_2d(np.asarray(L, float))
+        values, vectors = np.linalg.eigh(L @ self.V @ L.T)
+        keep = values > 1e-8 * max(values.max(), 1e-300)
+        contrasts = (vectors[:, keep].T @ L)
+        q = int(keep.sum())
+        estimate = contrasts @ beta
+        F = float(np.sum(estimate ** 2 / values[keep]) / q)
+        nu = np.array([self.df(c) for c in contrasts])
+        if q == 1:
+            ddf = float(nu[0])
+        elif np.all(np.abs(np.diff(nu)) < 1e-8):
+            ddf = float(nu.mean())
+        elif np.any(nu <= 2):
+            ddf = 2.0
+        else:
+            E = float(np.sum(nu / (nu - 2)))
+            ddf = 2 * E / (E - q)
+        return {"F": F, "df1": q, "df2": ddf, "p": float(stats.f.sf(F, q, ddf))}
 
 
 def satterthwaite_df(profile: _Profile, theta, sigma2: float) -> np.ndarray:
-    """Each fixed effect's Satterthwaite degrees of freedom, as lmerTest computes them (Kuznetsova
-    et al. 2017): 2 Var(b)^2 / (g' A g), g the gradient of Var(b) in the variance parameters and A
-    their asymptotic covariance, twice the inverse Hessian of the REML deviance; both by central
-    differences. A variance at zero (a singular fit) is held there, as lmerTest does."""
+    """Each fixed effect's Satterthwaite degrees of freedom in the intercept-only model."""
+    method = _satterthwaite(profile, theta, sigma2)
+    return np.array([method.df(row) for row in np.eye(profile.k)])
+
+
+def _satterthwaite(profile: _Profile, theta, sigma2: float) -> Satterthwaite:
     point = np.array([sigma2, theta[0] ** 2 * sigma2, theta[1] ** 2 * sigma2])
-    free = [i for i in range(3) if point[i] > 0]
-    steps = {i: 1e-4 * point[i] for i in free}
-
-    def at(shift: dict) -> np.ndarray:
-        moved = point.copy()
-        for i, h in shift.items():
-            moved[i] += h
-        return moved
-
-    hessian = np.empty((len(free), len(free)))
-    for a, i in enumerate(free):
-        for b, j in enumerate(free):
-            if b < a:
-                hessian[a, b] = hessian[b, a]
-                continue
-            hi, hj = steps[i], steps[j]
-            if i == j:
-                f0 = _variances_deviance(profile, point)
-                hessian[a, a] = (_variances_deviance(profile, at({i: hi})) - 2 * f0
-                                 + _variances_deviance(profile, at({i: -hi}))) / hi ** 2
-            else:
-                hessian[a, b] = (_variances_deviance(profile, at({i: hi, j: hj}))
-                                 - _variances_deviance(profile, at({i: hi, j: -hj}))
-                                 - _variances_deviance(profile, at({i: -hi, j: hj}))
-                                 + _variances_deviance(profile, at({i: -hi, j: -hj}))) / (4 * hi * hj)
-    covariance = 2 * np.linalg.inv(hessian)
-    gradient = np.column_stack([(_coefficient_variances(profile, at({i: steps[i]}))
-                                 - _coefficient_variances(profile, at({i: -steps[i]}))) / (2 * steps[i]) for i in free])
-    variance = _coefficient_variances(profile, point)
-    return 2 * variance ** 2 / np.einsum("ki,ij,kj->k", gradient, covariance, gradient)
+    return Satterthwaite(lambda v: _variances_deviance(profile, v), lambda v: _coefficient_covariance(profile, v), point)

@@ -130,8 +130,9 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
     r["effect_sizes"] = (paired[(paired["A"] == reference) | (paired["B"] == reference)].reindex(
         columns=["index", "A", "B", "d_z", "d_z_ci_low", "d_z_ci_high", "g_av"]).reset_index(drop=True)
         if len(paired) else pd.DataFrame(columns=["index", "A", "B", "d_z", "d_z_ci_low", "d_z_ci_high", "g_av"]))
-    r["mixed_variance"] = pd.DataFrame([{"index": index, **{k: s[k] for k in (
-        "var_participant", "var_item", "var_residual", "wald_chi2", "wald_df", "wald_p", "converged")}}
+    r["mixed_variance"] = pd.DataFrame([{"index": index, **{k: s.get(k) for k in (
+        "f_F", "f_df1", "f_df2", "f_p", "var_participant", "var_item", "var_residual", "slopes", "singular",
+        "converged")}, **{f"var_{m}": v for m, v in (s.get("var_methods") or {}).items()}}
         for index, s in settings["mixed"].items()])
     r["skipped"] = pd.DataFrame(skipped, columns=["index", "analysis", "reason"])
     if participants is not None:

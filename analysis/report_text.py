@@ -6,10 +6,19 @@ family a correction runs over, and which tests treat ratings as independent."""
 
 from __future__ import annotations
 
+import json
+from functools import cache
+from pathlib import Path
+
 from analysis.data import method_order
 from analysis.reporting import apa_number, apa_p
 
+VALIDITY = Path(__file__).with_name("validity.json")  # written by `docs/measure.py validity`
+
 __all__: list[str] = []  # the report's own: `analyze` writes it
+
+
+PAPER_TESTS = ["one-way ANOVA (the paper's)", "Fisher's LSD (the paper's; any pair)"]
 
 
 def write_blocks(report, responses, scores, lsd, reference, title, note, settings, names) -> None:
@@ -34,6 +43,33 @@ def write_blocks(report, responses, scores, lsd, reference, title, note, setting
         b.append(("h2", "Not run"))
         b.append(("p", "These analyses could not run on these data; the reasons:"))
         b.append(("table", report.tables["skipped"]))
+
+
+@cache
+def _validity() -> dict:
+    return json.loads(VALIDITY.read_text(encoding="utf-8")) if VALIDITY.is_file() else {"rates": {}}
+
+
+def measured_rates(design: str, tests: list[str]) -> str:
+    """The measured false-positive rates of `tests` where they exceed 5% beyond Monte Carlo error
+    (bench/bench_validity.py, docs/measured/validity.md), as a clause; "" where none does."""
+    found = _validity()
+    parts = [f"{test} in {entry['rate']:.0%} ({_case(case)})" for key, entry in sorted(found["rates"].items())
+             for d, case, test in [key.split("|")] if d == design and test in tests and "power" not in case]
+    if not parts:
+        return ""
+    return (f"in simulated studies of {found.get('participants', 20)} participants with no effect, these tests "
+            "found one more often than their 5%: " + "; ".join(parts) + " (docs/measured/validity.md)")
+
+
+def _case(case: str) -> str:
+    return "the toolkit's answer model" if case == "no effect" else case.removeprefix("no effect, ")
+
+
+def caveat(design: str, tests: list[str]) -> list[tuple[str, str]]:
+    """A paragraph saying which of `tests` exceeded their level in the validity table, if any."""
+    measured = measured_rates(design, tests)
+    return [("p", "Read with care: " + measured + ".")] if measured else []
 
 
 def _name(names, index) -> str:
@@ -131,6 +167,8 @@ def _primary(report, names) -> None:
         b.append(("p", text))
     b.append(("table", r["rm_anova"][["index", "F", "df1", "df2", "p", "eps_gg", "p_gg", "eps_hf", "p_hf", "mauchly_w",
                                       "mauchly_p", "np2", "ng2", "n"]]))
+    b.extend(caveat("likert", ["rm-ANOVA, Greenhouse-Geisser (the primary test)", "paired t tests, Holm (any pair)",
+                               "paired, Tukey-style (any pair)"]))
     columns = ["index", "A", "B", "diff", "ci_low", "ci_high", "t", "df", "p_unc", "p_holm", "p_tukey", "d_z",
                "d_z_ci_low", "d_z_ci_high", "g_av"]
     if "bf10" in r["paired"].columns:
@@ -146,7 +184,8 @@ def _paper(report, lsd, reference, names) -> None:
     b.append(("h2", "One-way ANOVA and Fisher's LSD (the paper's tests)"))
     b.append(("p", "As the paper reported them, for comparison only: these treat every rating as independent, though "
                    "each participant rated every method (the primary analysis above does not), so they are not "
-                   "valid tests of this design: " + report.settings.get("paper_validity", "") .strip()))
+                   "valid tests of this design"
+                   + (": " + measured if (measured := measured_rates("likert", PAPER_TESTS)) else "") + "."))
     for _, row in r["anova"].iterrows():
         effect = "a significant" if row["p"] < 0.05 else "no significant"
         text = (f"{_name(names, row['index']).capitalize()}: {effect} effect of method, F({int(row['df1'])}, "
@@ -170,15 +209,24 @@ def _mixed(report, reference, names) -> None:
     r, b = report.tables, report.blocks
     if not len(r["mixed"]):
         return
-    b.append(("p", "Linear mixed model with random intercepts for participants and sentences (REML); contrasts against "
-                   f"{_label(names, reference)}; t tests with Satterthwaite's degrees of freedom (as lmerTest), "
-                   "a Wald test of the method effect."))
+    b.append(("p", "Linear mixed model of the ratings (REML) with random intercepts for participants and sentences "
+                   "and random slopes for method by participant (each method its own participant variance, so a "
+                   "method whose ratings spread more is not tested against the others' error); contrasts against "
+                   f"{_label(names, reference)} by t, the method effect by F, both with Satterthwaite's degrees of "
+                   "freedom (as lmerTest's summary and type III anova)."))
     for _, row in r["mixed_variance"].iterrows():
-        b.append(("p", f"{_name(names, row['index']).capitalize()}: method effect chi2({int(row['wald_df'])}) = "
-                       f"{apa_number(row['wald_chi2'])}, {apa_p(row['wald_p'])}; variance participant "
+        methods = [c for c in r["mixed_variance"].columns if c.startswith("var_") and c not in (
+            "var_participant", "var_item", "var_residual")]
+        slopes = ("; per method " + ", ".join(f"{_label(names, c[4:])} {apa_number(row[c])}" for c in methods
+                                              if row[c] == row[c]) if row["slopes"] else "; intercepts only")
+        b.append(("p", f"{_name(names, row['index']).capitalize()}: method effect F({int(row['f_df1'])}, "
+                       f"{row['f_df2']:.1f}) = {apa_number(row['f_F'])}, {apa_p(row['f_p'])}; variance participant "
                        f"{apa_number(row['var_participant'])}, sentence {apa_number(row['var_item'])}, residual "
-                       f"{apa_number(row['var_residual'])}."))
+                       f"{apa_number(row['var_residual'])}{slopes}"
+                       + ("; a variance at zero (singular fit: the data do not support it)" if row["singular"] else "")
+                       + ("" if row["converged"] else "; the optimizer did not converge") + "."))
     b.append(("table", r["mixed"]))
+    b.extend(caveat("likert", ["mixed model: F, Satterthwaite", "mixed model: each contrast, t"]))
 
 
 def _ordinal(report, settings, names) -> None:
@@ -193,6 +241,8 @@ def _ordinal(report, settings, names) -> None:
             b.append(("p", f"{_name(names, index).capitalize()}: " + _wald(fit) + _separation(fit)))
         b.append(("table", r["ordinal"].reindex(columns=["index", "term", "estimate", "se", "t", "df", "p",
                                                          "odds_ratio"])))
+        b.extend(caveat("likert", ["ordinal model: Wald F on the clustered covariance",
+                                   "ordinal model: each contrast, clustered t"]))
     if len(r["ordinal_mixed"]):
         b.append(("p", "Cumulative-link mixed model of the item answers (as R's ordinal::clmm, the Laplace "
                        "approximation): random intercepts for participants, for sentences and for each rating (the "
@@ -207,6 +257,7 @@ def _ordinal(report, settings, names) -> None:
                            + ("" if fit["converged"] else "; the optimizer did not converge") + "." + _separation(fit)))
         b.append(("table", r["ordinal_mixed"].reindex(columns=["index", "term", "estimate", "se", "z", "p",
                                                                "odds_ratio"])))
+        b.extend(caveat("likert", ["mixed ordinal model: likelihood ratio", "mixed ordinal model: each contrast, z"]))
 
 
 def _wald(fit) -> str:
@@ -236,3 +287,4 @@ def _nonparametric(report) -> None:
     for name in ("friedman", "wilcoxon"):
         if len(r[name]):
             b.append(("table", r[name]))
+    b.extend(caveat("likert", ["Friedman", "Wilcoxon against the reference, Holm (any)"]))

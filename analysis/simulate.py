@@ -51,6 +51,9 @@ class SimulationConfig:
     noise_sd: float = 0.5
     flip_probability: float = 0.5
     seed: int = 0
+    # a departure from the model, for checking the tests: a participant x method deviation with its
+    # own sd per method (shared by the participant's ratings of that method), none by default
+    method_sd: dict = field(default_factory=dict)
 
     def check(self):
         if self.participants < 1 or self.sentences < 1:
@@ -101,6 +104,10 @@ def simulate_ratings(config: SimulationConfig | None = None, **overrides) -> pd.
     method = np.array([m for trials in stimuli for _, m in trials])
     position = np.tile(np.arange(1, per * len(methods) + 1), n_p)
 
+    spread = np.zeros(len(participant))  # each participant's own deviation for a method, where asked for
+    if config.method_sd:
+        deviation = rng.normal(0, 1, (n_p, len(methods))) * np.array([config.method_sd.get(m, 0.0) for m in methods])
+        spread = deviation[participant, method]
     frames = []
     for index, n_items in config.items.items():
         items = range(n_items)
@@ -108,7 +115,8 @@ def simulate_ratings(config: SimulationConfig | None = None, **overrides) -> pd.
         shift = np.array([effect.get(m, 0.0) for m in methods])
         item_offset = rng.normal(0, config.item_sd, len(items))
         impression = rng.normal(0, config.rating_sd, len(method))
-        offsets = (participant_offset[participant] + sentence_offset[sentence] + impression)[:, None] + item_offset[None, :]
+        offsets = (participant_offset[participant] + sentence_offset[sentence] + impression + spread)[:, None] \
+            + item_offset[None, :]
         score = config.answer(shift[method][:, None], offsets, rng, size=(len(method), len(items)))
         n = len(method)
         frames.append(pd.DataFrame({

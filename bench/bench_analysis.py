@@ -5,10 +5,14 @@
 Printed: the time for Cronbach's alpha, the one-way ANOVA and Fisher's LSD on all three indexes
 (target: under 5 s), and for the mixed model with crossed participant and sentence intercepts on
 one index (target: under 60 s). For scale, statsmodels' MixedLM fitting the same crossed model
-on a 300-participant subset is timed too, with its estimates beside ours.
+on a 300-participant subset is timed too, with its estimates beside ours. Then the whole report
+(`analyze`, every model it prints, all three indexes) on 10,000 participants for each of 8 seeds
+(target: under 60 s each, none failing), with each procedure's time on the first, the process's
+peak memory, and what the report skipped at that size and why.
 """
 
 import argparse
+import resource
 import time
 import warnings
 
@@ -20,6 +24,7 @@ from analysis import anova_oneway, cronbach_alpha, fisher_lsd, index_scores, mix
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--participants", type=int, default=10_000)
+    parser.add_argument("--seeds", type=int, default=8, help="whole analyses to run, seeds 0, 1, ...")
     args = parser.parse_args()
     responses = simulate_ratings(participants=args.participants, seed=0)
     print(f"{args.participants} participants, {len(responses):,} answered items")
@@ -55,6 +60,52 @@ def main():
     print(f"300 participants: ours {ours_time:.3f} s, statsmodels MixedLM (crossed, one group) {theirs_time:.1f} s "
           f"({theirs_time / ours_time:.0f}x); residual variance {ours.attrs['settings']['var_residual']:.4f} vs "
           f"{theirs.scale:.4f}, REML criterion {ours.attrs['settings']['reml_criterion']:.3f} vs {-2 * theirs.llf:.3f}")
+
+
+    whole_report(args.participants, args.seeds)
+
+
+def whole_report(participants: int, seeds: int) -> None:
+    """`analyze` on each seed's study, timed; each procedure's time on the first (by wrapping the
+    report's own calls), and the skipped ones with their reasons."""
+    import analysis.report as report
+
+    times: dict[str, float] = {}
+    wrapped = {}
+    for name in ("cronbach_alpha", "rm_anova", "paired_comparisons", "anova_oneway", "fisher_lsd", "mixed_model",
+                 "ordinal_model", "ordinal_mixed_model", "friedman_test", "wilcoxon_holm", "index_scores"):
+        original = getattr(report, name)
+
+        def timed(*a, _original=original, _name=name, **k):
+            started = time.perf_counter()
+            try:
+                return _original(*a, **k)
+            finally:
+                times[_name] = times.get(_name, 0.0) + time.perf_counter() - started
+        wrapped[name] = original
+        setattr(report, name, timed)
+    totals = []
+    try:
+        for seed in range(seeds):
+            responses = simulate_ratings(participants=participants, seed=seed)
+            started = time.perf_counter()
+            result = report.analyze(responses)
+            totals.append(time.perf_counter() - started)
+            skipped = result.tables["skipped"]
+            print(f"analyze, seed {seed}: {totals[-1]:.1f} s; skipped: "
+                  + ("; ".join(f"{r['analysis']} ({r['index']}): {r['reason']}" for _, r in skipped.iterrows())
+                     or "nothing"), flush=True)
+            if seed == 0:
+                print("  each procedure, all three indexes: " + ", ".join(
+                    f"{n} {t:.1f} s" for n, t in sorted(times.items(), key=lambda kv: -kv[1])), flush=True)
+    finally:
+        for name, original in wrapped.items():
+            setattr(report, name, original)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    worst = max(totals)
+    print(f"the whole report on {participants:,} participants, {len(totals)} seeds, none failed: slowest {worst:.1f} s, "
+          f"median {sorted(totals)[len(totals) // 2]:.1f} s (target under 60 s: {'met' if worst < 60 else 'NOT met'}); "
+          f"peak memory {peak:,.0f} MiB")
 
 
 if __name__ == "__main__":

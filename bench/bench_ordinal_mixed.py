@@ -4,7 +4,7 @@
 
 For each size, one index's item answers of a simulated study: our fit's time and R's (clmm with
 the method and the model without it, as `ordinal_mixed_model` fits both for its likelihood ratio
-test; R's time measured inside R, so R's start-up is not counted), their ratio, and how far the
+test; both with the participants', the sentences' and each rating's intercepts; R's time measured inside R, so R's start-up is not counted), their ratio, and how far the
 log likelihoods and the largest coefficient differ. Without R only our times are printed.
 """
 
@@ -22,9 +22,10 @@ R_FIT = """
 suppressMessages(library(ordinal))
 d <- read.csv(commandArgs(TRUE)[1], stringsAsFactors = FALSE)
 d$method <- relevel(factor(d$method), ref = "proposed"); d$score <- factor(d$score, ordered = TRUE)
+d$rating <- factor(paste(d$participant, d$sentence_id, d$method))
 t <- system.time({
-  m <- clmm(score ~ method + (1 | participant) + (1 | sentence_id), data = d)
-  m0 <- clmm(score ~ (1 | participant) + (1 | sentence_id), data = d)
+  m <- clmm(score ~ method + (1 | participant) + (1 | sentence_id) + (1 | rating), data = d)
+  m0 <- clmm(score ~ (1 | participant) + (1 | sentence_id) + (1 | rating), data = d)
 })[["elapsed"]]
 cat(sprintf("%.12g", c(t, as.numeric(logLik(m)), max(abs(coef(m)[-(1:4)])))), "\\n")
 """

@@ -228,10 +228,34 @@ def careless_rules() -> str:
                      bench.markdown(bench.careless_table(200, 0), 200))
 
 
+VALIDITY = ROOT / "analysis" / "validity.json"  # the rates the report cites, beside the analysis
+
+
+def validity() -> str:
+    """Every printed test's false positives under no effect (and departures) and power
+    (`bench/bench_validity.py`: 400 simulated studies per case of the paper's design, 200 of them
+    with the mixed ordinal model, 1000 of each side-by-side design, seed 0); also writes the rates
+    the report cites (analysis/validity.json)."""
+    import json
+
+    sys.path.insert(0, str(ROOT / "bench"))  # imported by name: its workers find the jobs' functions there
+    import bench_validity as bench
+
+    table = bench.validity_table(400, 200, 1000, 0, progress=False)
+    cited = {f"{row.design}|{row.case}|{row.test}": {"rate": round(row.rate, 4), "n": int(row.n)}
+             for row in table.itertuples() if not row.printed or not bench.holds(row._asdict())}
+    VALIDITY.write_text(json.dumps({"made_by": "./dev run python docs/measure.py validity", "participants": 20,
+                                    "rates": cited}, indent=1, sort_keys=True) + "\n")
+    return _fragment("`./dev run python docs/measure.py validity` (`bench/bench_validity.py`: 400 simulated studies "
+                     "per case of the paper's design, 200 of them with the mixed ordinal model, 1000 per case of each "
+                     "side-by-side design, 20 participants, seed 0; a 99% interval above 5% is marked)",
+                     bench.markdown(table))
+
+
 FRAME_TEXT, FRAME_WORD = "we can hold the whole world in our hands", "whole"
 MEASUREMENTS = {"evaluation": evaluation_table, "table_1": table_1, "fine_tune_curve": fine_tune_curve,
                 "lifting": lifting_table, "robot_frame": robot_frame, "design_power": design_power_table,
-                "design_rankings": design_rankings, "careless_rules": careless_rules}
+                "design_rankings": design_rankings, "careless_rules": careless_rules, "validity": validity}
 # the benchmarks: fragment name -> (script, its arguments); their figures are timings, never compared
 BENCHMARKS = {"bench_demo_full": ("bench_demo.py", ["--full"]), "bench_demo_quick": ("bench_demo.py", []),
               "bench_corpus": ("bench_corpus.py", ["--hours", "8"]), "bench_bleu": ("bench_bleu.py", []),

@@ -78,15 +78,25 @@ def test_cronbach_alpha_equals_psych(name):
     assert long.drop(columns=[]).equals(long) and "index" in long.columns  # the one-scale case is below
 
 
+def r_order(data):
+    """R's order of the methods: the reference, then the others alphabetically (relevel of a
+    factor). Satterthwaite's df of a multi-df F depends on it, in lmerTest as here."""
+    return ["proposed"] + sorted(m for m in data["method"].unique() if m != "proposed")
+
+
 def r_term(term):
     return "(Intercept)" if term == "(Intercept)" else term.replace("method[", "method").rstrip("]")
 
 
 @pytest.mark.parametrize("name", datasets("mixed"))
 def test_mixed_model_equals_lme4(name):
+    """lmer(score ~ method + (1 | participant) + (1 | sentence_id)): the intercept-only model."""
     data = pd.read_csv(HERE / f"{name}.csv")
-    result = mixed_model(data, reference="proposed")
+    result = mixed_model(data, reference="proposed", slopes=False, order=r_order(data))
     settings = result.attrs["settings"]
+    # the method effect's F with Satterthwaite's denominator df, as lmerTest's (type III) anova
+    assert settings["f_F"] == pytest.approx(r_value(name, "anova_F"), rel=1e-6)
+    assert settings["f_df2"] == pytest.approx(r_value(name, "anova_ddf"), rel=1e-3)
     assert settings["reml_criterion"] == pytest.approx(r_value(name, "reml_criterion"), rel=1e-7)
     for _, row in result.iterrows():
         assert row["estimate"] == pytest.approx(r_value(name, f"estimate:{r_term(row['term'])}"), abs=1e-6)
@@ -115,6 +125,32 @@ def test_ordinal_model_equals_clm():
         assert threshold == pytest.approx(r_value("ordinal_1", f"estimate:{j}|{j + 1}"), abs=1e-4)
     # equal to clm's optimum, so converged (BFGS's "precision loss" stop is judged by the gradient)
     assert settings["converged"] and settings["gradient_max"] < settings["gradient_tolerance"]
+
+
+@pytest.mark.parametrize("name", datasets("mixed") + datasets("slopes"))
+def test_the_mixed_model_with_random_slopes_equals_lmer_and_lmertest(name):
+    """lmer(score ~ method + (1 | participant) + (1 | sentence_id) + (0 + d_m | participant) for each
+    method m): REML criterion, estimates, standard errors, each coefficient's Satterthwaite df and
+    the type III F with its denominator df, and the variances. The mixed_ data sets have no slopes
+    to find (lme4: singular, a variance of 1e-7 where ours is 0); the slopes_ ones do."""
+    data = pd.read_csv(HERE / f"{name}.csv")
+    result = mixed_model(data, reference="proposed", order=r_order(data))
+    settings = result.attrs["settings"]
+    singular = bool(r_value(name, "slopes_singular"))
+    assert settings["slopes"] and settings["singular"] == singular
+    assert settings["reml_criterion"] == pytest.approx(r_value(name, "slopes_reml_criterion"), abs=1e-3)
+    assert settings["reml_criterion"] <= r_value(name, "slopes_reml_criterion") + 1e-5  # as low as lme4's, to 1e-5
+    loose = 5e-3 if singular else 1e-3  # lme4 stops short of a boundary its variance never quite reaches
+    for _, row in result.iterrows():
+        term = r_term(row["term"])
+        assert row["estimate"] == pytest.approx(r_value(name, f"slopes_estimate:{term}"), abs=1e-4)
+        assert row["se"] == pytest.approx(r_value(name, f"slopes_se:{term}"), rel=loose)
+        assert row["df"] == pytest.approx(r_value(name, f"slopes_df:{term}"), rel=loose)
+    assert settings["f_F"] == pytest.approx(r_value(name, "slopes_anova_F"), rel=loose)
+    assert settings["f_df2"] == pytest.approx(r_value(name, "slopes_anova_ddf"), rel=loose)
+    for method, variance in settings["var_methods"].items():
+        assert variance == pytest.approx(r_value(name, f"slopes_var:d_{method}"), abs=2e-3, rel=1e-2)
+    assert settings["var_residual"] == pytest.approx(r_value(name, "slopes_var:Residual"), rel=1e-3)
 
 
 @pytest.mark.parametrize("name", datasets("clmm"))
@@ -202,8 +238,8 @@ def test_per_page_wilcoxon_tests_equal_r(name):
 
 @pytest.mark.parametrize("name", datasets("appropriateness"))
 def test_appropriateness_tests_equal_r(name):
-    """wilcox.test(x, mu = 0, correct = FALSE) per method and wilcox.test(x, y, correct = FALSE)
-    per pair (R's Mann-Whitney), each with p.adjust(method = "holm")."""
+    """wilcox.test(x, mu = 0, correct = FALSE) per method on the participants' mean responses, and
+    wilcox.test(x, y, correct = FALSE) per pair (R's Mann-Whitney), each with p.adjust(method = "holm")."""
     data = pd.read_csv(HERE / f"{name}.csv")
     for _, row in appropriateness_summary(data, n_boot=100).iterrows():
         assert row["p_unc"] == pytest.approx(r_value(name, f"mas_p:{row['method']}"), rel=1e-9), row["method"]

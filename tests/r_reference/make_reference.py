@@ -86,6 +86,24 @@ def matched(rng, participants, pages):
     return pd.DataFrame(rows)
 
 
+def slopes_data() -> dict:
+    """Index scores whose methods spread differently across participants (a participant x method
+    effect with its own standard deviation per method, one eight times the variance of another), so
+    the mixed model's random slopes for method by participant are there to be found."""
+    out = {}
+    for name, participants, seed, spreads in (("slopes_1", 30, 31, (0.1, 0.3, 0.6, 1.0, 0.2)),
+                                              ("slopes_2", 16, 32, (0.25, 0.25, 0.25, 0.25 * 8 ** 0.5, 0.25))):
+        scores = index_scores(simulate_ratings(participants=participants, seed=seed))
+        scores = scores[scores["index"] == "anthropomorphism"][["participant", "sentence_id", "method", "score"]].copy()
+        rng = np.random.default_rng(seed)
+        shift = {(p, m): rng.normal(0, spreads[METHODS.index(m)])
+                 for p in sorted(scores["participant"].unique()) for m in METHODS}
+        scores["score"] = [round(s + shift[p, m], 6) for s, p, m in zip(scores["score"], scores["participant"],
+                                                                          scores["method"])]
+        out[name] = scores
+    return out
+
+
 def main():
     rng = np.random.default_rng(2019)
     data = {}
@@ -122,6 +140,7 @@ def main():
     for i, (participants, seed, index) in enumerate(((40, 15, "likeability"), (12, 16, "correlation")), 1):
         responses = simulate_ratings(participants=participants, seed=seed)
         data[f"clmm_{i}"] = responses[responses["index"] == index][["participant", "sentence_id", "method", "score"]]
+    data.update(slopes_data())
     for name, table in data.items():
         table.to_csv(HERE / f"{name}.csv", index=False)
     subprocess.run(["Rscript", str(HERE / "reference.R"), str(HERE)], check=True)

@@ -5,7 +5,7 @@
 args <- commandArgs(trailingOnly = TRUE)
 folder <- if (length(args) > 0) args[1] else "."
 out <- if (length(args) > 1) args[2] else file.path(folder, "expected.csv")
-suppressMessages({library(psych); library(lme4); library(ordinal)})
+suppressMessages({library(psych); library(lme4); library(lmerTest); library(ordinal)})
 rows <- list()
 put <- function(dataset, quantity, value) rows[[length(rows) + 1]] <<- data.frame(dataset = dataset, quantity = quantity, value = value)
 for (f in sort(list.files(folder, pattern = "^anova_.*\\.csv$"))) {
@@ -37,6 +37,29 @@ for (f in sort(list.files(folder, pattern = "^mixed_.*\\.csv$"))) {
   put(name, "singular", as.numeric(isSingular(m)))
   st <- summary(lmerTest::as_lmerModLmerTest(m))$coefficients  # Satterthwaite's df, as lmerTest computes them
   for (term in rownames(st)) { put(name, paste0("df:", term), st[term, "df"]); put(name, paste0("p:", term), st[term, "Pr(>|t|)"]) }
+  a <- anova(lmerTest::as_lmerModLmerTest(m))  # the method effect's F with Satterthwaite's denominator df
+  put(name, "anova_F", a["method", "F value"]); put(name, "anova_ddf", a["method", "DenDF"])
+}
+# random slopes for method by participant, one variance per method (uncorrelated: lme4's || written
+# with an indicator per method, as a factor needs)
+for (f in sort(list.files(folder, pattern = "^(mixed|slopes)_.*\\.csv$"))) {
+  name <- sub("\\.csv$", "", f)
+  d <- read.csv(file.path(folder, f), stringsAsFactors = FALSE)
+  d$method <- relevel(factor(d$method), ref = "proposed")
+  for (l in levels(d$method)) d[[paste0("d_", l)]] <- as.numeric(d$method == l)
+  fm <- as.formula(paste("score ~ method + (1 | participant) + (1 | sentence_id) +",
+                         paste0("(0 + d_", levels(d$method), " | participant)", collapse = " + ")))
+  m <- lmerTest::lmer(fm, data = d, REML = TRUE, control = lmerControl(check.nobs.vs.nRE = "ignore"))
+  put(name, "slopes_reml_criterion", REMLcrit(m)); put(name, "slopes_singular", as.numeric(isSingular(m)))
+  st <- summary(m)$coefficients
+  for (term in rownames(st)) {
+    put(name, paste0("slopes_estimate:", term), st[term, 1]); put(name, paste0("slopes_se:", term), st[term, 2])
+    put(name, paste0("slopes_df:", term), st[term, "df"])
+  }
+  a <- anova(m)
+  put(name, "slopes_anova_F", a["method", "F value"]); put(name, "slopes_anova_ddf", a["method", "DenDF"])
+  vc <- as.data.frame(VarCorr(m))
+  for (i in seq_len(nrow(vc))) put(name, paste0("slopes_var:", ifelse(is.na(vc$var1[i]) | vc$var1[i] == "(Intercept)", vc$grp[i], vc$var1[i])), vc$vcov[i])
 }
 for (f in sort(list.files(folder, pattern = "^ordinal_.*\\.csv$"))) {
   name <- sub("\\.csv$", "", f)
@@ -125,7 +148,9 @@ for (f in sort(list.files(folder, pattern = "^appropriateness_.*\\.csv$"))) {
   name <- sub("\\.csv$", "", f)
   d <- read.csv(file.path(folder, f), stringsAsFactors = FALSE)
   lv <- unique(d$method)
-  p <- sapply(lv, function(m) suppressWarnings(wilcox.test(d$response[d$method == m], mu = 0, correct = FALSE))$p.value)
+  # MAS against 0 on each participant's mean response (a participant's pages are not independent)
+  p <- sapply(lv, function(m) { x <- tapply(d$response[d$method == m], d$participant[d$method == m], mean)
+    suppressWarnings(wilcox.test(round(x, 9), mu = 0, correct = FALSE))$p.value })
   holm <- p.adjust(p, method = "holm")
   for (k in seq_along(lv)) { put(name, paste0("mas_p:", lv[k]), p[k]); put(name, paste0("mas_holm:", lv[k]), holm[k]) }
   q <- numeric(0); names <- character(0)
