@@ -123,11 +123,52 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
     (lmerTest's `anova`); the Wald chi-square beside it is the large-sample test.
     """
     y, X, p_codes, n_p, s_codes, n_s, names, reference = _design(data, dv, between, participant, item, reference, order)
+    levels = [reference] + [n[len(between) + 1:-1] for n in names[1:]]
+    m_codes = np.zeros(len(y), int)
+    for j in range(1, X.shape[1]):
+        m_codes[X[:, j] == 1] = j
+    repeated = np.bincount(p_codes * len(levels) + m_codes, minlength=n_p * len(levels)).max() > 1
+    slopes_note = ""
+    if slopes and not repeated:
+        slopes, slopes_note = False, (f"no {participant} rated a {between} twice, so a {between}'s {participant} "
+                                      "variance cannot be told from the residual: intercepts only")
+    intercepts_theta, criterion, converged, profile = _fit_intercepts(y, X, p_codes, n_p, s_codes, n_s)
+    if slopes:
+        from analysis.mixed_slopes import SlopesProfile, fit_slopes
+
+        model = SlopesProfile(y, X, p_codes, n_p, s_codes, n_s, m_codes, len(levels))
+        start = np.r_[max(intercepts_theta[0], 0.1), np.full(len(levels), 0.3), max(intercepts_theta[1], 0.1)]
+        theta, criterion, converged = fit_slopes(model, start)
+        b, _, C, r2, _ = model.solve(theta)
+        sigma2 = r2 / (model.n - model.k)
+        point = sigma2 * np.r_[1.0, theta ** 2]
+        inference = Satterthwaite(model.deviance_theta, model.covariance_theta, np.r_[theta, math.sqrt(sigma2)],
+                                  across_zero=True)
+        variances = {"var_participant": float(point[1]), "var_item": float(point[-1]),
+                     "var_methods": {m: float(v) for m, v in zip(levels, point[2:-1])}}
+        random = (f"(1 | {participant}) + (0 + {between} || {participant}) + (1 | {item})")
+        return _result(data_info=(dv, between, participant, item, reference, names, n_p, n_s, X), b=b, C=C,
+                       sigma2=sigma2, theta=theta, inference=inference, variances=variances, random=random,
+                       criterion=criterion, converged=converged, slopes=True, slopes_note="")
+    theta = intercepts_theta
+    b, _, C, r2, _ = profile.solve(theta)
+    sigma2 = r2 / (profile.n - profile.k)
+    variances = {"var_participant": float(theta[0] ** 2 * sigma2), "var_item": float(theta[1] ** 2 * sigma2)}
+    return _result(data_info=(dv, between, participant, item, reference, names, n_p, n_s, X), b=b, C=C,
+                   sigma2=sigma2, theta=theta, inference=_satterthwaite(profile, theta, sigma2), variances=variances,
+                   random=f"(1 | {participant}) + (1 | {item})", criterion=criterion, converged=converged,
+                   slopes=False, slopes_note=slopes_note)
+
+
+def _fit_intercepts(y, X, p_codes, n_p, s_codes, n_s):
+    """The intercept-only model's REML optimum: theta, the criterion, whether it converged, the profile."""
     profile = _Profile(y, X, p_codes, n_p, s_codes, n_s)
     # The criterion depends on theta only through theta^2, so its slope is zero at theta = 0 and a
     # bounded gradient method that reaches the boundary stays there; a derivative-free search over
     # |theta| (lme4 also optimises without derivatives) crosses it freely.
     starts = [(1.0, 0.5), (0.3, 0.1), (2.0, 1.0), (0.05, 0.05)]
+    if n_p > 2000:  # at scale the criterion is sharp and a search costs more: one start (bench/bench_analysis.py)
+        starts = starts[:1]
     options = {"xatol": 1e-9, "fatol": 1e-11, "maxiter": 4000}
     fits = [optimize.minimize(profile.reml, x0, method="Nelder-Mead", options=options) for x0 in starts]
     best = min(fits, key=lambda f: f.fun)
@@ -141,35 +182,12 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
             zeroed[i] = 0.0
             if profile.reml(zeroed) <= criterion + 1e-9:
                 theta, criterion = zeroed, min(criterion, profile.reml(zeroed))
-    levels = [reference] + [n[len(between) + 1:-1] for n in names[1:]]
-    m_codes = np.zeros(len(y), int)
-    for j in range(1, X.shape[1]):
-        m_codes[X[:, j] == 1] = j
-    repeated = np.bincount(p_codes * len(levels) + m_codes, minlength=n_p * len(levels)).max() > 1
-    slopes_note = ""
-    if slopes and not repeated:
-        slopes, slopes_note = False, (f"no {participant} rated a {between} twice, so a {between}'s {participant} "
-                                      "variance cannot be told from the residual: intercepts only")
-    if slopes:
-        from analysis.mixed_slopes import SlopesProfile, fit_slopes
+    return theta, criterion, converged, profile
 
-        model = SlopesProfile(y, X, p_codes, n_p, s_codes, n_s, m_codes, len(levels))
-        start = np.r_[max(theta[0], 0.1), np.full(len(levels), 0.3), max(theta[1], 0.1)]
-        theta, criterion, converged = fit_slopes(model, start)
-        b, _, C, r2, _ = model.solve(theta)
-        sigma2 = r2 / (model.n - model.k)
-        point = sigma2 * np.r_[1.0, theta ** 2]
-        inference = Satterthwaite(model.deviance_theta, model.covariance_theta, np.r_[theta, math.sqrt(sigma2)],
-                                  across_zero=True)
-        variances = {"var_participant": float(point[1]), "var_item": float(point[-1]),
-                     "var_methods": {m: float(v) for m, v in zip(levels, point[2:-1])}}
-        random = (f"(1 | {participant}) + (0 + {between} || {participant}) + (1 | {item})")
-    else:
-        b, _, C, r2, _ = profile.solve(theta)
-        sigma2 = r2 / (profile.n - profile.k)
-        inference = _satterthwaite(profile, theta, sigma2)
-        variances = {"var_participant": float(theta[0] ** 2 * sigma2), "var_item": float(theta[1] ** 2 * sigma2)}
-        random = f"(1 | {participant}) + (1 | {item})"
+
+def _result(data_info, b, C, sigma2, theta, inference, variances, random, criterion, converged, slopes, slopes_note):
+    """The fixed effects' table and the settings, from either model's optimum."""
+    dv, between, participant, item, reference, names, n_p, n_s, X = data_info  # the model's terms and design
     beta = b[n_s:]
     cov = sigma2 * np.linalg.inv(C)[n_s:, n_s:]  # the fixed effects' block of the inverse
     se = np.sqrt(np.diag(cov))
@@ -186,7 +204,7 @@ def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", 
         "slopes_note": slopes_note, "reference": reference, **variances,
         "var_residual": float(sigma2), "reml_criterion": criterion, "converged": converged,
         "singular": bool((theta == 0).any()),
-        "n_obs": len(y), "n_participants": n_p, "n_items": n_s,
+        "n_obs": len(X), "n_participants": n_p, "n_items": n_s,
         **{f"f_{key}": value for key, value in test.items()},
         "wald_chi2": chi2, "wald_df": len(contrasts), "wald_p": float(stats.chi2.sf(chi2, len(contrasts))),
         "inference": "t for each coefficient and F for the method effect with Satterthwaite's degrees of freedom "

@@ -43,46 +43,51 @@ class SlopesProfile:
         self.n, self.k = X.shape
         S = np.zeros((len(y), n_s))
         S[np.arange(len(y)), s_codes] = 1.0
-        self.V = np.column_stack([S, X])  # W with theta_s = 1
+        V = np.column_stack([S, X, y])  # W with theta_s = 1, and y last
         cell = p_codes * n_m + m_codes
         self.counts = np.bincount(cell, minlength=n_p * n_m).reshape(n_p, n_m).astype(float)
-        sums = np.column_stack([np.bincount(cell, col, n_p * n_m) for col in self.V.T])
-        self.cell_V = sums.reshape(n_p, n_m, -1)  # each participant's sum of V's rows per method
-        self.cell_y = np.bincount(cell, y, n_p * n_m).reshape(n_p, n_m)
-        self.VV, self.Vy = self.V.T @ self.V, self.V.T @ y
-
-    def _per_participant(self, theta):
-        """Each participant's Lambda Z_i'Z_i Lambda + I, Lambda Z_i'V_i (V's columns unscaled), Lambda Z_i'y_i."""
-        lam = np.r_[theta[0], theta[1:1 + self.q]]
-        n = self.counts
-        ZZ = np.zeros((self.n_p, self.q + 1, self.q + 1))
-        ZZ[:, 0, 0] = n.sum(axis=1)
-        ZZ[:, 0, 1:] = ZZ[:, 1:, 0] = n
-        ZZ[:, np.arange(1, self.q + 1), np.arange(1, self.q + 1)] = n
-        A = lam[:, None] * ZZ * lam[None, :] + np.eye(self.q + 1)
-        ZV = np.concatenate([self.cell_V.sum(axis=1, keepdims=True), self.cell_V], axis=1) * lam[None, :, None]
-        Zy = np.concatenate([self.cell_y.sum(axis=1, keepdims=True), self.cell_y], axis=1) * lam[None, :]
-        return A, ZV, Zy
+        sums = np.column_stack([np.bincount(cell, col, n_p * n_m) for col in V.T])
+        self.cells = sums.reshape(n_p, n_m, -1)  # each participant's sums of [V, y] per method
+        self.totals = self.cells.sum(axis=1)  # and over their methods
+        self.VV = V.T @ V  # [V, y]'[V, y]
 
     def solve(self, theta):
+        """(the sentence effects and beta, the participants' effects, C, the penalised residual
+        sum of squares, log det of the random effects' system) at theta."""
         theta = np.abs(np.asarray(theta, float))
-        ts, q = theta[-1], self.n_s
+        ts, q, c = theta[-1], self.n_s, self.n_s + self.k
         scale = np.r_[np.full(q, ts), np.ones(self.k)]  # W = V * scale
-        A, ZV, Zy = self._per_participant(theta)
-        chol_A = np.linalg.cholesky(A)
-        solved = np.linalg.solve(A, np.concatenate([ZV, Zy[:, :, None]], axis=2))  # A_i^-1 [Lambda Z_i'V_i, Lambda Z_i'y_i]
-        C = np.einsum("pja,pjb->ab", ZV, solved[:, :, :-1])
-        C = np.outer(scale, scale) * (self.VV - C)
+        lam_p, lam_m = theta[0], theta[1:1 + self.q]
+        # each participant's A = Lambda Z'Z Lambda + I is an arrowhead (their intercept's row and
+        # column, the methods' diagonal): solved by its Schur complement on the intercept
+        n = self.counts
+        d = 1 + lam_m ** 2 * n  # the methods' diagonal
+        e = lam_p * lam_m * n  # the intercept's row
+        schur = 1 + lam_p ** 2 * n.sum(axis=1) - (e ** 2 / d).sum(axis=1)
+        if np.any(schur <= 0):
+            raise np.linalg.LinAlgError("not positive definite")
+        # With R_i = Lambda Z_i'[V, y] (the intercept's row lam_p T_i, the methods' lam_m S_im), each
+        # participant's part of the system, R_i' A_i^-1 R_i, is written with one pass over the
+        # participants' per-method sums: sum_m (lam_m^2 / d_m) S_im S_im' - g_i f_i', with
+        # g_i = sum_m (lam_m e_m / d_m) S_im and f_i = (lam_p T_i - g_i) / schur_i, plus lam_p T_i f_i'
+        flat = self.cells.reshape(-1, c + 1)
+        weights = (lam_m ** 2 / d).reshape(-1)
+        g = np.einsum("pm,pmc->pc", lam_m * e / d, self.cells)
+        f = (lam_p * self.totals - g) / schur[:, None]
+        reduced = self.VV - lam_p * self.totals.T @ f - (flat.T * weights) @ flat + g.T @ f
+        C = np.outer(scale, scale) * reduced[:c, :c]
         C[np.arange(q), np.arange(q)] += 1.0
-        rhs = scale * (self.Vy - np.einsum("pja,pj->a", ZV, solved[:, :, -1]))
+        rhs = scale * reduced[:c, c]
         chol = np.linalg.cholesky(C)
         b = np.linalg.solve(chol.T, np.linalg.solve(chol, rhs))  # [sentence effects; beta]
-        u = solved[:, :, -1] - np.einsum("pja,a->pj", solved[:, :, :-1], scale * b)  # each participant's effects
-        lam = np.r_[theta[0], theta[1:1 + self.q]]
-        random = lam[0] * u[self.p, 0] + lam[1:][self.m] * u[self.p, 1 + self.m]
-        r2 = float(((self.y - random - self.V @ (scale * b)) ** 2).sum() + (u ** 2).sum() + (b[:q] ** 2).sum())
-        logdet = float(2 * np.log(np.diagonal(chol_A, axis1=1, axis2=2)).sum() + 2 * np.log(np.diag(chol)).sum())
-        return b, u, C, r2, logdet
+        x = np.r_[-(scale * b), 1.0]  # each participant's effects: A_i^-1 R_i x
+        f_x = f @ x
+        u = np.column_stack([f_x, (lam_m * (self.cells @ x) - e * f_x[:, None]) / d])
+        # the penalised least squares' minimum, y'y - x'M'y, from the sums: no pass over the ratings
+        r2 = float(self.VV[c, c] - lam_p * u[:, 0] @ self.totals[:, c] - np.sum(u[:, 1:] * lam_m * self.cells[:, :, c])
+                   - b @ (scale * self.VV[:c, c]))
+        logdet = float(np.log(d).sum() + np.log(schur).sum() + 2 * np.log(np.diag(chol)).sum())
+        return b, u, C, max(r2, 0.0), logdet
 
     def reml(self, theta):
         try:
@@ -123,11 +128,19 @@ class SlopesProfile:
 
 
 def fit_slopes(profile: SlopesProfile, start: np.ndarray):
-    """The REML optimum in theta (bounded at 0, L-BFGS-B on the profiled criterion), each relative
-    sd below BOUNDARY tried at zero and kept there where that is as good (a singular fit, as lme4
-    reports it); returns theta, the criterion, and whether the optimizer converged."""
+    """The REML optimum from `start` (the intercept-only model's theta, the methods' at 0.3): L-BFGS-B
+    bounded at 0, then a derivative-free polish over |theta| (the criterion is even in each theta,
+    so it crosses zero freely where the bounded search stalls near a boundary; its budget generous
+    at a study's size, bounded at scale, where a criterion costs more); each relative sd below
+    BOUNDARY tried at zero and kept there where that is as good (a singular fit, as lme4 reports
+    it). Returns theta, the criterion, and whether the optimizer converged."""
     result = optimize.minimize(profile.reml, np.asarray(start, float), method="L-BFGS-B",
                                bounds=[(0.0, None)] * len(start), options={"ftol": 1e-13, "gtol": 1e-9, "maxiter": 2000})
+    budget = 600 if profile.n_p <= 2000 else 15
+    polished = optimize.minimize(profile.reml, result.x, method="Nelder-Mead",
+                                 options={"xatol": 1e-8, "fatol": 1e-10, "maxiter": budget * len(start)})
+    if polished.fun < result.fun:
+        result = polished
     theta, criterion = np.abs(result.x), float(result.fun)
     for i in np.argsort(theta):
         if theta[i] < BOUNDARY:

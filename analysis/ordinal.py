@@ -8,7 +8,6 @@ model treats them as ordered categories. Its coefficients are log odds of a high
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 import pandas as pd
@@ -36,43 +35,39 @@ def ordinal_model(data: pd.DataFrame, dv: str = "score", between: str = "method"
     rating share its impression), any separated method (`separation`: no finite estimate) and the
     settings.
     """
-    from statsmodels.miscmodels.ordinal_model import OrderedModel
-
     clean, reference, others, categories = answers_design(data, dv, between, [cluster] if cluster else [], reference,
                                                           order, "the ordinal model")
-    X = pd.DataFrame({f"{between}[{m}]": (clean[between] == m).to_numpy(float) for m in others})
-    y = pd.Categorical(clean[dv], categories=categories, ordered=True)
-    model = OrderedModel(y, X, distr=link)
-    fit_kwargs = {"method": "bfgs", "disp": False, "maxiter": 5000, "gtol": 1e-10}  # the default gtol stops 1e-4 short
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # convergence chatter; `converged` is reported
-        if cluster and pd.factorize(clean[cluster])[0].max() < 1:
-            raise AnalysisError(f"standard errors clustered by {cluster} need at least two of them; "
-                                "cluster=None gives the model-based ones")
-        result = model.fit(**fit_kwargs)  # the estimates; their standard errors from the analytic Hessian
+    if cluster and pd.factorize(clean[cluster])[0].max() < 1:
+        raise AnalysisError(f"standard errors clustered by {cluster} need at least two of them; "
+                            "cluster=None gives the model-based ones")
+    # The likelihood depends on an answer only through its method and category, and the sandwich on
+    # each cluster's sums: fitted on the distinct (cluster, method, category) cells with their counts,
+    # so a million answers cost what a few thousand cells do
+    methods = pd.Categorical(clean[between], categories=[reference, *others]).codes
+    codes = pd.Categorical(clean[dv], categories=categories).codes
+    groups = pd.factorize(clean[cluster])[0] if cluster else np.zeros(len(clean), int)
+    cells, weights = np.unique(np.column_stack([groups, methods, codes]), axis=0, return_counts=True)
     k = len(others)
-    beta = np.asarray(result.params)[:k]
-    raw = np.asarray(result.params)[k:]  # first threshold, then log increments
-    thresholds = np.cumsum(np.r_[raw[0], np.exp(raw[1:])])
-    codes_y = pd.Categorical(clean[dv], categories=categories).codes
-    groups = pd.factorize(clean[cluster])[0] if cluster else None
-    covariance = _covariance(X.to_numpy(float), codes_y, beta, thresholds, link, groups)[:k, :k]
+    X = np.eye(k + 1)[cells[:, 1]][:, 1:]  # treatment dummies of each cell's method
+    codes_y, weights = cells[:, 2], weights.astype(float)
+    beta, thresholds, result = _fit_cells(X, codes_y, weights, len(categories) - 1, link)
+    groups = cells[:, 0] if cluster else None
+    terms = [f"{between}[{m}]" for m in others]
+    covariance = _covariance(X, codes_y, beta, thresholds, link, groups, weights)[:k, :k]
     separated = separation(clean, dv, between, reference, categories)
-    counts = np.bincount(codes_y, minlength=len(categories))
+    counts = np.bincount(codes_y, weights, minlength=len(categories))
     null_llf = float(np.sum(counts[counts > 0] * np.log(counts[counts > 0] / counts.sum())))  # thresholds only
-    lr = 2 * (float(result.llf) - null_llf)
+    lr = 2 * (result["llf"] - null_llf)
     clusters = None if cluster is None else int(groups.max()) + 1
-    out = coefficient_table(list(X.columns), others, beta, covariance, clusters, separated)
+    out = coefficient_table(terms, others, beta, covariance, clusters, separated)
     test = method_test(beta, covariance, clusters, separated)
-    # BFGS stops with "precision loss" once the mean log-likelihood cannot improve in floating
-    # point, which at gtol 1e-10 is where R's clm stops too (equal to 1e-8): judged by the gradient
-    gradient = float(np.max(np.abs(result.mle_retvals.get("gopt", [np.nan]))))
-    converged = bool(result.mle_retvals.get("converged")) or gradient < GRADIENT_TOLERANCE
+    gradient, converged = result["gradient_max"], result["gradient_max"] < GRADIENT_TOLERANCE
     out.attrs["settings"] = {
-        "procedure": "cumulative-link model (OrderedModel)", "link": link, "reference": reference,
+        "procedure": "cumulative-link model (maximum likelihood on the answers' cells)", "link": link,
+        "reference": reference,
         "categories": [float(c) for c in categories], "thresholds": [float(t) for t in thresholds],
         "se": (f"clustered by {cluster} (sandwich, small-sample corrected as statsmodels)" if cluster else
-               "model-based") + ", from the analytic Hessian", "llf": float(result.llf), **test,
+               "model-based") + ", from the analytic Hessian", "llf": result["llf"], **test,
         "lr_chi2": lr, "lr_df": k, "lr_p": float(stats.chi2.sf(lr, k)),
         "lr_note": "the likelihood ratio takes every answer as independent"
                    + ("; with answers clustered it is not a valid test (use the Wald test)" if cluster else ""),
@@ -187,8 +182,54 @@ def link_functions(link: str):
     raise AnalysisError(f"link {link!r}: the analytic standard errors know logit and probit")
 
 
+def _fit_cells(X, y, weights, J, link):
+    """The cumulative-link model's maximum likelihood on distinct cells (rows of X with answer
+    category y, each `weights` times): BFGS on (beta, the first threshold, the log increments:
+    always ordered) from no effects and the answers' cumulative shares, with the analytic gradient,
+    until the mean log likelihood's gradient is below 1e-10 or no longer improves in floating
+    point (where R's clm stops too)."""
+    from scipy import optimize
+
+    n, k = weights.sum(), X.shape[1]
+    share = np.clip(np.cumsum(np.bincount(y, weights, J + 1))[:-1] / n, 1e-6, 1 - 1e-6)
+    start_t = stats.logistic.ppf(share) if link == "logit" else stats.norm.ppf(share)
+    start_t = np.maximum.accumulate(start_t + np.arange(J) * 1e-6)
+    z0 = np.r_[np.zeros(k), start_t[0], np.log(np.maximum(np.diff(start_t), 1e-6))]
+
+    def objective(z):
+        beta, increments = z[:k], np.exp(z[k + 1:])
+        thresholds = np.cumsum(np.r_[z[k], increments])
+        llf, gradient = _loglik(X, y, beta, thresholds, link, weights)
+        g_t = gradient[k:]
+        tail = np.cumsum(g_t[::-1])[::-1]  # d/dz_m of the thresholds j >= m
+        return -llf / n, -np.r_[gradient[:k], tail[0], tail[1:] * increments] / n
+
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        found = optimize.minimize(objective, z0, jac=True, method="BFGS", options={"gtol": 1e-10, "maxiter": 5000})
+    z = found.x
+    thresholds = np.cumsum(np.r_[z[k], np.exp(z[k + 1:])])
+    llf, _ = _loglik(X, y, z[:k], thresholds, link, weights)
+    return z[:k], thresholds, {"llf": float(llf), "gradient_max": float(np.max(np.abs(objective(z)[1])))}
+
+
+def _loglik(X, y, beta, thresholds, link, weights):
+    """The weighted log likelihood and its gradient in (beta, thresholds)."""
+    cdf, pdf, _, _ = link_functions(link)
+    J = len(thresholds)
+    eta = X @ beta
+    upper, lower = y < J, y > 0
+    a = np.where(upper, thresholds[np.minimum(y, J - 1)] - eta, 0.0)
+    b = np.where(lower, thresholds[np.maximum(y - 1, 0)] - eta, 0.0)
+    prob = np.where(upper, cdf(a), 1.0) - np.where(lower, cdf(b), 0.0)
+    prob = np.maximum(prob, 1e-300)
+    fa, fb = np.where(upper, pdf(a), 0.0) / prob, np.where(lower, pdf(b), 0.0) / prob
+    g_beta = -(weights * (fa - fb)) @ X
+    g_t = np.bincount(y[upper], (weights * fa)[upper], J) - np.bincount(y[lower] - 1, (weights * fb)[lower], J)
+    return float(weights @ np.log(prob)), np.r_[g_beta, g_t]
+
+
 def _covariance(X: np.ndarray, y: np.ndarray, beta: np.ndarray, thresholds: np.ndarray, link: str,
-                groups: np.ndarray | None) -> np.ndarray:
+                groups: np.ndarray | None, weights: np.ndarray | None = None) -> np.ndarray:
     """The covariance of (beta, thresholds) of the cumulative-link model P(y <= j) = F(t_j - x'b)
     at its optimum, from the analytic Hessian of the log likelihood: model-based (its negative
     inverse), or clustered by `groups` (the sandwich H^-1 (sum over groups of s s') H^-1 with the
@@ -208,15 +249,16 @@ def _covariance(X: np.ndarray, y: np.ndarray, beta: np.ndarray, thresholds: np.n
     DA[np.flatnonzero(upper), k + y[upper]] = 1.0
     DB[np.flatnonzero(lower), k + y[lower] - 1] = 1.0
     DA[~upper], DB[~lower] = 0.0, 0.0
+    w = np.ones(n) if weights is None else weights  # each row's count of answers
     scores = (fa / prob)[:, None] * DA - (fb / prob)[:, None] * DB  # each answer's gradient
-    hessian = (DA.T * (sa / prob)) @ DA - (DB.T * (sb / prob)) @ DB - scores.T @ scores
+    hessian = (DA.T * (w * sa / prob)) @ DA - (DB.T * (w * sb / prob)) @ DB - (scores.T * w) @ scores
     inverse = np.linalg.inv(-hessian)
     if groups is None:
         return inverse
     G = int(groups.max()) + 1
-    per_group = np.zeros((G, k + J))
-    np.add.at(per_group, groups, scores)
-    factor = G / (G - 1) * (n - 1) / (n - (k + J))
+    per_group = np.column_stack([np.bincount(groups, w * column, G) for column in scores.T])
+    total = w.sum()  # the answers, however many rows carry them
+    factor = G / (G - 1) * (total - 1) / (total - (k + J))
     return factor * inverse @ (per_group.T @ per_group) @ inverse
 
 

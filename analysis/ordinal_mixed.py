@@ -81,7 +81,9 @@ class _Laplace:
         Pa, Pb = at(self.f1, a, up) / prob, at(self.f1, b, lo) / prob
         first = A - B
         W = first ** 2 - (Pa - Pb)
-        return dict(log=np.log(prob), first=first, W=W, A=A, B=B, Pa=Pa, Pb=Pb, prob=prob, a=a, b=b)
+        with np.errstate(divide="ignore"):  # a probability of 0 far from the optimum: log -inf, the step refused
+            log = np.log(prob)
+        return dict(log=log, first=first, W=W, A=A, B=B, Pa=Pa, Pb=Pb, prob=prob, a=a, b=b)
 
     def _split(self, u):
         P, S = self.P, self.S

@@ -104,7 +104,8 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
             "lsd": lambda: fisher_lsd(part, order=order),
             "mixed": lambda: mixed_model(part, reference=reference, order=order),
             "ordinal": lambda: ordinal_model(items, reference=reference, order=order),
-            "ordinal_mixed": lambda: ordinal_mixed_model(items, reference=reference, order=order),
+            "ordinal_mixed": lambda: ordinal_mixed_model(items, reference=reference, order=order)
+            if items["score"].notna().sum() <= ORDINAL_MIXED_LIMIT else too_large(items),
             "friedman": lambda: friedman_test(part, order=order),
             "wilcoxon": lambda: wilcoxon_holm(part, reference=reference, order=order),
         }
@@ -151,6 +152,16 @@ def analyze(responses: pd.DataFrame, out: str | Path | None = None, participants
 
 
 MIN_PARTICIPANTS = 2  # below it no test is run: with one participant ratings are one person's, not a sample
+# The mixed ordinal model's Laplace fit grows with the answers (a second for 2,000 of one index, about
+# 40 s for 100,000 here: bench/bench_analysis.py); above this the report leaves it out and says
+# so, the clustered ordinal model and the linear mixed model standing for it
+ORDINAL_MIXED_LIMIT = 100_000
+
+
+def too_large(items: pd.DataFrame):
+    raise AnalysisError(f"{items['score'].notna().sum():,} answers are more than the report fits the mixed ordinal "
+                        f"model to ({ORDINAL_MIXED_LIMIT:,}: about 40 s on a 2-core machine); call "
+                        "analysis.ordinal_mixed_model(...) on them directly")
 
 
 def usable_answers(responses: pd.DataFrame) -> tuple[pd.DataFrame, dict]:

@@ -44,12 +44,13 @@ def main():
     fit = mixed_model(part, reference="proposed")
     mixed = time.perf_counter() - started
     s = fit.attrs["settings"]
-    print(f"mixed model, {s['n_obs']:,} ratings, {s['n_participants']:,} participants x {s['n_items']} sentences: "
+    print(f"mixed model (with random slopes), {s['n_obs']:,} ratings, {s['n_participants']:,} participants x "
+          f"{s['n_items']} sentences: "
           f"{mixed:.2f} s (target under 60 s: {'met' if mixed < 60 else 'NOT met'})")
 
     subset = part[part["participant"].isin(part["participant"].unique()[:300])].assign(one=1)
     started = time.perf_counter()
-    ours = mixed_model(subset, reference="proposed")
+    ours = mixed_model(subset, reference="proposed", slopes=False)  # the model MixedLM fits
     ours_time = time.perf_counter() - started
     started = time.perf_counter()
     with warnings.catch_warnings():
@@ -92,15 +93,23 @@ def whole_report(participants: int, seeds: int) -> None:
             result = report.analyze(responses)
             totals.append(time.perf_counter() - started)
             skipped = result.tables["skipped"]
-            print(f"analyze, seed {seed}: {totals[-1]:.1f} s; skipped: "
-                  + ("; ".join(f"{r['analysis']} ({r['index']}): {r['reason']}" for _, r in skipped.iterrows())
-                     or "nothing"), flush=True)
+            left = "; ".join(f"{name} ({', '.join(group['index'])}; e.g. {group['reason'].iloc[0]})"
+                             for name, group in skipped.groupby("analysis", sort=False))
+            print(f"analyze, seed {seed}: {totals[-1]:.1f} s; skipped: {left or 'nothing'}", flush=True)
             if seed == 0:
                 print("  each procedure, all three indexes: " + ", ".join(
                     f"{n} {t:.1f} s" for n, t in sorted(times.items(), key=lambda kv: -kv[1])), flush=True)
     finally:
         for name, original in wrapped.items():
             setattr(report, name, original)
+    from analysis.report import ORDINAL_MIXED_LIMIT
+
+    answers = simulate_ratings(participants=ORDINAL_MIXED_LIMIT // 50, seed=0)  # 50 answers of one index each
+    answers = answers[answers["index"] == "anthropomorphism"]
+    started = time.perf_counter()
+    report.ordinal_mixed_model(answers, reference="proposed")
+    print(f"the mixed ordinal model at the report's limit ({len(answers):,} answers of one index): "
+          f"{time.perf_counter() - started:.1f} s", flush=True)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
     worst = max(totals)
     print(f"the whole report on {participants:,} participants, {len(totals)} seeds, none failed: slowest {worst:.1f} s, "

@@ -243,7 +243,8 @@ def validity() -> str:
 
     table = bench.validity_table(400, 200, 1000, 0, progress=False)
     cited = {f"{row.design}|{row.case}|{row.test}": {"rate": round(row.rate, 4), "n": int(row.n)}
-             for row in table.itertuples() if not row.printed or not bench.holds(row._asdict())}
+             for row in table.itertuples() if "power" not in row.case
+             and (not row.printed or not bench.holds(row._asdict()))}
     VALIDITY.write_text(json.dumps({"made_by": "./dev run python docs/measure.py validity", "participants": 20,
                                     "rates": cited}, indent=1, sort_keys=True) + "\n")
     return _fragment("`./dev run python docs/measure.py validity` (`bench/bench_validity.py`: 400 simulated studies "

@@ -69,6 +69,12 @@ def test_unanswered_items_and_people_without_answers_are_left_out_and_counted(tm
     assert report.settings["unusable"] == {"participants": ["P00003"], "methods": [], "items": 32}
     with pytest.raises(AnalysisError, match="^no usable answers: every score is empty$"):
         analyze(data.assign(score=np.nan))
+    no_manual = data.copy()
+    no_manual.loc[no_manual["method"] == "manual", "score"] = np.nan
+    report = analyze(no_manual)
+    assert report.settings["unusable"]["methods"] == ["manual"]
+    assert "manual" not in set(report.tables["descriptives"]["method"])
+    assert any(t.startswith("Left out: 1 method with no usable answers (manual)") for k, t in report.blocks if k == "p")
 
 
 def test_the_scale_is_said_with_where_it_came_from():

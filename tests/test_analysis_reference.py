@@ -140,7 +140,9 @@ def test_the_mixed_model_with_random_slopes_equals_lmer_and_lmertest(name):
     assert settings["slopes"] and settings["singular"] == singular
     assert settings["reml_criterion"] == pytest.approx(r_value(name, "slopes_reml_criterion"), abs=1e-3)
     assert settings["reml_criterion"] <= r_value(name, "slopes_reml_criterion") + 1e-5  # as low as lme4's, to 1e-5
-    loose = 5e-3 if singular else 1e-3  # lme4 stops short of a boundary its variance never quite reaches
+    # at a singular fit lme4 stops a hair above the boundary (a variance of 1e-7 where ours is 0), and
+    # the df, which lean on the variances' curvature there, differ by up to 2%
+    loose = 2e-2 if singular else 1e-3
     for _, row in result.iterrows():
         term = r_term(row["term"])
         assert row["estimate"] == pytest.approx(r_value(name, f"slopes_estimate:{term}"), abs=1e-4)

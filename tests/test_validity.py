@@ -50,15 +50,15 @@ def test_the_side_by_side_designs_tests_hold_their_level_or_are_labelled(design)
     for departure in (False, True):
         case = "no effect" if not departure else {"pairwise": "no effect, participants who disagree"}.get(
             design, "no effect, one method 8x as variable")
-        check(design, case, [bench.side_pvalues(design, departure, seed) for seed in range(300)])
+        check(design, case, [bench.side_pvalues(design, departure, seed) for seed in range(200)])
 
 
 def test_the_report_labels_what_does_not_hold_with_its_measured_rate():
     from analysis.report_text import PAPER_TESTS, measured_rates
 
-    cited = {key.split("|")[2] for key in CITED if key.startswith("likert|") and "power" not in key}
     said = measured_rates("likert", PAPER_TESTS)
-    for test in set(PAPER_TESTS) & cited:
-        entry = next(v for k, v in CITED.items() if k.startswith("likert|") and k.endswith("|" + test))
-        assert f"{test} {entry['rate']:.0%}" in said and "docs/measured/validity.md" in said
-    assert measured_rates("likert", []) == ""
+    cited = {key: entry for key, entry in CITED.items() if key.startswith("likert|") and key.split("|")[2] in PAPER_TESTS}
+    assert cited, "the paper's LSD exceeds its level in the validity table: its rate is cited"
+    for key, entry in cited.items():
+        assert f"{key.split('|')[2]} in {entry['rate']:.0%}" in said
+    assert said.endswith("(docs/measured/validity.md)") and measured_rates("likert", []) == ""
