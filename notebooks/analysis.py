@@ -66,7 +66,9 @@ fig
 # %%
 correlation = scores[scores["index"] == "correlation"]
 mixed = analysis.mixed_model(correlation, reference="proposed")
-print({k: round(v, 3) for k, v in mixed.attrs["settings"].items() if k.startswith("var_") or k.startswith("wald")})
+settings = mixed.attrs["settings"]
+print({k: round(v, 3) for k, v in settings.items() if k in ("var_participant", "var_item", "var_residual", "f_F", "f_df2", "f_p")})
+print("each method's participant variance:", {m: round(v, 3) for m, v in settings["var_methods"].items()})
 mixed
 
 # %%

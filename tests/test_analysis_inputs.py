@@ -74,7 +74,8 @@ def test_unanswered_items_and_people_without_answers_are_left_out_and_counted(tm
     report = analyze(no_manual)
     assert report.settings["unusable"]["methods"] == ["manual"]
     assert "manual" not in set(report.tables["descriptives"]["method"])
-    assert any(t.startswith("Left out: 1 method with no usable answers (manual)") for k, t in report.blocks if k == "p")
+    assert any(t.startswith("Left out: ") and "; 1 method with no usable answers (manual)" in t
+               for k, t in report.blocks if k == "p")
 
 
 def test_the_scale_is_said_with_where_it_came_from():
