@@ -21,6 +21,7 @@ import pandas as pd
 from scipy import optimize, stats
 
 from analysis.data import AnalysisError, method_order, numeric_scores, require_columns
+from analysis.reml import ProfiledREML
 
 __all__ = ["mixed_model"]  # what `analysis` offers of this module
 
@@ -54,7 +55,7 @@ def _design(data, dv, between, participant, item, reference, order=None):
     return y, X, p_codes, len(p_levels), s_codes, len(s_levels), ["(Intercept)"] + [f"{between}[{m}]" for m in others], reference
 
 
-class _Profile:
+class _Profile(ProfiledREML):
     """The REML criterion as a function of theta = (participant sd, sentence sd) / residual sd.
 
     With W = [theta_s S, X] (sentence indicators, fixed effects), eliminating the participants'
@@ -98,14 +99,6 @@ class _Profile:
         r2 = float(((self.y - tp * u_p[self.p] - Wb) ** 2).sum() + (u_p**2).sum() + (b[:q] ** 2).sum())
         logdet = float(np.log(D).sum() + 2 * np.log(np.diag(chol)).sum())
         return b, u_p, C, r2, logdet
-
-    def reml(self, theta):
-        try:
-            _, _, _, r2, logdet = self.solve(theta)
-        except np.linalg.LinAlgError:  # numerically singular far out: not the optimum
-            return math.inf
-        dof = self.n - self.k
-        return logdet + dof * (1 + math.log(2 * math.pi * r2 / dof))
 
 
 def mixed_model(data: pd.DataFrame, dv: str = "score", between: str = "method", participant: str = "participant",

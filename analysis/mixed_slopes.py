@@ -25,12 +25,14 @@ import math
 import numpy as np
 from scipy import optimize
 
+from analysis.reml import ProfiledREML
+
 __all__: list[str] = []  # `analysis.mixed_model(slopes=True)` uses it
 
 BOUNDARY = 1e-4  # a relative standard deviation below this is tried at zero (lme4's isSingular tolerance)
 
 
-class SlopesProfile:
+class SlopesProfile(ProfiledREML):
     """The REML criterion as a function of theta = (participant sd, each method's sd, sentence sd)
     / residual sd. Per participant i, with Z_i its rows' [1, method indicators] and Lambda =
     diag(theta_participant, theta_methods): A_i = Lambda Z_i'Z_i Lambda + I is eliminated from the
@@ -88,14 +90,6 @@ class SlopesProfile:
                    - b @ (scale * self.VV[:c, c]))
         logdet = float(np.log(d).sum() + np.log(schur).sum() + 2 * np.log(np.diag(chol)).sum())
         return b, u, C, max(r2, 0.0), logdet
-
-    def reml(self, theta):
-        try:
-            _, _, _, r2, logdet = self.solve(theta)
-        except np.linalg.LinAlgError:  # numerically singular far out: not the optimum
-            return math.inf
-        dof = self.n - self.k
-        return logdet + dof * (1 + math.log(2 * math.pi * r2 / dof))
 
     def deviance_theta(self, varpar) -> float:
         """The REML deviance at lmerTest's variance parameters (theta, sigma): smooth and even in
